@@ -1,0 +1,18 @@
+"""dolfinx_halo: F-actin networks in droplets as a compressible, viscoelastic
+material that keeps assembling and disassembling (Biophys. J. 2014), with FEniCSx.
+
+Where things live:
+  forms/ (dolfinx_halo.forms)  the physics as UFL: force balance, transport
+  model.py       spaces, unknowns, boundary data, one time step
+  meshes.py      geometries and meshes
+  solvers.py     PETSc KSPs (one options prefix each)
+  timestepping.py  step-size rule, time loop, steady-state test
+  output.py      XDMF series, JSON/CSV, output schedules
+  evaluation.py  collective gathers and point values
+  simulation.py  one run: Case -> files
+  scenes.py      the scenes in demos/
+  cli.py         the command line
+  compat.py      every dolfinx 0.5 / 0.9 difference
+"""
+
+__version__ = "0.1.0"

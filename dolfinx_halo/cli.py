@@ -1,0 +1,158 @@
+"""Command line: ``python -m dolfinx_halo {solve, list, demo_NAME} ...``.
+
+PETSc options go after ``--``, e.g. ``... -- -halo_V_ksp_monitor``; every
+solver has its own prefix (see dolfinx_halo.solvers).
+"""
+
+import argparse
+import json
+import sys
+import traceback
+
+from mpi4py import MPI
+
+from . import scenes
+from .compat import quiet_jit_logging
+from .meshes import GEOMETRIES
+from .parameters import RELAXATION_LAWS, Parameters
+from .simulation import CFL_STEADY, CFL_TRANSIENT, Case, run_case
+from .solvers import apply_petsc_args
+
+
+class UsageError(Exception):
+    pass
+
+
+class Parser(argparse.ArgumentParser):
+    """Bad arguments: one line on stderr, exit status 2."""
+
+    def error(self, message):
+        raise UsageError(message)
+
+
+def positive_int(s):
+    v = int(s)
+    if v <= 0:
+        raise argparse.ArgumentTypeError(f"must be a positive integer, got {s}")
+    return v
+
+
+def _add_model_options(p):
+    g = p.add_argument_group("model parameters (nondimensional)")
+    d = Parameters()
+    g.add_argument("--alpha", type=float, default=d.alpha, help=f"elastic / viscous stress (default {d.alpha})")
+    g.add_argument("--Gamma", type=float, default=d.Gamma, help=f"disassembly / strain relaxation rate (default {d.Gamma})")
+    g.add_argument("--V0", type=float, default=d.V0, help=f"polymerisation speed at the boundary, > 0 (default {d.V0})")
+    g.add_argument("--M", type=float, default=d.M, help=f"myosin contractility (default {d.M})")
+    g.add_argument("--B", type=float, default=d.B, help=f"bulk assembly rate (default {d.B})")
+    g.add_argument("--nu", type=float, default=d.nu, help=f"elastic modulus exponent, G ~ A^nu (default {d.nu})")
+    g.add_argument("--eta", type=float, default=d.eta, help="shear viscosity / (2 eta + eta') (default 1)")
+    g.add_argument("--eta-prime", type=float, default=d.eta_prime,
+                   help="second viscosity / (2 eta + eta') (default -1: the paper's 2D choice eta' = -eta)")
+    g.add_argument("--e-b", type=float, default=d.e_b, help="strain of new network at the boundary (default 1)")
+    g.add_argument("--relaxation", choices=RELAXATION_LAWS, default=d.relaxation,
+                   help="strain relaxation law: linear (1-e) or quadratic (1-e)|1-e| (default linear)")
+
+
+def _add_discretisation_options(p, required=True):
+    g = p.add_argument_group("discretisation and time stepping")
+    g.add_argument("--cells", type=positive_int, required=required, default=None,
+                   help="cells across the unit radius")
+    g.add_argument("--degree", type=positive_int, default=None, help="Lagrange degree of A and e (default 1)")
+    g.add_argument("--vdegree", type=positive_int, default=None,
+                   help="Lagrange degree of V (default degree + 1)")
+    g.add_argument("--dt", type=float, default=None, help="time step (default cfl * h / V0)")
+    g.add_argument("--cfl", type=float, default=None,
+                   help=f"Courant number of the default step (default {CFL_TRANSIENT:g}; {CFL_STEADY:g} with --steady)")
+    g.add_argument("--tol", type=float, default=None,
+                   help="steady when the mean |dA/dT| and |de/dT| are below this (default 1e-6)")
+    g.add_argument("--T-max", type=float, default=None, help="give up on a steady state at this time (default 200)")
+    g.add_argument("--output-interval", type=float, default=None,
+                   help="time between XDMF frames (default T/20, or 1 with --steady)")
+
+
+def build_parser():
+    parser = Parser(prog="python -m dolfinx_halo",
+                    description="F-actin halos in droplets: a compressible, viscoelastic, assembling and "
+                                "disassembling network (FEniCSx). PETSc options go after '--'.")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=Parser)
+
+    solve = sub.add_parser("solve", help="run one case and write summary.json, profile.csv, fields.xdmf",
+                           description="Run one case. Writes DIR/summary.json, DIR/profile.csv (radial "
+                                       "geometries) and DIR/fields.xdmf (+ .h5) with A, e, V over time.")
+    solve.add_argument("--geometry", choices=list(GEOMETRIES), required=True,
+                       help="; ".join(f"{g.name}: {g.description}" for g in GEOMETRIES.values()))
+    _add_model_options(solve)
+    _add_discretisation_options(solve)
+    when = solve.add_mutually_exclusive_group(required=True)
+    when.add_argument("--T", type=float, help="run to this time")
+    when.add_argument("--steady", action="store_true", help="run until steady (see --tol, --T-max)")
+    solve.add_argument("--out", required=True, metavar="DIR", help="output folder")
+
+    sub.add_parser("list", help="list the scenes (demos)", description="List the scenes.")
+    for name, module in scenes.available().items():
+        demo = sub.add_parser(name, help=scenes.describe(module), description=module.__doc__,
+                              formatter_class=argparse.RawDescriptionHelpFormatter)
+        demo.add_argument("--out", metavar="DIR", default=None, help=f"output folder (default results/{name})")
+        demo.add_argument("--quick", action="store_true", help="coarse and fast")
+        _add_discretisation_options(demo, required=False)
+    return parser
+
+
+def _case_from_args(args):
+    params = Parameters(alpha=args.alpha, Gamma=args.Gamma, V0=args.V0, M=args.M, B=args.B, nu=args.nu,
+                        eta=args.eta, eta_prime=args.eta_prime, e_b=args.e_b, relaxation=args.relaxation)
+    case = Case(geometry=args.geometry, params=params, cells=args.cells, degree=args.degree or 1,
+                vdegree=args.vdegree, dt=args.dt, cfl=args.cfl, T=args.T, steady=args.steady,
+                output_interval=args.output_interval)
+    if args.tol is not None:
+        case.tol = args.tol
+    if args.T_max is not None:
+        case.T_max = args.T_max
+    return case.validate()
+
+
+def _discretisation_overrides(args):
+    keys = ("cells", "degree", "vdegree", "dt", "cfl", "tol", "T_max", "output_interval")
+    return {k: getattr(args, k) for k in keys}
+
+
+def main(argv=None):
+    argv = sys.argv[1:] if argv is None else list(argv)
+    petsc_args = []
+    if "--" in argv:
+        i = argv.index("--")
+        argv, petsc_args = argv[:i], argv[i + 1:]
+    comm = MPI.COMM_WORLD
+    quiet_jit_logging()
+    log = print if comm.rank == 0 else (lambda *a, **k: None)
+    parser = build_parser()
+    try:
+        args = parser.parse_args(argv)
+        if args.command is None:
+            raise UsageError("a command is required (solve, list or a demo; see --help)")
+        apply_petsc_args(petsc_args)
+        case = _case_from_args(args) if args.command == "solve" else None
+    except (UsageError, ValueError) as err:
+        if comm.rank == 0:
+            print(f"{parser.prog}: error: {err}", file=sys.stderr)
+        return 2
+    try:
+        if args.command == "list":
+            for name, module in scenes.available().items():
+                log(f"{name:16s} {scenes.describe(module)}")
+            return 0
+        if args.command == "solve":
+            summary = run_case(case, args.out, comm=comm, log=log)
+        else:
+            summary = scenes.run_scene(args.command, args.out, quick=args.quick, comm=comm, log=log,
+                                       **_discretisation_overrides(args))
+        log(json.dumps({k: summary[k] for k in ("geometry", "cells", "ranks", "steps", "t_end", "steady",
+                                                "peak_r", "peak_A", "wall_s") if k in summary}))
+        return 0
+    except Exception:  # one rank failing must not leave the others waiting
+        traceback.print_exc()
+        sys.stderr.flush()
+        if comm.size > 1:
+            comm.Abort(1)
+        return 1

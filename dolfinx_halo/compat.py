@@ -1,0 +1,67 @@
+"""Every difference between the dolfinx releases this package runs on.
+
+Debian 12 ships dolfinx 0.5.2, Debian 13 ships 0.9.0. Features are detected,
+not version numbers compared; nothing outside this module needs to know.
+"""
+
+import dolfinx
+import dolfinx.geometry
+from dolfinx import fem
+
+DOLFINX_VERSION = dolfinx.__version__
+
+
+def function_space(mesh, degree, shape=None, family="Lagrange"):
+    """Lagrange space of the given degree: scalar, or vector of ``shape``."""
+    if hasattr(fem, "functionspace"):  # >= 0.7
+        element = (family, degree) if shape is None else (family, degree, tuple(shape))
+        return fem.functionspace(mesh, element)
+    if shape is None:
+        return fem.FunctionSpace(mesh, (family, degree))
+    return fem.VectorFunctionSpace(mesh, (family, degree), dim=shape[0])
+
+
+def petsc_vec(u):
+    """The PETSc Vec that shares memory with a Function's dofs."""
+    return u.x.petsc_vec if hasattr(u.x, "petsc_vec") else u.vector
+
+
+def interpolation_points(V):
+    """Reference points at which V's element interpolates."""
+    points = V.element.interpolation_points
+    return points() if callable(points) else points
+
+
+def bounding_box_tree(mesh, dim):
+    if hasattr(dolfinx.geometry, "bb_tree"):  # >= 0.7
+        return dolfinx.geometry.bb_tree(mesh, dim)
+    return dolfinx.geometry.BoundingBoxTree(mesh, dim)
+
+
+def cell_candidates(tree, points):
+    """Cells whose bounding boxes hold each point (points: (n, 3) array)."""
+    if hasattr(dolfinx.geometry, "compute_collisions_points"):  # >= 0.7
+        return dolfinx.geometry.compute_collisions_points(tree, points)
+    return dolfinx.geometry.compute_collisions(tree, points)
+
+
+def cell_geometry_dofs(mesh):
+    """(num_cells_local + ghosts, nodes_per_cell) array of geometry node indices."""
+    dofmap = mesh.geometry.dofmap
+    if hasattr(dofmap, "array"):  # 0.5: AdjacencyList
+        num_cells = len(dofmap.offsets) - 1
+        return dofmap.array.reshape(num_cells, -1)
+    return dofmap
+
+
+def quiet_jit_logging():
+    """dolfinx 0.5 compiles forms through distutils, which sets the root logger
+    to INFO and prints every compiler call; keep only warnings and errors."""
+    import logging
+
+    root = logging.getLogger()
+    if not any(getattr(f, "_halo_quiet", False) for f in root.filters):
+        def keep(record):
+            return record.levelno >= logging.WARNING
+        keep._halo_quiet = True
+        root.addFilter(keep)

@@ -1,0 +1,207 @@
+"""The discrete model on one mesh: spaces, unknowns, boundary data, compiled
+forms and their solvers. One time step is :meth:`Model.advance`:
+
+1. force balance for V from the current A and e (matrix fixed in time),
+2. backward-Euler SUPG steps of A and e with that V.
+"""
+
+import numpy as np
+import ufl
+from dolfinx import fem
+from dolfinx import mesh as dmesh
+from mpi4py import MPI
+from petsc4py import PETSc
+
+from . import forms
+from .compat import cell_geometry_dofs, function_space, interpolation_points
+from .parameters import Constants, Parameters
+from .solvers import DIRECT, ELLIPTIC, TRANSPORT, LinearSolver, SolverError
+
+
+class Model:
+    """Unknowns V (velocity), A (F-actin density), e (strain measure) on ``geometry``.
+
+    degree   Lagrange degree of A and e (default 1)
+    vdegree  Lagrange degree of V (default degree + 1, so that div V, which drives
+             compression in the transport equations, lies in the space of A and e)
+    """
+
+    def __init__(self, geometry, params, cells, degree=1, vdegree=None, comm=MPI.COMM_WORLD):
+        self.geometry, self.cells, self.comm = geometry, int(cells), comm
+        self.params = Parameters(**params.as_dict()).validate()
+        self.degree = int(degree)
+        self.vdegree = int(vdegree) if vdegree is not None else self.degree + 1
+        self.mesh = mesh = geometry.create_mesh(comm, cells)
+        tdim = mesh.topology.dim
+        qdeg = 2 * max(self.degree, self.vdegree) + (geometry.dim - 1 if geometry.radial else 0) + 1
+        if geometry.radial:
+            self.ops = forms.Radial(mesh, geometry.dim, quadrature_degree=qdeg)
+            vshape = None
+        else:
+            self.ops = forms.Cartesian(mesh, quadrature_degree=qdeg)
+            vshape = (mesh.geometry.dim,)
+        self.c = Constants(mesh, self.params)
+        self.dt = fem.Constant(mesh, PETSc.ScalarType(1e-3))
+
+        self.Q = function_space(mesh, self.degree)
+        self.W = function_space(mesh, self.vdegree, vshape)
+        self.A, self.A_old = fem.Function(self.Q, name="A"), fem.Function(self.Q)
+        self.e, self.e_old = fem.Function(self.Q, name="e"), fem.Function(self.Q)
+        self.V = fem.Function(self.W, name="V")
+        self.V_b = fem.Function(self.W)  # boundary velocity V0 * inward direction
+        self.set_boundary_velocity()
+
+        # Dirichlet data: V on the assembling boundary (and V = 0 at a radial centre);
+        # A = 1 and e = e_b on the assembling boundary, which is all inflow.
+        mesh.topology.create_connectivity(tdim - 1, tdim)
+        outer_facets = _locate_facets(mesh, geometry.assembling_boundary)
+        V_dofs = fem.locate_dofs_topological(self.W, tdim - 1, outer_facets)
+        self.bcs_V = [fem.dirichletbc(self.V_b, V_dofs)]
+        if geometry.radial:
+            centre = fem.locate_dofs_topological(self.W, tdim - 1, _locate_facets(mesh, geometry.centre))
+            self.bcs_V.append(fem.dirichletbc(PETSc.ScalarType(0.0), centre, self.W))
+        Q_dofs = fem.locate_dofs_topological(self.Q, tdim - 1, outer_facets)
+        self.A_boundary = fem.Constant(mesh, PETSc.ScalarType(1.0))
+        self.bcs_A = [fem.dirichletbc(self.A_boundary, Q_dofs, self.Q)]
+        self.bcs_e = [fem.dirichletbc(self.c.e_b, Q_dofs, self.Q)]
+
+        self._build_solvers()
+        self._build_functionals()
+        self.set_initial_state()
+
+    # -- set-up ---------------------------------------------------------------
+    def _build_solvers(self):
+        ops, c = self.ops, self.c
+        radial = self.geometry.radial
+        v, w = ufl.TrialFunction(self.W), ufl.TestFunction(self.W)
+        a_V, L_V = forms.force_balance(ops, v, w, self.A, self.e, c)
+        self.velocity = LinearSolver(a_V, L_V, self.bcs_V, self.V, "halo_V_",
+                                     DIRECT if radial else ELLIPTIC, constant_matrix=True)
+        u, q = ufl.TrialFunction(self.Q), ufl.TestFunction(self.Q)
+        a_A, L_A = forms.advection_reaction(ops, u, q, self.A_old, self.V, self.dt, c.B, c.Gamma)
+        self.density = LinearSolver(a_A, L_A, self.bcs_A, self.A, "halo_A_",
+                                    DIRECT if radial else TRANSPORT)
+        s, k = forms.strain_relaxation(self.e_old, c.q)
+        a_e, L_e = forms.advection_reaction(ops, u, q, self.e_old, self.V, self.dt, s, k)
+        self.strain = LinearSolver(a_e, L_e, self.bcs_e, self.e, "halo_e_",
+                                   DIRECT if radial else TRANSPORT)
+
+    def _build_functionals(self):
+        ops = self.ops
+        f = fem.form
+        self._forms = {
+            "volume": f(forms.integral(ops, 1.0 + 0.0 * self.A)),
+            "mass": f(forms.integral(ops, self.A)),
+            "strain_integral": f(forms.integral(ops, self.e)),
+            "rate_A": f(forms.rate_l1(ops, self.A, self.A_old, self.dt)),
+            "rate_e": f(forms.rate_l1(ops, self.e, self.e_old, self.dt)),
+            "influx_A": f(forms.boundary_influx(ops, self.V, self.A_boundary)),
+            "influx_e": f(forms.boundary_influx(ops, self.V, self.c.e_b)),
+        }
+
+    def integrate(self, name):
+        """Value of a named compiled functional, summed over ranks."""
+        return self.comm.allreduce(fem.assemble_scalar(self._forms[name]), op=MPI.SUM)
+
+    # -- state ----------------------------------------------------------------
+    def set_boundary_velocity(self):
+        V0 = float(self.c.V0.value)
+        if self.geometry.radial:
+            self.V_b.interpolate(lambda x: V0 * self.geometry.inward(x))
+        else:
+            self.V_b.interpolate(lambda x: V0 * self.geometry.inward(x)[: self.mesh.geometry.dim])
+
+    def update_parameters(self, params):
+        """Change parameter values (no recompilation): continuation starts here."""
+        self.params = Parameters(**params.as_dict()).validate()
+        self.c.update(self.params)
+        self.set_boundary_velocity()
+
+    def set_initial_state(self, A0=1.0, e0=None):
+        """Uniform initial state: the boundary density and strain everywhere."""
+        e0 = self.params.e_b if e0 is None else e0
+        for u, value in ((self.A, A0), (self.e, e0)):
+            u.x.array[:] = value
+        self.A_old.x.array[:] = self.A.x.array
+        self.e_old.x.array[:] = self.e.x.array
+        self.velocity.solve()
+
+    @property
+    def num_dofs(self):
+        def n(V):
+            im = V.dofmap.index_map
+            return im.size_global * V.dofmap.index_map_bs
+        return {"A": n(self.Q), "e": n(self.Q), "V": n(self.W)}
+
+    def h_min(self):
+        """Smallest cell diameter (longest vertex distance of a simplex) over all ranks."""
+        n = self.mesh.topology.index_map(self.mesh.topology.dim).size_local
+        x = self.mesh.geometry.x[cell_geometry_dofs(self.mesh)[:n]]
+        diam = np.max(np.linalg.norm(x[:, :, None, :] - x[:, None, :, :], axis=-1), axis=(1, 2))
+        local = float(np.min(diam)) if n else np.inf
+        return self.comm.allreduce(local, op=MPI.MIN)
+
+    def max_speed(self):
+        v = self.V.x.array.reshape(-1, self.W.dofmap.index_map_bs)
+        local = float(np.max(np.linalg.norm(v, axis=1))) if v.size else 0.0
+        return self.comm.allreduce(local, op=MPI.MAX)
+
+    # -- one time step ----------------------------------------------------------
+    def advance(self, dt):
+        """One step of length dt; returns the L1 rates (|dA/dT|, |de/dT|) relative
+        to the volume, i.e. the mean absolute rate of change."""
+        self.dt.value = dt
+        self.velocity.solve()
+        self.density.solve()
+        self.strain.solve()
+        for u in (self.A, self.e):
+            if not np.all(np.isfinite(u.x.array)):
+                raise SolverError(f"non-finite values in {u.name} after a step of dt = {dt:g}")
+        vol = self.integrate("volume")
+        rates = self.integrate("rate_A") / vol, self.integrate("rate_e") / vol
+        self.A_old.x.array[:] = self.A.x.array
+        self.e_old.x.array[:] = self.e.x.array
+        return rates
+
+    def stress_fields(self):
+        """The radial-balance stresses as Functions in the space of A:
+        viscous (2 eta + eta') div V (L2 projection, with the volume element),
+        elastic alpha A_+^nu (1 - e) and myosin M A (nodal interpolation), total."""
+        if not hasattr(self, "_stress"):
+            ops, c = self.ops, self.c
+            self._stress = {k: fem.Function(self.Q, name=k) for k in
+                            ("sigma_viscous", "sigma_elastic", "sigma_myosin", "sigma_total")}
+            u, q = ufl.TrialFunction(self.Q), ufl.TestFunction(self.Q)
+            viscous = forms.effective_viscous_stress(ops, self.V, c.eta, c.eta_prime)
+            self._projector = LinearSolver(u * q * ops.J * ops.dx, viscous * q * ops.J * ops.dx, [],
+                                           self._stress["sigma_viscous"], "halo_proj_",
+                                           DIRECT if self.geometry.radial else ELLIPTIC,
+                                           constant_matrix=True)
+            points = interpolation_points(self.Q)
+            self._stress_expr = {
+                "sigma_elastic": fem.Expression(forms.elastic_stress(self.A, self.e, c.alpha, c.nu), points),
+                "sigma_myosin": fem.Expression(forms.myosin_stress(self.A, c.M), points),
+            }
+        self._projector.solve()
+        for name, expr in self._stress_expr.items():
+            self._stress[name].interpolate(expr)
+        total = self._stress["sigma_total"]
+        total.x.array[:] = sum(self._stress[k].x.array for k in
+                               ("sigma_viscous", "sigma_elastic", "sigma_myosin"))
+        return dict(self._stress)
+
+    def diagnostics(self):
+        vol = self.integrate("volume")
+        mass = self.integrate("mass")
+        return {
+            "volume": vol,
+            "mass": mass,
+            "mean_A": mass / vol,
+            "mean_e": self.integrate("strain_integral") / vol,
+            "influx_A": self.integrate("influx_A"),
+            "influx_e": self.integrate("influx_e"),
+        }
+
+
+def _locate_facets(mesh, marker):
+    return dmesh.locate_entities_boundary(mesh, mesh.topology.dim - 1, marker)

@@ -1,0 +1,102 @@
+"""Files a run writes: XDMF/HDF5 field series, summary.json, profile.csv, and
+the schedules that decide when.
+
+Observers here are called by :func:`dolfinx_halo.timestepping.integrate` after
+every step as ``obs(model, t, step, final=False)``; each owns an
+:class:`OutputSchedule`, so the time loop never decides what is written.
+"""
+
+import csv
+import json
+import os
+
+import numpy as np
+from dolfinx import fem, io
+
+from .compat import function_space
+
+
+class OutputSchedule:
+    """Due every ``interval`` time units after ``t0`` (never, if interval is None)."""
+
+    def __init__(self, interval=None, t0=0.0):
+        self.interval = interval
+        self._next = t0 + interval if interval else np.inf
+
+    def due(self, t):
+        eps = 1e-9 * max(1.0, abs(t))
+        if t < self._next - eps:
+            return False
+        while self._next <= t + eps:
+            self._next += self.interval
+        return True
+
+
+class FieldSeries:
+    """XDMF/HDF5 time series of A, e and V as P1 fields for ParaView
+    (interpolated to P1 when the solution spaces are of higher degree)."""
+
+    def __init__(self, model, path, schedule, t0=0.0):
+        self.model, self.path, self.schedule = model, path, schedule
+        mesh = model.mesh
+        shape = None if model.geometry.radial else (mesh.geometry.dim,)
+        self.P1, self.P1v = function_space(mesh, 1), function_space(mesh, 1, shape)
+        self.out = {
+            "A": fem.Function(self.P1, name="A"),
+            "e": fem.Function(self.P1, name="e"),
+            "V": fem.Function(self.P1v, name="V"),
+        }
+        self.file = io.XDMFFile(mesh.comm, path, "w")
+        self.file.write_mesh(mesh)
+        self.last_t = None
+        self.write(t0)
+
+    def write(self, t):
+        for name, target in self.out.items():
+            target.interpolate(getattr(self.model, name))
+            self.file.write_function(target, t)
+        self.last_t = t
+
+    def __call__(self, model, t, step, final=False):
+        if final:
+            if not np.isclose(self.last_t, t):
+                self.write(t)
+            self.file.close()
+        elif self.schedule.due(t):
+            self.write(t)
+
+
+def write_json(path, data, comm):
+    """Write ``data`` as JSON from rank 0, atomically (temporary file + rename)."""
+    if comm.rank == 0:
+        tmp = path + ".tmp"
+        with open(tmp, "w") as f:
+            json.dump(data, f, indent=2, sort_keys=True, default=_json_default)
+            f.write("\n")
+        os.replace(tmp, path)
+    comm.barrier()
+
+
+def write_csv(path, columns, comm):
+    """Write a dict of equal-length columns as CSV from rank 0."""
+    if comm.rank == 0:
+        names = list(columns)
+        with open(path, "w", newline="") as f:
+            writer = csv.writer(f)
+            writer.writerow(names)
+            for row in zip(*(columns[n] for n in names)):
+                writer.writerow([f"{v:.12g}" for v in row])
+    comm.barrier()
+
+
+def read_csv(path):
+    """Columns of a CSV written by :func:`write_csv`, as numpy arrays."""
+    with open(path) as f:
+        rows = list(csv.reader(f))
+    return {name: np.array([float(r[i]) for r in rows[1:]]) for i, name in enumerate(rows[0])}
+
+
+def _json_default(value):
+    if isinstance(value, (np.floating, np.integer)):
+        return value.item()
+    raise TypeError(f"not JSON serialisable: {type(value)}")

@@ -1,0 +1,71 @@
+"""The model's nondimensional parameters, and their fem.Constant counterparts."""
+
+import dataclasses
+from dataclasses import dataclass
+
+from dolfinx import fem
+from petsc4py import PETSc
+
+RELAXATION_LAWS = ("linear", "quadratic")
+
+
+@dataclass
+class Parameters:
+    """Nondimensional parameters (lengths / droplet radius, times * lambda).
+
+    alpha   elastic / viscous stress, g / (eta lambda)
+    Gamma   disassembly / strain relaxation rate, gamma / lambda
+    V0      polymerisation speed at the boundary, v0 / (lambda r0)
+    M       myosin contractility, m a0 / (eta lambda)
+    B       bulk assembly, beta / (a0 lambda)
+    nu      elastic modulus exponent, G ~ A^nu
+    eta, eta_prime   shear and second viscosity over eta_bar = 2 eta + eta'
+                     (the paper's 2D choice eta' = -eta gives 1 and -1)
+    e_b     strain of newly assembled network at the boundary
+    relaxation  strain relaxation law: 'linear' (1 - e) or 'quadratic' (1 - e)|1 - e|
+    """
+
+    alpha: float = 0.1
+    Gamma: float = 2.5
+    V0: float = 1.0
+    M: float = 0.0
+    B: float = 0.0
+    nu: float = 1.0
+    eta: float = 1.0
+    eta_prime: float = -1.0
+    e_b: float = 1.0
+    relaxation: str = "linear"
+
+    def validate(self):
+        """Raise ValueError for values the model is not defined for."""
+        if self.relaxation not in RELAXATION_LAWS:
+            raise ValueError(f"relaxation must be one of {RELAXATION_LAWS}, not {self.relaxation!r}")
+        for name in ("alpha", "Gamma", "B", "nu", "e_b"):
+            if getattr(self, name) < 0:
+                raise ValueError(f"{name} must be >= 0, got {getattr(self, name)}")
+        if self.V0 <= 0:
+            raise ValueError(f"V0 must be > 0 (assembly drives the flow inward), got {self.V0}")
+        if self.eta <= 0 or 2 * self.eta + self.eta_prime <= 0:
+            raise ValueError("need eta > 0 and 2 eta + eta' > 0 for a well-posed force balance")
+        return self
+
+    def as_dict(self):
+        return dataclasses.asdict(self)
+
+
+class Constants:
+    """One fem.Constant per parameter: changing a value never recompiles a form."""
+
+    names = ("alpha", "Gamma", "V0", "M", "B", "nu", "eta", "eta_prime", "e_b")
+
+    def __init__(self, mesh, params):
+        for name in self.names:
+            setattr(self, name, fem.Constant(mesh, PETSc.ScalarType(0.0)))
+        self.q = fem.Constant(mesh, PETSc.ScalarType(0.0))  # 0 linear, 1 quadratic law
+        self.update(params)
+
+    def update(self, params):
+        params.validate()
+        for name in self.names:
+            getattr(self, name).value = getattr(params, name)
+        self.q.value = 1.0 if params.relaxation == "quadratic" else 0.0

@@ -1,0 +1,53 @@
+"""Registry of the scenes in demos/ and the default way to run one."""
+
+import dataclasses
+import importlib
+import os
+import pkgutil
+
+from mpi4py import MPI
+
+from . import demos
+from .output import read_csv
+from .simulation import run_case
+
+
+def available():
+    """{name: module} of every demos/demo_*.py, sorted by name."""
+    names = sorted(m.name for m in pkgutil.iter_modules(demos.__path__) if m.name.startswith("demo_"))
+    return {name: importlib.import_module(f"{demos.__name__}.{name}") for name in names}
+
+
+def describe(module):
+    """First line of a scene's docstring, without its name."""
+    line = (module.__doc__ or "").strip().splitlines()[0]
+    return line.split(":", 1)[-1].strip()
+
+
+def scene_case(module, quick=False, **overrides):
+    """The scene's Case, with the QUICK overrides and then ``overrides`` applied."""
+    changes = dict(getattr(module, "QUICK", {})) if quick else {}
+    changes.update({k: v for k, v in overrides.items() if v is not None})
+    return dataclasses.replace(module.SCENE, **changes).validate()
+
+
+def run_scene(name, out=None, quick=False, comm=MPI.COMM_WORLD, log=print, **overrides):
+    """Run scene ``name`` into ``out`` (default results/NAME); returns its summary."""
+    module = available()[name]
+    case = scene_case(module, quick, **overrides)
+    out = out or os.path.join("results", name)
+    if hasattr(module, "run"):
+        return module.run(case, out, comm=comm, log=log)
+    summary = run_case(case, out, comm=comm, log=log)
+    if case.steady and not summary["steady"]:
+        raise RuntimeError(f"{name}: no steady state by T_max = {case.T_max}")
+    if comm.rank == 0 and summary["radial"]:
+        from .plotting import plot_radial_profile
+
+        profile = read_csv(os.path.join(out, "profile.csv"))
+        p = case.params
+        title = (f"{name}: {case.geometry}, alpha={p.alpha:g}, Gamma={p.Gamma:g}, V0={p.V0:g}, "
+                 f"M={p.M:g}, B={p.B:g}, nu={p.nu:g}; T={summary['t_end']:.3g}")
+        plot_radial_profile(profile, os.path.join(out, "profile.png"), title)
+    comm.barrier()
+    return summary

@@ -1,0 +1,144 @@
+"""One run of the model from the command line or a scene: build the model, step
+it, and write summary.json, profile.csv and the XDMF series into a folder."""
+
+import os
+import time
+from dataclasses import asdict, dataclass, field
+
+import numpy as np
+from mpi4py import MPI
+
+from .compat import DOLFINX_VERSION
+from .evaluation import global_extremum, radial_profile, value_at_dof_near
+from .meshes import get_geometry
+from .model import Model
+from .output import FieldSeries, OutputSchedule, write_csv, write_json
+from .parameters import Parameters
+from .timestepping import integrate, step_size
+
+#: Courant numbers of the default step-size rule: time-accurate runs, and
+#: pseudo-time stepping to a steady state (which does not depend on dT, see
+#: dolfinx_halo.forms.transport).
+CFL_TRANSIENT = 1.0
+CFL_STEADY = 16.0
+
+
+@dataclass
+class Case:
+    """Everything that defines a run."""
+
+    geometry: str = "sphere"
+    params: Parameters = field(default_factory=Parameters)
+    cells: int = 200
+    degree: int = 1
+    vdegree: int | None = None
+    dt: float | None = None  # None: dT = cfl h / V0
+    cfl: float | None = None  # None: CFL_STEADY when steady, else CFL_TRANSIENT
+    T: float | None = None
+    steady: bool = False
+    tol: float = 1e-6
+    T_max: float = 200.0
+    output_interval: float | None = None  # None: 20 frames over T, or every 1.0 when steady
+
+    def validate(self):
+        get_geometry(self.geometry)
+        self.params.validate()
+        if self.cells < 2:
+            raise ValueError(f"cells must be >= 2, got {self.cells}")
+        if self.degree < 1 or (self.vdegree is not None and self.vdegree < 1):
+            raise ValueError("degrees must be >= 1")
+        if (self.T is None) == (not self.steady):
+            raise ValueError("give exactly one of --T or --steady")
+        if self.T is not None and self.T <= 0:
+            raise ValueError(f"T must be > 0, got {self.T}")
+        for name in ("dt", "cfl", "tol", "T_max", "output_interval"):
+            value = getattr(self, name)
+            if value is not None and value <= 0:
+                raise ValueError(f"{name} must be > 0, got {value}")
+        return self
+
+
+def run_case(case, out, comm=MPI.COMM_WORLD, observers=(), log=print):
+    """Run ``case``, write its files into ``out`` and return the summary dict."""
+    case.validate()
+    wall0 = time.perf_counter()
+    if comm.rank == 0:
+        os.makedirs(out, exist_ok=True)
+    comm.barrier()
+    geometry = get_geometry(case.geometry)
+    model = Model(geometry, case.params, case.cells, case.degree, case.vdegree, comm)
+    cfl = case.cfl or (CFL_STEADY if case.steady else CFL_TRANSIENT)
+    dt = case.dt or step_size(model, cfl)
+    interval = case.output_interval or (1.0 if case.steady else case.T / 20)
+    series = FieldSeries(model, os.path.join(out, "fields.xdmf"), OutputSchedule(interval))
+    result = integrate(model, dt, T=case.T, steady=case.steady, tol=case.tol, T_max=case.T_max,
+                       observers=[series, *observers])
+    summary = summarize(model, case, result, dt)
+    summary["wall_s"] = time.perf_counter() - wall0
+    if geometry.radial:
+        write_csv(os.path.join(out, "profile.csv"), profile_columns(model), comm)
+    write_json(os.path.join(out, "summary.json"), summary, comm)
+    if case.steady and not result.steady and comm.rank == 0:
+        log(f"NOT STEADY: mean rates |dA/dT| = {result.rates[0]:.3g}, |de/dT| = {result.rates[1]:.3g} "
+            f"are above tol = {case.tol:g} at T_max = {case.T_max:g}"
+            + (" (they grow: the lagged velocity-strain coupling may be too stiff for this dT; "
+               "try a smaller --dt)" if _growing(result) else ""))
+    return summary
+
+
+def _growing(result):
+    h = np.array([max(r[1:]) for r in result.history[-200:]])
+    return len(h) > 10 and h[-1] > 2 * h.min()
+
+
+def profile_columns(model):
+    """r, A, e, V and the stresses at the dofs of A's space, sorted by r (on rank 0)."""
+    from dolfinx import fem
+
+    V = fem.Function(model.Q, name="V")
+    V.interpolate(model.V)
+    fields = {"A": model.A, "e": model.e, "V": V, **model.stress_fields()}
+    return radial_profile(fields)
+
+
+def summarize(model, case, result, dt):
+    """The summary.json contract: parameters, sizes, run facts and profile facts."""
+    geometry = model.geometry
+    diag = model.diagnostics()
+    peak_A, peak_x = global_extremum(model.A, "max")
+    min_A, _ = global_extremum(model.A, "min")
+    max_e, _ = global_extremum(model.e, "max")
+    dofs = model.num_dofs
+    return {
+        "params": case.params.as_dict(),
+        "geometry": geometry.name,
+        "dimension": geometry.dim,
+        "radial": geometry.radial,
+        "cells": case.cells,
+        "degree": model.degree,
+        "vdegree": model.vdegree,
+        "dofs": sum(dofs.values()),
+        "dofs_per_field": dofs,
+        "ranks": model.comm.size,
+        "dt": dt,
+        "steps": result.steps,
+        "t_end": result.t_end,
+        "steady": result.steady,
+        "steady_tol": case.tol if case.steady else None,
+        "residual": result.residual,
+        "rate_A": result.rates[0],
+        "rate_e": result.rates[1],
+        "solve_wall_s": result.wall_s,
+        "peak_r": float(np.linalg.norm(peak_x)),
+        "peak_A": peak_A,
+        "center_A": value_at_dof_near(model.A, [0.0, 0.0, 0.0]),
+        "min_A": min_A,
+        "max_e": max_e,
+        "mass": diag["mass"],
+        "volume": diag["volume"],
+        "mean_A": diag["mean_A"],
+        "mean_e": diag["mean_e"],
+        "influx_A": diag["influx_A"],
+        "dolfinx_version": DOLFINX_VERSION,
+        "case": {k: v for k, v in asdict(case).items() if k != "params"},
+    }

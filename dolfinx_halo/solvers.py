@@ -1,0 +1,109 @@
+"""PETSc linear solvers: one KSP per equation, each with its own options prefix,
+convergence checked at every solve.
+
+Prefixes: ``halo_V_`` force balance, ``halo_A_`` density, ``halo_e_`` strain,
+``halo_proj_`` L2 projections for output. Any PETSc option given on the
+command line under a prefix overrides the defaults set here.
+"""
+
+import dolfinx.fem.petsc as fem_petsc
+from dolfinx import fem
+from petsc4py import PETSc
+
+from .compat import petsc_vec
+
+#: direct solves: the radial problems are tiny, tridiagonal-like systems
+DIRECT = {"ksp_type": "preonly", "pc_type": "lu", "pc_factor_mat_solver_type": "mumps"}
+#: iterative defaults for 2D/3D meshes
+ELLIPTIC = {"ksp_type": "cg", "pc_type": "hypre", "pc_hypre_type": "boomeramg", "ksp_rtol": 1e-10}
+TRANSPORT = {"ksp_type": "gmres", "pc_type": "bjacobi", "sub_pc_type": "ilu", "ksp_rtol": 1e-10}
+
+
+class SolverError(RuntimeError):
+    """A linear solve did not converge, or produced non-finite values."""
+
+
+def set_default_options(prefix, defaults):
+    """Put defaults in PETSc's options database unless the user set them."""
+    opts = PETSc.Options()
+    for key, value in defaults.items():
+        if not opts.hasName(prefix + key):
+            opts[prefix + key] = value
+
+
+def apply_petsc_args(args):
+    """Insert command-line style PETSc options ['-key', 'value', '-flag', ...]."""
+    opts = PETSc.Options()
+    i = 0
+    while i < len(args):
+        key = args[i]
+        if not key.startswith("-"):
+            raise ValueError(f"PETSc option must start with '-': {key!r}")
+        value = None
+        if i + 1 < len(args) and not (args[i + 1].startswith("-") and not _is_number(args[i + 1])):
+            value = args[i + 1]
+            i += 1
+        opts[key.lstrip("-")] = "" if value is None else value
+        i += 1
+
+
+def _is_number(s):
+    try:
+        float(s)
+        return True
+    except ValueError:
+        return False
+
+
+class LinearSolver:
+    """Solve a(u, w) = L(w) with Dirichlet bcs into the Function ``u``.
+
+    With ``constant_matrix`` the matrix is assembled (and factorised or its
+    preconditioner set up) once; each solve then assembles only the right-hand
+    side. Otherwise the matrix is re-assembled into the same storage each solve."""
+
+    def __init__(self, a, L, bcs, u, prefix, defaults, constant_matrix=False):
+        self.a, self.L = fem.form(a), fem.form(L)
+        self.bcs, self.u, self.prefix = list(bcs), u, prefix
+        self.constant_matrix = constant_matrix
+        self.A = fem_petsc.create_matrix(self.a)
+        self.b = fem_petsc.create_vector(self.L)
+        set_default_options(prefix, defaults)
+        comm = u.function_space.mesh.comm
+        self.ksp = PETSc.KSP().create(comm)
+        self.ksp.setOptionsPrefix(prefix)
+        self.ksp.setOperators(self.A)
+        self.A.setOptionsPrefix(prefix)
+        self.ksp.setFromOptions()
+        self.iterations = 0
+        self._assembled = False
+
+    def assemble_matrix(self):
+        self.A.zeroEntries()
+        fem_petsc.assemble_matrix(self.A, self.a, bcs=self.bcs)
+        self.A.assemble()
+        self._assembled = True
+
+    def solve(self):
+        if not (self.constant_matrix and self._assembled):
+            self.assemble_matrix()
+        with self.b.localForm() as b_local:
+            b_local.set(0.0)
+        fem_petsc.assemble_vector(self.b, self.L)
+        fem_petsc.apply_lifting(self.b, [self.a], bcs=[self.bcs])
+        self.b.ghostUpdate(addv=PETSc.InsertMode.ADD, mode=PETSc.ScatterMode.REVERSE)
+        fem_petsc.set_bc(self.b, self.bcs)
+        x = petsc_vec(self.u)
+        self.ksp.solve(self.b, x)
+        reason = self.ksp.getConvergedReason()
+        if reason <= 0:
+            raise SolverError(f"KSP '{self.prefix}' did not converge (reason {reason}, "
+                              f"{self.ksp.getIterationNumber()} iterations)")
+        self.u.x.scatter_forward()
+        self.iterations += self.ksp.getIterationNumber()
+        return self.u
+
+    def destroy(self):
+        self.ksp.destroy()
+        self.A.destroy()
+        self.b.destroy()

@@ -1,0 +1,52 @@
+"""Force balance (no inertia) for the network velocity V.
+
+    div( sigma_v(V) + S I ) = 0,
+    sigma_v(V) = eta (grad V + grad V^T) + eta' (div V) I      (viscous stress)
+    S          = alpha A_+^nu (1 - e) + M A                    (elastic + myosin)
+
+Lengths are scaled by the droplet radius, times by 1/lambda and stresses by
+the effective viscosity eta_bar = 2 eta + eta', so the defaults eta = 1,
+eta' = -1 give the paper's 2D equation  Laplace(V) + grad S = 0  and, in radial
+symmetry, (R^(1-d) (R^(d-1) V)')' + S' = 0 (only eta_bar matters there).
+A_+ = max(A, 0) keeps A^nu real where a stabilised A dips below zero.
+"""
+
+import ufl
+
+
+def viscous_stress(ops, V, eta, eta_prime):
+    """sigma_v = eta (grad V + grad V^T) + eta' (div V) I."""
+    G = ops.grad_vec(V)
+    return eta * (G + G.T) + eta_prime * ufl.tr(G) * ufl.Identity(G.ufl_shape[0])
+
+
+def elastic_stress(A, e, alpha, nu):
+    """Isotropic elastic stress G(A)(1 - e) with G = alpha A_+^nu."""
+    return alpha * ufl.max_value(A, 0.0) ** nu * (1.0 - e)
+
+
+def myosin_stress(A, M):
+    """Isotropic active (contractile) stress M A."""
+    return M * A
+
+
+def isotropic_stress(A, e, alpha, nu, M):
+    """S = alpha A_+^nu (1 - e) + M A, the stress that drives the flow."""
+    return elastic_stress(A, e, alpha, nu) + myosin_stress(A, M)
+
+
+def effective_viscous_stress(ops, V, eta, eta_prime):
+    """(2 eta + eta') div V: with S, the radial stress that force balance keeps
+    constant in radial symmetry (the 'viscous stress' of the paper's Fig. 4)."""
+    return (2.0 * eta + eta_prime) * ops.div(V)
+
+
+def force_balance(ops, V, w, A, e, c):
+    """Bilinear and linear forms of the force balance, tested with w (w = 0 where
+    V is prescribed):  a(V, w) = int sigma_v(V) : grad w,  L(w) = -int S div w.
+
+    ``c`` holds the constants eta, eta_prime, alpha, nu and M."""
+    a = ufl.inner(viscous_stress(ops, V, c.eta, c.eta_prime), ops.grad_vec(w)) * ops.J * ops.dx
+    S = isotropic_stress(A, e, c.alpha, c.nu, c.M)
+    L = -S * ops.div(w) * ops.J * ops.dx
+    return a, L

@@ -1,0 +1,85 @@
+"""Differential operators and volume element for the two kinds of geometry.
+
+Every form in this package is written once, in terms of an ``ops`` object:
+
+* ``ops.vec(V)``      the velocity as a UFL vector,
+* ``ops.grad(f)``     gradient of a scalar,
+* ``ops.grad_vec(V)`` velocity gradient tensor,
+* ``ops.div(V)``      divergence of the velocity,
+* ``ops.J``           volume element, so that ``f * ops.J * ops.dx`` is the
+                      integral of f over the physical domain,
+* ``ops.n``           outward unit normal on the boundary.
+
+:class:`Cartesian` is the plain 2D/3D case. :class:`Radial` is the same
+calculus for fields that depend on the distance R from the centre only, on an
+interval mesh [0, 1]: the velocity is V(R) e_R, and in d dimensions
+
+    grad f = (f')                    div V  = R^(1-d) (R^(d-1) V)'
+    grad V = diag(V', V/R, ..., V/R)    dV = omega_d R^(d-1) dR
+
+with omega_d the area of the unit sphere S^(d-1) (2, 2 pi, 4 pi), so
+integrals are over the whole strip [-1, 1], disk or ball.
+"""
+
+import math
+
+import ufl
+
+#: area of the unit sphere S^(d-1): the strip [-1, 1] has two end points.
+SPHERE_AREA = {1: 2.0, 2: 2.0 * math.pi, 3: 4.0 * math.pi}
+
+
+class Cartesian:
+    """Operators on a 2D or 3D mesh: plain UFL calculus, unit volume element."""
+
+    radial_dim = None
+
+    def __init__(self, mesh, quadrature_degree=None):
+        md = {} if quadrature_degree is None else {"quadrature_degree": quadrature_degree}
+        self.dim = mesh.geometry.dim
+        self.x = ufl.SpatialCoordinate(mesh)
+        self.dx = ufl.dx(domain=mesh, metadata=md)
+        self.ds = ufl.ds(domain=mesh, metadata=md)
+        self.n = ufl.FacetNormal(mesh)
+        self.h = ufl.CellDiameter(mesh)
+        self.J = 1.0
+
+    def vec(self, V):
+        return V
+
+    def grad(self, f):
+        return ufl.grad(f)
+
+    def grad_vec(self, V):
+        return ufl.grad(V)
+
+    def div(self, V):
+        return ufl.div(V)
+
+
+class Radial(Cartesian):
+    """Operators for radially symmetric fields of a d-dimensional ball (d = 1, 2, 3)
+    on the interval mesh [0, 1]; the velocity is a scalar, its radial component."""
+
+    def __init__(self, mesh, d, quadrature_degree=None):
+        if d not in SPHERE_AREA:
+            raise ValueError(f"radial dimension must be 1, 2 or 3, not {d}")
+        super().__init__(mesh, quadrature_degree)
+        self.radial_dim = d
+        self.dim = d
+        self.r = self.x[0]
+        self.J = SPHERE_AREA[d] * (self.r ** (d - 1) if d > 1 else 1.0)
+
+    def vec(self, V):
+        return ufl.as_vector([V])
+
+    def grad(self, f):
+        return ufl.as_vector([f.dx(0)])
+
+    def grad_vec(self, V):
+        d = self.radial_dim
+        return ufl.diag(ufl.as_vector([V.dx(0)] + [V / self.r] * (d - 1)))
+
+    def div(self, V):
+        d = self.radial_dim
+        return V.dx(0) + (d - 1) * V / self.r if d > 1 else V.dx(0)

@@ -1,0 +1,64 @@
+"""Advection-reaction of the F-actin density A and of the strain measure e.
+
+Both obey the conservative law
+
+    du/dT + div(V u) = s - k u
+
+with, for A, s = B and k = Gamma, and for e the strain relaxation law
+    linear     (1 - e):          s = k = 1,
+    quadratic  (1 - e)|1 - e|:   s = k = |1 - e_old|  (lagged: one linear solve a step).
+A constant q in {0, 1} picks the law, so switching never recompiles.
+
+Discretisation: backward Euler in time, continuous Lagrange elements with
+SUPG stabilisation. tau = ((2|V|/h)^2 + k^2 + eps)^(-1/2) leaves out the
+usual 2/dT term on purpose: the steady state of the time-stepping is then
+independent of dT, and equal to the steady discrete problem.
+"""
+
+import ufl
+
+
+def strain_relaxation(e_old, q):
+    """(source, rate) of the strain law: linear for q = 0, quadratic for q = 1."""
+    k = (1.0 - q) + q * abs(1.0 - e_old)
+    return k, k
+
+
+def supg_tau(ops, V, rate):
+    """tau = ((2|V|/h)^2 + rate^2 + eps)^(-1/2)."""
+    v = ops.vec(V)
+    return 1.0 / ufl.sqrt((2.0 * ufl.sqrt(ufl.dot(v, v)) / ops.h) ** 2 + rate**2 + 1e-12)
+
+
+def residual(ops, u, u_old, V, dt, source, rate):
+    """Strong residual (u - u_old)/dT + V.grad u + u div V + k u - s."""
+    v = ops.vec(V)
+    return (u - u_old) / dt + ufl.dot(v, ops.grad(u)) + u * ops.div(V) + rate * u - source
+
+
+def advection_reaction(ops, u, w, u_old, V, dt, source, rate):
+    """Backward-Euler SUPG forms (a, L) of du/dT + div(V u) = s - k u:
+
+        int R(u) w  +  int tau (V.grad w) R(u)  = 0   for all w,
+
+    R the strong residual, split into the parts bilinear in (u, w) and the rest."""
+    v = ops.vec(V)
+    tau = supg_tau(ops, V, rate)
+    F = residual(ops, u, u_old, V, dt, source, rate) * (w + tau * ufl.dot(v, ops.grad(w))) * ops.J * ops.dx
+    return ufl.lhs(F), ufl.rhs(F)
+
+
+def rate_l1(ops, u, u_old, dt):
+    """int |u - u_old| / dT: the volume L1 norm of the time derivative."""
+    return abs(u - u_old) / dt * ops.J * ops.dx
+
+
+def integral(ops, f):
+    """int f over the physical domain."""
+    return f * ops.J * ops.dx
+
+
+def boundary_influx(ops, V, u_b):
+    """-int_(dOmega) (V.n) u_b: the flux of u carried in across the boundary.
+    (In radial symmetry the centre, where V = 0, adds nothing.)"""
+    return -ufl.dot(ops.vec(V), ops.n) * u_b * ops.J * ops.ds
