@@ -1,0 +1,19 @@
+# dolfinx_halo on Debian's FEniCSx. Debian 13 (dolfinx 0.9) by default;
+# --build-arg DEBIAN_RELEASE=bookworm for Debian 12 (dolfinx 0.5).
+#   podman build -t dolfinx_halo .                    # the application
+#   podman build --target test -t dolfinx_halo:test . # also runs the test suite
+ARG DEBIAN_RELEASE=trixie
+FROM docker.io/library/debian:${DEBIAN_RELEASE} AS app
+ENV DEBIAN_FRONTEND=noninteractive \
+    OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 \
+    OMPI_MCA_rmaps_base_oversubscribe=1
+WORKDIR /opt/dolfinx_halo
+COPY setup.sh ./
+RUN ./setup.sh deps && rm -rf /var/lib/apt/lists/*
+COPY . .
+RUN ./setup.sh
+ENV PATH=/opt/dolfinx_halo/.venv/bin:$PATH
+CMD ["mpirun", "-n", "2", "python", "-m", "dolfinx_halo", "demo_halo"]
+
+FROM app AS test
+RUN ./setup.sh test

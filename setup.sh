@@ -1,0 +1,56 @@
+#!/usr/bin/env bash
+# Set up dolfinx_halo on Debian 12 (bookworm) or 13 (trixie), then optionally run something.
+#
+#   ./setup.sh          install Debian's FEniCSx packages (skipping those present),
+#                       make .venv (from /usr/bin/python3, --system-site-packages)
+#                       and install this package into it, editable
+#   ./setup.sh demo     ... then run the main job under mpirun -n 2
+#   ./setup.sh test     ... then run the test suite, serially and under mpirun -n 2
+#   ./setup.sh deps     only the Debian packages (used by the Dockerfile)
+set -euo pipefail
+cd "$(dirname "$0")"
+
+PACKAGES=(python3-dolfinx python3-petsc4py python3-mpi4py python3-ufl python3-basix
+          python3-h5py-mpi openmpi-bin python3-matplotlib python3-pytest python3-venv
+          python3-setuptools python3-pip python3-gmsh)
+
+as_root() { if [ "$(id -u)" = 0 ]; then "$@"; else sudo "$@"; fi; }
+
+install_deps() {
+    local missing=()
+    for p in "${PACKAGES[@]}"; do
+        dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
+    done
+    if [ ${#missing[@]} -gt 0 ]; then
+        echo "setup.sh: installing ${missing[*]}"
+        as_root apt-get update -q
+        as_root env DEBIAN_FRONTEND=noninteractive apt-get install -y -q --no-install-recommends "${missing[@]}"
+    fi
+}
+
+install_venv() {
+    if [ ! -x .venv/bin/python ]; then
+        /usr/bin/python3 -m venv --system-site-packages .venv
+    fi
+    .venv/bin/python -m pip install -q --no-build-isolation --no-deps -e .
+}
+
+# OpenMPI refuses to run as root unless told; containers and CI run as root.
+export OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1
+export OMPI_MCA_rmaps_base_oversubscribe=1
+
+case "${1:-}" in
+    deps) install_deps; exit 0 ;;
+    ""|demo|test) install_deps; install_venv ;;
+    *) echo "usage: ./setup.sh [demo|test|deps]" >&2; exit 2 ;;
+esac
+
+case "${1:-}" in
+    demo)
+        mpirun -n 2 .venv/bin/python -m dolfinx_halo demo_halo ;;
+    test)
+        .venv/bin/python -m pytest -q -p no:cacheprovider tests
+        mpirun -n 2 .venv/bin/python -m mpi4py -m pytest -q -p no:cacheprovider tests ;;
+    *)
+        echo "setup.sh: ready. Activate with:  . .venv/bin/activate" ;;
+esac

@@ -1,0 +1,42 @@
+"""Shared helpers. The suite runs serially and under
+``mpirun -n 2 python -m mpi4py -m pytest`` (an exception then aborts all ranks)."""
+
+import os
+import subprocess
+import sys
+
+import pytest
+from mpi4py import MPI
+
+from dolfinx_halo.compat import quiet_jit_logging
+
+quiet_jit_logging()
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+PARALLEL = MPI.COMM_WORLD.size > 1
+
+
+def pytest_collection_modifyitems(config, items):
+    if PARALLEL:
+        skip = pytest.mark.skip(reason="serial-only test (spawns its own processes)")
+        for item in items:
+            if "serial" in item.keywords:
+                item.add_marker(skip)
+
+
+def run_cli(*args, ranks=1, cwd=None, timeout=600):
+    """Run ``python -m dolfinx_halo ARGS`` (under mpirun when ranks > 1)."""
+    cmd = [sys.executable, "-m", "dolfinx_halo", *map(str, args)]
+    if ranks > 1:
+        cmd = ["mpirun", "-n", str(ranks), *cmd]
+    env = dict(os.environ, OMPI_ALLOW_RUN_AS_ROOT="1", OMPI_ALLOW_RUN_AS_ROOT_CONFIRM="1",
+               OMPI_MCA_rmaps_base_oversubscribe="1")
+    return subprocess.run(cmd, capture_output=True, text=True, cwd=cwd, timeout=timeout, env=env)
+
+
+@pytest.fixture
+def tmp_out(tmp_path_factory):
+    """A folder shared by all ranks (rank 0 makes it)."""
+    comm = MPI.COMM_WORLD
+    path = str(tmp_path_factory.mktemp("run")) if comm.rank == 0 else None
+    return comm.bcast(path, root=0)

@@ -1,0 +1,96 @@
+"""The command line end to end: the files and fields other tools rely on."""
+
+import json
+import os
+
+import h5py
+import numpy as np
+import pytest
+
+from conftest import run_cli
+from dolfinx_halo.output import read_csv
+
+pytestmark = pytest.mark.serial
+
+SUMMARY_KEYS = {"params", "geometry", "cells", "dofs", "ranks", "wall_s", "steps", "t_end", "steady",
+                "residual", "peak_r", "peak_A", "center_A", "min_A", "max_e", "mass", "dolfinx_version"}
+PROFILE_COLUMNS = ["r", "A", "e", "V", "sigma_viscous", "sigma_elastic", "sigma_myosin", "sigma_total"]
+
+
+def test_solve_steady_sphere_writes_the_contract(tmp_path):
+    out = tmp_path / "halo"
+    proc = run_cli("solve", "--geometry", "sphere", "--alpha", "0.1", "--Gamma", "2.5", "--V0", "1",
+                   "--M", "0", "--B", "0", "--nu", "1", "--cells", "100", "--steady", "--out", out)
+    assert proc.returncode == 0, proc.stderr
+    summary = json.loads((out / "summary.json").read_text())
+    assert SUMMARY_KEYS <= summary.keys()
+    assert summary["params"]["Gamma"] == 2.5 and summary["geometry"] == "sphere"
+    assert summary["steady"] is True and summary["residual"] < 1e-6
+    assert summary["cells"] == 100 and summary["ranks"] == 1 and summary["steps"] > 10
+    assert 0.4 < summary["peak_r"] < 0.65 and summary["peak_A"] > 1.3  # a halo, not a centre peak
+    assert abs(summary["mass"] / (4 / 3 * np.pi) - 1.2) < 1e-3  # mean A = 3 V0 / Gamma
+    assert summary["max_e"] > 100  # the singular centre strain of the halo regime
+
+    profile = read_csv(out / "profile.csv")
+    assert list(profile) == PROFILE_COLUMNS
+    r = profile["r"]
+    assert np.all(np.diff(r) > 0) and r[0] == 0 and r[-1] == 1
+    assert np.isclose(profile["V"][-1], -1.0) and abs(profile["V"][0]) < 1e-12
+    assert np.isclose(profile["A"][-1], 1.0) and np.isclose(profile["e"][-1], 1.0)
+    i = np.argmax(profile["A"])
+    assert np.isclose(r[i], summary["peak_r"]) and np.isclose(profile["A"][i], summary["peak_A"])
+    # the force balance keeps the total stress constant away from the singular centre
+    inner = r > 0.1
+    total = profile["sigma_total"][inner]
+    assert np.ptp(total) < 0.05 * np.max(np.abs(profile["sigma_viscous"][inner]))
+
+    with h5py.File(out / "fields.h5") as h5:
+        names = set(h5["Function"].keys())
+        assert {"A", "e", "V"} <= names
+        assert len(h5["Function/A"].keys()) >= 2  # a time series
+    assert (out / "fields.xdmf").exists()
+
+
+def test_steady_mode_says_when_it_did_not_get_there(tmp_path):
+    proc = run_cli("solve", "--geometry", "strip", "--cells", "40", "--steady", "--T-max", "0.5",
+                   "--out", tmp_path / "short")
+    assert proc.returncode == 0, proc.stderr
+    assert "NOT STEADY" in proc.stdout
+    summary = json.loads((tmp_path / "short" / "summary.json").read_text())
+    assert summary["steady"] is False and np.isclose(summary["t_end"], 0.5)
+
+
+@pytest.mark.parametrize("args", [
+    ["solve", "--geometry", "torus", "--cells", "10", "--T", "1", "--out", "x"],
+    ["solve", "--geometry", "sphere", "--cells", "0", "--T", "1", "--out", "x"],
+    ["solve", "--geometry", "sphere", "--cells", "10", "--V0", "-1", "--T", "1", "--out", "x"],
+    ["solve", "--geometry", "sphere", "--cells", "10", "--out", "x"],
+    ["solve", "--geometry", "sphere", "--cells", "10", "--T", "1", "--steady", "--out", "x"],
+    ["frobnicate"],
+    [],
+])
+def test_bad_arguments_give_one_line_and_status_2(args, tmp_path):
+    proc = run_cli(*args, cwd=tmp_path)
+    assert proc.returncode == 2, proc.stderr
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and "error" in lines[0], proc.stderr
+    assert not os.path.exists(tmp_path / "x")
+
+
+def test_help_and_list():
+    proc = run_cli("solve", "--help")
+    assert proc.returncode == 0
+    for option in ("--geometry", "--alpha", "--Gamma", "--V0", "--M", "--B", "--nu", "--cells",
+                   "--degree", "--dt", "--T", "--steady", "--out", "--e-b", "--relaxation"):
+        assert option in proc.stdout
+    proc = run_cli("list")
+    assert proc.returncode == 0 and "demo_halo" in proc.stdout
+
+
+def test_demo_halo_quick_writes_profile_png(tmp_path):
+    proc = run_cli("demo_halo", "--quick", "--out", tmp_path / "demo")
+    assert proc.returncode == 0, proc.stderr
+    png = tmp_path / "demo" / "profile.png"
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and png.stat().st_size > 10_000
+    summary = json.loads((tmp_path / "demo" / "summary.json").read_text())
+    assert summary["steady"] and 0.4 < summary["peak_r"] < 0.65

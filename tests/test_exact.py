@@ -1,0 +1,88 @@
+"""Verification against exact solutions.
+
+alpha = 0, M = 0: the steady state is V = -V0 R and
+    A = c_A + (1 - c_A) R^(Gamma/V0 - d),  c_A = B / (Gamma - d V0),
+    e = c_e + (e_b - c_e) R^(1/V0 - d),    c_e = 1 / (1 - d V0).
+Errors are measured in the volume-weighted L2 norm: the centre value of e
+converges in pseudo-time only like exp(-(1 - d V0) T) and carries no volume,
+so a max norm would test the stopping time rather than the discretisation.
+
+Any alpha, M (linear relaxation law): the steady volume means are exact,
+mean A = (d V0 + B) / Gamma and mean e = 1 + d V0 e_b.
+"""
+
+import numpy as np
+import pytest
+import ufl
+from dolfinx import fem
+from mpi4py import MPI
+
+from dolfinx_halo.meshes import get_geometry
+from dolfinx_halo.model import Model
+from dolfinx_halo.parameters import Parameters
+from dolfinx_halo.timestepping import integrate, step_size
+
+RADIAL = {"strip": 1, "cylinder": 2, "sphere": 3}
+
+
+def steady_model(geometry, params, cells, tol=1e-10):
+    model = Model(get_geometry(geometry), params, cells)
+    result = integrate(model, step_size(model, cfl=8.0), steady=True, tol=tol, T_max=500.0)
+    assert result.steady, f"no steady state: residual {result.residual:g}"
+    return model
+
+
+def l2_error(model, u, exact):
+    ops = model.ops
+    err = fem.form((u - exact) ** 2 * ops.J * ops.dx)
+    return np.sqrt(model.comm.allreduce(fem.assemble_scalar(err), op=MPI.SUM))
+
+
+def exact_alpha0(model, p):
+    d, r = model.geometry.dim, model.ops.r
+    c_A = p.B / (p.Gamma - d * p.V0)
+    c_e = 1.0 / (1.0 - d * p.V0)
+    A = c_A + (1.0 - c_A) * r ** (p.Gamma / p.V0 - d)
+    e = c_e + (p.e_b - c_e) * r ** (1.0 / p.V0 - d)
+    return A, e, -p.V0 * r
+
+
+@pytest.mark.parametrize("geometry", list(RADIAL))
+@pytest.mark.parametrize("B", [0.0, 0.5])
+def test_alpha0_steady_state_converges_at_second_order(geometry, B):
+    p = Parameters(alpha=0.0, M=0.0, Gamma=1.5, V0=0.2, B=B)
+    cells = [20, 40, 80]
+    errors = {"A": [], "e": [], "V": []}
+    for n in cells:
+        model = steady_model(geometry, p, n)
+        A, e, V = exact_alpha0(model, p)
+        errors["A"].append(l2_error(model, model.A, A))
+        errors["e"].append(l2_error(model, model.e, e))
+        errors["V"].append(l2_error(model, model.V, V))
+    for name in ("A", "e"):
+        orders = np.log2(np.array(errors[name][:-1]) / np.array(errors[name][1:]))
+        assert np.all(orders > 1.8), f"{geometry} B={B} {name}: errors {errors[name]}, orders {orders}"
+        assert errors[name][-1] < 1e-3
+    assert max(errors["V"]) < 1e-10  # V = -V0 R lies in the P2 velocity space
+
+
+@pytest.mark.parametrize("geometry", list(RADIAL))
+def test_steady_means_are_exact_for_elastic_and_active_networks(geometry):
+    d = RADIAL[geometry]
+    p = Parameters(alpha=0.1, M=1.0, B=0.5, Gamma=2.5, V0=1.0, e_b=1.0)
+    errors = []
+    for n in (50, 100):
+        model = steady_model(geometry, p, n, tol=1e-8)
+        diag = model.diagnostics()
+        errors.append((abs(diag["mean_A"] - (d * p.V0 + p.B) / p.Gamma),
+                       abs(diag["mean_e"] - (1 + d * p.V0 * p.e_b))))
+    (eA1, ee1), (eA2, ee2) = errors
+    assert eA2 < 2e-4 and ee2 < 2e-3, errors
+    assert eA2 < eA1 and ee2 < ee1, f"mean errors do not fall with refinement: {errors}"
+
+
+def test_quadratic_law_keeps_mean_A_exact():
+    """The A balance does not depend on the strain law: mean A = 3 V0 / Gamma."""
+    p = Parameters(alpha=0.1, Gamma=2.5, V0=1.0, relaxation="quadratic")
+    model = steady_model("sphere", p, 100, tol=1e-8)
+    assert abs(model.diagnostics()["mean_A"] - 1.2) < 1e-3
