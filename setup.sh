@@ -11,7 +11,7 @@ set -euo pipefail
 cd "$(dirname "$0")"
 
 PACKAGES=(python3-dolfinx python3-petsc4py python3-mpi4py python3-ufl python3-basix
-          python3-h5py-mpi openmpi-bin python3-matplotlib python3-pytest python3-venv
+          python3-h5py python3-h5py-mpi openmpi-bin python3-matplotlib python3-pytest python3-venv
           python3-setuptools python3-pip python3-gmsh)
 
 as_root() { if [ "$(id -u)" = 0 ]; then "$@"; else sudo "$@"; fi; }
