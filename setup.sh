@@ -49,8 +49,8 @@ case "${1:-}" in
     demo)
         mpirun -n 2 .venv/bin/python -m dolfinx_halo demo_halo ;;
     test)
-        .venv/bin/python -m pytest -q -p no:cacheprovider tests
-        mpirun -n 2 .venv/bin/python -m mpi4py -m pytest -q -p no:cacheprovider tests ;;
+        .venv/bin/python -m pytest -q --color=no -p no:cacheprovider tests
+        mpirun -n 2 .venv/bin/python -m mpi4py -m pytest -q --color=no -p no:cacheprovider tests ;;
     *)
         echo "setup.sh: ready. Activate with:  . .venv/bin/activate" ;;
 esac
