@@ -90,7 +90,7 @@ class Model:
         ops = self.ops
         f = fem.form
         self._forms = {
-            "volume": f(forms.integral(ops, 1.0 + 0.0 * self.A)),
+            "volume": f(forms.integral(ops, fem.Constant(self.mesh, PETSc.ScalarType(1.0)))),
             "mass": f(forms.integral(ops, self.A)),
             "strain_integral": f(forms.integral(ops, self.e)),
             "rate_A": f(forms.rate_l1(ops, self.A, self.A_old, self.dt)),
@@ -105,11 +105,9 @@ class Model:
 
     # -- state ----------------------------------------------------------------
     def set_boundary_velocity(self):
+        """V_b = V0 times the geometry's inward direction."""
         V0 = float(self.c.V0.value)
-        if self.geometry.radial:
-            self.V_b.interpolate(lambda x: V0 * self.geometry.inward(x))
-        else:
-            self.V_b.interpolate(lambda x: V0 * self.geometry.inward(x)[: self.mesh.geometry.dim])
+        self.V_b.interpolate(lambda x: V0 * self.geometry.inward(x))
 
     def update_parameters(self, params):
         """Change parameter values (no recompilation): continuation starts here."""
