@@ -65,3 +65,11 @@ def quiet_jit_logging():
             return record.levelno >= logging.WARNING
         keep._halo_quiet = True
         root.addFilter(keep)
+
+
+def gmsh_model_to_mesh(model, comm, rank, gdim):
+    """dolfinx mesh from a gmsh model built on ``rank``."""
+    from dolfinx.io import gmshio
+
+    result = gmshio.model_to_mesh(model, comm, rank, gdim=gdim)
+    return result[0] if isinstance(result, tuple) else result.mesh

@@ -4,7 +4,10 @@ Every function here is collective: call it on all ranks.
 """
 
 import numpy as np
+from dolfinx import geometry as dgeometry
 from mpi4py import MPI
+
+from .compat import bounding_box_tree, cell_candidates
 
 
 def gather_dofs(u, root=0):
@@ -52,16 +55,37 @@ def global_extremum(u, op="max"):
     return pick(everything, key=lambda item: item[0])
 
 
-def value_at_dof_near(u, point, tol=1e-10):
-    """Value of ``u`` at the dof located at ``point`` (e.g. the centre), from
-    whichever rank owns it; NaN if no dof sits there."""
-    V = u.function_space
-    n = V.dofmap.index_map.size_local
-    x = V.tabulate_dof_coordinates()[:n]
-    hit = np.flatnonzero(np.linalg.norm(x - np.asarray(point, dtype=float), axis=1) < tol)
-    local = float(u.x.array[hit[0]]) if hit.size else np.nan
-    found = [v for v in V.mesh.comm.allgather(local) if not np.isnan(v)]
-    return found[0] if found else np.nan
+def evaluate(functions, points):
+    """Values of Functions at ``points`` ((n, 3) array, the same on every rank),
+    on every rank: {name: (n, value_size) array}. Each point is evaluated by the
+    lowest rank that owns a cell containing it; points outside the mesh give NaN."""
+    points = np.ascontiguousarray(points, dtype=np.float64)
+    mesh = next(iter(functions.values())).function_space.mesh
+    comm = mesh.comm
+    tdim = mesh.topology.dim
+    num_owned = mesh.topology.index_map(tdim).size_local
+    tree = bounding_box_tree(mesh, tdim)
+    colliding = dgeometry.compute_colliding_cells(mesh, cell_candidates(tree, points), points)
+    cells = np.full(len(points), -1, dtype=np.int32)
+    for i in range(len(points)):
+        links = colliding.links(i)
+        links = links[links < num_owned]
+        if links.size:
+            cells[i] = links[0]
+    candidate = np.where(cells >= 0, comm.rank, comm.size).astype(np.int32)
+    owner = np.empty_like(candidate)
+    comm.Allreduce(candidate, owner, op=MPI.MIN)
+    mine = np.flatnonzero((owner == comm.rank) & (cells >= 0))
+    out = {}
+    for name, u in functions.items():
+        size = int(np.prod(u.ufl_shape)) if u.ufl_shape else 1
+        values = np.zeros((len(points), size))
+        if mine.size:
+            values[mine] = u.eval(points[mine], cells[mine]).reshape(len(mine), size)
+        comm.Allreduce(MPI.IN_PLACE, values, op=MPI.SUM)
+        values[owner == comm.size] = np.nan
+        out[name] = values
+    return out
 
 
-__all__ = ["gather_dofs", "radial_profile", "global_extremum", "value_at_dof_near", "MPI"]
+__all__ = ["gather_dofs", "radial_profile", "global_extremum", "evaluate"]

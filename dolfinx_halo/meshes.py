@@ -1,4 +1,5 @@
-"""Geometries of the droplet and the meshes that discretise them.
+"""Geometries of the droplet and the meshes that discretise them (radial intervals,
+boxes from dolfinx, disks and balls from gmsh).
 
 A :class:`Geometry` says how to mesh the domain, which boundary assembles
 actin, and which way the boundary velocity points. Radial geometries are the
@@ -14,29 +15,79 @@ from dolfinx import mesh as dmesh
 
 @dataclass(frozen=True)
 class Geometry:
+    """A droplet shape. ``extent`` is (Lx, Ly) for the box geometries."""
+
     name: str
     dim: int  # dimension of the physical droplet
     radial: bool  # True: radially symmetric reduction on [0, 1]
     description: str
+    shape: str = "interval"  # interval | box | ball
+    extent: tuple = (1.0, 1.0)
+
+    @property
+    def centre_point(self):
+        """The centre of the droplet (3 coordinates)."""
+        if self.shape == "box":
+            return np.array([self.extent[0] / 2, self.extent[1] / 2, 0.0])
+        return np.zeros(3)
 
     def create_mesh(self, comm, cells):
-        """Mesh with ``cells`` cells across the unit radius."""
-        if self.radial:
+        """Mesh with ``cells`` cells across the unit length (the radius for
+        radial and ball geometries, the edge of the unit square for boxes)."""
+        if self.shape == "interval":
             return dmesh.create_interval(comm, int(cells), [0.0, 1.0])
-        raise NotImplementedError(f"geometry {self.name!r} has no mesh generator yet")
+        if self.shape == "box":
+            n = [max(1, round(cells * L)) for L in self.extent]
+            return dmesh.create_rectangle(comm, [[0.0, 0.0], list(self.extent)], n,
+                                          dmesh.CellType.triangle, diagonal=dmesh.DiagonalType.crossed)
+        return ball_mesh(comm, self.dim, 1.0 / cells)
 
     def assembling_boundary(self, x):
-        """Marker of the boundary where actin assembles (V = V0 inward, A = 1, e = e_b)."""
-        return np.isclose(x[0], 1.0)
+        """Marker of the boundary where actin assembles (V = V0 inward, A = 1, e = e_b):
+        R = 1 for radial geometries, the whole boundary otherwise."""
+        if self.radial:
+            return np.isclose(x[0], 1.0)
+        return np.full(x.shape[1], True)
 
     def centre(self, x):
         """Marker of the symmetry centre R = 0 (radial geometries), where V = 0."""
         return np.isclose(x[0], 0.0)
 
     def inward(self, x):
-        """Direction of the boundary velocity at points x (shape (3, n)): for the
-        radial reduction the radial component -1."""
-        return -np.ones(x.shape[1])
+        """Unit direction of the boundary velocity at points x (shape (3, n)):
+        -1 (the radial component) for radial geometries, else towards the centre
+        (the supplement's Eq. 33 read as 'radially inward'; -n on a sphere)."""
+        if self.radial:
+            return -np.ones(x.shape[1])
+        d = self.centre_point[: self.dim, None] - x[: self.dim]
+        norm = np.linalg.norm(d, axis=0)
+        return d / np.where(norm > 0, norm, 1.0)
+
+    def radius(self):
+        """Length of the ray from the centre to the boundary along +x."""
+        return self.extent[0] / 2 if self.shape == "box" else 1.0
+
+
+def ball_mesh(comm, dim, h):
+    """Unstructured mesh of the unit disk (dim 2) or ball (dim 3) with gmsh, made on
+    rank 0 and distributed by dolfinx."""
+    import gmsh
+
+    from .compat import gmsh_model_to_mesh
+
+    gmsh.initialize()
+    gmsh.option.setNumber("General.Terminal", 0)
+    if comm.rank == 0:
+        gmsh.model.add("droplet")
+        tag = gmsh.model.occ.addDisk(0, 0, 0, 1, 1) if dim == 2 else gmsh.model.occ.addSphere(0, 0, 0, 1)
+        gmsh.model.occ.synchronize()
+        gmsh.model.addPhysicalGroup(dim, [tag], 1)
+        gmsh.option.setNumber("Mesh.CharacteristicLengthMin", h)
+        gmsh.option.setNumber("Mesh.CharacteristicLengthMax", h)
+        gmsh.model.mesh.generate(dim)
+    mesh = gmsh_model_to_mesh(gmsh.model, comm, 0, dim)
+    gmsh.finalize()
+    return mesh
 
 
 GEOMETRIES = {
@@ -45,6 +96,12 @@ GEOMETRIES = {
         Geometry("strip", 1, True, "the strip -1 < x < 1, symmetric about x = 0 (d = 1)"),
         Geometry("cylinder", 2, True, "the radially symmetric disk / cylinder (d = 2)"),
         Geometry("sphere", 3, True, "the radially symmetric sphere (d = 3)"),
+        Geometry("square", 2, False, "the unit square [0,1]^2, boundary velocity towards its centre",
+                 "box", (1.0, 1.0)),
+        Geometry("rectangle", 2, False, "the rectangle [0,2]x[0,1], boundary velocity towards its centre",
+                 "box", (2.0, 1.0)),
+        Geometry("disk", 2, False, "the unit disk (gmsh mesh), boundary velocity -V0 n", "ball"),
+        Geometry("ball", 3, False, "the unit ball (gmsh mesh), boundary velocity -V0 n", "ball"),
     )
 }
 

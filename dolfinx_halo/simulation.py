@@ -6,10 +6,11 @@ import time
 from dataclasses import asdict, dataclass, field
 
 import numpy as np
+from dolfinx import fem
 from mpi4py import MPI
 
 from .compat import DOLFINX_VERSION
-from .evaluation import global_extremum, radial_profile, value_at_dof_near
+from .evaluation import evaluate, global_extremum, radial_profile
 from .meshes import get_geometry
 from .model import Model
 from .output import FieldSeries, OutputSchedule, write_csv, write_json
@@ -20,7 +21,7 @@ from .timestepping import integrate, step_size
 #: pseudo-time stepping to a steady state (which does not depend on dT, see
 #: dolfinx_halo.forms.transport).
 CFL_TRANSIENT = 1.0
-CFL_STEADY = 16.0
+CFL_STEADY = 4.0
 
 
 @dataclass
@@ -75,8 +76,7 @@ def run_case(case, out, comm=MPI.COMM_WORLD, observers=(), log=print):
                        observers=[series, *observers])
     summary = summarize(model, case, result, dt)
     summary["wall_s"] = time.perf_counter() - wall0
-    if geometry.radial:
-        write_csv(os.path.join(out, "profile.csv"), profile_columns(model), comm)
+    write_csv(os.path.join(out, "profile.csv"), profile_columns(model), comm)
     write_json(os.path.join(out, "summary.json"), summary, comm)
     if case.steady and not result.steady and comm.rank == 0:
         log(f"NOT STEADY: mean rates |dA/dT| = {result.rates[0]:.3g}, |de/dT| = {result.rates[1]:.3g} "
@@ -91,14 +91,24 @@ def _growing(result):
     return len(h) > 10 and h[-1] > 2 * h.min()
 
 
-def profile_columns(model):
-    """r, A, e, V and the stresses at the dofs of A's space, sorted by r (on rank 0)."""
-    from dolfinx import fem
-
+def profile_columns(model, samples=201):
+    """r, A, e, V and the stresses along a radius, sorted by r (on rank 0): at the
+    dofs of A's space for radial geometries; for meshes, at ``samples`` points on
+    the ray from the centre along +x, V being the component along that ray."""
     V = fem.Function(model.Q, name="V")
-    V.interpolate(model.V)
-    fields = {"A": model.A, "e": model.e, "V": V, **model.stress_fields()}
-    return radial_profile(fields)
+    stresses = model.stress_fields()
+    if model.geometry.radial:
+        V.interpolate(model.V)
+        return radial_profile({"A": model.A, "e": model.e, "V": V, **stresses})
+    g = model.geometry
+    r = np.linspace(0.0, g.radius(), samples)
+    points = g.centre_point[None, :] + r[:, None] * np.array([1.0, 0.0, 0.0])
+    points[-1, 0] -= 1e-12  # on the boundary, not just outside it
+    values = evaluate({"A": model.A, "e": model.e, "V": model.V, **stresses}, points)
+    columns = {"r": r}
+    for name, v in values.items():
+        columns[name] = v[:, 0]  # the x component of V is the radial one on this ray
+    return columns if model.comm.rank == 0 else None
 
 
 def summarize(model, case, result, dt):
@@ -129,9 +139,9 @@ def summarize(model, case, result, dt):
         "rate_A": result.rates[0],
         "rate_e": result.rates[1],
         "solve_wall_s": result.wall_s,
-        "peak_r": float(np.linalg.norm(peak_x)),
+        "peak_r": float(np.linalg.norm(np.asarray(peak_x) - geometry.centre_point)),
         "peak_A": peak_A,
-        "center_A": value_at_dof_near(model.A, [0.0, 0.0, 0.0]),
+        "center_A": float(evaluate({"A": model.A}, geometry.centre_point[None, :])["A"][0, 0]),
         "min_A": min_A,
         "max_e": max_e,
         "mass": diag["mass"],

@@ -40,3 +40,16 @@ def tmp_out(tmp_path_factory):
     comm = MPI.COMM_WORLD
     path = str(tmp_path_factory.mktemp("run")) if comm.rank == 0 else None
     return comm.bcast(path, root=0)
+
+
+def cli_profiles(args, folder, ranks=(1, 2)):
+    """profile.csv of ``python -m dolfinx_halo ARGS --out ...`` run on each rank count."""
+    from dolfinx_halo.output import read_csv
+
+    profiles = {}
+    for n in ranks:
+        out = os.path.join(folder, f"np{n}")
+        proc = run_cli(*args, "--out", out, ranks=n)
+        assert proc.returncode == 0, proc.stderr
+        profiles[n] = read_csv(os.path.join(out, "profile.csv"))
+    return profiles

@@ -2,17 +2,14 @@
 Meaningful under ``mpirun -n 2 python -m mpi4py -m pytest``; the serial CLI test
 below runs ``mpirun -n 2`` itself so that the plain suite checks it too."""
 
-import os
-
 import numpy as np
 import pytest
 from mpi4py import MPI
 
-from conftest import run_cli
+from conftest import cli_profiles
 from dolfinx_halo.evaluation import radial_profile
 from dolfinx_halo.meshes import get_geometry
 from dolfinx_halo.model import Model
-from dolfinx_halo.output import read_csv
 from dolfinx_halo.parameters import Parameters
 from dolfinx_halo.timestepping import integrate, step_size
 
@@ -37,11 +34,6 @@ def test_world_equals_single_process():
 def test_mpirun_two_ranks_gives_the_serial_profile(tmp_path):
     args = ["solve", "--geometry", "cylinder", "--alpha", "0.1", "--Gamma", "2.5", "--V0", "1",
             "--M", "0", "--B", "0.2", "--nu", "1", "--cells", "80", "--T", "2"]
-    outs = {}
-    for ranks in (1, 2):
-        out = os.path.join(tmp_path, f"np{ranks}")
-        proc = run_cli(*args, "--out", out, ranks=ranks)
-        assert proc.returncode == 0, proc.stderr
-        outs[ranks] = read_csv(os.path.join(out, "profile.csv"))
+    profiles = cli_profiles(args, tmp_path)
     for key in ("r", "A", "e", "V", "sigma_total"):
-        assert np.allclose(outs[1][key], outs[2][key], rtol=1e-9, atol=1e-9), key
+        assert np.allclose(profiles[1][key], profiles[2][key], rtol=1e-9, atol=1e-9), key

@@ -1,0 +1,60 @@
+"""The same forms on 2D and 3D meshes: the disk and ball against the exact
+alpha = 0 radial solution, and rank-count independence of a 2D run."""
+
+import numpy as np
+import pytest
+import ufl
+from dolfinx import fem
+from mpi4py import MPI
+
+from conftest import cli_profiles
+from dolfinx_halo.evaluation import evaluate
+from dolfinx_halo.meshes import get_geometry
+from dolfinx_halo.model import Model
+from dolfinx_halo.parameters import Parameters
+from dolfinx_halo.timestepping import integrate, step_size
+
+
+def alpha0_error(geometry, cells):
+    p = Parameters(alpha=0.0, M=0.0, Gamma=1.5, V0=0.2, B=0.5)
+    model = Model(get_geometry(geometry), p, cells)
+    assert integrate(model, step_size(model, 4.0), steady=True, tol=1e-8, T_max=300).steady
+    d = model.geometry.dim
+    x = ufl.SpatialCoordinate(model.mesh)
+    r = ufl.sqrt(ufl.dot(x, x))
+    c = p.B / (p.Gamma - d * p.V0)
+    exact = c + (1 - c) * r ** (p.Gamma / p.V0 - d)
+    err = fem.form((model.A - exact) ** 2 * ufl.dx)
+    return np.sqrt(model.comm.allreduce(fem.assemble_scalar(err), op=MPI.SUM))
+
+
+@pytest.mark.parametrize("geometry, cells", [("disk", (8, 16)), ("ball", (4, 6))])
+def test_disk_and_ball_match_the_exact_radial_solution(geometry, cells):
+    coarse, fine = (alpha0_error(geometry, n) for n in cells)
+    order = np.log(coarse / fine) / np.log(cells[1] / cells[0])
+    assert order > 1.5, f"{geometry}: errors {coarse:.3g} -> {fine:.3g}, order {order:.2f}"
+    assert fine < (5e-3 if geometry == "disk" else 4e-2)
+
+
+def square_state(comm):
+    p = Parameters(alpha=0.1, Gamma=2.5, V0=1.0)
+    model = Model(get_geometry("square"), p, 16, comm=comm)
+    integrate(model, step_size(model, 1.0), T=0.5)
+    points = np.array([[x, y, 0.0] for x in (0.1, 0.3, 0.5, 0.77) for y in (0.2, 0.5, 0.9)])
+    return evaluate({"A": model.A, "e": model.e, "V": model.V}, points), model.diagnostics()
+
+
+def test_square_run_is_rank_count_independent():
+    world, world_diag = square_state(MPI.COMM_WORLD)
+    single, single_diag = square_state(MPI.COMM_SELF)
+    for key in ("A", "e", "V"):
+        assert np.allclose(world[key], single[key], rtol=1e-7, atol=1e-8), key
+    assert np.isclose(world_diag["mass"], single_diag["mass"], rtol=1e-8)
+
+
+@pytest.mark.serial
+def test_square_solve_under_mpirun_matches_serial(tmp_path):
+    args = ["solve", "--geometry", "square", "--cells", "16", "--T", "0.5"]
+    profiles = cli_profiles(args, tmp_path)
+    for key in ("A", "e", "V"):
+        assert np.allclose(profiles[1][key], profiles[2][key], rtol=1e-7, atol=1e-8), key
