@@ -1,4 +1,4 @@
-"""Command line: ``python -m dolfinx_halo {solve, list, demo_NAME} ...``.
+"""Command line: ``python -m dolfinx_halo {solve, resume, list, demo_NAME} ...``.
 
 PETSc options go after ``--``, e.g. ``... -- -halo_V_ksp_monitor``; every
 solver has its own prefix (see dolfinx_halo.solvers).
@@ -15,7 +15,7 @@ from . import scenes
 from .compat import quiet_jit_logging
 from .meshes import GEOMETRIES
 from .parameters import RELAXATION_LAWS, Parameters
-from .simulation import CFL_STEADY, CFL_TRANSIENT, Case, run_case
+from .simulation import CFL_STEADY, CFL_TRANSIENT, Case, resume, run_case
 from .solvers import apply_petsc_args
 
 
@@ -69,6 +69,8 @@ def _add_discretisation_options(p, required=True):
     g.add_argument("--T-max", type=float, default=None, help="give up on a steady state at this time (default 200)")
     g.add_argument("--output-interval", type=float, default=None,
                    help="time between XDMF frames (default T/20, or 1 with --steady)")
+    g.add_argument("--checkpoint-interval", type=float, default=None,
+                   help="time between checkpoints in DIR/checkpoints (default: at the end only)")
 
 
 def build_parser():
@@ -89,6 +91,12 @@ def build_parser():
     when.add_argument("--steady", action="store_true", help="run until steady (see --tol, --T-max)")
     solve.add_argument("--out", required=True, metavar="DIR", help="output folder")
 
+    res = sub.add_parser("resume", help="continue a run from its newest checkpoint",
+                         description="Continue the run in DIR from DIR/checkpoints (on any number of ranks), "
+                                     "appending to its XDMF series and rewriting its summary and profile.")
+    res.add_argument("dir", metavar="DIR")
+    res.add_argument("--T", type=float, default=None, help="run to this time instead of the run's own end")
+
     sub.add_parser("list", help="list the scenes (demos)", description="List the scenes.")
     for name, module in scenes.available().items():
         demo = sub.add_parser(name, help=scenes.describe(module), description=module.__doc__,
@@ -104,7 +112,7 @@ def _case_from_args(args):
                         eta=args.eta, eta_prime=args.eta_prime, e_b=args.e_b, relaxation=args.relaxation)
     case = Case(geometry=args.geometry, params=params, cells=args.cells, degree=args.degree or 1,
                 vdegree=args.vdegree, dt=args.dt, cfl=args.cfl, T=args.T, steady=args.steady,
-                output_interval=args.output_interval)
+                output_interval=args.output_interval, checkpoint_interval=args.checkpoint_interval)
     if args.tol is not None:
         case.tol = args.tol
     if args.T_max is not None:
@@ -113,7 +121,8 @@ def _case_from_args(args):
 
 
 def _discretisation_overrides(args):
-    keys = ("cells", "degree", "vdegree", "dt", "cfl", "tol", "T_max", "output_interval")
+    keys = ("cells", "degree", "vdegree", "dt", "cfl", "tol", "T_max", "output_interval",
+            "checkpoint_interval")
     return {k: getattr(args, k) for k in keys}
 
 
@@ -144,6 +153,8 @@ def main(argv=None):
             return 0
         if args.command == "solve":
             summary = run_case(case, args.out, comm=comm, log=log)
+        elif args.command == "resume":
+            summary = resume(args.dir, comm=comm, T=args.T, log=log)
         else:
             summary = scenes.run_scene(args.command, args.out, quick=args.quick, comm=comm, log=log,
                                        **_discretisation_overrides(args))

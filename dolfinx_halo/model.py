@@ -76,7 +76,7 @@ class Model:
         v, w = ufl.TrialFunction(self.W), ufl.TestFunction(self.W)
         a_V, L_V = forms.force_balance(ops, v, w, self.A, self.e, c)
         self.velocity = LinearSolver(a_V, L_V, self.bcs_V, self.V, "halo_V_",
-                                     DIRECT if radial else ELLIPTIC, constant_matrix=True)
+                                     self._elliptic_defaults(), constant_matrix=True)
         u, q = ufl.TrialFunction(self.Q), ufl.TestFunction(self.Q)
         a_A, L_A = forms.advection_reaction(ops, u, q, self.A_old, self.V, self.dt, c.B, c.Gamma)
         self.density = LinearSolver(a_A, L_A, self.bcs_A, self.A, "halo_A_",
@@ -85,6 +85,12 @@ class Model:
         a_e, L_e = forms.advection_reaction(ops, u, q, self.e_old, self.V, self.dt, s, k)
         self.strain = LinearSolver(a_e, L_e, self.bcs_e, self.e, "halo_e_",
                                    DIRECT if radial else TRANSPORT)
+
+    def _elliptic_defaults(self):
+        """Matrices fixed in time: factorise once (MUMPS) in 1D and 2D, where the
+        factors are small and each solve is then a pair of triangular solves;
+        CG + BoomerAMG in 3D."""
+        return DIRECT if self.mesh.topology.dim <= 2 else ELLIPTIC
 
     def _build_functionals(self):
         ops = self.ops
@@ -173,8 +179,7 @@ class Model:
             viscous = forms.effective_viscous_stress(ops, self.V, c.eta, c.eta_prime)
             self._projector = LinearSolver(u * q * ops.J * ops.dx, viscous * q * ops.J * ops.dx, [],
                                            self._stress["sigma_viscous"], "halo_proj_",
-                                           DIRECT if self.geometry.radial else ELLIPTIC,
-                                           constant_matrix=True)
+                                           self._elliptic_defaults(), constant_matrix=True)
             points = interpolation_points(self.Q)
             self._stress_expr = {
                 "sigma_elastic": fem.Expression(forms.elastic_stress(self.A, self.e, c.alpha, c.nu), points),

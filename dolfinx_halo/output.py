@@ -17,11 +17,12 @@ from .compat import function_space
 
 
 class OutputSchedule:
-    """Due every ``interval`` time units after ``t0`` (never, if interval is None)."""
+    """Due at every multiple of ``interval`` after ``t0`` (never, if interval is
+    None), so a resumed run keeps the times of an uninterrupted one."""
 
     def __init__(self, interval=None, t0=0.0):
         self.interval = interval
-        self._next = t0 + interval if interval else np.inf
+        self._next = (np.floor(t0 / interval + 1e-9) + 1) * interval if interval else np.inf
 
     def due(self, t):
         eps = 1e-9 * max(1.0, abs(t))
@@ -36,7 +37,9 @@ class FieldSeries:
     """XDMF/HDF5 time series of A, e and V as P1 fields for ParaView
     (interpolated to P1 when the solution spaces are of higher degree)."""
 
-    def __init__(self, model, path, schedule, t0=0.0):
+    def __init__(self, model, path, schedule, t0=0.0, append=False):
+        """Opens ``path`` and writes the state at t0; with ``append`` (a resumed
+        run) adds to an existing series instead."""
         self.model, self.path, self.schedule = model, path, schedule
         mesh = model.mesh
         shape = None if model.geometry.radial else (mesh.geometry.dim,)
@@ -46,10 +49,11 @@ class FieldSeries:
             "e": fem.Function(self.P1, name="e"),
             "V": fem.Function(self.P1v, name="V"),
         }
-        self.file = io.XDMFFile(mesh.comm, path, "w")
-        self.file.write_mesh(mesh)
-        self.last_t = None
-        self.write(t0)
+        self.file = io.XDMFFile(mesh.comm, path, "a" if append else "w")
+        self.last_t = t0
+        if not append:
+            self.file.write_mesh(mesh)
+            self.write(t0)
 
     def write(self, t):
         for name, target in self.out.items():

@@ -1,6 +1,7 @@
 """One run of the model from the command line or a scene: build the model, step
 it, and write summary.json, profile.csv and the XDMF series into a folder."""
 
+import json
 import os
 import time
 from dataclasses import asdict, dataclass, field
@@ -9,6 +10,7 @@ import numpy as np
 from dolfinx import fem
 from mpi4py import MPI
 
+from .checkpoint import CheckpointWriter, latest_checkpoint, read_checkpoint
 from .compat import DOLFINX_VERSION
 from .evaluation import evaluate, global_extremum, radial_profile
 from .meshes import get_geometry
@@ -40,6 +42,15 @@ class Case:
     tol: float = 1e-6
     T_max: float = 200.0
     output_interval: float | None = None  # None: 20 frames over T, or every 1.0 when steady
+    checkpoint_interval: float | None = None  # None: a checkpoint at the end only
+
+    def to_dict(self):
+        return asdict(self)
+
+    @classmethod
+    def from_dict(cls, data):
+        data = dict(data)
+        return cls(params=Parameters(**data.pop("params")), **data)
 
     def validate(self):
         get_geometry(self.geometry)
@@ -52,28 +63,55 @@ class Case:
             raise ValueError("give exactly one of --T or --steady")
         if self.T is not None and self.T <= 0:
             raise ValueError(f"T must be > 0, got {self.T}")
-        for name in ("dt", "cfl", "tol", "T_max", "output_interval"):
+        for name in ("dt", "cfl", "tol", "T_max", "output_interval", "checkpoint_interval"):
             value = getattr(self, name)
             if value is not None and value <= 0:
                 raise ValueError(f"{name} must be > 0, got {value}")
         return self
 
 
-def run_case(case, out, comm=MPI.COMM_WORLD, observers=(), log=print):
-    """Run ``case``, write its files into ``out`` and return the summary dict."""
+def run_case(case, out, comm=MPI.COMM_WORLD, observers=(), log=print, initial_state=None):
+    """Run ``case``, write its files into ``out`` and return the summary dict.
+    ``initial_state(model)``, if given, replaces the uniform initial state."""
     case.validate()
     wall0 = time.perf_counter()
     if comm.rank == 0:
         os.makedirs(out, exist_ok=True)
-    comm.barrier()
-    geometry = get_geometry(case.geometry)
-    model = Model(geometry, case.params, case.cells, case.degree, case.vdegree, comm)
+    write_json(os.path.join(out, "case.json"), case.to_dict(), comm)
+    model = Model(get_geometry(case.geometry), case.params, case.cells, case.degree, case.vdegree, comm)
+    if initial_state is not None:
+        initial_state(model)
     cfl = case.cfl or (CFL_STEADY if case.steady else CFL_TRANSIENT)
     dt = case.dt or step_size(model, cfl)
+    return _advance(case, out, model, dt, 0.0, 0, False, observers, log, wall0)
+
+
+def resume(out, comm=MPI.COMM_WORLD, T=None, observers=(), log=print):
+    """Continue the run in ``out`` from its newest checkpoint (on any number of
+    ranks), to its own end time or to ``T``; returns the new summary."""
+    wall0 = time.perf_counter()
+    with open(os.path.join(out, "case.json")) as f:
+        case = Case.from_dict(json.load(f))
+    if T is not None:
+        case.T, case.steady = T, False
+    case.validate()
+    path = latest_checkpoint(os.path.join(out, "checkpoints"))
+    if path is None:
+        raise FileNotFoundError(f"no checkpoint in {out}/checkpoints")
+    model = Model(get_geometry(case.geometry), case.params, case.cells, case.degree, case.vdegree, comm)
+    t0, step0, dt = read_checkpoint(model, path)
+    log(f"resuming {out} from {os.path.basename(path)}: T = {t0:g}, step {step0}")
+    write_json(os.path.join(out, "case.json"), case.to_dict(), comm)
+    return _advance(case, out, model, dt, t0, step0, True, observers, log, wall0)
+
+
+def _advance(case, out, model, dt, t0, step0, append, observers, log, wall0):
+    comm = model.comm
     interval = case.output_interval or (1.0 if case.steady else case.T / 20)
-    series = FieldSeries(model, os.path.join(out, "fields.xdmf"), OutputSchedule(interval))
+    series = FieldSeries(model, os.path.join(out, "fields.xdmf"), OutputSchedule(interval, t0), t0, append)
+    checkpoints = CheckpointWriter(os.path.join(out, "checkpoints"), dt, case.checkpoint_interval, t0)
     result = integrate(model, dt, T=case.T, steady=case.steady, tol=case.tol, T_max=case.T_max,
-                       observers=[series, *observers])
+                       observers=[series, checkpoints, *observers], t0=t0, step0=step0)
     summary = summarize(model, case, result, dt)
     summary["wall_s"] = time.perf_counter() - wall0
     write_csv(os.path.join(out, "profile.csv"), profile_columns(model), comm)
@@ -150,5 +188,5 @@ def summarize(model, case, result, dt):
         "mean_e": diag["mean_e"],
         "influx_A": diag["influx_A"],
         "dolfinx_version": DOLFINX_VERSION,
-        "case": {k: v for k, v in asdict(case).items() if k != "params"},
+        "case": {k: v for k, v in case.to_dict().items() if k != "params"},
     }

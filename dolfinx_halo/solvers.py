@@ -12,11 +12,11 @@ from petsc4py import PETSc
 
 from .compat import petsc_vec
 
-#: direct solves: the radial problems are tiny, tridiagonal-like systems
+#: direct solves: radial systems, and 2D matrices that are factorised once
 DIRECT = {"ksp_type": "preonly", "pc_type": "lu", "pc_factor_mat_solver_type": "mumps"}
 #: iterative defaults for 2D/3D meshes
 ELLIPTIC = {"ksp_type": "cg", "pc_type": "hypre", "pc_hypre_type": "boomeramg", "ksp_rtol": 1e-10}
-TRANSPORT = {"ksp_type": "gmres", "pc_type": "bjacobi", "sub_pc_type": "ilu", "ksp_rtol": 1e-10}
+TRANSPORT = {"ksp_type": "gmres", "pc_type": "bjacobi", "sub_pc_type": "ilu", "ksp_rtol": 1e-9}
 
 
 class SolverError(RuntimeError):
@@ -75,6 +75,9 @@ class LinearSolver:
         self.ksp.setOperators(self.A)
         self.A.setOptionsPrefix(prefix)
         self.ksp.setFromOptions()
+        if self.ksp.getType() != PETSc.KSP.Type.PREONLY:
+            # the Function holds the last step's solution: a good first guess
+            self.ksp.setInitialGuessNonzero(True)
         self.iterations = 0
         self._assembled = False
 

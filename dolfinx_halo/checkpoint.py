@@ -1,0 +1,107 @@
+"""Checkpoints: the state (A, e, V, T, step, dT) in HDF5, independent of the
+number of ranks that wrote it.
+
+Each dof value is stored with the coordinates of its dof, gathered to rank 0
+and sorted, so a checkpoint written on any number of ranks is read back on any
+other: the mesh is rebuilt the same way (it is made once and partitioned by
+dolfinx), and each rank looks its dofs up by coordinates.
+
+A checkpoint is written to ``NAME.h5.tmp`` and renamed to ``NAME.h5`` only when
+complete, so a half-written file is never taken for the newest checkpoint.
+"""
+
+import glob
+import os
+
+import h5py
+import numpy as np
+
+from .output import OutputSchedule
+
+FIELDS = ("A", "e", "V")
+_SCALE = 1e9  # coordinates are matched on a 1e-9 grid
+
+
+def _keys(x):
+    """Rows of rounded coordinates as sortable structured keys."""
+    k = np.ascontiguousarray(np.round(np.asarray(x, dtype=np.float64) * _SCALE).astype(np.int64))
+    return k.view(np.dtype([("x", np.int64), ("y", np.int64), ("z", np.int64)])).ravel()
+
+
+def _owned(u):
+    V = u.function_space
+    n = V.dofmap.index_map.size_local
+    bs = V.dofmap.index_map_bs
+    return V.tabulate_dof_coordinates()[:n], u.x.array[: n * bs].reshape(n, bs)
+
+
+def write_checkpoint(model, folder, t, step, dt):
+    """Write the model state at (t, step) as folder/ckpt_STEP.h5 (collective)."""
+    comm = model.comm
+    gathered = {}
+    for name in FIELDS:
+        x, values = _owned(getattr(model, name))
+        xs, vs = comm.gather(x, root=0), comm.gather(values, root=0)
+        if comm.rank == 0:
+            x, values = np.concatenate(xs), np.concatenate(vs)
+            order = np.argsort(_keys(x), kind="stable")
+            gathered[name] = (x[order], values[order])
+    path = None
+    if comm.rank == 0:
+        os.makedirs(folder, exist_ok=True)
+        path = os.path.join(folder, f"ckpt_{step:08d}.h5")
+        with h5py.File(path + ".tmp", "w") as h5:
+            h5.attrs.update({"t": t, "step": step, "dt": dt, "ranks": comm.size})
+            for name, (x, values) in gathered.items():
+                h5[f"{name}/x"] = x
+                h5[f"{name}/values"] = values
+        os.replace(path + ".tmp", path)
+    return comm.bcast(path, root=0)
+
+
+def latest_checkpoint(folder):
+    """Path of the newest complete checkpoint in ``folder``, or None."""
+    files = sorted(glob.glob(os.path.join(folder, "ckpt_*.h5")))
+    return files[-1] if files else None
+
+
+def read_checkpoint(model, path):
+    """Load A, e, V (and A_old = A, e_old = e) from ``path``; returns (t, step, dt)."""
+    comm = model.comm
+    data = None
+    if comm.rank == 0:
+        with h5py.File(path, "r") as h5:
+            data = {"attrs": {k: h5.attrs[k].item() for k in ("t", "step", "dt")}}
+            for name in FIELDS:
+                data[name] = (h5[f"{name}/x"][...], h5[f"{name}/values"][...])
+    data = comm.bcast(data, root=0)
+    for name in FIELDS:
+        u = getattr(model, name)
+        x_stored, values = data[name]
+        keys_stored = _keys(x_stored)
+        V = u.function_space
+        bs = V.dofmap.index_map_bs
+        n_all = V.dofmap.index_map.size_local + V.dofmap.index_map.num_ghosts
+        x_local = V.tabulate_dof_coordinates()[:n_all]
+        keys_local = _keys(x_local)
+        idx = np.searchsorted(keys_stored, keys_local)
+        idx = np.minimum(idx, len(keys_stored) - 1)
+        if not np.all(keys_stored[idx] == keys_local):
+            raise ValueError(f"checkpoint {path} does not match this mesh ({name})")
+        u.x.array[: n_all * bs] = values[idx].reshape(-1)
+    model.A_old.x.array[:] = model.A.x.array
+    model.e_old.x.array[:] = model.e.x.array
+    attrs = data["attrs"]
+    return attrs["t"], int(attrs["step"]), attrs["dt"]
+
+
+class CheckpointWriter:
+    """Observer: a checkpoint every ``interval`` time units and at the end."""
+
+    def __init__(self, folder, dt, interval=None, t0=0.0):
+        self.folder, self.dt = folder, dt
+        self.schedule = OutputSchedule(interval, t0)
+
+    def __call__(self, model, t, step, final=False):
+        if final or self.schedule.due(t):
+            write_checkpoint(model, self.folder, t, step, self.dt)

@@ -1,0 +1,72 @@
+"""Checkpoints and `resume`: a resumed run equals an uninterrupted one (to
+round-off on the same ranks, to solver tolerance on others), and a half-written
+checkpoint is never taken for the newest."""
+
+import json
+import os
+import shutil
+
+import numpy as np
+import pytest
+from mpi4py import MPI
+
+from conftest import run_cli
+from dolfinx_halo.checkpoint import latest_checkpoint
+from dolfinx_halo.output import read_csv
+from dolfinx_halo.parameters import Parameters
+from dolfinx_halo.simulation import Case, resume, run_case
+
+
+def quiet(*args, **kwargs):
+    pass
+
+
+def case(T, geometry="square"):
+    return Case(geometry=geometry, params=Parameters(alpha=0.1, Gamma=2.5, V0=1.0, M=0.5), cells=12,
+                T=T, checkpoint_interval=0.25)
+
+
+@pytest.mark.parametrize("geometry", ["square", "sphere"])
+def test_resumed_run_equals_uninterrupted_run(tmp_out, geometry):
+    full, part = os.path.join(tmp_out, "full"), os.path.join(tmp_out, "part")
+    run_case(case(1.0, geometry), full, log=quiet)
+    run_case(case(0.5, geometry), part, log=quiet)
+    summary = resume(part, T=1.0, log=quiet)
+    assert summary["steps"] == json.load(open(os.path.join(full, "summary.json")))["steps"]
+    if MPI.COMM_WORLD.rank == 0:
+        a, b = read_csv(os.path.join(full, "profile.csv")), read_csv(os.path.join(part, "profile.csv"))
+        for key in ("A", "e", "V"):
+            assert np.allclose(a[key], b[key], rtol=0, atol=1e-12), (key, np.max(np.abs(a[key] - b[key])))
+
+
+def test_half_written_checkpoint_is_never_the_newest(tmp_out):
+    run = os.path.join(tmp_out, "run")
+    run_case(case(0.5), run, log=quiet)
+    folder = os.path.join(run, "checkpoints")
+    newest = latest_checkpoint(folder)
+    assert newest.endswith("ckpt_00000006.h5")
+    MPI.COMM_WORLD.barrier()
+    if MPI.COMM_WORLD.rank == 0:  # a writer killed mid-write leaves only a .tmp file
+        with open(os.path.join(folder, "ckpt_00000099.h5.tmp"), "wb") as f:
+            f.write(b"\x89HDF\r\n truncated")
+    MPI.COMM_WORLD.barrier()
+    assert latest_checkpoint(folder) == newest
+    summary = resume(run, T=0.75, log=quiet)
+    assert np.isclose(summary["t_end"], 0.75) and summary["steps"] == 9
+
+
+@pytest.mark.serial
+def test_checkpoint_from_two_ranks_restarts_on_one_and_two(tmp_path):
+    common = ["solve", "--geometry", "square", "--alpha", "0.1", "--cells", "12", "--checkpoint-interval", "0.25"]
+    assert run_cli(*common, "--T", "1", "--out", tmp_path / "full").returncode == 0
+    proc = run_cli(*common, "--T", "0.5", "--out", tmp_path / "part", ranks=2)
+    assert proc.returncode == 0, proc.stderr
+    reference = read_csv(tmp_path / "full" / "profile.csv")
+    for ranks in (1, 2):
+        copy = tmp_path / f"resume{ranks}"
+        shutil.copytree(tmp_path / "part", copy)
+        proc = run_cli("resume", copy, "--T", "1", ranks=ranks)
+        assert proc.returncode == 0, proc.stderr
+        profile = read_csv(copy / "profile.csv")
+        for key in ("A", "e", "V"):
+            assert np.allclose(profile[key], reference[key], rtol=1e-6, atol=1e-7), (ranks, key)
