@@ -13,7 +13,7 @@ RUN ./setup.sh deps && rm -rf /var/lib/apt/lists/*
 COPY . .
 RUN ./setup.sh
 ENV PATH=/opt/dolfinx_halo/.venv/bin:$PATH
-CMD ["mpirun", "-n", "2", "python", "-m", "dolfinx_halo", "demo_halo"]
+CMD ["mpirun", "-n", "2", "python", "-m", "dolfinx_halo", "demo_merge"]
 
 FROM app AS test
 RUN ./setup.sh test

@@ -47,7 +47,7 @@ esac
 
 case "${1:-}" in
     demo)
-        mpirun -n 2 .venv/bin/python -m dolfinx_halo demo_halo ;;
+        mpirun -n 2 .venv/bin/python -m dolfinx_halo demo_merge ;;
     test)
         .venv/bin/python -m pytest -q --color=no -p no:cacheprovider tests
         mpirun -n 2 .venv/bin/python -m mpi4py -m pytest -q --color=no -p no:cacheprovider tests ;;

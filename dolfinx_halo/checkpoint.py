@@ -65,30 +65,38 @@ def latest_checkpoint(folder):
     return files[-1] if files else None
 
 
-def read_checkpoint(model, path):
-    """Load A, e, V (and A_old = A, e_old = e) from ``path``; returns (t, step, dt)."""
-    comm = model.comm
+def read_fields(path, comm):
+    """{name: (coordinates, values)} and the attributes of a checkpoint, on every rank."""
     data = None
     if comm.rank == 0:
         with h5py.File(path, "r") as h5:
             data = {"attrs": {k: h5.attrs[k].item() for k in ("t", "step", "dt")}}
             for name in FIELDS:
                 data[name] = (h5[f"{name}/x"][...], h5[f"{name}/values"][...])
-    data = comm.bcast(data, root=0)
+    return comm.bcast(data, root=0)
+
+
+def lookup(x_stored, values, x_query, where=""):
+    """Stored values at the points x_query, matched by coordinates (exactly, on
+    the 1e-9 grid); raises if a point is not in the checkpoint."""
+    keys_stored, keys_query = _keys(x_stored), _keys(x_query)
+    if len(keys_query) == 0:
+        return values[:0]
+    idx = np.minimum(np.searchsorted(keys_stored, keys_query), len(keys_stored) - 1)
+    if not np.all(keys_stored[idx] == keys_query):
+        raise ValueError(f"checkpoint does not match this mesh {where}")
+    return values[idx]
+
+
+def read_checkpoint(model, path):
+    """Load A, e, V (and A_old = A, e_old = e) from ``path``; returns (t, step, dt)."""
+    data = read_fields(path, model.comm)
     for name in FIELDS:
         u = getattr(model, name)
-        x_stored, values = data[name]
-        keys_stored = _keys(x_stored)
         V = u.function_space
-        bs = V.dofmap.index_map_bs
         n_all = V.dofmap.index_map.size_local + V.dofmap.index_map.num_ghosts
         x_local = V.tabulate_dof_coordinates()[:n_all]
-        keys_local = _keys(x_local)
-        idx = np.searchsorted(keys_stored, keys_local)
-        idx = np.minimum(idx, len(keys_stored) - 1)
-        if not np.all(keys_stored[idx] == keys_local):
-            raise ValueError(f"checkpoint {path} does not match this mesh ({name})")
-        u.x.array[: n_all * bs] = values[idx].reshape(-1)
+        u.x.array[: n_all * V.dofmap.index_map_bs] = lookup(*data[name], x_local, f"({path}: {name})").reshape(-1)
     model.A_old.x.array[:] = model.A.x.array
     model.e_old.x.array[:] = model.e.x.array
     attrs = data["attrs"]

@@ -73,3 +73,11 @@ def gmsh_model_to_mesh(model, comm, rank, gdim):
 
     result = gmshio.model_to_mesh(model, comm, rank, gdim=gdim)
     return result[0] if isinstance(result, tuple) else result.mesh
+
+
+def cell_dofs(V):
+    """(num_cells_local + ghosts, dofs_per_cell) array of V's cell dofs."""
+    dofmap = V.dofmap.list
+    if hasattr(dofmap, "array"):  # 0.5: AdjacencyList
+        return dofmap.array.reshape(len(dofmap.offsets) - 1, -1)
+    return dofmap

@@ -7,7 +7,7 @@ import numpy as np
 from dolfinx import geometry as dgeometry
 from mpi4py import MPI
 
-from .compat import bounding_box_tree, cell_candidates
+from .compat import bounding_box_tree, cell_candidates, cell_dofs
 
 
 def gather_dofs(u, root=0):
@@ -55,6 +55,21 @@ def global_extremum(u, op="max"):
     return pick(everything, key=lambda item: item[0])
 
 
+def gather_triangles(u, root=0):
+    """For a scalar P1 Function on a triangle mesh: (coords (n, 3, 2), values (n, 3))
+    of every owned cell, on ``root`` (None elsewhere), for matplotlib."""
+    V = u.function_space
+    mesh = V.mesh
+    n = mesh.topology.index_map(mesh.topology.dim).size_local
+    dofs = cell_dofs(V)[:n]
+    x = V.tabulate_dof_coordinates()[dofs][:, :, :2]
+    values = u.x.array[dofs]
+    xs, vs = mesh.comm.gather(x, root=root), mesh.comm.gather(values, root=root)
+    if mesh.comm.rank != root:
+        return None, None
+    return np.concatenate(xs), np.concatenate(vs)
+
+
 def evaluate(functions, points):
     """Values of Functions at ``points`` ((n, 3) array, the same on every rank),
     on every rank: {name: (n, value_size) array}. Each point is evaluated by the
@@ -88,4 +103,4 @@ def evaluate(functions, points):
     return out
 
 
-__all__ = ["gather_dofs", "radial_profile", "global_extremum", "evaluate"]
+__all__ = ["gather_dofs", "gather_triangles", "radial_profile", "global_extremum", "evaluate"]

@@ -70,6 +70,41 @@ class FieldSeries:
             self.write(t)
 
 
+class FrameWriter:
+    """PNG images of A on a 2D mesh at the given times, at the start and at the end
+    (files A_T<time>.png); ``paths`` lists what was written."""
+
+    def __init__(self, folder, times=(), title="", vmax=None):
+        self.folder, self.times, self.title, self.vmax = folder, sorted(times), title, vmax
+        self.paths = []
+        self._next = 0
+
+    def write(self, model, t):
+        from .evaluation import gather_triangles
+        from .plotting import plot_triangle_field
+
+        coords, values = gather_triangles(model.A)
+        if model.comm.rank == 0:
+            path = os.path.join(self.folder, f"A_T{t:08.3f}.png")
+            plot_triangle_field(coords, values, path, f"{self.title}  T = {t:.3g}", "F-actin density A",
+                                vmin=0.0, vmax=self.vmax)
+            self.paths.append(path)
+        model.comm.barrier()
+
+    def start(self, model, t, step):
+        self.write(model, t)
+        while self._next < len(self.times) and self.times[self._next] <= t + 1e-9:
+            self._next += 1
+
+    def __call__(self, model, t, step, final=False):
+        due = self._next < len(self.times) and t >= self.times[self._next] - 1e-9
+        if due:
+            while self._next < len(self.times) and self.times[self._next] <= t + 1e-9:
+                self._next += 1
+        if due or final:
+            self.write(model, t)
+
+
 def write_json(path, data, comm):
     """Write ``data`` as JSON from rank 0, atomically (temporary file + rename)."""
     if comm.rank == 0:

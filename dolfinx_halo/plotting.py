@@ -27,3 +27,25 @@ def plot_radial_profile(profile, path, title=""):
     fig.savefig(path, dpi=120)
     plt.close(fig)
     return path
+
+
+def plot_triangle_field(coords, values, path, title="", label="A", vmin=None, vmax=None):
+    """A P1 field on a triangle mesh (coords (n, 3, 2), values (n, 3), as from
+    dolfinx_halo.evaluation.gather_triangles), Gouraud-shaded."""
+    from matplotlib.tri import Triangulation
+
+    tri = Triangulation(coords[:, :, 0].ravel(), coords[:, :, 1].ravel(),
+                        np.arange(3 * len(coords)).reshape(-1, 3))
+    xmin, ymin = coords.reshape(-1, 2).min(axis=0)
+    xmax, ymax = coords.reshape(-1, 2).max(axis=0)
+    fig, ax = plt.subplots(figsize=(5.2, 4.4 * (ymax - ymin) / (xmax - xmin) + 0.6), constrained_layout=True)
+    image = ax.tripcolor(tri, values.ravel(), shading="gouraud", cmap="magma", vmin=vmin, vmax=vmax)
+    fig.colorbar(image, ax=ax, label=label)
+    ax.set_aspect("equal")
+    ax.set_xlabel("x")
+    ax.set_ylabel("y")
+    if title:
+        ax.set_title(title)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path

@@ -8,7 +8,7 @@ import pkgutil
 from mpi4py import MPI
 
 from . import demos
-from .output import read_csv
+from .output import FrameWriter, read_csv
 from .simulation import run_case
 
 
@@ -38,7 +38,11 @@ def run_scene(name, out=None, quick=False, comm=MPI.COMM_WORLD, log=print, **ove
     out = out or os.path.join("results", name)
     if hasattr(module, "run"):
         return module.run(case, out, comm=comm, log=log)
-    summary = run_case(case, out, comm=comm, log=log)
+    geometry = case.geometry_object()
+    observers = []
+    if geometry.dim == 2 and not geometry.radial:
+        observers.append(FrameWriter(out, title=f"{name}: A"))
+    summary = run_case(case, out, comm=comm, log=log, observers=observers)
     if case.steady and not summary["steady"]:
         raise RuntimeError(f"{name}: no steady state by T_max = {case.T_max}")
     if comm.rank == 0 and summary["radial"]:

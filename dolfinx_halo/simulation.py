@@ -4,7 +4,7 @@ it, and write summary.json, profile.csv and the XDMF series into a folder."""
 import json
 import os
 import time
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 
 import numpy as np
 from dolfinx import fem
@@ -32,6 +32,7 @@ class Case:
 
     geometry: str = "sphere"
     params: Parameters = field(default_factory=Parameters)
+    extent: tuple | None = None  # (Lx, Ly) of a box geometry, if not its default
     cells: int = 200
     degree: int = 1
     vdegree: int | None = None
@@ -47,13 +48,21 @@ class Case:
     def to_dict(self):
         return asdict(self)
 
+    def geometry_object(self):
+        g = get_geometry(self.geometry)
+        if self.extent is None:
+            return g
+        if g.shape != "box":
+            raise ValueError(f"extent applies to box geometries, not {g.name}")
+        return replace(g, extent=tuple(float(v) for v in self.extent))
+
     @classmethod
     def from_dict(cls, data):
         data = dict(data)
         return cls(params=Parameters(**data.pop("params")), **data)
 
     def validate(self):
-        get_geometry(self.geometry)
+        self.geometry_object()
         self.params.validate()
         if self.cells < 2:
             raise ValueError(f"cells must be >= 2, got {self.cells}")
@@ -78,7 +87,7 @@ def run_case(case, out, comm=MPI.COMM_WORLD, observers=(), log=print, initial_st
     if comm.rank == 0:
         os.makedirs(out, exist_ok=True)
     write_json(os.path.join(out, "case.json"), case.to_dict(), comm)
-    model = Model(get_geometry(case.geometry), case.params, case.cells, case.degree, case.vdegree, comm)
+    model = Model(case.geometry_object(), case.params, case.cells, case.degree, case.vdegree, comm)
     if initial_state is not None:
         initial_state(model)
     cfl = case.cfl or (CFL_STEADY if case.steady else CFL_TRANSIENT)
@@ -98,7 +107,7 @@ def resume(out, comm=MPI.COMM_WORLD, T=None, observers=(), log=print):
     path = latest_checkpoint(os.path.join(out, "checkpoints"))
     if path is None:
         raise FileNotFoundError(f"no checkpoint in {out}/checkpoints")
-    model = Model(get_geometry(case.geometry), case.params, case.cells, case.degree, case.vdegree, comm)
+    model = Model(case.geometry_object(), case.params, case.cells, case.degree, case.vdegree, comm)
     t0, step0, dt = read_checkpoint(model, path)
     log(f"resuming {out} from {os.path.basename(path)}: T = {t0:g}, step {step0}")
     write_json(os.path.join(out, "case.json"), case.to_dict(), comm)

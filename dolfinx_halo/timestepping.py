@@ -44,13 +44,17 @@ def integrate(model, dt, T=None, steady=False, tol=1e-6, T_max=200.0, observers=
     """Advance ``model`` with steps of ``dt`` up to time T, or, with ``steady``,
     until both mean rates fall below ``tol`` (or T_max is reached: then
     ``result.steady`` is False). ``observers`` are called as obs(model, t, step)
-    after each step, and with ``final=True`` once at the end."""
+    after each step, and with ``final=True`` once at the end; an observer's
+    optional ``start(model, t0, step0)`` is called before the first step."""
     if (T is None) == (not steady):
         raise ValueError("give exactly one of T or steady=True")
     t_stop = T_max if steady else T
     result = RunResult(t_end=t0, steps=step0)
     start = time.perf_counter()
     t, step = t0, step0
+    for obs in observers:
+        if hasattr(obs, "start"):
+            obs.start(model, t, step)
     while t < t_stop - 1e-12 * max(1.0, t_stop):
         h = min(dt, t_stop - t)
         try:

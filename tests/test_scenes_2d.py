@@ -1,0 +1,45 @@
+"""The 2D scenes end to end at coarse resolution."""
+
+import json
+
+import numpy as np
+import pytest
+
+from conftest import run_cli
+from dolfinx_halo.output import read_csv
+
+pytestmark = pytest.mark.serial
+
+
+def test_demo_square_has_a_closed_ridge(tmp_path):
+    out = tmp_path / "square"
+    proc = run_cli("demo_square", "--quick", "--out", out)
+    assert proc.returncode == 0, proc.stderr
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["steady"] and summary["geometry"] == "square"
+    # the maximum of A is neither at the centre nor on the boundary ...
+    assert 0.05 < summary["peak_r"] < 0.45 and summary["peak_A"] > 1.5
+    assert summary["center_A"] < 0.5
+    # ... and the profile along the ray from the centre rises to a ridge and falls to the edge
+    profile = read_csv(out / "profile.csv")
+    i = int(np.argmax(profile["A"]))
+    assert 0 < i < len(profile["r"]) - 1 and profile["A"][i] > 1.5 * profile["A"][-1]
+    assert (out / "A_T0000.000.png").exists() and len(list(out.glob("A_T*.png"))) == 2
+
+
+def test_demo_merge_quick_under_mpirun(tmp_path):
+    proc = run_cli("demo_merge", "--quick", "--out", tmp_path / "merge", ranks=2, cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    summary = json.loads((tmp_path / "merge" / "summary.json").read_text())
+    assert summary["ranks"] == 2 and summary["steady"]
+    ridges = [n for _, n in summary["ridges_history"]]
+    assert ridges[0] == 4 and ridges[-1] == 2  # two halos, then one
+    assert 0.5 < summary["merge_time"] < summary["t_end"]
+    assert len(summary["frames"]) >= 5
+    assert (tmp_path / "merge" / "fields.xdmf").exists()
+    # the small-square state is cached, keyed by its parameters: a second run reuses it
+    assert len(list((tmp_path / "results" / "cache").glob("small_square_*.h5"))) == 1
+    proc = run_cli("demo_merge", "--quick", "--out", tmp_path / "again", cwd=tmp_path)
+    assert proc.returncode == 0 and "from results/cache" in proc.stdout, proc.stderr
+    again = json.loads((tmp_path / "again" / "summary.json").read_text())
+    assert abs(again["merge_time"] - summary["merge_time"]) < 1e-9
