@@ -87,10 +87,11 @@ class Model:
                                    DIRECT if radial else TRANSPORT)
 
     def _elliptic_defaults(self):
-        """Matrices fixed in time: factorise once (MUMPS) in 1D and 2D, where the
-        factors are small and each solve is then a pair of triangular solves;
-        CG + BoomerAMG in 3D."""
-        return DIRECT if self.mesh.topology.dim <= 2 else ELLIPTIC
+        """Matrices fixed in time are factorised once (MUMPS), so that each step
+        costs a pair of triangular solves: measured faster than CG + BoomerAMG
+        up to the sizes of the scenes (50k P2 dofs in 3D: 0.19 s vs 1.6 s a
+        solve). Past 300k velocity dofs, CG + BoomerAMG."""
+        return DIRECT if self.num_dofs["V"] < 300_000 else ELLIPTIC
 
     def _build_functionals(self):
         ops = self.ops

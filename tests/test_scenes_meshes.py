@@ -1,4 +1,4 @@
-"""The 2D scenes end to end at coarse resolution."""
+"""The 2D and 3D mesh scenes end to end at coarse resolution."""
 
 import json
 
@@ -43,3 +43,14 @@ def test_demo_merge_quick_under_mpirun(tmp_path):
     assert proc.returncode == 0 and "from results/cache" in proc.stdout, proc.stderr
     again = json.loads((tmp_path / "again" / "summary.json").read_text())
     assert abs(again["merge_time"] - summary["merge_time"]) < 1e-9
+
+
+def test_demo_ball_agrees_with_the_sphere_reduction(tmp_path):
+    out = tmp_path / "ball"
+    proc = run_cli("demo_ball", "--quick", "--out", out)
+    assert proc.returncode == 0, proc.stderr
+    comparison = json.loads((out / "comparison.json").read_text())
+    assert comparison["ball"]["steady"] and comparison["sphere"]["steady"]
+    assert abs(comparison["peak_r_difference"]) < 0.05  # a halo at the same radius ...
+    assert abs(comparison["peak_A_relative_difference"]) < 0.12  # ... of nearly the same height
+    assert (out / "profile.png").exists()

@@ -1,0 +1,59 @@
+"""demo_ball: the 3D ball at the demo_halo parameters against the sphere reduction.
+
+alpha = 0.1, Gamma = 2.5, V0 = 1, M = B = 0, nu = 1 on the unit ball (gmsh
+mesh, boundary velocity -V0 n), run to steady state; then the same parameters
+in the radial sphere reduction at 400 cells. Writes the ball's run files,
+sphere/ (the reduction's), comparison.json (peak position and height of both,
+and their differences) and profile.png with both profiles of A along the radius.
+"""
+
+import os
+
+import numpy as np
+from mpi4py import MPI
+
+from dolfinx_halo.output import read_csv, write_json
+from dolfinx_halo.parameters import Parameters
+from dolfinx_halo.simulation import Case, run_case
+
+SCENE = Case(
+    geometry="ball",
+    params=Parameters(alpha=0.1, Gamma=2.5, V0=1.0, M=0.0, B=0.0, nu=1.0),
+    cells=8,  # mesh size 1/8
+    steady=True,
+    tol=1e-6,
+)
+
+QUICK = {"cells": 5, "tol": 1e-5}
+
+
+def run(case, out, comm=MPI.COMM_WORLD, log=print):
+    ball = run_case(case, out, comm=comm, log=log)
+    sphere_case = Case(geometry="sphere", params=case.params, cells=400, steady=True, tol=case.tol)
+    sphere = run_case(sphere_case, os.path.join(out, "sphere"), comm=comm, log=log)
+    comparison = {
+        "ball": {k: ball[k] for k in ("peak_r", "peak_A", "center_A", "cells", "dofs", "steady")},
+        "sphere": {k: sphere[k] for k in ("peak_r", "peak_A", "center_A", "cells", "dofs", "steady")},
+        "peak_r_difference": ball["peak_r"] - sphere["peak_r"],
+        "peak_A_difference": ball["peak_A"] - sphere["peak_A"],
+        "peak_A_relative_difference": (ball["peak_A"] - sphere["peak_A"]) / sphere["peak_A"],
+    }
+    if comm.rank == 0:
+        a, b = read_csv(os.path.join(out, "profile.csv")), read_csv(os.path.join(out, "sphere", "profile.csv"))
+        comparison["profile_A_max_difference"] = float(np.max(np.abs(a["A"] - np.interp(a["r"], b["r"], b["A"]))))
+        from dolfinx_halo.plotting import plt
+
+        fig, ax = plt.subplots(figsize=(6, 4), constrained_layout=True)
+        ax.plot(b["r"], b["A"], label=f"sphere reduction, {sphere['cells']} cells")
+        ax.plot(a["r"], a["A"], "o", ms=3, label=f"3D ball, h = 1/{case.cells}, along +x")
+        ax.set_xlabel("R")
+        ax.set_ylabel("A")
+        ax.legend()
+        fig.savefig(os.path.join(out, "profile.png"), dpi=120)
+        plt.close(fig)
+    comparison = comm.bcast(comparison, root=0)
+    write_json(os.path.join(out, "comparison.json"), comparison, comm)
+    log(f"demo_ball: peak at R = {ball['peak_r']:.3f} (sphere {sphere['peak_r']:.3f}), "
+        f"A = {ball['peak_A']:.3f} (sphere {sphere['peak_A']:.3f})")
+    ball.update(comparison=comparison)
+    return ball
