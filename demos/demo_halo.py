@@ -14,6 +14,7 @@ SCENE = Case(
     params=Parameters(alpha=0.1, Gamma=2.5, V0=1.0, M=0.0, B=0.0, nu=1.0),
     cells=400,
     steady=True,
+    cfl=16.0,  # pseudo-time: radial runs at these parameters were measured stable up to 64
     tol=1e-6,
 )
 
