@@ -124,7 +124,7 @@ def write_csv(path, columns, comm):
             writer = csv.writer(f)
             writer.writerow(names)
             for row in zip(*(columns[n] for n in names)):
-                writer.writerow([f"{v:.12g}" for v in row])
+                writer.writerow([f"{v:.17g}" for v in row])
     comm.barrier()
 
 

@@ -26,8 +26,24 @@ def case(T, geometry="square"):
                 T=T, checkpoint_interval=0.25)
 
 
+@pytest.fixture
+def tight_transport_solves():
+    """Iterative transport solves to rtol 1e-14. With the default 1e-9, a round-off
+    difference (MUMPS' parallel solves are not bitwise reproducible) can change
+    where GMRES stops, and two runs then differ at the 1e-9 solver tolerance."""
+    from petsc4py import PETSc
+
+    opts = PETSc.Options()
+    keys = ("halo_A_ksp_rtol", "halo_e_ksp_rtol")
+    for key in keys:
+        opts[key] = 1e-14
+    yield
+    for key in keys:
+        opts.delValue(key)
+
+
 @pytest.mark.parametrize("geometry", ["square", "sphere"])
-def test_resumed_run_equals_uninterrupted_run(tmp_out, geometry):
+def test_resumed_run_equals_uninterrupted_run(tmp_out, geometry, tight_transport_solves):
     full, part = os.path.join(tmp_out, "full"), os.path.join(tmp_out, "part")
     run_case(case(1.0, geometry), full, log=quiet)
     run_case(case(0.5, geometry), part, log=quiet)
@@ -36,7 +52,7 @@ def test_resumed_run_equals_uninterrupted_run(tmp_out, geometry):
     if MPI.COMM_WORLD.rank == 0:
         a, b = read_csv(os.path.join(full, "profile.csv")), read_csv(os.path.join(part, "profile.csv"))
         for key in ("A", "e", "V"):
-            assert np.allclose(a[key], b[key], rtol=0, atol=1e-12), (key, np.max(np.abs(a[key] - b[key])))
+            assert np.allclose(a[key], b[key], rtol=1e-12, atol=1e-13), (key, np.max(np.abs(a[key] - b[key])))
 
 
 def test_half_written_checkpoint_is_never_the_newest(tmp_out):
