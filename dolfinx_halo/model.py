@@ -121,6 +121,9 @@ class Model:
         self.params = Parameters(**params.as_dict()).validate()
         self.c.update(self.params)
         self.set_boundary_velocity()
+        self.velocity.assemble_matrix()  # its matrix depends on eta and eta'
+        if hasattr(self, "_projector"):
+            self._projector.assemble_matrix()
 
     def set_initial_state(self, A0=1.0, e0=None):
         """Uniform initial state: the boundary density and strain everywhere."""

@@ -13,7 +13,6 @@ mean A = (d V0 + B) / Gamma and mean e = 1 + d V0 e_b.
 
 import numpy as np
 import pytest
-import ufl
 from dolfinx import fem
 from mpi4py import MPI
 
@@ -86,3 +85,15 @@ def test_quadratic_law_keeps_mean_A_exact():
     p = Parameters(alpha=0.1, Gamma=2.5, V0=1.0, relaxation="quadratic")
     model = steady_model("sphere", p, 100, tol=1e-8)
     assert abs(model.diagnostics()["mean_A"] - 1.2) < 1e-3
+
+
+def test_changing_parameters_needs_no_new_model():
+    """update_parameters (continuation) gives the steady state of a fresh model."""
+    p1 = Parameters(alpha=0.0, Gamma=1.5, V0=0.2, B=0.5, eta=1.0, eta_prime=-1.0)
+    p2 = Parameters(alpha=0.1, Gamma=2.5, V0=1.0, B=0.0, eta=0.8, eta_prime=-0.3)
+    model = steady_model("sphere", p1, 40)
+    model.update_parameters(p2)
+    assert integrate(model, step_size(model, cfl=8.0), steady=True, tol=1e-10, T_max=500.0).steady
+    fresh = steady_model("sphere", p2, 40)
+    assert np.allclose(model.A.x.array, fresh.A.x.array, atol=1e-7)
+    assert np.allclose(model.V.x.array, fresh.V.x.array, atol=1e-7)
