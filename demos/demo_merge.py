@@ -25,7 +25,7 @@ import numpy as np
 from mpi4py import MPI
 
 from dolfinx_halo.checkpoint import latest_checkpoint, lookup, read_fields
-from dolfinx_halo.evaluation import evaluate
+from dolfinx_halo.evaluation import PointEvaluator
 from dolfinx_halo.output import FrameWriter, OutputSchedule, write_json
 from dolfinx_halo.parameters import Parameters
 from dolfinx_halo.simulation import Case, run_case
@@ -76,15 +76,17 @@ class MergeMonitor:
         self.schedule = OutputSchedule(interval)
         self.history = []  # (t, ridges)
         self.merge_time = None
+        self.evaluator = None  # made at the start, once the mesh exists
 
     def measure(self, model, t):
-        A = evaluate({"A": model.A}, self.points)["A"][:, 0]
+        A = self.evaluator({"A": model.A})["A"][:, 0]
         ridges = count_ridges(A)
         self.history.append((t, ridges))
         if self.merge_time is None and ridges <= 2 and self.history[0][1] > 2:
             self.merge_time = t
 
     def start(self, model, t, step):
+        self.evaluator = PointEvaluator(model.mesh, self.points)
         self.measure(model, t)
 
     def __call__(self, model, t, step, final=False):
@@ -143,7 +145,7 @@ def run(case, out, comm=MPI.COMM_WORLD, log=print):
         raise ValueError("demo_merge needs cells divisible by 4 (the halos sit on the grid)")
     small = small_square_state(case, out, comm, log)
     monitor = MergeMonitor()
-    frames = FrameWriter(out, FRAMES, title="demo_merge: A", vmax=None)
+    frames = FrameWriter(out, FRAMES, title="demo_merge: A")
     summary = run_case(case, out, comm=comm, log=log, observers=[monitor, frames],
                        initial_state=two_halos(small, case.params.e_b))
     summary.update(merge_time=monitor.merge_time, ridges_history=monitor.history,

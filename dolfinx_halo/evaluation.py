@@ -70,37 +70,49 @@ def gather_triangles(u, root=0):
     return np.concatenate(xs), np.concatenate(vs)
 
 
+class PointEvaluator:
+    """Collective evaluation at fixed ``points`` ((n, 3) array, the same on every
+    rank) of Functions on ``mesh``. The cell search is done once, here, so a
+    monitor that samples every step pays only for the evaluation. Each point is
+    evaluated by the lowest rank owning a cell that contains it."""
+
+    def __init__(self, mesh, points):
+        self.points = np.ascontiguousarray(points, dtype=np.float64)
+        self.comm = comm = mesh.comm
+        tdim = mesh.topology.dim
+        num_owned = mesh.topology.index_map(tdim).size_local
+        tree = bounding_box_tree(mesh, tdim)
+        colliding = dgeometry.compute_colliding_cells(mesh, cell_candidates(tree, self.points), self.points)
+        cells = np.full(len(self.points), -1, dtype=np.int32)
+        for i in range(len(self.points)):
+            links = colliding.links(i)
+            links = links[links < num_owned]
+            if links.size:
+                cells[i] = links[0]
+        candidate = np.where(cells >= 0, comm.rank, comm.size).astype(np.int32)
+        self.owner = np.empty_like(candidate)
+        comm.Allreduce(candidate, self.owner, op=MPI.MIN)
+        self.mine = np.flatnonzero((self.owner == comm.rank) & (cells >= 0))
+        self.cells = cells[self.mine]
+
+    def __call__(self, functions):
+        """{name: (n, value_size) array} on every rank; NaN outside the mesh."""
+        out = {}
+        for name, u in functions.items():
+            size = int(np.prod(u.ufl_shape)) if u.ufl_shape else 1
+            values = np.zeros((len(self.points), size))
+            if self.mine.size:
+                values[self.mine] = u.eval(self.points[self.mine], self.cells).reshape(len(self.mine), size)
+            self.comm.Allreduce(MPI.IN_PLACE, values, op=MPI.SUM)
+            values[self.owner == self.comm.size] = np.nan
+            out[name] = values
+        return out
+
+
 def evaluate(functions, points):
-    """Values of Functions at ``points`` ((n, 3) array, the same on every rank),
-    on every rank: {name: (n, value_size) array}. Each point is evaluated by the
-    lowest rank that owns a cell containing it; points outside the mesh give NaN."""
-    points = np.ascontiguousarray(points, dtype=np.float64)
+    """One-off collective evaluation of Functions (on one mesh) at ``points``."""
     mesh = next(iter(functions.values())).function_space.mesh
-    comm = mesh.comm
-    tdim = mesh.topology.dim
-    num_owned = mesh.topology.index_map(tdim).size_local
-    tree = bounding_box_tree(mesh, tdim)
-    colliding = dgeometry.compute_colliding_cells(mesh, cell_candidates(tree, points), points)
-    cells = np.full(len(points), -1, dtype=np.int32)
-    for i in range(len(points)):
-        links = colliding.links(i)
-        links = links[links < num_owned]
-        if links.size:
-            cells[i] = links[0]
-    candidate = np.where(cells >= 0, comm.rank, comm.size).astype(np.int32)
-    owner = np.empty_like(candidate)
-    comm.Allreduce(candidate, owner, op=MPI.MIN)
-    mine = np.flatnonzero((owner == comm.rank) & (cells >= 0))
-    out = {}
-    for name, u in functions.items():
-        size = int(np.prod(u.ufl_shape)) if u.ufl_shape else 1
-        values = np.zeros((len(points), size))
-        if mine.size:
-            values[mine] = u.eval(points[mine], cells[mine]).reshape(len(mine), size)
-        comm.Allreduce(MPI.IN_PLACE, values, op=MPI.SUM)
-        values[owner == comm.size] = np.nan
-        out[name] = values
-    return out
+    return PointEvaluator(mesh, points)(functions)
 
 
-__all__ = ["gather_dofs", "gather_triangles", "radial_profile", "global_extremum", "evaluate"]
+__all__ = ["gather_dofs", "gather_triangles", "radial_profile", "global_extremum", "evaluate", "PointEvaluator"]

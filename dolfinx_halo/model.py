@@ -67,6 +67,7 @@ class Model:
 
         self._build_solvers()
         self._build_functionals()
+        self.volume = self.integrate("volume")  # fixed: not re-assembled every step
         self.set_initial_state()
 
     # -- set-up ---------------------------------------------------------------
@@ -165,8 +166,7 @@ class Model:
         for u in (self.A, self.e):
             if not np.all(np.isfinite(u.x.array)):
                 raise SolverError(f"non-finite values in {u.name} after a step of dt = {dt:g}")
-        vol = self.integrate("volume")
-        rates = self.integrate("rate_A") / vol, self.integrate("rate_e") / vol
+        rates = self.integrate("rate_A") / self.volume, self.integrate("rate_e") / self.volume
         self.A_old.x.array[:] = self.A.x.array
         self.e_old.x.array[:] = self.e.x.array
         return rates
@@ -198,7 +198,7 @@ class Model:
         return dict(self._stress)
 
     def diagnostics(self):
-        vol = self.integrate("volume")
+        vol = self.volume
         mass = self.integrate("mass")
         return {
             "volume": vol,

@@ -91,17 +91,19 @@ class FrameWriter:
             self.paths.append(path)
         model.comm.barrier()
 
-    def start(self, model, t, step):
-        self.write(model, t)
+    def _passed(self, t):
+        """Move past every frame time up to t; True if any was due."""
+        n = self._next
         while self._next < len(self.times) and self.times[self._next] <= t + 1e-9:
             self._next += 1
+        return self._next > n
+
+    def start(self, model, t, step):
+        self._passed(t)
+        self.write(model, t)
 
     def __call__(self, model, t, step, final=False):
-        due = self._next < len(self.times) and t >= self.times[self._next] - 1e-9
-        if due:
-            while self._next < len(self.times) and self.times[self._next] <= t + 1e-9:
-                self._next += 1
-        if due or final:
+        if self._passed(t) or final:
             self.write(model, t)
 
 
