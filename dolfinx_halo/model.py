@@ -79,11 +79,15 @@ class Model:
         self.velocity = LinearSolver(a_V, L_V, self.bcs_V, self.V, "halo_V_",
                                      self._elliptic_defaults(), constant_matrix=True)
         u, q = ufl.TrialFunction(self.Q), ufl.TestFunction(self.Q)
-        a_A, L_A = forms.advection_reaction(ops, u, q, self.A_old, self.V, self.dt, c.B, c.Gamma)
+        # the stress-compression feedback on A at the old state, on e with the new A
+        dA, _ = forms.compression_response(self.A_old, self.e_old, c)
+        _, de = forms.compression_response(self.A, self.e_old, c)
+        a_A, L_A = forms.advection_reaction(ops, u, q, self.A_old, self.V, self.dt, c.B, c.Gamma,
+                                            feedback=-dA)
         self.density = LinearSolver(a_A, L_A, self.bcs_A, self.A, "halo_A_",
                                     DIRECT if radial else TRANSPORT)
         s, k = forms.strain_relaxation(self.e_old, c.q)
-        a_e, L_e = forms.advection_reaction(ops, u, q, self.e_old, self.V, self.dt, s, k)
+        a_e, L_e = forms.advection_reaction(ops, u, q, self.e_old, self.V, self.dt, s, k, feedback=-de)
         self.strain = LinearSolver(a_e, L_e, self.bcs_e, self.e, "halo_e_",
                                    DIRECT if radial else TRANSPORT)
 

@@ -49,3 +49,57 @@ def plot_triangle_field(coords, values, path, title="", label="A", vmin=None, vm
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return path
+
+
+PHASE_COLOURS = {-1: "0.75", 0: "tab:blue", 1: "tab:red", 2: "tab:olive"}
+PHASE_NAMES = {-1: "not steady", 0: "centre", 1: "shell (halo)", 2: "edge"}
+
+
+def plot_phase(columns, alphas, gammas, v0s, points, marked, d, path, title=""):
+    """One panel per alpha: the location of the maximum of A coloured over the
+    (Gamma, V0) grid (log axes), the exact alpha = 0 boundary V0 = Gamma/d, the
+    paper's lines V0 = 3 Gamma and Gamma = 1, and the marked points."""
+    from matplotlib.colors import BoundaryNorm, ListedColormap
+    from matplotlib.patches import Patch
+
+    cmap = ListedColormap([PHASE_COLOURS[k] for k in (-1, 0, 1, 2)])
+    norm = BoundaryNorm([-1.5, -0.5, 0.5, 1.5, 2.5], cmap.N)
+    fig, axes = plt.subplots(1, len(alphas), figsize=(4.6 * len(alphas), 4.4), constrained_layout=True,
+                             squeeze=False)
+    G_edges, V_edges = _log_edges(gammas), _log_edges(v0s)
+    for ax, a in zip(axes[0], alphas):
+        sel = columns["alpha"] == float(a)
+        codes = np.full((len(v0s), len(gammas)), -1.0)
+        for G, V, c in zip(columns["Gamma"][sel], columns["V0"][sel], columns["location"][sel]):
+            codes[np.argmin(abs(np.asarray(v0s) - V)), np.argmin(abs(np.asarray(gammas) - G))] = c
+        ax.pcolormesh(G_edges, V_edges, codes, cmap=cmap, norm=norm)
+        g = np.array([G_edges[0], G_edges[-1]])
+        ax.plot(g, g / d, "k-", lw=1.5, label=f"exact alpha=0: V0 = Gamma/{d}")
+        ax.plot(g, 3 * g, "k:", lw=1.2, label="paper: V0 = 3 Gamma")
+        ax.axvline(1.0, color="k", ls="--", lw=1.0, label="Gamma = 1")
+        for label, pa, G, V in points:
+            if float(pa) == float(a):
+                ax.plot(G, V, "o", mfc="white", mec="k", ms=6)
+                loc = marked.get(label, {}).get("location", "")
+                ax.annotate(f"({label}) {loc}", (G, V), textcoords="offset points", xytext=(5, 4), fontsize=8)
+        ax.set_xscale("log")
+        ax.set_yscale("log")
+        ax.set_xlim(G_edges[0], G_edges[-1])
+        ax.set_ylim(V_edges[0], V_edges[-1])
+        ax.set_xlabel("Gamma (disassembly / strain relaxation)")
+        ax.set_ylabel("V0 (polymerisation speed)")
+        ax.set_title(f"alpha = {a:g}")
+    handles = [Patch(color=PHASE_COLOURS[k], label=PHASE_NAMES[k]) for k in (0, 1, 2, -1)]
+    handles += axes[0][0].get_legend_handles_labels()[0]
+    axes[0][0].legend(handles=handles, loc="lower right", fontsize=7, framealpha=0.9)
+    if title:
+        fig.suptitle(f"Location of the maximum of A: {title}")
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def _log_edges(values):
+    v = np.log(np.asarray(values, dtype=float))
+    mid = (v[1:] + v[:-1]) / 2
+    return np.exp(np.concatenate([[2 * v[0] - mid[0]], mid, [2 * v[-1] - mid[-1]]]))

@@ -2,6 +2,7 @@
 
 import dataclasses
 import importlib
+import inspect
 import os
 import pkgutil
 
@@ -37,7 +38,8 @@ def run_scene(name, out=None, quick=False, comm=MPI.COMM_WORLD, log=print, **ove
     case = scene_case(module, quick, **overrides)
     out = out or os.path.join("results", name)
     if hasattr(module, "run"):
-        return module.run(case, out, comm=comm, log=log)
+        extra = {"quick": quick} if "quick" in inspect.signature(module.run).parameters else {}
+        return module.run(case, out, comm=comm, log=log, **extra)
     geometry = case.geometry_object()
     observers = []
     if geometry.dim == 2 and not geometry.radial:

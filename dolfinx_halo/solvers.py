@@ -97,14 +97,27 @@ class LinearSolver:
         self.b.ghostUpdate(addv=PETSc.InsertMode.ADD, mode=PETSc.ScatterMode.REVERSE)
         fem_petsc.set_bc(self.b, self.bcs)
         x = petsc_vec(self.u)
-        self.ksp.solve(self.b, x)
+        try:
+            self.ksp.solve(self.b, x)
+        except PETSc.Error as err:  # e.g. a factorisation of non-finite entries
+            self._reset()
+            raise SolverError(f"KSP '{self.prefix}' failed: {err}") from err
         reason = self.ksp.getConvergedReason()
         if reason <= 0:
+            self._reset()
             raise SolverError(f"KSP '{self.prefix}' did not converge (reason {reason}, "
                               f"{self.ksp.getIterationNumber()} iterations)")
         self.u.x.scatter_forward()
         self.iterations += self.ksp.getIterationNumber()
         return self.u
+
+    def _reset(self):
+        """Forget a failed factorisation or preconditioner, so that the next
+        solve (from a sane state) sets them up afresh."""
+        self.ksp.reset()
+        self.ksp.setOperators(self.A)
+        self.ksp.setFromOptions()
+        self._assembled = False
 
     def destroy(self):
         self.ksp.destroy()

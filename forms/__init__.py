@@ -9,13 +9,13 @@ Where a term of the model lives:
 Nothing here knows about meshes beyond UFL, solvers, files or the command line.
 """
 
-from .force_balance import (effective_viscous_stress, elastic_stress, force_balance,
+from .force_balance import (compression_response, effective_viscous_stress, elastic_stress, force_balance,
                             isotropic_stress, myosin_stress, viscous_stress)
 from .operators import SPHERE_AREA, Cartesian, Radial
 from .transport import (advection_reaction, boundary_influx, integral, rate_l1,
                         strain_relaxation, supg_tau)
 
-__all__ = ["Cartesian", "Radial", "SPHERE_AREA", "advection_reaction", "boundary_influx",
+__all__ = ["Cartesian", "Radial", "SPHERE_AREA", "advection_reaction", "boundary_influx", "compression_response",
            "effective_viscous_stress", "elastic_stress", "force_balance", "integral",
            "isotropic_stress", "myosin_stress", "rate_l1", "strain_relaxation", "supg_tau",
            "viscous_stress"]

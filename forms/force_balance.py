@@ -35,6 +35,22 @@ def isotropic_stress(A, e, alpha, nu, M):
     return elastic_stress(A, e, alpha, nu) + myosin_stress(A, M)
 
 
+def compression_response(A, e, c):
+    """(dS/dA, dS/de) / (2 eta + eta'): how div V answers a local change of S.
+
+    Taking the divergence of the force balance gives
+    (2 eta + eta') Laplace(div V) + Laplace(S) = 0, so a local change dS of
+    the isotropic stress changes the compression rate by -dS / (2 eta + eta')
+    up to a smooth harmonic part (exactly, up to a constant, in radial
+    symmetry, where div V + S / (2 eta + eta') is uniform). The transport steps
+    use it to treat the stiff stress-compression feedback implicitly."""
+    kappa = 1.0 / (2.0 * c.eta + c.eta_prime)
+    A_pos = ufl.max_value(A, 1e-300)
+    dS_dA = c.alpha * c.nu * A_pos ** (c.nu - 1.0) * (1.0 - e) + c.M
+    dS_de = -c.alpha * ufl.max_value(A, 0.0) ** c.nu
+    return kappa * dS_dA, kappa * dS_de
+
+
 def effective_viscous_stress(ops, V, eta, eta_prime):
     """(2 eta + eta') div V: with S, the radial stress that force balance keeps
     constant in radial symmetry (the 'viscous stress' of the paper's Fig. 4)."""

@@ -13,6 +13,17 @@ Discretisation: backward Euler in time, continuous Lagrange elements with
 SUPG stabilisation. tau = ((2|V|/h)^2 + k^2 + eps)^(-1/2) leaves out the
 usual 2/dT term on purpose: the steady state of the time-stepping is then
 independent of dT, and equal to the steady discrete problem.
+
+Stress-compression feedback. V is computed from the previous A and e, so the
+compression term u div V is lagged; where the elastic stress is large, that
+lag is unstable unless dT is tiny (the 'stiff coupling' of large alpha).
+With ``feedback`` = d(div V)/du (see
+:func:`dolfinx_halo.forms.force_balance.compression_response`), the term
+beta (u - u_old), beta = max(u_old * feedback, 0), is added to the Galerkin
+part of the residual:
+the stabilising part of the feedback taken implicitly, the destabilising
+(contractile) part left explicit. It vanishes at a steady state, which is
+therefore unchanged, and it is O(dT) in time.
 """
 
 import ufl
@@ -36,7 +47,7 @@ def residual(ops, u, u_old, V, dt, source, rate):
     return (u - u_old) / dt + ufl.dot(v, ops.grad(u)) + u * ops.div(V) + rate * u - source
 
 
-def advection_reaction(ops, u, w, u_old, V, dt, source, rate):
+def advection_reaction(ops, u, w, u_old, V, dt, source, rate, feedback=None):
     """Backward-Euler SUPG forms (a, L) of du/dT + div(V u) = s - k u:
 
         int R(u) w  +  int tau (V.grad w) R(u)  = 0   for all w,
@@ -44,7 +55,10 @@ def advection_reaction(ops, u, w, u_old, V, dt, source, rate):
     R the strong residual, split into the parts bilinear in (u, w) and the rest."""
     v = ops.vec(V)
     tau = supg_tau(ops, V, rate)
-    F = residual(ops, u, u_old, V, dt, source, rate) * (w + tau * ufl.dot(v, ops.grad(w))) * ops.J * ops.dx
+    R = residual(ops, u, u_old, V, dt, source, rate)
+    F = R * (w + tau * ufl.dot(v, ops.grad(w))) * ops.J * ops.dx
+    if feedback is not None:  # Galerkin part only: tau is not built for it
+        F += ufl.max_value(u_old * feedback, 0.0) * (u - u_old) * w * ops.J * ops.dx
     return ufl.lhs(F), ufl.rhs(F)
 
 
