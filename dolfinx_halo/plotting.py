@@ -103,3 +103,27 @@ def _log_edges(values):
     v = np.log(np.asarray(values, dtype=float))
     mid = (v[1:] + v[:-1]) / 2
     return np.exp(np.concatenate([[2 * v[0] - mid[0]], mid, [2 * v[-1] - mid[-1]]]))
+
+
+def plot_family(profiles, panels, path, title="", styles=None):
+    """Profiles of several runs overlaid, one axis per (column, ylabel[, 'log'])
+    of ``panels``, against R; ``styles`` maps a label to plot keywords."""
+    styles = styles or {}
+    fig, axes = plt.subplots(1, len(panels), figsize=(4.4 * len(panels), 3.8), constrained_layout=True,
+                             squeeze=False)
+    for ax, (column, ylabel, *scale) in zip(axes[0], panels):
+        for label, profile in profiles.items():
+            y = profile[column]
+            if scale and scale[0] == "log":
+                ax.semilogy(profile["r"], np.maximum(y, 1e-300), label=label, **styles.get(label, {}))
+            else:
+                ax.plot(profile["r"], y, label=label, **styles.get(label, {}))
+        ax.set_xlabel("R (distance from centre / droplet radius)")
+        ax.set_ylabel(ylabel)
+        ax.set_xlim(0, 1)
+    axes[0][0].legend(fontsize=8)
+    if title:
+        fig.suptitle(title)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path

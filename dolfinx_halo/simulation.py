@@ -185,6 +185,8 @@ def summarize(model, case, result, dt):
         "residual": result.residual,
         "rate_A": result.rates[0],
         "rate_e": result.rates[1],
+        "check_rates": list(result.check_rates) if result.check_rates else None,
+        "dt_final": result.dt_final,
         "solve_wall_s": result.wall_s,
         "peak_r": float(np.linalg.norm(np.asarray(peak_x) - geometry.centre_point)),
         "peak_A": peak_A,

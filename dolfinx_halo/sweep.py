@@ -42,17 +42,14 @@ class SteadyResult:
 
 
 def classify(r, A, margin=1e-3):
-    """Location of the maximum of a radial profile A(r) on [0, 1]: 'centre'
-    when the largest nodal value is at r = 0, 'edge' when it is at r = 1 (the
-    boundary value) and no interior value exceeds it by a relative ``margin``,
-    'shell' otherwise (a density maximum on an interior shell)."""
-    i = int(np.argmax(A))
-    if i == 0:
-        return "centre"
-    edge = A[-1]
-    if i == len(A) - 1 or A[i] <= edge * (1 + margin):
+    """Location of the maximum of a radial profile A(r) on [0, 1] (sorted r):
+    'edge' when no value exceeds the boundary value A(1) by a relative
+    ``margin`` (a flat profile included), else 'centre' when none exceeds
+    A(0) by it, else 'shell' (a density maximum on an interior shell)."""
+    top = np.max(A)
+    if top <= A[-1] * (1 + margin):
         return "edge"
-    if A[i] <= A[0] * (1 + margin):
+    if int(np.argmax(A)) == 0 or top <= A[0] * (1 + margin):
         return "centre"
     return "shell"
 

@@ -102,10 +102,11 @@ def integrate(model, dt, T=None, steady=False, tol=1e-6, T_max=200.0, observers=
             break
         dt_check = check_step(model)
         if residual < tol:
-            result.check_rates = tuple(result.rates) if dt <= dt_check else None
-            if result.check_rates is None and t < t_stop:
+            if dt > dt_check:
+                if t >= t_stop:  # no time left for the check step
+                    break
                 take(dt_check)
-                result.check_rates = tuple(result.rates)
+            result.check_rates = tuple(result.rates)
             if max(result.check_rates) < tol:
                 result.steady = True
                 break

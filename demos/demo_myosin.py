@@ -1,0 +1,63 @@
+"""demo_myosin: Fig. 5A, V against R for myosin contractility M = 0, 1, 2, 5, 10.
+
+At the halo parameters (alpha = 0.1, Gamma = 2.5, V0 = 1, B = 0, nu = 1) in
+the sphere: Fig. 5A has a shell to reverse the flow in, which Fig. 2B's
+parameters do not give below M = 10 (see demo_profile). Reports the change of the flow speed (volume mean of |V|, and |V|
+at R = 1/2) from M = 1 to M = 0 (blebbistatin; the paper: about one third),
+and the smallest M whose flow is outward (V > 0) somewhere inside the shell
+(the paper: above about 10). A variant that reaches no certified steady state
+by T_max is reported as such, with the flow it has then. Writes one run
+folder per M, table.json, verdict.json and myosin.png (V and A against R).
+"""
+
+import os
+
+import numpy as np
+from mpi4py import MPI
+
+from dolfinx_halo.family import run_family, with_params
+from dolfinx_halo.output import write_json
+from dolfinx_halo.parameters import Parameters
+from dolfinx_halo.simulation import Case
+
+SCENE = Case(geometry="sphere", params=Parameters(alpha=0.1, Gamma=2.5, V0=1.0, B=0.0, nu=1.0), cells=200,
+             steady=True, cfl=16.0, tol=1e-6, T_max=200.0)
+QUICK = {"cells": 100}
+
+MYOSIN = (0.0, 1.0, 2.0, 5.0, 10.0)
+
+
+def flow_speed(profile, d=3):
+    """Volume mean of |V| over the unit ball of dimension d, and |V(1/2)|."""
+    r, V = profile["r"], profile["V"]
+    w = r ** (d - 1)
+    return float(np.trapz(abs(V) * w, r) / np.trapz(w, r)), float(abs(np.interp(0.5, r, V)))
+
+
+def run(case, out, comm=MPI.COMM_WORLD, log=print):
+    variants = [with_params(case, f"M{M:g}", M=M) for M in MYOSIN]
+    rows, profiles = run_family(variants, out, comm, log)
+    verdict = None
+    if comm.rank == 0:
+        from dolfinx_halo.plotting import plot_family
+
+        verdict = {"variants": {}}
+        for row in rows:
+            mean, half = flow_speed(profiles[row["label"]])
+            verdict["variants"][row["label"]] = {"M": row["M"], "steady": row["steady"], "location": row["location"],
+                                                 "peak_r": row["peak_r"], "peak_A": row["peak_A"],
+                                                 "mean_speed": mean, "speed_at_half": half,
+                                                 "max_outward_V": row["max_outward_V"]}
+        v = verdict["variants"]
+        verdict["speed_change_M1_to_M0"] = 1 - v["M0"]["mean_speed"] / v["M1"]["mean_speed"]
+        verdict["speed_change_M1_to_M0_at_half"] = 1 - v["M0"]["speed_at_half"] / v["M1"]["speed_at_half"]
+        reversed_ = [x["M"] for x in v.values() if x["max_outward_V"] > 1e-3]
+        verdict["first_M_with_outward_flow"] = min(reversed_) if reversed_ else None
+        write_json(os.path.join(out, "verdict.json"), verdict, MPI.COMM_SELF)
+        styles = {r["label"]: ({"ls": "--"} if r["M"] >= 10 else {}) for r in rows}
+        labels = {r["label"]: f"M = {r['M']:g}" + ("" if r["steady"] else " (not steady)") for r in rows}
+        plot_family({labels[k]: p for k, p in profiles.items()},
+                    [("V", "radial velocity V (< 0 inward)"), ("A", "F-actin density A")],
+                    os.path.join(out, "myosin.png"), f"Fig. 5A: alpha = {case.params.alpha:g}, Gamma = "
+                    f"{case.params.Gamma:g}, V0 = {case.params.V0:g}", {labels[k]: s for k, s in styles.items()})
+    return comm.bcast(verdict, root=0)

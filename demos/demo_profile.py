@@ -1,0 +1,39 @@
+"""demo_profile: Fig. 2B, A and V against R in the sphere, caption parameters and halo parameters.
+
+'caption': Gamma = 10, V0 = 1.5, alpha = 1e-2, M = 1, B = 1 (Fig. 2B's caption).
+'halo': alpha = 0.1, Gamma = 2.5, V0 = 1, M = B = 0 (demo_halo, Fig. 6's).
+Both run to a certified steady state. Writes one run folder per variant,
+table.json, verdict.json (where the maximum of A lies for each) and
+profile.png (A and V against R; V < 0 is inward).
+"""
+
+import os
+
+from mpi4py import MPI
+
+from dolfinx_halo.family import run_family, with_params
+from dolfinx_halo.output import write_json
+from dolfinx_halo.parameters import Parameters
+from dolfinx_halo.simulation import Case
+
+SCENE = Case(geometry="sphere", params=Parameters(), cells=400, steady=True, cfl=16.0, tol=1e-6)
+QUICK = {"cells": 100}
+
+CAPTION = {"alpha": 0.01, "Gamma": 10.0, "V0": 1.5, "M": 1.0, "B": 1.0}
+HALO = {"alpha": 0.1, "Gamma": 2.5, "V0": 1.0, "M": 0.0, "B": 0.0}
+
+
+def run(case, out, comm=MPI.COMM_WORLD, log=print):
+    variants = [with_params(case, "caption", **CAPTION), with_params(case, "halo", **HALO)]
+    rows, profiles = run_family(variants, out, comm, log)
+    verdict = None
+    if comm.rank == 0:
+        from dolfinx_halo.plotting import plot_family
+
+        verdict = {r["label"]: {k: r[k] for k in ("location", "peak_r", "peak_A", "center_A", "steady")}
+                   for r in rows}
+        verdict["caption_gives_halo"] = verdict["caption"]["location"] == "shell"
+        write_json(os.path.join(out, "verdict.json"), verdict, MPI.COMM_SELF)
+        plot_family(profiles, [("A", "F-actin density A"), ("V", "radial velocity V (< 0 inward)")],
+                    os.path.join(out, "profile.png"), f"Fig. 2B: sphere, {case.cells} cells")
+    return comm.bcast(verdict, root=0)

@@ -1,0 +1,56 @@
+"""Scenes made of a few runs side by side (a parameter varied over a handful
+of values): each variant is a Case run by :func:`run_case` into its own
+folder (summary.json, profile.csv, fields.xdmf), and the family writes
+table.json (one row a variant)."""
+
+import os
+from dataclasses import dataclass, replace
+
+import numpy as np
+from mpi4py import MPI
+
+from .output import read_csv, write_json
+from .simulation import Case, run_case
+from .sweep import classify
+
+#: summary.json keys copied into table.csv
+TABLE_KEYS = ("peak_r", "peak_A", "center_A", "min_A", "max_e", "mean_A", "mean_e", "t_end", "steps",
+              "steady", "wall_s")
+
+
+@dataclass
+class Variant:
+    label: str
+    case: Case
+
+
+def with_params(case, label, **changes):
+    """Variant ``label`` of ``case`` with parameter values ``changes``."""
+    return Variant(label, replace(case, params=replace(case.params, **changes)))
+
+
+def run_family(variants, out, comm=MPI.COMM_WORLD, log=print):
+    """Run every Variant into out/LABEL; returns (rows, profiles) on rank 0
+    (rows: dicts with the label, the parameters, TABLE_KEYS, 'location' and
+    'max_outward_V'; profiles: {label: columns}), (None, None) elsewhere."""
+    rows, profiles = [], {}
+    for v in variants:
+        folder = os.path.join(out, v.label)
+        summary = run_case(v.case, folder, comm=comm, log=log)
+        if comm.rank != 0:
+            continue
+        profile = read_csv(os.path.join(folder, "profile.csv"))
+        profiles[v.label] = profile
+        row = {"label": v.label, **{k: summary["params"][k] for k in ("alpha", "Gamma", "V0", "M", "B", "nu",
+                                                                     "e_b")},
+               "relaxation": summary["params"]["relaxation"], "geometry": summary["geometry"]}
+        row.update({k: summary[k] for k in TABLE_KEYS})
+        row["location"] = classify(profile["r"], profile["A"]) if summary["steady"] else "not steady"
+        row["max_outward_V"] = float(np.max(profile["V"]))
+        rows.append(row)
+        log(f"{v.label}: {row['location']}, peak R = {row['peak_r']:.3f}, A = {row['peak_A']:.4g}, "
+            f"steady = {row['steady']}")
+    if comm.rank == 0:
+        write_json(os.path.join(out, "table.json"), rows, MPI.COMM_SELF)
+    comm.barrier()
+    return (rows, profiles) if comm.rank == 0 else (None, None)

@@ -1,0 +1,142 @@
+"""The qualitative verdicts of REPRODUCTION.md, at a coarse resolution.
+
+Each test states a verdict measured at full resolution by a scene and checks
+that it still holds on a coarse mesh: where it agrees with the paper and
+where it differs (then the test pins what the model does, so a change shows).
+"""
+
+import os
+
+import numpy as np
+import pytest
+from mpi4py import MPI
+
+from dolfinx_halo import exact
+from dolfinx_halo.meshes import get_geometry
+from dolfinx_halo.parameters import Parameters
+from dolfinx_halo.scenes import available, run_scene
+from dolfinx_halo.sweep import classify, sweep
+
+SPHERE = get_geometry("sphere")
+
+
+def steady(points, cells=40, **options):
+    results = sweep(SPHERE, cells, points, **options)
+    for r in results:
+        assert r.steady, f"not certified: {r}"
+    return results
+
+
+def test_classify():
+    r = np.linspace(0, 1, 11)
+    assert classify(r, 1 - r) == "centre"
+    assert classify(r, r) == "edge"
+    assert classify(r, 1 + np.sin(np.pi * r)) == "shell"
+    assert classify(r, np.ones_like(r)) == "edge"  # flat: no interior maximum
+
+
+def test_alpha0_phase_boundary_is_V0_equal_Gamma_over_3():
+    """Fig. 3A: the maximum is at the centre iff V0 > Gamma/3 (the exact
+    solution), not 'V0 > 3 Gamma' as the paper writes: V0 = Gamma is between."""
+    G = 1.5
+    points = [Parameters(alpha=0.0, Gamma=G, V0=V) for V in (0.3, 0.6, 1.5)]
+    locations = [r.location for r in steady(points)]
+    assert locations == ["edge", "centre", "centre"]
+    assert [exact.location_alpha0(G, p.V0) for p in points] == locations
+
+
+def test_halo_needs_elasticity_and_Gamma_above_one():
+    """Fig. 3B: alpha = 0.1, V0 = 1: a shell at Gamma = 2.5 (vi) and 1 (vii),
+    the centre at Gamma = 0.4 (viii), the edge once V0 < Gamma/3 (Gamma = 10);
+    at alpha = 0 the same (Gamma, V0) = (2.5, 1) has no halo."""
+    points = [Parameters(alpha=0.1, Gamma=G, V0=1.0) for G in (2.5, 1.0, 0.4, 10.0)]
+    points.append(Parameters(alpha=0.0, Gamma=2.5, V0=1.0))
+    assert [r.location for r in steady(points)] == ["shell", "shell", "centre", "edge", "centre"]
+
+
+def test_drugs_from_point_iii():
+    """demo_drugs: from (iii) = (Gamma, V0) = (2.5, 2.5), cytochalasin (V0 x 0.6)
+    moves the peak inward; phalloidin (Gamma x 0.3) collapses it to the centre."""
+    base = Parameters(alpha=0.1, Gamma=2.5, V0=2.5)
+    iii, cyto, phal = steady([base, Parameters(alpha=0.1, Gamma=2.5, V0=1.5),
+                              Parameters(alpha=0.1, Gamma=0.75, V0=2.5)], cells=60)
+    assert iii.location == cyto.location == "shell"
+    assert cyto.peak_r < iii.peak_r - 0.05
+    assert phal.location == "centre"
+
+
+def test_modulus_independent_of_density_still_gives_a_halo():
+    """Differs from the supplement: nu = 0 (G constant) keeps an interior
+    maximum at the halo parameters; the peak sits further in than for nu = 1."""
+    nu0, nu1 = steady([Parameters(nu=0.0), Parameters(nu=1.0)], cells=60)
+    assert nu0.location == nu1.location == "shell"
+    assert nu0.peak_r < nu1.peak_r
+
+
+def test_bulk_assembly_flattens_the_profile():
+    """Fig. 5B at Fig. 2B's parameters: (max A - min A) / mean A falls with B."""
+    base = dict(alpha=0.01, Gamma=10.0, V0=1.5, M=1.0)
+    variation = []
+    for r in steady([Parameters(**base, B=B) for B in (0.0, 1.0, 5.0)], cells=60):
+        assert r.location == "edge"
+        mean = exact.mean_density(10.0, 1.5, r.params["B"])
+        variation.append((r.peak_A - r.centre_A) / mean)
+    assert variation[0] > variation[1] > variation[2]
+
+
+def test_total_stress_is_constant_and_switches_at_the_peak(tmp_out):
+    """Fig. 4 (vi): the total stress is constant to discretisation error (R > 0.05),
+    and the elastic/viscous switch sits within 0.1 of the peak of A."""
+    module = available()["demo_stress"]
+    verdict = run_scene("demo_stress", os.path.join(tmp_out, "stress"), quick=True, log=lambda *a: None)
+    vi = verdict["vi_Gamma2.5"]
+    assert vi["location"] == "shell"
+    for v in verdict.values():
+        assert v["steady"] and v["total_spread_relative"] < 1e-2
+    assert abs(vi["switch_r"] - vi["peak_r"]) < 0.1
+    assert module.stress_facts  # the scene's own measure is the one tested
+
+
+@pytest.mark.slow
+def test_myosin_reverses_the_flow_at_M10(tmp_out):
+    """Fig. 5A: no outward flow up to M = 2; outward flow inside the shell at
+    M = 10 (not a certified steady state there)."""
+    verdict = run_scene("demo_myosin", os.path.join(tmp_out, "myosin"), quick=True, log=lambda *a: None)
+    v = verdict["variants"]
+    assert all(v[f"M{M}"]["max_outward_V"] < 1e-6 and v[f"M{M}"]["steady"] for M in (0, 1, 2))
+    assert v["M10"]["max_outward_V"] > 0.1
+    assert verdict["first_M_with_outward_flow"] == 10.0
+
+
+def test_myosin_reverses_the_flow_inside_the_shell():
+    """Fig. 5A, coarse and short: at M = 10 (halo parameters) the flow inside
+    the shell turns outward within T = 30, while at M = 1 it stays inward."""
+    from dolfinx_halo.model import Model
+    from dolfinx_halo.timestepping import integrate, step_size
+
+    outward = {}
+    for M in (1.0, 10.0):
+        model = Model(SPHERE, Parameters(M=M), 60, comm=MPI.COMM_SELF)
+        integrate(model, step_size(model, 16.0), T=30.0)
+        outward[M] = model.V.x.array.max()
+    assert outward[1.0] < 1e-8
+    assert outward[10.0] > 0.1
+
+
+def test_phase_scene_writes_panels(tmp_out):
+    """demo_phase's machinery on a 2 x 2 grid per alpha: files, counts and the
+    alpha = 0 agreement with the exact rule."""
+    import json
+
+    from dolfinx_halo.phase import run_phase
+
+    module = available()["demo_phase"]
+    out = os.path.join(tmp_out, "phase")
+    case = module.SCENE.__class__(**{**module.SCENE.__dict__, "cells": 30})
+    summary = run_phase(case, out, (0.0, 0.1), [0.5, 5.0], [0.3, 2.0], points=module.POINTS[:3],
+                        log=lambda *a: None, max_steps=2000)
+    assert summary["panels"]["0"]["agree_with_exact"] == summary["panels"]["0"]["certified"] == 4
+    if MPI.COMM_WORLD.rank == 0:
+        assert os.path.getsize(os.path.join(out, "phase.png")) > 10_000
+        with open(os.path.join(out, "summary.json")) as f:
+            assert json.load(f)["marked_points"]["iii"]["location"] == "shell"
