@@ -158,8 +158,10 @@ def main(argv=None):
         else:
             summary = scenes.run_scene(args.command, args.out, quick=args.quick, comm=comm, log=log,
                                        **_discretisation_overrides(args))
-        log(json.dumps({k: summary[k] for k in ("geometry", "cells", "ranks", "steps", "t_end", "steady",
-                                                "peak_r", "peak_A", "wall_s") if k in summary}))
+        facts = {k: summary[k] for k in ("geometry", "cells", "ranks", "steps", "t_end", "steady", "peak_r",
+                                         "peak_A", "wall_s") if k in (summary or {})}
+        if facts:
+            log(json.dumps(facts))
         return 0
     except Exception:  # one rank failing must not leave the others waiting
         traceback.print_exc()

@@ -24,11 +24,16 @@ class SolverError(RuntimeError):
 
 
 def set_default_options(prefix, defaults):
-    """Put defaults in PETSc's options database unless the user set them."""
+    """Put defaults in PETSc's options database unless the user set them;
+    returns the keys it added (remove them after use, so that one solver's
+    defaults never leak into another with the same prefix)."""
     opts = PETSc.Options()
+    added = []
     for key, value in defaults.items():
         if not opts.hasName(prefix + key):
             opts[prefix + key] = value
+            added.append(prefix + key)
+    return added
 
 
 def apply_petsc_args(args):
@@ -68,18 +73,28 @@ class LinearSolver:
         self.constant_matrix = constant_matrix
         self.A = fem_petsc.create_matrix(self.a)
         self.b = fem_petsc.create_vector(self.L)
-        set_default_options(prefix, defaults)
+        self.defaults = dict(defaults)
         comm = u.function_space.mesh.comm
         self.ksp = PETSc.KSP().create(comm)
         self.ksp.setOptionsPrefix(prefix)
         self.ksp.setOperators(self.A)
         self.A.setOptionsPrefix(prefix)
-        self.ksp.setFromOptions()
+        self._set_from_options()
         if self.ksp.getType() != PETSc.KSP.Type.PREONLY:
             # the Function holds the last step's solution: a good first guess
             self.ksp.setInitialGuessNonzero(True)
         self.iterations = 0
         self._assembled = False
+
+    def _set_from_options(self):
+        """The user's options under this prefix, else this solver's defaults."""
+        added = set_default_options(self.prefix, self.defaults)
+        try:
+            self.ksp.setFromOptions()
+        finally:
+            opts = PETSc.Options()
+            for key in added:
+                opts.delValue(key)
 
     def assemble_matrix(self):
         self.A.zeroEntries()
@@ -116,7 +131,7 @@ class LinearSolver:
         solve (from a sane state) sets them up afresh."""
         self.ksp.reset()
         self.ksp.setOperators(self.A)
-        self.ksp.setFromOptions()
+        self._set_from_options()
         self._assembled = False
 
     def destroy(self):
