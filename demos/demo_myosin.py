@@ -31,7 +31,11 @@ def flow_speed(profile, d=3):
     """Volume mean of |V| over the unit ball of dimension d, and |V(1/2)|."""
     r, V = profile["r"], profile["V"]
     w = r ** (d - 1)
-    return float(np.trapz(abs(V) * w, r) / np.trapz(w, r)), float(abs(np.interp(0.5, r, V)))
+    return float(_trapezoid(abs(V) * w, r) / _trapezoid(w, r)), float(abs(np.interp(0.5, r, V)))
+
+
+def _trapezoid(y, x):
+    return float(np.sum((y[1:] + y[:-1]) * np.diff(x)) / 2)
 
 
 def run(case, out, comm=MPI.COMM_WORLD, log=print):
