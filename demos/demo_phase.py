@@ -5,9 +5,10 @@ log-spaced grid of Gamma and V0; each point is run from the uniform state to a
 certified steady state (dolfinx_halo.timestepping: mean rates below tol, then
 confirmed by a short check step) and classified by the location of the largest
 nodal value of A: centre (R = 0), interior shell, or edge (R = 1). Points not
-certified by T_max are grey. The points are dealt to the MPI ranks, one
-COMM_SELF model each. The exact alpha = 0 boundary V0 = Gamma/3 (A ~
-R^(Gamma/V0 - 3)) and the paper's 'V0 = 3 Gamma' and 'Gamma = 1' are overlaid.
+certified by T_max / min(1, Gamma) or within MAX_STEPS steps are grey. The
+points are dealt to the MPI ranks, one COMM_SELF model each. The exact
+alpha = 0 boundary V0 = Gamma/3 (A ~ R^(Gamma/V0 - 3)) and the paper's
+'V0 = 3 Gamma' and 'Gamma = 1' are overlaid.
 
 Writes phase.csv (one row a point), summary.json (counts per panel, agreement
 with the exact alpha = 0 rule) and phase.png (one panel per alpha, the points

@@ -105,9 +105,11 @@ def _log_edges(values):
     return np.exp(np.concatenate([[2 * v[0] - mid[0]], mid, [2 * v[-1] - mid[-1]]]))
 
 
-def plot_family(profiles, panels, path, title="", styles=None):
+def plot_family(profiles, panels, path, title="", styles=None, scales=None):
     """Profiles of several runs overlaid, one axis per (column, ylabel[, 'log'])
-    of ``panels``, against R; ``styles`` maps a label to plot keywords."""
+    of ``panels``, against R; ``styles`` maps a label to plot keywords. With
+    ``scales`` (:meth:`dolfinx_halo.units.PhysicalParameters.scales`) a top
+    axis gives R in micrometres and the title the time and velocity units."""
     styles = styles or {}
     fig, axes = plt.subplots(1, len(panels), figsize=(4.4 * len(panels), 3.8), constrained_layout=True,
                              squeeze=False)
@@ -121,7 +123,15 @@ def plot_family(profiles, panels, path, title="", styles=None):
         ax.set_xlabel("R (distance from centre / droplet radius)")
         ax.set_ylabel(ylabel)
         ax.set_xlim(0, 1)
+        if scales:
+            um = scales["length_m"] * 1e6
+            top = ax.secondary_xaxis("top", functions=(lambda R: R * um, lambda x: x / um))
+            top.set_xlabel("r (um)")
     axes[0][0].legend(fontsize=8)
+    if scales:
+        title = (f"{title}\n" if title else "") + (
+            f"units: r0 = {scales['length_m'] * 1e6:g} um, 1/lambda = {scales['time_s']:g} s, "
+            f"V = 1 is {scales['velocity_m_per_s'] * 1e9:g} nm/s, stress 1 is {scales['stress_Pa']:g} Pa")
     if title:
         fig.suptitle(title)
     fig.savefig(path, dpi=110)

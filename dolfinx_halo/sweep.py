@@ -57,8 +57,11 @@ def classify(r, A, margin=1e-3):
 def steady_state(model, params, cfl=16.0, tol=1e-6, T_max=200.0, max_steps=20_000, retries=2):
     """Certified steady state of ``model`` at ``params`` from the uniform
     initial state; after a solver failure (non-finite values) it starts again
-    at a 4 times smaller Courant number, up to ``retries`` times."""
+    at a 4 times smaller Courant number, up to ``retries`` times. ``T_max`` is
+    counted in units of the slowest decay time 1 / min(1, Gamma): a network
+    that disassembles slowly needs a longer pseudo-time to settle."""
     wall0 = time.perf_counter()
+    T_max = T_max / min(1.0, params.Gamma)
     model.update_parameters(params)
     error = ""
     for _ in range(retries + 1):

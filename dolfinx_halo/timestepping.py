@@ -21,7 +21,7 @@ step of the short dT_check = h / max(V0, |V|) (Courant number 1, and at most
 0.1 / max(1, Gamma)) is taken: its rates measure F itself, and the state is
 steady (certified) only if they are below ``tol`` too. Otherwise the
 pseudo-time step is halved and the loop goes on. The step is also halved when
-the rates stall (no 30 % decrease of their minimum over a window of 200
+the rates stall (no 30 % decrease of their minimum over a window of 100
 steps): a lagged V-e coupling can lock into a limit cycle at the singular
 centre at a large dT that disappears at a smaller one.
 """
@@ -45,7 +45,7 @@ def check_step(model):
 
 
 #: steps per window of the stall test, and the decrease it asks for
-STALL_WINDOW, STALL_FACTOR = 200, 0.7
+STALL_WINDOW, STALL_FACTOR = 100, 0.7
 
 
 @dataclass

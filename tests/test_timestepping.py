@@ -1,0 +1,63 @@
+"""The steady-state loop's certificate and step halving, on stand-in models
+whose reported rates are known functions of the step."""
+
+from types import SimpleNamespace
+
+from dolfinx_halo.timestepping import check_step, integrate
+
+
+class FakeModel:
+    """A residual that falls by ``decay`` per step; a step of length dt
+    reports it divided by dt / dt_check (as backward Euler does for a stiff
+    residual), and, when ``limit_cycle`` is set, a step longer than 4 dt_check
+    does not reduce it at all."""
+
+    def __init__(self, decay=0.9, limit_cycle=False):
+        self.c = SimpleNamespace(V0=SimpleNamespace(value=1.0), Gamma=SimpleNamespace(value=1.0))
+        self.residual, self.decay, self.limit_cycle = 1.0, decay, limit_cycle
+        self.steps = []
+
+    def h_min(self):
+        return 0.01
+
+    def max_speed(self):
+        return 1.0
+
+    def advance(self, dt):
+        self.steps.append(dt)
+        if not (self.limit_cycle and dt > 4 * check_step(self)):
+            self.residual *= self.decay
+        shown = self.residual / max(1.0, dt / check_step(self))
+        return shown, shown
+
+
+def test_large_step_rates_do_not_certify():
+    """At dt = 100 dt_check the reported rates fall below tol 100x too early;
+    the check step sees the true residual, so the loop goes on (halving dt)
+    until the true residual is below tol."""
+    model = FakeModel()
+    dt_check = check_step(model)
+    result = integrate(model, 100 * dt_check, steady=True, tol=1e-6, T_max=1e6)
+    assert result.steady
+    assert model.residual < 1e-6
+    assert max(result.check_rates) < 1e-6
+    assert result.dt_final < 100 * dt_check
+    assert dt_check in model.steps  # the check steps were taken
+
+
+def test_stalled_rates_halve_the_step():
+    """A limit cycle at large dt: the stall test halves dt until it is gone."""
+    model = FakeModel(limit_cycle=True)
+    dt_check = check_step(model)
+    result = integrate(model, 64 * dt_check, steady=True, tol=1e-6, T_max=1e6)
+    assert result.steady
+    assert result.dt_final <= 4 * dt_check
+
+
+def test_no_time_for_the_check_is_not_steady():
+    """Rates below tol on the very last step, with no time left for the check."""
+    model = FakeModel(decay=1e-9)
+    dt_check = check_step(model)
+    result = integrate(model, 100 * dt_check, steady=True, tol=1e-6, T_max=100 * dt_check)
+    assert not result.steady
+    assert result.steps == 1
