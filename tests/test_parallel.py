@@ -37,3 +37,18 @@ def test_mpirun_two_ranks_gives_the_serial_profile(tmp_path):
     profiles = cli_profiles(args, tmp_path)
     for key in ("r", "A", "e", "V", "sigma_total"):
         assert np.allclose(profiles[1][key], profiles[2][key], rtol=1e-9, atol=1e-9), key
+
+
+def test_sweep_split_across_ranks_equals_serial():
+    """A sweep deals its points to the ranks (one COMM_SELF model each) and
+    gathers them in order: the same results on every rank as on one process."""
+    from dolfinx_halo.sweep import sweep
+
+    points = [Parameters(alpha=0.1, Gamma=G, V0=1.0) for G in (0.4, 1.0, 2.5, 10.0, 0.7)]
+    geometry = get_geometry("sphere")
+    split = sweep(geometry, 30, points, comm=MPI.COMM_WORLD)
+    alone = sweep(geometry, 30, points, comm=MPI.COMM_SELF)
+    assert [r.params for r in split] == [p.as_dict() for p in points]
+    for a, b in zip(split, alone):
+        assert a.location == b.location and a.steps == b.steps
+        assert np.isclose(a.peak_A, b.peak_A, rtol=1e-10)
