@@ -26,7 +26,7 @@ def run_phase(case, out, alphas, gammas, v0s, points=(), comm=None, log=print, m
     params = [p for a in alphas for p in grid(replace(case.params, alpha=float(a)), Gamma=gammas, V0=v0s)]
     log(f"phase: {len(params)} steady states on {comm.size} rank(s), {case.geometry}, {case.cells} cells")
     options = {"cfl": case.cfl or 16.0, "tol": case.tol, "T_max": case.T_max, "max_steps": max_steps}
-    results = sweep(geometry, case.cells, params, comm=comm, **options)
+    results = sweep(geometry, case.cells, params, comm=comm, log=log, **options)
     columns = {k: np.array([r.params[k] for r in results]) for k in ("alpha", "Gamma", "V0")}
     for key in ("peak_r", "peak_A", "centre_A", "rate_A", "rate_e", "t_end", "steps", "wall_s"):
         columns[key] = np.array([getattr(r, key) for r in results], dtype=float)

@@ -95,16 +95,20 @@ def _profile(model):
 def sweep(geometry, cells, points, comm=MPI.COMM_WORLD, log=None, **steady_options):
     """Certified steady states at each Parameters of ``points``, the points
     dealt round-robin to the ranks of ``comm`` (one COMM_SELF Model each);
-    returns the SteadyResults in the order of ``points`` on every rank."""
+    returns the SteadyResults in the order of ``points`` on every rank.
+    ``log`` (if given) hears of the progress ten times."""
     points = list(points)
     mine = list(range(comm.rank, len(points), comm.size))
     results = {}
     if mine:
         model = Model(geometry, points[mine[0]], cells, comm=MPI.COMM_SELF)
+        wall0 = time.perf_counter()
+        every = max(1, len(mine) // 10)
         for k, i in enumerate(mine):
             results[i] = steady_state(model, points[i], **steady_options)
-            if log is not None:
-                log(f"[rank {comm.rank}] {k + 1}/{len(mine)}", results[i])
+            if log is not None and ((k + 1) % every == 0 or k + 1 == len(mine)):
+                log(f"sweep: rank {comm.rank} has done {k + 1} of its {len(mine)} points "
+                    f"({time.perf_counter() - wall0:.0f} s)")
     gathered = {}
     for part in comm.allgather(results):
         gathered.update(part)
