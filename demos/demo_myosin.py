@@ -6,8 +6,12 @@ parameters do not give below M = 10 (see demo_profile). Reports the change of th
 at R = 1/2) from M = 1 to M = 0 (blebbistatin; the paper: about one third),
 and the smallest M whose flow is outward (V > 0) somewhere inside the shell
 (the paper: above about 10). A variant that reaches no certified steady state
-by T_max is reported as such, with the flow it has then. Writes one run
-folder per M, table.json, verdict.json and myosin.png (V and A against R).
+by T_max is reported as such, with the flow it has then; one that blows up
+as 'diverged'. From M = 5 on, the peak is a sharp ridge near the edge whose
+height is not mesh-converged (A = 11, 20, 27 at 60, 100, 200 cells), and
+M = 10 has no steady state (at 200 cells it blows up at T = 24), so the scene
+runs at 100 cells. Writes one run folder per M, table.json, verdict.json and
+myosin.png (V and A against R).
 """
 
 import os
@@ -20,9 +24,9 @@ from dolfinx_halo.output import write_json
 from dolfinx_halo.parameters import Parameters
 from dolfinx_halo.simulation import Case
 
-SCENE = Case(geometry="sphere", params=Parameters(alpha=0.1, Gamma=2.5, V0=1.0, B=0.0, nu=1.0), cells=200,
+SCENE = Case(geometry="sphere", params=Parameters(alpha=0.1, Gamma=2.5, V0=1.0, B=0.0, nu=1.0), cells=100,
              steady=True, cfl=16.0, tol=1e-6, T_max=200.0)
-QUICK = {"cells": 100}
+QUICK = {"cells": 60}
 
 MYOSIN = (0.0, 1.0, 2.0, 5.0, 10.0)
 
@@ -45,8 +49,12 @@ def run(case, out, comm=MPI.COMM_WORLD, log=print):
     if comm.rank == 0:
         from dolfinx_halo.plotting import plot_family
 
-        verdict = {"variants": {}}
+        verdict = {"variants": {}, "cells": case.cells}
         for row in rows:
+            if row["label"] not in profiles:  # diverged
+                verdict["variants"][row["label"]] = {"M": row["M"], "steady": False, "location": row["location"],
+                                                     "error": row["error"], "max_outward_V": float("nan")}
+                continue
             mean, half = flow_speed(profiles[row["label"]])
             verdict["variants"][row["label"]] = {"M": row["M"], "steady": row["steady"], "location": row["location"],
                                                  "peak_r": row["peak_r"], "peak_A": row["peak_A"],
@@ -59,7 +67,8 @@ def run(case, out, comm=MPI.COMM_WORLD, log=print):
         verdict["first_M_with_outward_flow"] = min(reversed_) if reversed_ else None
         write_json(os.path.join(out, "verdict.json"), verdict, MPI.COMM_SELF)
         styles = {r["label"]: ({"ls": "--"} if r["M"] >= 10 else {}) for r in rows}
-        labels = {r["label"]: f"M = {r['M']:g}" + ("" if r["steady"] else " (not steady)") for r in rows}
+        labels = {r["label"]: f"M = {r['M']:g}" + ("" if r["steady"] else " (not steady)") for r in rows
+                  if r["label"] in profiles}
         plot_family({labels[k]: p for k, p in profiles.items()},
                     [("V", "radial velocity V (< 0 inward)"), ("A", "F-actin density A")],
                     os.path.join(out, "myosin.png"), f"Fig. 5A: alpha = {case.params.alpha:g}, Gamma = "

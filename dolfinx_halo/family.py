@@ -11,6 +11,7 @@ from mpi4py import MPI
 
 from .output import read_csv, write_json
 from .simulation import Case, run_case
+from .solvers import SolverError
 from .sweep import classify
 
 #: summary.json keys copied into table.csv
@@ -32,11 +33,19 @@ def with_params(case, label, **changes):
 def run_family(variants, out, comm=MPI.COMM_WORLD, log=print):
     """Run every Variant into out/LABEL; returns (rows, profiles) on rank 0
     (rows: dicts with the label, the parameters, TABLE_KEYS, 'location' and
-    'max_outward_V'; profiles: {label: columns}), (None, None) elsewhere."""
+    'max_outward_V'; profiles: {label: columns}), (None, None) elsewhere. A
+    variant whose solve fails (non-finite values: it blew up) gets a row with
+    location 'diverged' and the error, and no profile."""
     rows, profiles = [], {}
     for v in variants:
         folder = os.path.join(out, v.label)
-        summary = run_case(v.case, folder, comm=comm, log=log)
+        try:
+            summary = run_case(v.case, folder, comm=comm, log=log)
+        except SolverError as err:  # collective: every rank's solve failed alike
+            log(f"{v.label}: diverged: {err}")
+            rows.append({"label": v.label, **v.case.params.as_dict(), "geometry": v.case.geometry,
+                         "location": "diverged", "steady": False, "error": str(err)})
+            continue
         if comm.rank != 0:
             continue
         profile = read_csv(os.path.join(folder, "profile.csv"))
