@@ -6,8 +6,10 @@ parameters do not give below M = 10 (see demo_profile). Reports the change of th
 at R = 1/2) from M = 1 to M = 0 (blebbistatin; the paper: about one third),
 and the smallest M whose flow is outward (V > 0) somewhere inside the shell
 (the paper: above about 10). A variant that reaches no certified steady state
-by T_max is reported as such, with the flow it has then; one that blows up
-as 'diverged'. From M = 5 on, the peak is a sharp ridge near the edge whose
+by T_max is reported as such, with the fraction of the last half of its steps
+that had outward flow (outward_fraction_late); one that blows up as
+'diverged'. The flow counts as reversed when the final state has V > 1e-3
+somewhere or outward_fraction_late > 1/2. From M = 5 on, the peak is a sharp ridge near the edge whose
 height is not mesh-converged (A = 11, 20, 27 at 60, 100, 200 cells), and
 M = 10 has no steady state (at 200 cells it blows up at T = 24), so the scene
 runs at 100 cells. Writes one run folder per M, table.json, verdict.json and
@@ -25,10 +27,28 @@ from dolfinx_halo.parameters import Parameters
 from dolfinx_halo.simulation import Case
 
 SCENE = Case(geometry="sphere", params=Parameters(alpha=0.1, Gamma=2.5, V0=1.0, B=0.0, nu=1.0), cells=100,
-             steady=True, cfl=16.0, tol=1e-6, T_max=200.0)
+             steady=True, cfl=16.0, tol=1e-6, T_max=200.0, max_steps=20_000)
 QUICK = {"cells": 60}
 
 MYOSIN = (0.0, 1.0, 2.0, 5.0, 10.0)
+
+
+class OutwardFlow:
+    """Observer: the largest outward radial velocity max(V, 0) after every step
+    (collective), to tell a persistent reversal from a passing one."""
+
+    def __init__(self):
+        self.history = []
+
+    def __call__(self, model, t, step, final=False):
+        if not final:
+            local = float(model.V.x.array.max()) if model.V.x.array.size else 0.0
+            self.history.append(max(model.comm.allreduce(local, op=MPI.MAX), 0.0))
+
+    def late_fraction(self, threshold=1e-3):
+        """Fraction of the last half of the steps with outward flow above threshold."""
+        late = np.array(self.history[len(self.history) // 2:])
+        return float(np.mean(late > threshold)) if late.size else 0.0
 
 
 def flow_speed(profile, d=3):
@@ -44,7 +64,8 @@ def _trapezoid(y, x):
 
 def run(case, out, comm=MPI.COMM_WORLD, log=print):
     variants = [with_params(case, f"M{M:g}", M=M) for M in MYOSIN]
-    rows, profiles = run_family(variants, out, comm, log)
+    monitors = {v.label: OutwardFlow() for v in variants}
+    rows, profiles = run_family(variants, out, comm, log, observers=lambda label: [monitors[label]])
     verdict = None
     if comm.rank == 0:
         from dolfinx_halo.plotting import plot_family
@@ -59,11 +80,12 @@ def run(case, out, comm=MPI.COMM_WORLD, log=print):
             verdict["variants"][row["label"]] = {"M": row["M"], "steady": row["steady"], "location": row["location"],
                                                  "peak_r": row["peak_r"], "peak_A": row["peak_A"],
                                                  "mean_speed": mean, "speed_at_half": half,
-                                                 "max_outward_V": row["max_outward_V"]}
+                                                 "max_outward_V": row["max_outward_V"],
+                                                 "outward_fraction_late": monitors[row["label"]].late_fraction()}
         v = verdict["variants"]
         verdict["speed_change_M1_to_M0"] = 1 - v["M0"]["mean_speed"] / v["M1"]["mean_speed"]
         verdict["speed_change_M1_to_M0_at_half"] = 1 - v["M0"]["speed_at_half"] / v["M1"]["speed_at_half"]
-        reversed_ = [x["M"] for x in v.values() if x["max_outward_V"] > 1e-3]
+        reversed_ = [x["M"] for x in v.values() if x["max_outward_V"] > 1e-3 or x.get("outward_fraction_late", 0) > 0.5]
         verdict["first_M_with_outward_flow"] = min(reversed_) if reversed_ else None
         write_json(os.path.join(out, "verdict.json"), verdict, MPI.COMM_SELF)
         styles = {r["label"]: ({"ls": "--"} if r["M"] >= 10 else {}) for r in rows}

@@ -67,6 +67,8 @@ def _add_discretisation_options(p, required=True):
     g.add_argument("--tol", type=float, default=None,
                    help="steady when the mean |dA/dT| and |de/dT| are below this (default 1e-6)")
     g.add_argument("--T-max", type=float, default=None, help="give up on a steady state at this time (default 200)")
+    g.add_argument("--max-steps", type=positive_int, default=None,
+                   help="give up on a steady state after this many steps (default: no limit)")
     g.add_argument("--output-interval", type=float, default=None,
                    help="time between XDMF frames (default T/20, or 1 with --steady)")
     g.add_argument("--checkpoint-interval", type=float, default=None,
@@ -117,11 +119,12 @@ def _case_from_args(args):
         case.tol = args.tol
     if args.T_max is not None:
         case.T_max = args.T_max
+    case.max_steps = args.max_steps
     return case.validate()
 
 
 def _discretisation_overrides(args):
-    keys = ("cells", "degree", "vdegree", "dt", "cfl", "tol", "T_max", "output_interval",
+    keys = ("cells", "degree", "vdegree", "dt", "cfl", "tol", "T_max", "max_steps", "output_interval",
             "checkpoint_interval")
     return {k: getattr(args, k) for k in keys}
 

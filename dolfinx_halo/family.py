@@ -30,17 +30,19 @@ def with_params(case, label, **changes):
     return Variant(label, replace(case, params=replace(case.params, **changes)))
 
 
-def run_family(variants, out, comm=MPI.COMM_WORLD, log=print):
+def run_family(variants, out, comm=MPI.COMM_WORLD, log=print, observers=None):
     """Run every Variant into out/LABEL; returns (rows, profiles) on rank 0
     (rows: dicts with the label, the parameters, TABLE_KEYS, 'location' and
     'max_outward_V'; profiles: {label: columns}), (None, None) elsewhere. A
     variant whose solve fails (non-finite values: it blew up) gets a row with
-    location 'diverged' and the error, and no profile."""
+    location 'diverged' and the error, and no profile. ``observers(label)``,
+    if given, returns the time-loop observers of a variant."""
     rows, profiles = [], {}
     for v in variants:
         folder = os.path.join(out, v.label)
         try:
-            summary = run_case(v.case, folder, comm=comm, log=log)
+            summary = run_case(v.case, folder, comm=comm, log=log,
+                               observers=observers(v.label) if observers else ())
         except SolverError as err:  # collective: every rank's solve failed alike
             log(f"{v.label}: diverged: {err}")
             rows.append({"label": v.label, **v.case.params.as_dict(), "geometry": v.case.geometry,

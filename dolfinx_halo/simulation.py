@@ -42,6 +42,7 @@ class Case:
     steady: bool = False
     tol: float = 1e-6
     T_max: float = 200.0
+    max_steps: int | None = None  # a steady search also gives up after this many steps
     output_interval: float | None = None  # None: 20 frames over T, or every 1.0 when steady
     checkpoint_interval: float | None = None  # None: a checkpoint at the end only
 
@@ -72,7 +73,7 @@ class Case:
             raise ValueError("give exactly one of --T or --steady")
         if self.T is not None and self.T <= 0:
             raise ValueError(f"T must be > 0, got {self.T}")
-        for name in ("dt", "cfl", "tol", "T_max", "output_interval", "checkpoint_interval"):
+        for name in ("dt", "cfl", "tol", "T_max", "max_steps", "output_interval", "checkpoint_interval"):
             value = getattr(self, name)
             if value is not None and value <= 0:
                 raise ValueError(f"{name} must be > 0, got {value}")
@@ -120,14 +121,16 @@ def _advance(case, out, model, dt, t0, step0, append, observers, log, wall0):
     series = FieldSeries(model, os.path.join(out, "fields.xdmf"), OutputSchedule(interval, t0), t0, append)
     checkpoints = CheckpointWriter(os.path.join(out, "checkpoints"), dt, case.checkpoint_interval, t0)
     result = integrate(model, dt, T=case.T, steady=case.steady, tol=case.tol, T_max=case.T_max,
-                       observers=[series, checkpoints, *observers], t0=t0, step0=step0)
+                       observers=[series, checkpoints, *observers], t0=t0, step0=step0,
+                       max_steps=case.max_steps)
     summary = summarize(model, case, result, dt)
     summary["wall_s"] = time.perf_counter() - wall0
     write_csv(os.path.join(out, "profile.csv"), profile_columns(model), comm)
     write_json(os.path.join(out, "summary.json"), summary, comm)
     if case.steady and not result.steady and comm.rank == 0:
         log(f"NOT STEADY: mean rates |dA/dT| = {result.rates[0]:.3g}, |de/dT| = {result.rates[1]:.3g} "
-            f"are above tol = {case.tol:g} at T_max = {case.T_max:g}"
+            f"are above tol = {case.tol:g} at T = {result.t_end:g} (T_max = {case.T_max:g}, "
+            f"{result.steps - step0} steps)"
             + (" (they grow: the lagged velocity-strain coupling may be too stiff for this dT; "
                "try a smaller --dt)" if _growing(result) else ""))
     return summary

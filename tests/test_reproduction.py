@@ -97,13 +97,15 @@ def test_total_stress_is_constant_and_switches_at_the_peak(tmp_out):
 
 
 def test_myosin_reverses_the_flow_by_M10(tmp_out):
-    """Fig. 5A (demo_myosin --quick, 60 cells): no outward flow up to M = 2;
-    outward flow inside the shell by M = 10 (not a steady state there)."""
+    """Fig. 5A (demo_myosin --quick, 60 cells): steady and no outward flow up
+    to M = 2; by M = 5 or 10 outward flow inside the shell, and the peak moves
+    out toward the edge (R > 0.8). Which of M = 5, 10 settles depends on
+    round-off (1 or 2 ranks): the regime has more than one attractor."""
     verdict = run_scene("demo_myosin", os.path.join(tmp_out, "myosin"), quick=True, log=lambda *a: None)
     v = verdict["variants"]
     assert all(v[f"M{M}"]["max_outward_V"] < 1e-6 and v[f"M{M}"]["steady"] for M in (0, 1, 2))
-    assert v["M10"]["max_outward_V"] > 0.1
-    assert verdict["first_M_with_outward_flow"] in (5.0, 10.0)  # 5 at 60 cells, 10 at 100
+    assert verdict["first_M_with_outward_flow"] in (5.0, 10.0)
+    assert v["M5"]["peak_r"] > 0.8 and v["M10"]["peak_r"] > 0.8
 
 
 def test_myosin_reverses_the_flow_inside_the_shell():
