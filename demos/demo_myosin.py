@@ -13,7 +13,7 @@ somewhere or outward_fraction_late > 1/2. From M = 5 on, the peak is a sharp rid
 height is not mesh-converged (A = 11, 20, 27 at 60, 100, 200 cells), and
 M = 10 has no steady state (at 200 cells it blows up at T = 24), so the scene
 runs at 100 cells. Writes one run folder per M, table.json, verdict.json and
-myosin.png (V and A against R).
+myosin.png (V and A against R, certified steady states only).
 """
 
 import os
@@ -88,11 +88,11 @@ def run(case, out, comm=MPI.COMM_WORLD, log=print):
         reversed_ = [x["M"] for x in v.values() if x["max_outward_V"] > 1e-3 or x.get("outward_fraction_late", 0) > 0.5]
         verdict["first_M_with_outward_flow"] = min(reversed_) if reversed_ else None
         write_json(os.path.join(out, "verdict.json"), verdict, MPI.COMM_SELF)
-        styles = {r["label"]: ({"ls": "--"} if r["M"] >= 10 else {}) for r in rows}
-        labels = {r["label"]: f"M = {r['M']:g}" + ("" if r["steady"] else " (not steady)") for r in rows
-                  if r["label"] in profiles}
-        plot_family({labels[k]: p for k, p in profiles.items()},
-                    [("V", "radial velocity V (< 0 inward)"), ("A", "F-actin density A")],
+        # only certified steady states are drawn: a run stopped at T_max is a snapshot of no state
+        shown = {f"M = {r['M']:g}": profiles[r["label"]] for r in rows if r["steady"]}
+        missing = ", ".join(f"M = {r['M']:g}" for r in rows if not r["steady"])
+        plot_family(shown, [("V", "radial velocity V (< 0 inward)"), ("A", "F-actin density A")],
                     os.path.join(out, "myosin.png"), f"Fig. 5A: alpha = {case.params.alpha:g}, Gamma = "
-                    f"{case.params.Gamma:g}, V0 = {case.params.V0:g}", {labels[k]: s for k, s in styles.items()})
+                    f"{case.params.Gamma:g}, V0 = {case.params.V0:g}, {case.cells} cells"
+                    + (f"; no steady state for {missing} (verdict.json)" if missing else ""))
     return comm.bcast(verdict, root=0)

@@ -53,6 +53,7 @@ def run(case, out, comm=MPI.COMM_WORLD, log=print):
             verdict[f"e_b{e:g}"]["max_change_A_shape"] = float(np.max(abs(p["A"] / p["A"].max()
                                                                             - ref["A"] / ref["A"].max())))
         write_json(os.path.join(out, "verdict.json"), verdict, MPI.COMM_SELF)
-        plot_family(profiles, [("A", "F-actin density A", "log"), ("V", "radial velocity V (< 0 inward)")],
+        shapes = {k: {**p, "A_shape": p["A"] / p["A"].max()} for k, p in profiles.items()}
+        plot_family(shapes, [("A_shape", "A / max A"), ("V", "radial velocity V (< 0 inward)")],
                     os.path.join(out, "scaling.png"), "Supplement Fig. 1: nu, relaxation law, strip, e_b")
     return comm.bcast(verdict, root=0)

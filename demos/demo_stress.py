@@ -5,9 +5,9 @@ alpha = 0.1, V0 = 1, M = B = 0, nu = 1 in the sphere, Gamma = 0.4 (viii),
 (2 eta + eta') div V, elastic alpha A^nu (1 - e), total = their sum (+ M A),
 which force balance keeps constant. Writes one run folder per Gamma (the
 stresses are columns of profile.csv), table.json, verdict.json (spread of the
-total stress relative to the largest stress, for R > 0.05; the radius where
-the elastic stress overtakes the viscous one and the peak of A) and
-stress.png.
+total stress relative to the largest stress, for R > 0.05; the domain
+switch, where the elastic stress changes fastest; the elastic share of the
+stress inside it; the peak of A) and stress.png (dashed: the switch).
 """
 
 import os

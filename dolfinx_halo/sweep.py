@@ -3,8 +3,9 @@ whose fem.Constants change between points (nothing is recompiled).
 
 Each point is run from the uniform initial state to a *certified* steady
 state (:func:`dolfinx_halo.timestepping.integrate`: mean rates below ``tol``,
-confirmed by a short check step). Points that are not certified by T_max are
-reported as 'not steady' and never coloured as a phase.
+confirmed by a short check step). Points that are not certified by T_max (in
+units of 1 / min(1, Gamma)) or max_steps are reported as 'not steady' and
+never coloured as a phase.
 
 Sweeps split their points across the ranks of a communicator: each rank
 builds its own Model on COMM_SELF and the results are gathered.
