@@ -1,0 +1,35 @@
+"""The radial multi-run scenes end to end at --quick (serially and under
+mpirun -n 2): their files, and the verdict each one reports."""
+
+import json
+import os
+
+import pytest
+from mpi4py import MPI
+
+from dolfinx_halo.scenes import run_scene
+
+CHECKS = {
+    "demo_profile": lambda v: not v["caption_gives_halo"] and v["halo"]["location"] == "shell"
+    and v["discussion"]["location"] == "edge",
+    "demo_bulk": lambda v: v["flattens"] and all(v[f"B{B:g}"]["steady"] for B in (0, 0.5, 1, 2, 5)),
+    "demo_drugs": lambda v: v["phalloidin"]["factor_at_centre"] == 0.3
+    and v["cytochalasin"]["moves_inward_first"] and v["cytochalasin"]["factor_at_edge"] == 0.3,
+    "demo_scaling": lambda v: all(v[f"nu{nu:.3g}"]["location"] == "shell" for nu in (0, 1, 1.4, 2.2, 2.5))
+    and v["strip"]["location"] == "edge" and v["strip_V0_3"]["location"] == "shell",
+}
+FIGURES = {"demo_profile": "profile.png", "demo_bulk": "bulk.png", "demo_drugs": "drugs.png",
+           "demo_scaling": "scaling.png"}
+
+
+@pytest.mark.parametrize("name", sorted(CHECKS))
+def test_scene_quick(name, tmp_out):
+    out = os.path.join(tmp_out, name)
+    verdict = run_scene(name, out, quick=True, log=lambda *a: None)
+    assert CHECKS[name](verdict), verdict
+    if MPI.COMM_WORLD.rank == 0:
+        assert os.path.getsize(os.path.join(out, FIGURES[name])) > 10_000
+        with open(os.path.join(out, "verdict.json")) as f:
+            assert json.load(f) == json.loads(json.dumps(verdict))
+        variant = sorted(d for d in os.listdir(out) if os.path.isdir(os.path.join(out, d)))[0]
+        assert os.path.exists(os.path.join(out, variant, "fields.xdmf"))
