@@ -6,10 +6,16 @@ Where things live:
   model.py       spaces, unknowns, boundary data, one time step
   meshes.py      geometries and meshes
   solvers.py     PETSc KSPs (one options prefix each)
-  timestepping.py  step-size rule, time loop, steady-state test
+  timestepping.py  step-size rule, time loop, steady-state test and certificate
   output.py      XDMF series, JSON/CSV, output schedules
   evaluation.py  collective gathers and point values
   simulation.py  one run: Case -> files
+  sweep.py       many steady states on one model, split across ranks
+  phase.py       phase diagrams (Fig. 3)
+  family.py      a few runs side by side (a parameter varied)
+  exact.py       closed forms: the alpha = 0 solution, exact means
+  units.py       physical (SI) <-> nondimensional parameters
+  plotting.py    figures (rank 0)
   scenes.py      the scenes in demos/
   cli.py         the command line
   compat.py      every dolfinx 0.5 / 0.9 difference

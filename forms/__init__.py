@@ -4,6 +4,8 @@ Where a term of the model lives:
 
 * force balance, viscous / elastic / myosin stress: :mod:`.force_balance`
 * density and strain transport, SUPG, relaxation law: :mod:`.transport`
+* how div V answers a change of stress (the implicit stress-compression
+  feedback of the transport steps): :func:`.force_balance.compression_response`
 * grad, div and the volume element of each geometry: :mod:`.operators`
 
 Nothing here knows about meshes beyond UFL, solvers, files or the command line.
