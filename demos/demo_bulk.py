@@ -11,8 +11,7 @@ import os
 import numpy as np
 from mpi4py import MPI
 
-from dolfinx_halo.family import run_family, with_params
-from dolfinx_halo.output import write_json
+from dolfinx_halo.family import publish_verdict, run_family, with_params
 from dolfinx_halo.parameters import Parameters
 from dolfinx_halo.simulation import Case
 
@@ -38,7 +37,6 @@ def run(case, out, comm=MPI.COMM_WORLD, log=print):
             scaled[f"B = {row['B']:g}"] = {**profiles[row["label"]], "A_rel": A / row["mean_A"]}
         variation = [verdict[r["label"]]["variation"] for r in rows]
         verdict["flattens"] = bool(np.all(np.diff(variation) < 0))
-        write_json(os.path.join(out, "verdict.json"), verdict, MPI.COMM_SELF)
         plot_family(scaled, [("A_rel", "A / mean A"), ("V", "radial velocity V (< 0 inward)")],
                     os.path.join(out, "bulk.png"), "Fig. 5B: bulk assembly B")
-    return comm.bcast(verdict, root=0)
+    return publish_verdict(out, verdict, comm)

@@ -15,8 +15,8 @@ import os
 import numpy as np
 from mpi4py import MPI
 
-from dolfinx_halo.family import run_family, with_params
-from dolfinx_halo.output import write_csv, write_json
+from dolfinx_halo.family import publish_verdict, run_family, with_params
+from dolfinx_halo.output import write_csv
 from dolfinx_halo.parameters import Parameters
 from dolfinx_halo.simulation import Case
 
@@ -71,5 +71,4 @@ def run(case, out, comm=MPI.COMM_WORLD, log=print):
         fig.savefig(os.path.join(out, "drugs.png"), dpi=110)
         plt.close(fig)
         write_csv(os.path.join(out, "drugs.csv"), columns, MPI.COMM_SELF)
-        write_json(os.path.join(out, "verdict.json"), verdict, MPI.COMM_SELF)
-    return comm.bcast(verdict, root=0)
+    return publish_verdict(out, verdict, comm)

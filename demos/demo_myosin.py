@@ -21,8 +21,7 @@ import os
 import numpy as np
 from mpi4py import MPI
 
-from dolfinx_halo.family import run_family, with_params
-from dolfinx_halo.output import write_json
+from dolfinx_halo.family import publish_verdict, run_family, with_params
 from dolfinx_halo.parameters import Parameters
 from dolfinx_halo.simulation import Case
 
@@ -87,7 +86,6 @@ def run(case, out, comm=MPI.COMM_WORLD, log=print):
         verdict["speed_change_M1_to_M0_at_half"] = 1 - v["M0"]["speed_at_half"] / v["M1"]["speed_at_half"]
         reversed_ = [x["M"] for x in v.values() if x["max_outward_V"] > 1e-3 or x.get("outward_fraction_late", 0) > 0.5]
         verdict["first_M_with_outward_flow"] = min(reversed_) if reversed_ else None
-        write_json(os.path.join(out, "verdict.json"), verdict, MPI.COMM_SELF)
         # only certified steady states are drawn: a run stopped at T_max is a snapshot of no state
         shown = {f"M = {r['M']:g}": profiles[r["label"]] for r in rows if r["steady"]}
         missing = ", ".join(f"M = {r['M']:g}" for r in rows if not r["steady"])
@@ -95,4 +93,4 @@ def run(case, out, comm=MPI.COMM_WORLD, log=print):
                     os.path.join(out, "myosin.png"), f"Fig. 5A: alpha = {case.params.alpha:g}, Gamma = "
                     f"{case.params.Gamma:g}, V0 = {case.params.V0:g}, {case.cells} cells"
                     + (f"; no steady state for {missing} (verdict.json)" if missing else ""))
-    return comm.bcast(verdict, root=0)
+    return publish_verdict(out, verdict, comm)

@@ -14,8 +14,7 @@ import os
 
 from mpi4py import MPI
 
-from dolfinx_halo.family import run_family, with_params
-from dolfinx_halo.output import write_json
+from dolfinx_halo.family import publish_verdict, run_family, with_params
 from dolfinx_halo.parameters import Parameters
 from dolfinx_halo.simulation import Case
 from dolfinx_halo.units import DISCUSSION
@@ -39,8 +38,7 @@ def run(case, out, comm=MPI.COMM_WORLD, log=print):
         verdict = {r["label"]: {k: r[k] for k in ("location", "peak_r", "peak_A", "center_A", "steady")}
                    for r in rows}
         verdict["caption_gives_halo"] = verdict["caption"]["location"] == "shell"
-        write_json(os.path.join(out, "verdict.json"), verdict, MPI.COMM_SELF)
         plot_family(profiles, [("A", "F-actin density A"), ("V", "radial velocity V (< 0 inward)")],
                     os.path.join(out, "profile.png"), f"Fig. 2B: sphere, {case.cells} cells",
                     scales=DISCUSSION.scales())
-    return comm.bcast(verdict, root=0)
+    return publish_verdict(out, verdict, comm)

@@ -16,8 +16,7 @@ from dataclasses import replace
 import numpy as np
 from mpi4py import MPI
 
-from dolfinx_halo.family import Variant, run_family, with_params
-from dolfinx_halo.output import write_json
+from dolfinx_halo.family import Variant, publish_verdict, run_family, with_params
 from dolfinx_halo.parameters import Parameters
 from dolfinx_halo.simulation import Case
 
@@ -52,8 +51,7 @@ def run(case, out, comm=MPI.COMM_WORLD, log=print):
             verdict[f"e_b{e:g}"]["max_change_V_over_V0"] = float(np.max(abs(p["V"] - ref["V"])) / case.params.V0)
             verdict[f"e_b{e:g}"]["max_change_A_shape"] = float(np.max(abs(p["A"] / p["A"].max()
                                                                             - ref["A"] / ref["A"].max())))
-        write_json(os.path.join(out, "verdict.json"), verdict, MPI.COMM_SELF)
         shapes = {k: {**p, "A_shape": p["A"] / p["A"].max()} for k, p in profiles.items()}
         plot_family(shapes, [("A_shape", "A / max A"), ("V", "radial velocity V (< 0 inward)")],
                     os.path.join(out, "scaling.png"), "Supplement Fig. 1: nu, relaxation law, strip, e_b")
-    return comm.bcast(verdict, root=0)
+    return publish_verdict(out, verdict, comm)

@@ -15,8 +15,7 @@ import os
 import numpy as np
 from mpi4py import MPI
 
-from dolfinx_halo.family import run_family, with_params
-from dolfinx_halo.output import write_json
+from dolfinx_halo.family import publish_verdict, run_family, with_params
 from dolfinx_halo.parameters import Parameters
 from dolfinx_halo.simulation import Case
 
@@ -73,5 +72,4 @@ def run(case, out, comm=MPI.COMM_WORLD, log=print):
         fig.suptitle(f"Fig. 4: alpha = {case.params.alpha:g}, V0 = {case.params.V0:g}; dashed: elastic/viscous switch")
         fig.savefig(os.path.join(out, "stress.png"), dpi=110)
         plt.close(fig)
-        write_json(os.path.join(out, "verdict.json"), verdict, MPI.COMM_SELF)
-    return comm.bcast(verdict, root=0)
+    return publish_verdict(out, verdict, comm)

@@ -4,6 +4,7 @@ Inelastic network (alpha = 0, M = 0), unit ball of dimension d: the steady
 velocity is V = -V0 R and
 
     A(R) = c + (1 - c) R^(Gamma/V0 - d),   c = B / (Gamma - d V0),
+    e(R) = c' + (e_b - c') R^(1/V0 - d),   c' = 1 / (1 - d V0),
 
 so with B = 0 the density rises toward the centre iff V0 > Gamma / d (the
 paper writes 'V0 > 3 Gamma' for d = 3). For any alpha and M with the linear
@@ -11,13 +12,18 @@ relaxation law the steady volume means are exact: mean A = (d V0 + B) / Gamma,
 mean e = 1 + d V0 e_b.
 """
 
-import numpy as np
-
-
 def density_alpha0(R, Gamma, V0, B=0.0, d=3):
-    """Steady A(R) of the inelastic network."""
+    """Steady A(R) of the inelastic network (R: numbers, an array or a UFL
+    expression)."""
     c = B / (Gamma - d * V0)
-    return c + (1.0 - c) * np.asarray(R, dtype=float) ** (Gamma / V0 - d)
+    return c + (1.0 - c) * R ** (Gamma / V0 - d)
+
+
+def strain_alpha0(R, V0, e_b=1.0, d=3):
+    """Steady e(R) of the inelastic network, linear relaxation law:
+    e = c + (e_b - c) R^(1/V0 - d), c = 1 / (1 - d V0)."""
+    c = 1.0 / (1.0 - d * V0)
+    return c + (e_b - c) * R ** (1.0 / V0 - d)
 
 
 def location_alpha0(Gamma, V0, d=3):

@@ -65,3 +65,11 @@ def run_family(variants, out, comm=MPI.COMM_WORLD, log=print, observers=None):
         write_json(os.path.join(out, "table.json"), rows, MPI.COMM_SELF)
     comm.barrier()
     return (rows, profiles) if comm.rank == 0 else (None, None)
+
+
+def publish_verdict(out, verdict, comm=MPI.COMM_WORLD):
+    """Write rank 0's ``verdict`` (a scene's measured facts) to out/verdict.json
+    and return it on every rank."""
+    verdict = comm.bcast(verdict, root=0)
+    write_json(os.path.join(out, "verdict.json"), verdict, comm)
+    return verdict

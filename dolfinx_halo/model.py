@@ -123,12 +123,12 @@ class Model:
 
     def update_parameters(self, params):
         """Change parameter values (no recompilation): continuation starts here."""
+        old = self.params
         self.params = Parameters(**params.as_dict()).validate()
         self.c.update(self.params)
         self.set_boundary_velocity()
-        self.velocity.assemble_matrix()  # its matrix depends on eta and eta'
-        if hasattr(self, "_projector"):
-            self._projector.assemble_matrix()
+        if (old.eta, old.eta_prime) != (self.params.eta, self.params.eta_prime):
+            self.velocity.assemble_matrix()  # the only fixed matrix that depends on parameters
 
     def set_initial_state(self, A0=1.0, e0=None):
         """Uniform initial state: the boundary density and strain everywhere."""
@@ -147,7 +147,13 @@ class Model:
         return {"A": n(self.Q), "e": n(self.Q), "V": n(self.W)}
 
     def h_min(self):
-        """Smallest cell diameter (longest vertex distance of a simplex) over all ranks."""
+        """Smallest cell diameter (longest vertex distance of a simplex) over all
+        ranks; the mesh does not move, so it is computed once."""
+        if not hasattr(self, "_h_min"):
+            self._h_min = self._smallest_diameter()
+        return self._h_min
+
+    def _smallest_diameter(self):
         n = self.mesh.topology.index_map(self.mesh.topology.dim).size_local
         x = self.mesh.geometry.x[cell_geometry_dofs(self.mesh)[:n]]
         diam = np.max(np.linalg.norm(x[:, :, None, :] - x[:, None, :, :], axis=-1), axis=(1, 2))

@@ -20,7 +20,7 @@ from mpi4py import MPI
 from .evaluation import radial_profile
 from .model import Model
 from .solvers import SolverError
-from .timestepping import integrate, step_size
+from .timestepping import RunResult, integrate, step_size
 
 #: where the maximum of A lies
 LOCATIONS = ("centre", "shell", "edge")
@@ -64,25 +64,25 @@ def steady_state(model, params, cfl=16.0, tol=1e-6, T_max=200.0, max_steps=20_00
     wall0 = time.perf_counter()
     T_max = T_max / min(1.0, params.Gamma)
     model.update_parameters(params)
-    error = ""
+    failed = RunResult(t_end=np.nan, rates=(np.nan, np.nan))
+    run, error = failed, ""
     for _ in range(retries + 1):
         model.set_initial_state()
         try:
             run = integrate(model, step_size(model, cfl), steady=True, tol=tol, T_max=T_max,
                             max_steps=max_steps)
-            error = ""
+            error = ""  # an earlier attempt's failure is forgotten
             break
         except SolverError as err:
-            error, run = str(err), None
+            run, error = failed, str(err)
             cfl /= 4
     r, A = _profile(model)
-    certified = run is not None and run.steady
-    rates = run.check_rates if certified else (run.rates if run else (np.nan, np.nan))
+    rates = run.check_rates if run.steady else run.rates
     i = int(np.argmax(A))
-    return SteadyResult(params=params.as_dict(), steady=certified, t_end=run.t_end if run else np.nan,
-                        steps=run.steps if run else 0, rate_A=float(rates[0]), rate_e=float(rates[1]),
-                        peak_r=float(r[i]), peak_A=float(A[i]), centre_A=float(A[0]),
-                        location=classify(r, A) if certified else "not steady",
+    return SteadyResult(params=params.as_dict(), steady=run.steady, t_end=run.t_end, steps=run.steps,
+                        rate_A=float(rates[0]), rate_e=float(rates[1]), peak_r=float(r[i]),
+                        peak_A=float(A[i]), centre_A=float(A[0]),
+                        location=classify(r, A) if run.steady else "not steady",
                         wall_s=time.perf_counter() - wall0, error=error)
 
 

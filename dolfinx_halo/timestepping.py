@@ -100,8 +100,8 @@ def integrate(model, dt, T=None, steady=False, tol=1e-6, T_max=200.0, observers=
             continue
         if max_steps is not None and step - step0 >= max_steps:
             break
-        dt_check = check_step(model)
         if residual < tol:
+            dt_check = check_step(model)
             if dt > dt_check:
                 if t >= t_stop:  # no time left for the check step
                     break
@@ -114,8 +114,8 @@ def integrate(model, dt, T=None, steady=False, tol=1e-6, T_max=200.0, observers=
             continue
         window.append(residual)
         if len(window) == 2 * STALL_WINDOW:
-            if min(window[STALL_WINDOW:]) > STALL_FACTOR * min(window[:STALL_WINDOW]) and dt > dt_check:
-                dt = max(dt / 2, dt_check)
+            if min(window[STALL_WINDOW:]) > STALL_FACTOR * min(window[:STALL_WINDOW]):
+                dt = min(dt, max(dt / 2, check_step(model)))  # never below dT_check, never up
             window = window[STALL_WINDOW:]
     result.t_end, result.steps, result.dt_final = t, step, dt
     result.wall_s = time.perf_counter() - start

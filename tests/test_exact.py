@@ -1,14 +1,9 @@
-"""Verification against exact solutions.
+"""Verification against the closed forms of dolfinx_halo.exact: the alpha = 0
+steady state (V = -V0 R, A and e powers of R) and the exact steady means.
 
-alpha = 0, M = 0: the steady state is V = -V0 R and
-    A = c_A + (1 - c_A) R^(Gamma/V0 - d),  c_A = B / (Gamma - d V0),
-    e = c_e + (e_b - c_e) R^(1/V0 - d),    c_e = 1 / (1 - d V0).
 Errors are measured in the volume-weighted L2 norm: the centre value of e
 converges in pseudo-time only like exp(-(1 - d V0) T) and carries no volume,
 so a max norm would test the stopping time rather than the discretisation.
-
-Any alpha, M (linear relaxation law): the steady volume means are exact,
-mean A = (d V0 + B) / Gamma and mean e = 1 + d V0 e_b.
 """
 
 import numpy as np
@@ -16,6 +11,7 @@ import pytest
 from dolfinx import fem
 from mpi4py import MPI
 
+from dolfinx_halo import exact
 from dolfinx_halo.meshes import get_geometry
 from dolfinx_halo.model import Model
 from dolfinx_halo.parameters import Parameters
@@ -38,12 +34,10 @@ def l2_error(model, u, exact):
 
 
 def exact_alpha0(model, p):
+    """(A, e, V) of dolfinx_halo.exact as UFL expressions on the model's mesh."""
     d, r = model.geometry.dim, model.ops.r
-    c_A = p.B / (p.Gamma - d * p.V0)
-    c_e = 1.0 / (1.0 - d * p.V0)
-    A = c_A + (1.0 - c_A) * r ** (p.Gamma / p.V0 - d)
-    e = c_e + (p.e_b - c_e) * r ** (1.0 / p.V0 - d)
-    return A, e, -p.V0 * r
+    return (exact.density_alpha0(r, p.Gamma, p.V0, p.B, d), exact.strain_alpha0(r, p.V0, p.e_b, d),
+            -p.V0 * r)
 
 
 @pytest.mark.parametrize("geometry", list(RADIAL))
@@ -73,8 +67,8 @@ def test_steady_means_are_exact_for_elastic_and_active_networks(geometry):
     for n in (50, 100):
         model = steady_model(geometry, p, n, tol=1e-8)
         diag = model.diagnostics()
-        errors.append((abs(diag["mean_A"] - (d * p.V0 + p.B) / p.Gamma),
-                       abs(diag["mean_e"] - (1 + d * p.V0 * p.e_b))))
+        errors.append((abs(diag["mean_A"] - exact.mean_density(p.Gamma, p.V0, p.B, d)),
+                       abs(diag["mean_e"] - exact.mean_strain(p.V0, p.e_b, d))))
     (eA1, ee1), (eA2, ee2) = errors
     assert eA2 < 2e-4 and ee2 < 2e-3, errors
     assert eA2 < eA1 and ee2 < ee1, f"mean errors do not fall with refinement: {errors}"

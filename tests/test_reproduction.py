@@ -5,6 +5,7 @@ that it still holds on a coarse mesh: where it agrees with the paper and
 where it differs (then the test pins what the model does, so a change shows).
 """
 
+import dataclasses
 import os
 
 import numpy as np
@@ -86,14 +87,19 @@ def test_bulk_assembly_flattens_the_profile():
 def test_total_stress_is_constant_and_switches_at_the_peak(tmp_out):
     """Fig. 4 (vi): the total stress is constant to discretisation error (R > 0.05),
     and the elastic/viscous switch sits within 0.1 of the peak of A."""
+    from dolfinx_halo.output import read_csv
+
     module = available()["demo_stress"]
-    verdict = run_scene("demo_stress", os.path.join(tmp_out, "stress"), quick=True, log=lambda *a: None)
+    out = os.path.join(tmp_out, "stress")
+    verdict = run_scene("demo_stress", out, quick=True, log=lambda *a: None)
     vi = verdict["vi_Gamma2.5"]
     assert vi["location"] == "shell"
     for v in verdict.values():
         assert v["steady"] and v["total_spread_relative"] < 1e-2
     assert abs(vi["switch_r"] - vi["peak_r"]) < 0.1
-    assert module.stress_facts  # the scene's own measure is the one tested
+    if MPI.COMM_WORLD.rank == 0:  # the verdict is the scene's measure of the profile it wrote
+        facts = module.stress_facts(read_csv(os.path.join(out, "vi_Gamma2.5", "profile.csv")))
+        assert np.isclose(facts["total_spread_relative"], vi["total_spread_relative"], rtol=1e-6)
 
 
 def test_myosin_reverses_the_flow_by_M10(tmp_out):
@@ -132,7 +138,7 @@ def test_phase_scene_writes_panels(tmp_out):
 
     module = available()["demo_phase"]
     out = os.path.join(tmp_out, "phase")
-    case = module.SCENE.__class__(**{**module.SCENE.__dict__, "cells": 30})
+    case = dataclasses.replace(module.SCENE, cells=30)
     summary = run_phase(case, out, (0.0, 0.1), [0.5, 5.0], [0.3, 2.0], points=module.POINTS[:3],
                         log=lambda *a: None, max_steps=2000)
     assert summary["panels"]["0"]["agree_with_exact"] == summary["panels"]["0"]["certified"] == 4

@@ -61,3 +61,12 @@ def test_no_time_for_the_check_is_not_steady():
     result = integrate(model, 100 * dt_check, steady=True, tol=1e-6, T_max=100 * dt_check)
     assert not result.steady
     assert result.steps == 1
+
+
+def test_stall_never_lengthens_a_short_step():
+    """A stall at a step already shorter than dt_check leaves the step alone."""
+    model = FakeModel(decay=1.0)  # never decays: stalls forever
+    dt = check_step(model) / 4
+    result = integrate(model, dt, steady=True, tol=1e-6, T_max=1e6, max_steps=1000)
+    assert not result.steady
+    assert set(model.steps) == {dt}
