@@ -12,7 +12,7 @@ import os
 import numpy as np
 from mpi4py import MPI
 
-from dolfinx_halo.output import read_csv, write_json
+from dolfinx_halo.output import write_json
 from dolfinx_halo.parameters import Parameters
 from dolfinx_halo.simulation import Case, run_case
 
@@ -39,7 +39,7 @@ def run(case, out, comm=MPI.COMM_WORLD, log=print):
         "peak_A_relative_difference": (ball["peak_A"] - sphere["peak_A"]) / sphere["peak_A"],
     }
     if comm.rank == 0:
-        a, b = read_csv(os.path.join(out, "profile.csv")), read_csv(os.path.join(out, "sphere", "profile.csv"))
+        a, b = ball.profile, sphere.profile
         comparison["profile_A_max_difference"] = float(np.max(np.abs(a["A"] - np.interp(a["r"], b["r"], b["A"]))))
         from dolfinx_halo.plotting import plt
 

@@ -1,6 +1,6 @@
 """demo_merge: two steady halos side by side in the unit square merge into one (Fig. 6).
 
-1. The steady halo of a square of edge 1/2 (alpha = 0.1, Gamma = 2.5, V0 = 1,
+1. The steady halo of a square of edge 1/2 by Newton (alpha = 0.1, Gamma = 2.5, V0 = 1,
    M = B = 0, nu = 1), computed in the same run or read from results/cache
    (keyed by parameters and resolution).
 2. Initial state of the unit square: copies of it on [0, 1/2] x [1/4, 3/4] and
@@ -35,6 +35,7 @@ SCENE = Case(
     params=Parameters(alpha=0.1, Gamma=2.5, V0=1.0, M=0.0, B=0.0, nu=1.0),
     cells=64,  # per unit length: 32 across each small square; a multiple of 4
     steady=True,
+    solver="pseudo-time",  # time-accurate (Courant number 1) until certified steady: the merge is the point
     cfl=1.0,
     tol=1e-6,
     T_max=60.0,
@@ -85,20 +86,19 @@ class MergeMonitor:
         if self.merge_time is None and ridges <= 2 and self.history[0][1] > 2:
             self.merge_time = t
 
-    def start(self, model, t, step):
+    def start(self, model, state):
         self.evaluator = PointEvaluator(model.mesh, self.points)
-        self.measure(model, t)
+        self.measure(model, state.t)
 
-    def __call__(self, model, t, step, final=False):
-        if self.schedule.due(t) or final:
-            self.measure(model, t)
+    def __call__(self, model, state):
+        if self.schedule.due(state.t) or state.final:
+            self.measure(model, state.t)
 
 
 def small_square_state(case, out, comm, log):
     """Checkpoint file of the steady halo in the square of edge 1/2 (cached)."""
     small = Case(geometry="square", extent=(0.5, 0.5), params=case.params, cells=case.cells,
-                 degree=case.degree, vdegree=case.vdegree, steady=True, cfl=case.cfl, tol=min(case.tol, 1e-6),
-                 T_max=200.0)
+                 degree=case.degree, vdegree=case.vdegree, steady=True, solver="newton", stability=False)
     key = hashlib.sha1(json.dumps(small.to_dict(), sort_keys=True).encode()).hexdigest()[:16]
     cached = os.path.join("results", "cache", f"small_square_{key}.h5")
     if os.path.exists(cached):
@@ -134,8 +134,7 @@ def two_halos(path, e_b):
                 local = x[inside] - np.array([x0, 0.25, 0.0])
                 values[inside] = lookup(*data[name], local, f"(small square: {name})")[:, 0]
             u.x.array[:n_all] = values
-        model.A_old.x.array[:] = model.A.x.array
-        model.e_old.x.array[:] = model.e.x.array
+        model.commit()
 
     return initial_state
 

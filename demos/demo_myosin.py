@@ -5,15 +5,18 @@ the sphere: Fig. 5A has a shell to reverse the flow in, which Fig. 2B's
 parameters do not give below M = 10 (see demo_profile). Reports the change of the flow speed (volume mean of |V|, and |V|
 at R = 1/2) from M = 1 to M = 0 (blebbistatin; the paper: about one third),
 and the smallest M whose flow is outward (V > 0) somewhere inside the shell
-(the paper: above about 10). A variant that reaches no certified steady state
-by T_max is reported as such, with the fraction of the last half of its steps
-that had outward flow (outward_fraction_late); one that blows up as
-'diverged'. The flow counts as reversed when the final state has V > 1e-3
-somewhere or outward_fraction_late > 1/2. From M = 5 on, the peak is a sharp ridge near the edge whose
-height is not mesh-converged (A = 11, 20, 27 at 60, 100, 200 cells), and
-M = 10 has no steady state (at 200 cells it blows up at T = 24), so the scene
-runs at 100 cells. Writes one run folder per M, table.json, verdict.json and
-myosin.png (V and A against R, certified steady states only).
+(the paper: above about 10). Each variant is solved by Newton (PTC from the
+uniform state; last of all the time loop, then Newton from where it ends),
+and each steady state found gets its linear stability: the verdict says for
+every M whether a steady state was found, whether it is stable, and if none
+was found, why (the time loop's outward flow over the last half of its steps
+is outward_fraction_late). The flow counts as reversed when the final state
+has V > 1e-3 somewhere or outward_fraction_late > 1/2. From M = 5 on, the peak
+is a sharp ridge near the edge whose height is not mesh-converged (A = 11, 20,
+27 at 60, 100, 200 cells), and which state is reached depends on round-off
+at 60 cells, so the scene runs at 100 cells. Writes one run folder per M,
+table.json, verdict.json and myosin.png (V and A against R, steady states
+only).
 """
 
 import os
@@ -39,8 +42,8 @@ class OutwardFlow:
     def __init__(self):
         self.history = []
 
-    def __call__(self, model, t, step, final=False):
-        if not final:
+    def __call__(self, model, state):
+        if not state.final:
             local = float(model.V.x.array.max()) if model.V.x.array.size else 0.0
             self.history.append(max(model.comm.allreduce(local, op=MPI.MAX), 0.0))
 
@@ -77,6 +80,9 @@ def run(case, out, comm=MPI.COMM_WORLD, log=print):
                 continue
             mean, half = flow_speed(profiles[row["label"]])
             verdict["variants"][row["label"]] = {"M": row["M"], "steady": row["steady"], "location": row["location"],
+                                                 "status": row["status"], "stable": row["stable"],
+                                                 "max_growth": row["max_growth"],
+                                                 "reason": "" if row["steady"] else row.get("message", ""),
                                                  "peak_r": row["peak_r"], "peak_A": row["peak_A"],
                                                  "mean_speed": mean, "speed_at_half": half,
                                                  "max_outward_V": row["max_outward_V"],

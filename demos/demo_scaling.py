@@ -44,7 +44,7 @@ def run(case, out, comm=MPI.COMM_WORLD, log=print):
     if comm.rank == 0:
         from dolfinx_halo.plotting import plot_family
 
-        verdict = {r["label"]: {k: r[k] for k in ("location", "peak_r", "peak_A", "steady")} for r in rows}
+        verdict = {r["label"]: {k: r.get(k) for k in ("location", "peak_r", "peak_A", "steady")} for r in rows}
         ref = profiles["nu1"]
         for e in E_B:
             p = profiles[f"e_b{e:g}"]

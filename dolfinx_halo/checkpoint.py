@@ -97,19 +97,19 @@ def read_checkpoint(model, path):
         n_all = V.dofmap.index_map.size_local + V.dofmap.index_map.num_ghosts
         x_local = V.tabulate_dof_coordinates()[:n_all]
         u.x.array[: n_all * V.dofmap.index_map_bs] = lookup(*data[name], x_local, f"({path}: {name})").reshape(-1)
-    model.A_old.x.array[:] = model.A.x.array
-    model.e_old.x.array[:] = model.e.x.array
+    model.commit()
     attrs = data["attrs"]
     return attrs["t"], int(attrs["step"]), attrs["dt"]
 
 
 class CheckpointWriter:
-    """Observer: a checkpoint every ``interval`` time units and at the end."""
+    """Observer: a checkpoint every ``interval`` time units and at the end,
+    with the step size in use (a resumed run goes on with it)."""
 
-    def __init__(self, folder, dt, interval=None, t0=0.0):
-        self.folder, self.dt = folder, dt
+    def __init__(self, folder, interval=None, t0=0.0):
+        self.folder = folder
         self.schedule = OutputSchedule(interval, t0)
 
-    def __call__(self, model, t, step, final=False):
-        if final or self.schedule.due(t):
-            write_checkpoint(model, self.folder, t, step, self.dt)
+    def __call__(self, model, state):
+        if state.final or self.schedule.due(state.t):
+            write_checkpoint(model, self.folder, state.t, state.step, state.dt)

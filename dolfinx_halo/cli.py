@@ -1,7 +1,11 @@
 """Command line: ``python -m dolfinx_halo {solve, resume, list, demo_NAME} ...``.
 
 PETSc options go after ``--``, e.g. ``... -- -halo_V_ksp_monitor``; every
-solver has its own prefix (see dolfinx_halo.solvers).
+solver has its own prefix (see dolfinx_halo.solvers). Scenes are imported
+only when one is run (or listed), not to build the parser.
+
+Exit status: 0 steady / completed, 3 not steady or diverged, 2 bad usage,
+1 internal error.
 """
 
 import argparse
@@ -15,7 +19,7 @@ from . import scenes
 from .compat import quiet_jit_logging
 from .meshes import GEOMETRIES
 from .parameters import RELAXATION_LAWS, Parameters
-from .simulation import CFL_STEADY, CFL_TRANSIENT, Case, resume, run_case
+from .simulation import CFL_STEADY, CFL_TRANSIENT, STEADY_SOLVERS, Case, resume, run_case
 from .solvers import apply_petsc_args
 
 
@@ -64,8 +68,15 @@ def _add_discretisation_options(p, required=True):
     g.add_argument("--dt", type=float, default=None, help="time step (default cfl * h / V0)")
     g.add_argument("--cfl", type=float, default=None,
                    help=f"Courant number of the default step (default {CFL_TRANSIENT:g}; {CFL_STEADY:g} with --steady)")
+    g.add_argument("--solver", choices=STEADY_SOLVERS, default=None,
+                   help="how a steady state is found: newton (SNES on the steady equations, globalised by "
+                        "pseudo-transient continuation, with linear stability; the default, except on the 3D "
+                        "ball) or pseudo-time (the certified time loop)")
+    g.add_argument("--newton-tol", type=float, default=None,
+                   help="newton: steady when |F| / |F(uniform state)| is below this (default 1e-10)")
+    g.add_argument("--no-stability", action="store_true", help="newton: skip the eigenvalues of the steady state")
     g.add_argument("--tol", type=float, default=None,
-                   help="steady when the mean |dA/dT| and |de/dT| are below this (default 1e-6)")
+                   help="pseudo-time: steady when the mean |dA/dT| and |de/dT| are below this (default 1e-6)")
     g.add_argument("--T-max", type=float, default=None, help="give up on a steady state at this time (default 200)")
     g.add_argument("--max-steps", type=positive_int, default=None,
                    help="give up on a steady state after this many steps (default: no limit)")
@@ -75,7 +86,7 @@ def _add_discretisation_options(p, required=True):
                    help="time between checkpoints in DIR/checkpoints (default: at the end only)")
 
 
-def build_parser():
+def build_parser(argv=None):
     parser = Parser(prog="python -m dolfinx_halo",
                     description="F-actin halos in droplets: a compressible, viscoelastic, assembling and "
                                 "disassembling network (FEniCSx). PETSc options go after '--'.")
@@ -100,8 +111,11 @@ def build_parser():
     res.add_argument("--T", type=float, default=None, help="run to this time instead of the run's own end")
 
     sub.add_parser("list", help="list the scenes (demos)", description="List the scenes.")
-    for name, module in scenes.available().items():
-        demo = sub.add_parser(name, help=scenes.describe(module), description=module.__doc__,
+    wanted = set(argv or ())
+    for name in scenes.names():
+        # only the scene asked for is imported, for its description
+        doc = scenes.load(name).__doc__ if name in wanted or "list" in wanted else f"scene {name}"
+        demo = sub.add_parser(name, help=f"scene ({name}; see list)", description=doc,
                               formatter_class=argparse.RawDescriptionHelpFormatter)
         demo.add_argument("--out", metavar="DIR", default=None, help=f"output folder (default results/{name})")
         demo.add_argument("--quick", action="store_true", help="coarse and fast")
@@ -114,7 +128,12 @@ def _case_from_args(args):
                         eta=args.eta, eta_prime=args.eta_prime, e_b=args.e_b, relaxation=args.relaxation)
     case = Case(geometry=args.geometry, params=params, cells=args.cells, degree=args.degree or 1,
                 vdegree=args.vdegree, dt=args.dt, cfl=args.cfl, T=args.T, steady=args.steady,
-                output_interval=args.output_interval, checkpoint_interval=args.checkpoint_interval)
+                output_interval=args.output_interval, checkpoint_interval=args.checkpoint_interval,
+                stability=not args.no_stability)
+    if args.solver is not None:
+        case.solver = args.solver
+    if args.newton_tol is not None:
+        case.newton_tol = args.newton_tol
     if args.tol is not None:
         case.tol = args.tol
     if args.T_max is not None:
@@ -124,9 +143,12 @@ def _case_from_args(args):
 
 
 def _discretisation_overrides(args):
-    keys = ("cells", "degree", "vdegree", "dt", "cfl", "tol", "T_max", "max_steps", "output_interval",
-            "checkpoint_interval")
-    return {k: getattr(args, k) for k in keys}
+    keys = ("cells", "degree", "vdegree", "dt", "cfl", "solver", "newton_tol", "tol", "T_max", "max_steps",
+            "output_interval", "checkpoint_interval")
+    overrides = {k: getattr(args, k) for k in keys}
+    if args.no_stability:
+        overrides["stability"] = False
+    return overrides
 
 
 def main(argv=None):
@@ -138,7 +160,7 @@ def main(argv=None):
     comm = MPI.COMM_WORLD
     quiet_jit_logging()
     log = print if comm.rank == 0 else (lambda *a, **k: None)
-    parser = build_parser()
+    parser = build_parser(argv)
     try:
         args = parser.parse_args(argv)
         if args.command is None:
@@ -161,11 +183,16 @@ def main(argv=None):
         else:
             summary = scenes.run_scene(args.command, args.out, quick=args.quick, comm=comm, log=log,
                                        **_discretisation_overrides(args))
-        facts = {k: summary[k] for k in ("geometry", "cells", "ranks", "steps", "t_end", "steady", "peak_r",
-                                         "peak_A", "wall_s") if k in (summary or {})}
+        summary = summary or {}
+        facts = {k: summary[k] for k in ("geometry", "cells", "ranks", "solver", "status", "steps",
+                                         "newton_iterations", "t_end", "steady", "residual", "peak_r", "peak_A",
+                                         "wall_s") if k in summary}
+        stab = summary.get("stability") or {}
+        if stab.get("computed"):
+            facts["stable"], facts["max_growth_rate"] = stab["stable"], stab["max_real"]
         if facts:
             log(json.dumps(facts))
-        return 0
+        return 3 if summary.get("status") in ("not_steady", "diverged") else 0
     except Exception:  # one rank failing must not leave the others waiting
         traceback.print_exc()
         sys.stderr.flush()

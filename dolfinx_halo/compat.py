@@ -81,3 +81,35 @@ def cell_dofs(V):
     if hasattr(dofmap, "array"):  # 0.5: AdjacencyList
         return dofmap.array.reshape(len(dofmap.offsets) - 1, -1)
     return dofmap
+
+
+def mixed_space(mesh, parts):
+    """Mixed Lagrange space of ``parts``, a list of (degree, shape or None)."""
+    if hasattr(fem, "functionspace"):  # >= 0.7: basix.ufl elements
+        import basix.ufl
+
+        cell = mesh.basix_cell()
+        elements = [basix.ufl.element("Lagrange", cell, deg, shape=tuple(shape) if shape else None)
+                    for deg, shape in parts]
+        return fem.functionspace(mesh, basix.ufl.mixed_element(elements))
+    import ufl
+
+    cell = mesh.ufl_cell()
+    elements = [ufl.FiniteElement("Lagrange", cell, deg) if not shape
+                else ufl.VectorElement("Lagrange", cell, deg, dim=shape[0]) for deg, shape in parts]
+    return fem.FunctionSpace(mesh, ufl.MixedElement(elements))
+
+
+def apply_lifting(b, forms, bcs, x0, scale):
+    """b -= scale A (x0 - g), dolfinx.fem.petsc.apply_lifting (its last argument
+    is 'scale' in 0.5 and 'alpha' in 0.9; passed by position)."""
+    import dolfinx.fem.petsc as fem_petsc
+
+    fem_petsc.apply_lifting(b, forms, bcs, x0, scale)
+
+
+def set_bc(b, bcs, x0, scale):
+    """b[bc dofs] = scale (g - x0), dolfinx.fem.petsc.set_bc, likewise."""
+    import dolfinx.fem.petsc as fem_petsc
+
+    fem_petsc.set_bc(b, bcs, x0, scale)

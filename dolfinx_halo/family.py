@@ -9,14 +9,13 @@ from dataclasses import dataclass, replace
 import numpy as np
 from mpi4py import MPI
 
-from .output import read_csv, write_json
+from .output import write_json
 from .simulation import Case, run_case
-from .solvers import SolverError
 from .sweep import classify
 
 #: summary.json keys copied into table.csv
 TABLE_KEYS = ("peak_r", "peak_A", "center_A", "min_A", "max_e", "mean_A", "mean_e", "t_end", "steps",
-              "steady", "wall_s")
+              "steady", "status", "solver", "residual", "message", "wall_s")
 
 
 @dataclass
@@ -36,21 +35,23 @@ def run_family(variants, out, comm=MPI.COMM_WORLD, log=print, observers=None):
     'max_outward_V'; profiles: {label: columns}), (None, None) elsewhere. A
     variant whose solve fails (non-finite values: it blew up) gets a row with
     location 'diverged' and the error, and no profile. ``observers(label)``,
-    if given, returns the time-loop observers of a variant."""
+    if given, returns the time-loop observers of a variant. Each row also has
+    the variant's linear stability ('stable', 'max_growth', 'oscillatory';
+    None where not computed)."""
     rows, profiles = [], {}
     for v in variants:
         folder = os.path.join(out, v.label)
-        try:
-            summary = run_case(v.case, folder, comm=comm, log=log,
-                               observers=observers(v.label) if observers else ())
-        except SolverError as err:  # collective: every rank's solve failed alike
-            log(f"{v.label}: diverged: {err}")
+        summary = run_case(v.case, folder, comm=comm, log=log,
+                           observers=observers(v.label) if observers else ())
+        if summary["status"] == "diverged":  # collective: every rank's solve failed alike
+            log(f"{v.label}: diverged: {summary['message']}")
             rows.append({"label": v.label, **v.case.params.as_dict(), "geometry": v.case.geometry,
-                         "location": "diverged", "steady": False, "error": str(err)})
+                         "location": "diverged", "steady": False, "status": "diverged",
+                         "error": summary["message"]})
             continue
         if comm.rank != 0:
             continue
-        profile = read_csv(os.path.join(folder, "profile.csv"))
+        profile = summary.profile
         profiles[v.label] = profile
         row = {"label": v.label, **{k: summary["params"][k] for k in ("alpha", "Gamma", "V0", "M", "B", "nu",
                                                                      "e_b")},
@@ -58,9 +59,14 @@ def run_family(variants, out, comm=MPI.COMM_WORLD, log=print, observers=None):
         row.update({k: summary[k] for k in TABLE_KEYS})
         row["location"] = classify(profile["r"], profile["A"]) if summary["steady"] else "not steady"
         row["max_outward_V"] = float(np.max(profile["V"]))
+        stab = summary.get("stability") or {}
+        row["stable"] = stab.get("stable") if stab.get("computed") else None
+        row["max_growth"] = stab.get("max_real") if stab.get("computed") else None
+        row["oscillatory"] = stab.get("oscillatory") if stab.get("computed") else None
         rows.append(row)
         log(f"{v.label}: {row['location']}, peak R = {row['peak_r']:.3f}, A = {row['peak_A']:.4g}, "
-            f"steady = {row['steady']}")
+            f"status {row['status']} ({row['solver'] if v.case.steady else 'transient'})"
+            + ("" if row["stable"] is None else (", linearly stable" if row["stable"] else ", UNSTABLE")))
     if comm.rank == 0:
         write_json(os.path.join(out, "table.json"), rows, MPI.COMM_SELF)
     comm.barrier()

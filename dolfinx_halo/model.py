@@ -3,6 +3,10 @@ forms and their solvers. One time step is :meth:`Model.advance`:
 
 1. force balance for V from the current A and e (matrix fixed in time),
 2. backward-Euler SUPG steps of A and e with that V.
+
+The coupled steady equations F(V, A, e) = 0 of :mod:`dolfinx_halo.forms.steady`
+live on a mixed space built on first use (:meth:`Model.steady_system`), so a
+run that never asks for Newton never compiles them.
 """
 
 import numpy as np
@@ -13,9 +17,9 @@ from mpi4py import MPI
 from petsc4py import PETSc
 
 from . import forms
-from .compat import cell_geometry_dofs, function_space, interpolation_points
+from .compat import cell_geometry_dofs, function_space, interpolation_points, mixed_space
 from .parameters import Constants, Parameters
-from .solvers import DIRECT, ELLIPTIC, TRANSPORT, LinearSolver, SolverError
+from .solvers import DIRECT, ELLIPTIC, TRANSPORT, LinearSolver, SolverError, direct
 
 
 class Model:
@@ -84,19 +88,20 @@ class Model:
         _, de = forms.compression_response(self.A, self.e_old, c)
         a_A, L_A = forms.advection_reaction(ops, u, q, self.A_old, self.V, self.dt, c.B, c.Gamma,
                                             feedback=-dA)
-        self.density = LinearSolver(a_A, L_A, self.bcs_A, self.A, "halo_A_",
-                                    DIRECT if radial else TRANSPORT)
+        transport = direct(self.comm, self.num_dofs["A"]) if radial else TRANSPORT
+        self.density = LinearSolver(a_A, L_A, self.bcs_A, self.A, "halo_A_", transport)
         s, k = forms.strain_relaxation(self.e_old, c.q)
         a_e, L_e = forms.advection_reaction(ops, u, q, self.e_old, self.V, self.dt, s, k, feedback=-de)
-        self.strain = LinearSolver(a_e, L_e, self.bcs_e, self.e, "halo_e_",
-                                   DIRECT if radial else TRANSPORT)
+        self.strain = LinearSolver(a_e, L_e, self.bcs_e, self.e, "halo_e_", transport)
 
     def _elliptic_defaults(self):
-        """Matrices fixed in time are factorised once (MUMPS), so that each step
-        costs a pair of triangular solves: measured faster than CG + BoomerAMG
-        up to the sizes of the scenes (50k P2 dofs in 3D: 0.19 s vs 1.6 s a
-        solve). Past 300k velocity dofs, CG + BoomerAMG."""
-        return DIRECT if self.num_dofs["V"] < 300_000 else ELLIPTIC
+        """Matrices fixed in time are factorised once, so that each step costs
+        a pair of triangular solves: measured faster than CG + BoomerAMG up to
+        the sizes of the scenes (50k P2 dofs in 3D: 0.19 s vs 1.6 s a solve).
+        Small systems on one process use PETSc's own LU (see solvers.direct),
+        others MUMPS; past 300k velocity dofs, CG + BoomerAMG."""
+        n = self.num_dofs["V"]
+        return direct(self.comm, n) if n < 300_000 else ELLIPTIC
 
     def _build_functionals(self):
         ops = self.ops
@@ -120,6 +125,8 @@ class Model:
         """V_b = V0 times the geometry's inward direction."""
         V0 = float(self.c.V0.value)
         self.V_b.interpolate(lambda x: V0 * self.geometry.inward(x))
+        if getattr(self, "_steady", None) is not None:
+            self._steady.V_b.interpolate(self.V_b)
 
     def update_parameters(self, params):
         """Change parameter values (no recompilation): continuation starts here."""
@@ -135,9 +142,24 @@ class Model:
         e0 = self.params.e_b if e0 is None else e0
         for u, value in ((self.A, A0), (self.e, e0)):
             u.x.array[:] = value
+        self.commit()
+        self.velocity.solve()
+
+    def commit(self):
+        """Make the current A and e the old state of the next time step."""
         self.A_old.x.array[:] = self.A.x.array
         self.e_old.x.array[:] = self.e.x.array
+
+    def solve_velocity(self):
+        """V from the force balance at the current A and e."""
         self.velocity.solve()
+        return self.V
+
+    def steady_system(self):
+        """The coupled steady problem (built on first use): see SteadySystem."""
+        if getattr(self, "_steady", None) is None:
+            self._steady = SteadySystem(self)
+        return self._steady
 
     @property
     def num_dofs(self):
@@ -177,8 +199,7 @@ class Model:
             if not np.all(np.isfinite(u.x.array)):
                 raise SolverError(f"non-finite values in {u.name} after a step of dt = {dt:g}")
         rates = self.integrate("rate_A") / self.volume, self.integrate("rate_e") / self.volume
-        self.A_old.x.array[:] = self.A.x.array
-        self.e_old.x.array[:] = self.e.x.array
+        self.commit()
         return rates
 
     def stress_fields(self):
@@ -218,6 +239,69 @@ class Model:
             "influx_A": self.integrate("influx_A"),
             "influx_e": self.integrate("influx_e"),
         }
+
+
+class SteadySystem:
+    """F(w) = 0 for w = (V, A, e) on the mixed space of the model's spaces, with
+    the model's boundary data, solved by :class:`~dolfinx_halo.solvers.newton.NewtonSolver`.
+    ``load()`` copies the model's state into w, ``store()`` back (V, A, e and
+    the old state), so every other part of the code sees one state."""
+
+    def __init__(self, model):
+        from .forms.steady import mass, steady_residual
+        from .solvers.newton import NewtonSolver
+
+        self.model = model
+        mesh, g = model.mesh, model.geometry
+        tdim = mesh.topology.dim
+        vshape = None if g.radial else (mesh.geometry.dim,)
+        self.Z = Z = mixed_space(mesh, [(model.vdegree, vshape), (model.degree, None), (model.degree, None)])
+        self.w = fem.Function(Z)
+        V, A, e = ufl.split(self.w)
+        v, q, p = ufl.TestFunctions(Z)
+        F = steady_residual(model.ops, V, A, e, v, q, p, model.c)
+        self.mass = lambda u: mass(model.ops, ufl.split(u)[1], ufl.split(u)[2], q, p)
+        Z0, _ = Z.sub(0).collapse()
+        self.V_b = fem.Function(Z0)
+        self.V_b.interpolate(model.V_b)
+        outer = _locate_facets(mesh, g.assembling_boundary)
+        self.bcs = [fem.dirichletbc(self.V_b, fem.locate_dofs_topological((Z.sub(0), Z0), tdim - 1, outer),
+                                    Z.sub(0))]
+        if g.radial:
+            centre = fem.locate_dofs_topological(Z.sub(0), tdim - 1, _locate_facets(mesh, g.centre))
+            self.bcs.append(fem.dirichletbc(PETSc.ScalarType(0.0), centre, Z.sub(0)))
+        for i, value in ((1, model.A_boundary), (2, model.c.e_b)):
+            self.bcs.append(fem.dirichletbc(value, fem.locate_dofs_topological(Z.sub(i), tdim - 1, outer),
+                                            Z.sub(i)))
+        self.solver = NewtonSolver(F, self.w, self.bcs, self.mass)
+        self._parts = [(i, u, Z.sub(i).collapse()) for i, u in enumerate((model.V, model.A, model.e))]
+
+    def load(self):
+        """w <- (V, A, e) of the model."""
+        for i, u, (Zi, dofs) in self._parts:
+            tmp = fem.Function(Zi)
+            tmp.interpolate(u)
+            self.w.x.array[dofs] = tmp.x.array
+        self.w.x.scatter_forward()
+
+    def store(self):
+        """(V, A, e) of the model <- w, and the old state too."""
+        for i, u, (Zi, dofs) in self._parts:
+            tmp = fem.Function(Zi)
+            tmp.x.array[:] = self.w.x.array[dofs]
+            u.interpolate(tmp)
+            u.x.scatter_forward()
+        self.model.commit()
+
+    def mass_matrix(self):
+        """M of m(w, z) = int (A q + e p), zero on the Dirichlet rows."""
+        import dolfinx.fem.petsc as fem_petsc
+
+        if not hasattr(self, "_M"):
+            form = fem.form(ufl.derivative(self.mass(self.w), self.w))
+            self._M = fem_petsc.assemble_matrix(form, bcs=self.bcs, diagonal=0.0)
+            self._M.assemble()
+        return self._M
 
 
 def _locate_facets(mesh, marker):

@@ -1,9 +1,10 @@
 """Files a run writes: XDMF/HDF5 field series, summary.json, profile.csv, and
 the schedules that decide when.
 
-Observers here are called by :func:`dolfinx_halo.timestepping.integrate` after
-every step as ``obs(model, t, step, final=False)``; each owns an
-:class:`OutputSchedule`, so the time loop never decides what is written.
+Observers here are called by the run driver's strategies after every step as
+``obs(model, state)`` (a :class:`dolfinx_halo.driver.RunState`: t, step, dt,
+final); each owns an :class:`OutputSchedule`, so the loop never decides what
+is written.
 """
 
 import csv
@@ -37,9 +38,10 @@ class FieldSeries:
     """XDMF/HDF5 time series of A, e and V as P1 fields for ParaView
     (interpolated to P1 when the solution spaces are of higher degree)."""
 
-    def __init__(self, model, path, schedule, t0=0.0, append=False):
-        """Opens ``path`` and writes the state at t0; with ``append`` (a resumed
-        run) adds to an existing series instead."""
+    def __init__(self, model, path, schedule, t0=0.0, append=False, initial=True):
+        """Opens ``path`` and writes the state at t0 (unless ``initial`` is
+        False: a steady solve writes only its answer); with ``append`` (a
+        resumed run) adds to an existing series instead."""
         self.model, self.path, self.schedule = model, path, schedule
         mesh = model.mesh
         shape = None if model.geometry.radial else (mesh.geometry.dim,)
@@ -50,10 +52,11 @@ class FieldSeries:
             "V": fem.Function(self.P1v, name="V"),
         }
         self.file = io.XDMFFile(mesh.comm, path, "a" if append else "w")
-        self.last_t = t0
+        self.last_t = None
         if not append:
             self.file.write_mesh(mesh)
-            self.write(t0)
+            if initial:
+                self.write(t0)
 
     def write(self, t):
         for name, target in self.out.items():
@@ -61,13 +64,13 @@ class FieldSeries:
             self.file.write_function(target, t)
         self.last_t = t
 
-    def __call__(self, model, t, step, final=False):
-        if final:
-            if not np.isclose(self.last_t, t):
-                self.write(t)
+    def __call__(self, model, state):
+        if state.final:
+            if self.last_t is None or not np.isclose(self.last_t, state.t):
+                self.write(state.t)
             self.file.close()
-        elif self.schedule.due(t):
-            self.write(t)
+        elif self.schedule.due(state.t):
+            self.write(state.t)
 
 
 class FrameWriter:
@@ -86,6 +89,8 @@ class FrameWriter:
         coords, values = gather_triangles(model.A)
         if model.comm.rank == 0:
             path = os.path.join(self.folder, f"A_T{t:08.3f}.png")
+            if path in self.paths:  # a steady solve ends at the time it started
+                path = os.path.join(self.folder, "A_steady.png")
             plot_triangle_field(coords, values, path, f"{self.title}  T = {t:.3g}", "F-actin density A",
                                 vmin=0.0, vmax=self.vmax)
             self.paths.append(path)
@@ -98,13 +103,13 @@ class FrameWriter:
             self._next += 1
         return self._next > n
 
-    def start(self, model, t, step):
-        self._passed(t)
-        self.write(model, t)
+    def start(self, model, state):
+        self._passed(state.t)
+        self.write(model, state.t)
 
-    def __call__(self, model, t, step, final=False):
-        if self._passed(t) or final:
-            self.write(model, t)
+    def __call__(self, model, state):
+        if self._passed(state.t) or state.final:
+            self.write(model, state.t)
 
 
 def write_json(path, data, comm):
@@ -112,7 +117,7 @@ def write_json(path, data, comm):
     if comm.rank == 0:
         tmp = path + ".tmp"
         with open(tmp, "w") as f:
-            json.dump(data, f, indent=2, sort_keys=True, default=_json_default)
+            json.dump(_strict(data), f, indent=2, sort_keys=True, default=_json_default, allow_nan=False)
             f.write("\n")
         os.replace(tmp, path)
     comm.barrier()
@@ -135,6 +140,17 @@ def read_csv(path):
     with open(path) as f:
         rows = list(csv.reader(f))
     return {name: np.array([float(r[i]) for r in rows[1:]]) for i, name in enumerate(rows[0])}
+
+
+def _strict(value):
+    """Strict JSON: a non-finite number becomes null (JSON has no inf or NaN)."""
+    if isinstance(value, dict):
+        return {k: _strict(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_strict(v) for v in value]
+    if isinstance(value, (float, np.floating)) and not np.isfinite(value):
+        return None
+    return value
 
 
 def _json_default(value):

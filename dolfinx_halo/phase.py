@@ -1,5 +1,10 @@
 """Phase diagrams: the location of the maximum of A over a (Gamma, V0) grid,
-one panel per alpha (the paper's Fig. 3), from certified steady states."""
+one panel per alpha (the paper's Fig. 3), from steady states with their
+linear stability.
+
+Points are visited along a snake path through each panel (V0 up, then down,
+Gamma rising), so that each Newton solve continues from a converged
+neighbour; the path is cut into contiguous runs, one per MPI rank."""
 
 import os
 from dataclasses import asdict, replace
@@ -9,52 +14,52 @@ from mpi4py import MPI
 
 from .exact import location_alpha0
 from .output import write_csv, write_json
-from .sweep import LOCATIONS, grid, sweep
+from .sweep import LOCATIONS, grid, snake, sweep
 
 CODES = {name: i for i, name in enumerate(LOCATIONS)} | {"not steady": -1}
 
 
 def run_phase(case, out, alphas, gammas, v0s, points=(), comm=None, log=print, max_steps=20_000):
-    """Sweep every (alpha, Gamma, V0) from ``case`` (geometry, cells, cfl, tol,
-    T_max, other parameters); write phase.csv, summary.json and phase.png into
-    ``out``; return the summary."""
+    """Sweep every (alpha, Gamma, V0) from ``case`` (geometry, cells, solver,
+    tolerances, other parameters); write phase.csv, summary.json and phase.png
+    into ``out``; return the summary."""
     comm = comm or MPI.COMM_WORLD
     if comm.rank == 0:
         os.makedirs(out, exist_ok=True)
     geometry = case.geometry_object()
     d = geometry.dim
+    panel = snake(len(gammas), len(v0s))
+    order = [k * len(panel) + i for k in range(len(alphas)) for i in panel]
     params = [p for a in alphas for p in grid(replace(case.params, alpha=float(a)), Gamma=gammas, V0=v0s)]
-    log(f"phase: {len(params)} steady states on {comm.size} rank(s), {case.geometry}, {case.cells} cells")
-    options = {"cfl": case.cfl or 16.0, "tol": case.tol, "T_max": case.T_max, "max_steps": max_steps}
-    results = sweep(geometry, case.cells, params, comm=comm, log=log, **options)
+    solver = case.solver or "newton"
+    log(f"phase: {len(params)} steady states ({solver}) on {comm.size} rank(s), {case.geometry}, "
+        f"{case.cells} cells")
+    options = {"solver": solver, "cfl": case.cfl or 16.0, "tol": case.tol, "newton_tol": case.newton_tol,
+               "T_max": case.T_max, "max_steps": max_steps, "stability": case.stability}
+    visited = sweep(geometry, case.cells, [params[i] for i in order], comm=comm, log=log, **options)
+    results = [None] * len(params)
+    for i, r in zip(order, visited):
+        results[i] = r
     columns = {k: np.array([r.params[k] for r in results]) for k in ("alpha", "Gamma", "V0")}
-    for key in ("peak_r", "peak_A", "centre_A", "rate_A", "rate_e", "t_end", "steps", "wall_s"):
+    for key in ("peak_r", "peak_A", "centre_A", "min_A", "residual", "rate_A", "rate_e", "t_end", "steps",
+                "max_growth", "wall_s"):
         columns[key] = np.array([getattr(r, key) for r in results], dtype=float)
     columns["location"] = np.array([CODES[r.location] for r in results], dtype=float)
-    summary = {"geometry": case.geometry, "cells": case.cells, "tol": case.tol, "T_max": case.T_max,
-               "max_steps": max_steps,
+    columns["stable"] = np.array([np.nan if r.stable is None else float(r.stable) for r in results])
+    summary = {"geometry": case.geometry, "cells": case.cells, "solver": solver, "tol": case.tol,
+               "newton_tol": case.newton_tol, "T_max": case.T_max, "max_steps": max_steps,
                "ranks": comm.size, "points": len(results), "location_codes": CODES,
                "wall_s_total": float(columns["wall_s"].sum()), "panels": {}}
     for a in alphas:
-        mine = [r for r in results if r.params["alpha"] == float(a)]
-        panel = {name: sum(r.location == name for r in mine) for name in CODES}
-        if float(a) == 0.0:
-            exact = [location_alpha0(r.params["Gamma"], r.params["V0"], d) for r in mine]
-            agree = [r.location == x for r, x in zip(mine, exact) if r.steady]
-            panel["agree_with_exact"] = int(sum(agree))
-            panel["certified"] = len(agree)
-        shell = [r for r in mine if r.location == "shell"]
-        if shell:
-            panel["shell_Gamma_range"] = [min(r.params["Gamma"] for r in shell), max(r.params["Gamma"] for r in shell)]
-            panel["shell_V0_over_Gamma_min"] = min(r.params["V0"] / r.params["Gamma"] for r in shell)
-        summary["panels"][f"{float(a):g}"] = panel
+        summary["panels"][f"{float(a):g}"] = _panel(results, float(a), d)
     marked = {}
     if points:
         extra = sweep(geometry, case.cells,
                       [replace(case.params, alpha=a, Gamma=G, V0=V) for _, a, G, V in points],
                       comm=comm, **options)
         marked = {label: asdict(r) for (label, *_), r in zip(points, extra)}
-        summary["marked_points"] = {k: {key: v[key] for key in ("params", "location", "peak_r", "peak_A", "steady")}
+        summary["marked_points"] = {k: {key: v[key] for key in ("params", "location", "peak_r", "peak_A", "steady",
+                                                                "stable", "max_growth")}
                                     for k, v in marked.items()}
     write_csv(os.path.join(out, "phase.csv"), columns, comm)
     write_json(os.path.join(out, "summary.json"), summary, comm)
@@ -62,6 +67,28 @@ def run_phase(case, out, alphas, gammas, v0s, points=(), comm=None, log=print, m
         from .plotting import plot_phase
 
         plot_phase(columns, alphas, gammas, v0s, points, marked, d, os.path.join(out, "phase.png"),
-                   f"{case.geometry}, {case.cells} cells, M = {case.params.M:g}, B = {case.params.B:g}")
+                   f"{case.geometry}, {case.cells} cells, M = {case.params.M:g}, B = {case.params.B:g}, "
+                   f"{solver}")
     comm.barrier()
     return summary
+
+
+def _panel(results, alpha, d):
+    """Counts of one panel: locations, stability, and the reasons of the points with no steady state."""
+    mine = [r for r in results if r.params["alpha"] == alpha]
+    panel = {name: sum(r.location == name for r in mine) for name in CODES}
+    panel["unstable"] = sum(r.stable is False for r in mine)
+    panel["oscillatory_unstable"] = sum(r.stable is False and bool(r.oscillatory) for r in mine)
+    panel["stability_unknown"] = sum(r.steady and r.stable is None for r in mine)
+    panel["not_steady_reasons"] = {f"Gamma={r.params['Gamma']:.4g},V0={r.params['V0']:.4g}": r.error or r.status
+                                   for r in mine if not r.steady}
+    if alpha == 0.0:
+        exact = [location_alpha0(r.params["Gamma"], r.params["V0"], d) for r in mine]
+        agree = [r.location == x for r, x in zip(mine, exact) if r.steady]
+        panel["agree_with_exact"] = int(sum(agree))
+        panel["certified"] = len(agree)
+    shell = [r for r in mine if r.location == "shell"]
+    if shell:
+        panel["shell_Gamma_range"] = [min(r.params["Gamma"] for r in shell), max(r.params["Gamma"] for r in shell)]
+        panel["shell_V0_over_Gamma_min"] = min(r.params["V0"] / r.params["Gamma"] for r in shell)
+    return panel

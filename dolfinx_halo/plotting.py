@@ -58,7 +58,8 @@ PHASE_NAMES = {-1: "not steady", 0: "centre", 1: "shell (halo)", 2: "edge"}
 def plot_phase(columns, alphas, gammas, v0s, points, marked, d, path, title=""):
     """One panel per alpha: the location of the maximum of A coloured over the
     (Gamma, V0) grid (log axes), the exact alpha = 0 boundary V0 = Gamma/d, the
-    paper's lines V0 = 3 Gamma and Gamma = 1, and the marked points."""
+    paper's lines V0 = 3 Gamma and Gamma = 1, the marked points, and a cross
+    on each steady state that is linearly unstable (columns['stable'] == 0)."""
     from matplotlib.colors import BoundaryNorm, ListedColormap
     from matplotlib.patches import Patch
 
@@ -73,6 +74,10 @@ def plot_phase(columns, alphas, gammas, v0s, points, marked, d, path, title=""):
         for G, V, c in zip(columns["Gamma"][sel], columns["V0"][sel], columns["location"][sel]):
             codes[np.argmin(abs(np.asarray(v0s) - V)), np.argmin(abs(np.asarray(gammas) - G))] = c
         ax.pcolormesh(G_edges, V_edges, codes, cmap=cmap, norm=norm)
+        unstable = sel & (columns.get("stable", np.full(sel.shape, np.nan)) == 0.0)
+        if np.any(unstable):
+            ax.plot(columns["Gamma"][unstable], columns["V0"][unstable], "kx", ms=4, mew=0.8,
+                    label="linearly unstable steady state")
         g = np.array([G_edges[0], G_edges[-1]])
         ax.plot(g, g / d, "k-", lw=1.5, label=f"exact alpha=0: V0 = Gamma/{d}")
         ax.plot(g, 3 * g, "k:", lw=1.2, label="paper: V0 = 3 Gamma")

@@ -9,14 +9,23 @@ import pkgutil
 from mpi4py import MPI
 
 from . import demos
-from .output import FrameWriter, read_csv
+from .output import FrameWriter
 from .simulation import run_case
 
 
+def names():
+    """Names of every demos/demo_*.py, sorted (nothing is imported)."""
+    return sorted(m.name for m in pkgutil.iter_modules(demos.__path__) if m.name.startswith("demo_"))
+
+
+def load(name):
+    """The scene module ``name``."""
+    return importlib.import_module(f"{demos.__name__}.{name}")
+
+
 def available():
-    """{name: module} of every demos/demo_*.py, sorted by name."""
-    names = sorted(m.name for m in pkgutil.iter_modules(demos.__path__) if m.name.startswith("demo_"))
-    return {name: importlib.import_module(f"{demos.__name__}.{name}") for name in names}
+    """{name: module} of every scene, sorted by name (imports them all)."""
+    return {name: load(name) for name in names()}
 
 
 def describe(module):
@@ -34,7 +43,7 @@ def scene_case(module, quick=False, **overrides):
 
 def run_scene(name, out=None, quick=False, comm=MPI.COMM_WORLD, log=print, **overrides):
     """Run scene ``name`` into ``out`` (default results/NAME); returns its summary."""
-    module = available()[name]
+    module = load(name)
     case = scene_case(module, quick, **overrides)
     out = out or os.path.join("results", name)
     if hasattr(module, "run"):
@@ -46,11 +55,11 @@ def run_scene(name, out=None, quick=False, comm=MPI.COMM_WORLD, log=print, **ove
         observers.append(FrameWriter(out, title=f"{name}: A"))
     summary = run_case(case, out, comm=comm, log=log, observers=observers)
     if case.steady and not summary["steady"]:
-        raise RuntimeError(f"{name}: no steady state by T_max = {case.T_max}")
+        raise RuntimeError(f"{name}: no steady state ({summary['status']}: {summary['message']})")
     if comm.rank == 0 and summary["radial"]:
         from .plotting import plot_radial_profile
 
-        profile = read_csv(os.path.join(out, "profile.csv"))
+        profile = summary.profile
         p = case.params
         title = (f"{name}: {case.geometry}, alpha={p.alpha:g}, Gamma={p.Gamma:g}, V0={p.V0:g}, "
                  f"M={p.M:g}, B={p.B:g}, nu={p.nu:g}; T={summary['t_end']:.3g}")

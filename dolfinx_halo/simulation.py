@@ -1,5 +1,6 @@
-"""One run of the model from the command line or a scene: build the model, step
-it, and write summary.json, profile.csv and the XDMF series into a folder."""
+"""One run of the model from the command line or a scene: build the model, run
+it with the driver's strategy (:mod:`dolfinx_halo.driver`), and write
+summary.json, profile.csv and the XDMF series into a folder."""
 
 import json
 import os
@@ -12,18 +13,21 @@ from mpi4py import MPI
 
 from .checkpoint import CheckpointWriter, latest_checkpoint, read_checkpoint
 from .compat import DOLFINX_VERSION
+from .driver import run
 from .evaluation import evaluate, global_extremum, radial_profile
 from .meshes import get_geometry
 from .model import Model
 from .output import FieldSeries, OutputSchedule, write_csv, write_json
 from .parameters import Parameters
-from .timestepping import integrate, step_size
+from .timestepping import step_size
 
 #: Courant numbers of the default step-size rule: time-accurate runs, and
 #: pseudo-time stepping to a steady state (which does not depend on dT, see
 #: dolfinx_halo.forms.transport).
 CFL_TRANSIENT = 1.0
 CFL_STEADY = 4.0
+#: how a steady state is found: Newton by default, the certified pseudo-time loop on request
+STEADY_SOLVERS = ("newton", "pseudo-time")
 
 
 @dataclass
@@ -40,11 +44,14 @@ class Case:
     cfl: float | None = None  # None: CFL_STEADY when steady, else CFL_TRANSIENT
     T: float | None = None
     steady: bool = False
-    tol: float = 1e-6
-    T_max: float = 200.0
+    solver: str | None = None  # steady runs: one of STEADY_SOLVERS; None: the geometry's default
+    tol: float = 1e-6  # pseudo-time: mean rates below this
+    newton_tol: float = 1e-10  # newton: |F| / |F(uniform state)| below this
+    T_max: float = 200.0  # pseudo-time budget, in units of 1 / min(1, Gamma)
     max_steps: int | None = None  # a steady search also gives up after this many steps
     output_interval: float | None = None  # None: 20 frames over T, or every 1.0 when steady
     checkpoint_interval: float | None = None  # None: a checkpoint at the end only
+    stability: bool = True  # newton: eigenvalues of the steady state
 
     def to_dict(self):
         return asdict(self)
@@ -62,6 +69,13 @@ class Case:
         data = dict(data)
         return cls(params=Parameters(**data.pop("params")), **data)
 
+    @property
+    def strategy(self):
+        """The driver strategy of this case."""
+        if not self.steady:
+            return "transient"
+        return self.solver or self.geometry_object().steady_solver
+
     def validate(self):
         self.geometry_object()
         self.params.validate()
@@ -73,7 +87,10 @@ class Case:
             raise ValueError("give exactly one of --T or --steady")
         if self.T is not None and self.T <= 0:
             raise ValueError(f"T must be > 0, got {self.T}")
-        for name in ("dt", "cfl", "tol", "T_max", "max_steps", "output_interval", "checkpoint_interval"):
+        if self.solver is not None and self.solver not in STEADY_SOLVERS:
+            raise ValueError(f"solver must be one of {', '.join(STEADY_SOLVERS)}, not {self.solver!r}")
+        for name in ("dt", "cfl", "tol", "newton_tol", "T_max", "max_steps", "output_interval",
+                     "checkpoint_interval"):
             value = getattr(self, name)
             if value is not None and value <= 0:
                 raise ValueError(f"{name} must be > 0, got {value}")
@@ -81,8 +98,10 @@ class Case:
 
 
 def run_case(case, out, comm=MPI.COMM_WORLD, observers=(), log=print, initial_state=None):
-    """Run ``case``, write its files into ``out`` and return the summary dict.
-    ``initial_state(model)``, if given, replaces the uniform initial state."""
+    """Run ``case``, write its files into ``out`` and return the :class:`Summary`
+    (summary.json's dict, with the profile columns as ``.profile`` on rank 0).
+    ``initial_state(model)``, if given, replaces the uniform initial state
+    (and a Newton solve then starts from it)."""
     case.validate()
     wall0 = time.perf_counter()
     if comm.rank == 0:
@@ -93,12 +112,14 @@ def run_case(case, out, comm=MPI.COMM_WORLD, observers=(), log=print, initial_st
         initial_state(model)
     cfl = case.cfl or (CFL_STEADY if case.steady else CFL_TRANSIENT)
     dt = case.dt or step_size(model, cfl)
-    return _advance(case, out, model, dt, 0.0, 0, False, observers, log, wall0)
+    start = "current" if initial_state is not None else "uniform"
+    return _advance(case, out, model, dt, 0.0, 0, False, observers, log, wall0, start)
 
 
 def resume(out, comm=MPI.COMM_WORLD, T=None, observers=(), log=print):
     """Continue the run in ``out`` from its newest checkpoint (on any number of
-    ranks), to its own end time or to ``T``; returns the new summary."""
+    ranks), to its own end time or to ``T``, with the step size in use when
+    the checkpoint was written; returns the new summary."""
     wall0 = time.perf_counter()
     with open(os.path.join(out, "case.json")) as f:
         case = Case.from_dict(json.load(f))
@@ -110,35 +131,52 @@ def resume(out, comm=MPI.COMM_WORLD, T=None, observers=(), log=print):
         raise FileNotFoundError(f"no checkpoint in {out}/checkpoints")
     model = Model(case.geometry_object(), case.params, case.cells, case.degree, case.vdegree, comm)
     t0, step0, dt = read_checkpoint(model, path)
-    log(f"resuming {out} from {os.path.basename(path)}: T = {t0:g}, step {step0}")
+    model.solve_velocity()
+    if not dt > 0:  # a Newton checkpoint carries no step
+        cfl = case.cfl or (CFL_STEADY if case.steady else CFL_TRANSIENT)
+        dt = case.dt or step_size(model, cfl)
+    log(f"resuming {out} from {os.path.basename(path)}: T = {t0:g}, step {step0}, dT = {dt:.4g}")
     write_json(os.path.join(out, "case.json"), case.to_dict(), comm)
-    return _advance(case, out, model, dt, t0, step0, True, observers, log, wall0)
+    return _advance(case, out, model, dt, t0, step0, True, observers, log, wall0, "current")
 
 
-def _advance(case, out, model, dt, t0, step0, append, observers, log, wall0):
+def _advance(case, out, model, dt, t0, step0, append, observers, log, wall0, start):
     comm = model.comm
-    interval = case.output_interval or (1.0 if case.steady else case.T / 20)
-    series = FieldSeries(model, os.path.join(out, "fields.xdmf"), OutputSchedule(interval, t0), t0, append)
-    checkpoints = CheckpointWriter(os.path.join(out, "checkpoints"), dt, case.checkpoint_interval, t0)
-    result = integrate(model, dt, T=case.T, steady=case.steady, tol=case.tol, T_max=case.T_max,
-                       observers=[series, checkpoints, *observers], t0=t0, step0=step0,
-                       max_steps=case.max_steps)
+    strategy = case.strategy
+    interval = None if strategy == "newton" else (case.output_interval or (1.0 if case.steady else case.T / 20))
+    series = FieldSeries(model, os.path.join(out, "fields.xdmf"), OutputSchedule(interval, t0), t0, append,
+                         initial=strategy != "newton")
+    checkpoints = CheckpointWriter(os.path.join(out, "checkpoints"), case.checkpoint_interval, t0)
+    options = {"transient": {"T": case.T},
+               "pseudo-time": {"tol": case.tol, "T_max": case.T_max, "max_steps": case.max_steps},
+               "newton": {"tol": case.newton_tol, "initial": start, "stability": case.stability}}[strategy]
+    result = run(model, strategy, dt=dt, observers=[series, checkpoints, *observers], t0=t0, step0=step0,
+                 **options)
     summary = summarize(model, case, result, dt)
     summary["wall_s"] = time.perf_counter() - wall0
-    write_csv(os.path.join(out, "profile.csv"), profile_columns(model), comm)
+    profile = profile_columns(model)
+    write_csv(os.path.join(out, "profile.csv"), profile, comm)
     write_json(os.path.join(out, "summary.json"), summary, comm)
-    if case.steady and not result.steady and comm.rank == 0:
-        log(f"NOT STEADY: mean rates |dA/dT| = {result.rates[0]:.3g}, |de/dT| = {result.rates[1]:.3g} "
-            f"are above tol = {case.tol:g} at T = {result.t_end:g} (T_max = {case.T_max:g}, "
-            f"{result.steps - step0} steps)"
-            + (" (they grow: the lagged velocity-strain coupling may be too stiff for this dT; "
-               "try a smaller --dt)" if _growing(result) else ""))
-    return summary
+    if result.status in ("not_steady", "diverged") and comm.rank == 0:
+        log(f"{result.status.upper().replace('_', ' ')} ({result.strategy}): {_why(case, result)}")
+    return Summary(summary, profile)
 
 
-def _growing(result):
-    h = np.array([max(r[1:]) for r in result.history[-200:]])
-    return len(h) > 10 and h[-1] > 2 * h.min()
+class Summary(dict):
+    """summary.json's contents, and the profile columns (``.profile``, rank 0
+    only: None elsewhere) that profile.csv holds, so callers need not re-read it."""
+
+    def __init__(self, data, profile=None):
+        super().__init__(data)
+        self.profile = profile
+
+
+def _why(case, result):
+    if result.strategy == "pseudo-time" and result.status == "not_steady":
+        return (f"mean rates |dA/dT| = {result.rates[0]:.3g}, |de/dT| = {result.rates[1]:.3g} are above "
+                f"tol = {case.tol:g} at T = {result.t_end:g} (T_max = {case.T_max:g} / min(1, Gamma), "
+                f"{result.steps} steps)" + (f"; {result.message}" if result.message else ""))
+    return result.message
 
 
 def profile_columns(model, samples=201):
@@ -162,7 +200,8 @@ def profile_columns(model, samples=201):
 
 
 def summarize(model, case, result, dt):
-    """The summary.json contract: parameters, sizes, run facts and profile facts."""
+    """The summary.json contract: parameters, sizes, run facts (the driver's
+    Result.facts()) and profile facts."""
     geometry = model.geometry
     diag = model.diagnostics()
     peak_A, peak_x = global_extremum(model.A, "max")
@@ -181,16 +220,8 @@ def summarize(model, case, result, dt):
         "dofs_per_field": dofs,
         "ranks": model.comm.size,
         "dt": dt,
-        "steps": result.steps,
-        "t_end": result.t_end,
-        "steady": result.steady,
-        "steady_tol": case.tol if case.steady else None,
-        "residual": result.residual,
-        "rate_A": result.rates[0],
-        "rate_e": result.rates[1],
-        "check_rates": list(result.check_rates) if result.check_rates else None,
-        "dt_final": result.dt_final,
-        "solve_wall_s": result.wall_s,
+        **result.facts(),
+        "steady_tol": (case.tol if case.strategy == "pseudo-time" else case.newton_tol) if case.steady else None,
         "peak_r": float(np.linalg.norm(np.asarray(peak_x) - geometry.centre_point)),
         "peak_A": peak_A,
         "center_A": float(evaluate({"A": model.A}, geometry.centre_point[None, :])["A"][0, 0]),

@@ -1,14 +1,21 @@
 """Many steady states of one discretisation: parameter sweeps on one Model
 whose fem.Constants change between points (nothing is recompiled).
 
-Each point is run from the uniform initial state to a *certified* steady
-state (:func:`dolfinx_halo.timestepping.integrate`: mean rates below ``tol``,
-confirmed by a short check step). Points that are not certified by T_max (in
-units of 1 / min(1, Gamma)) or max_steps are reported as 'not steady' and
-never coloured as a phase.
+Each point is solved by the run driver (:mod:`dolfinx_halo.driver`):
 
-Sweeps split their points across the ranks of a communicator: each rank
-builds its own Model on COMM_SELF and the results are gathered.
+* ``newton`` (default), with parameter continuation: a point starts from the
+  converged state of the point before it (the caller orders the points so
+  that neighbours are near, e.g. :func:`snake`); if Newton fails there the
+  parameter step is halved (up to CONTINUATION_HALVINGS times), and last of
+  all PTC runs from the uniform state. Each steady state gets its linear
+  stability.
+* ``pseudo-time``: the certified time loop from the uniform state.
+
+A point with no steady state is reported with the reason, never coloured as
+a phase. Sweeps split their points across the ranks of a communicator in
+contiguous runs of the given order (so continuation keeps its neighbours and
+the ranks get equal shares), each rank with its own Model on COMM_SELF; the
+results are gathered in the order of the points.
 """
 
 import time
@@ -17,28 +24,38 @@ from dataclasses import dataclass, replace
 import numpy as np
 from mpi4py import MPI
 
+from .driver import run
 from .evaluation import radial_profile
 from .model import Model
-from .solvers import SolverError
-from .timestepping import RunResult, integrate, step_size
+from .timestepping import step_size
 
 #: where the maximum of A lies
 LOCATIONS = ("centre", "shell", "edge")
+#: how often a failed continuation step is halved before PTC from the uniform state
+CONTINUATION_HALVINGS = 3
 
 
 @dataclass
 class SteadyResult:
     params: dict
-    steady: bool  # certified (see the module docstring)
+    steady: bool  # certified (newton: residual below tol; pseudo-time: see timestepping)
+    status: str
+    solver: str
     t_end: float
     steps: int
-    rate_A: float  # mean |dA/dT| of the check step
+    residual: float
+    rate_A: float  # pseudo-time: mean |dA/dT| of the check step
     rate_e: float
     peak_r: float
     peak_A: float
     centre_A: float
+    min_A: float
     location: str  # one of LOCATIONS, or "not steady"
+    stable: bool | None  # linear stability of the steady state (newton), None if not computed
+    max_growth: float  # max Re sigma (< 0: stable)
+    oscillatory: bool | None
     wall_s: float
+    how: str = ""  # how it was found, or why not
     error: str = ""
 
 
@@ -46,44 +63,89 @@ def classify(r, A, margin=1e-3):
     """Location of the maximum of a radial profile A(r) on [0, 1] (sorted r):
     'edge' when no value exceeds the boundary value A(1) by a relative
     ``margin`` (a flat profile included), else 'centre' when none exceeds
-    A(0) by it, else 'shell' (a density maximum on an interior shell)."""
+    A(0) by it or the maximum is at the first node off the centre (a centre
+    peak on the grid: the strain is singular there and a one-cell 'shell' is
+    not resolved), else 'shell' (a density maximum on an interior shell)."""
     top = np.max(A)
     if top <= A[-1] * (1 + margin):
         return "edge"
-    if int(np.argmax(A)) == 0 or top <= A[0] * (1 + margin):
+    if int(np.argmax(A)) <= 1 or top <= A[0] * (1 + margin):
         return "centre"
     return "shell"
 
 
-def steady_state(model, params, cfl=16.0, tol=1e-6, T_max=200.0, max_steps=20_000, retries=2):
-    """Certified steady state of ``model`` at ``params`` from the uniform
-    initial state; after a solver failure (non-finite values) it starts again
-    at a 4 times smaller Courant number, up to ``retries`` times. ``T_max`` is
-    counted in units of the slowest decay time 1 / min(1, Gamma): a network
-    that disassembles slowly needs a longer pseudo-time to settle."""
+def steady_state(model, params, solver="newton", previous=None, cfl=16.0, tol=1e-6, newton_tol=1e-10,
+                 T_max=200.0, max_steps=20_000, stability=True, pseudo_time_steps=2000):
+    """Steady state of ``model`` at ``params``. For newton, ``previous`` (the
+    Parameters of the state the model holds, a converged neighbour) starts a
+    continuation; None starts from the uniform state; ``pseudo_time_steps``
+    is the budget of its last resort (see dolfinx_halo.steady)."""
     wall0 = time.perf_counter()
-    T_max = T_max / min(1.0, params.Gamma)
-    model.update_parameters(params)
-    failed = RunResult(t_end=np.nan, rates=(np.nan, np.nan))
-    run, error = failed, ""
-    for _ in range(retries + 1):
+    if solver == "newton":
+        result = _continue(model, params, previous, newton_tol, stability, pseudo_time_steps)
+    else:
+        model.update_parameters(params)
         model.set_initial_state()
-        try:
-            run = integrate(model, step_size(model, cfl), steady=True, tol=tol, T_max=T_max,
-                            max_steps=max_steps)
-            error = ""  # an earlier attempt's failure is forgotten
-            break
-        except SolverError as err:
-            run, error = failed, str(err)
-            cfl /= 4
+        result = run(model, "pseudo-time", dt=step_size(model, cfl), tol=tol, T_max=T_max, max_steps=max_steps)
     r, A = _profile(model)
-    rates = run.check_rates if run.steady else run.rates
+    rates = result.check_rates if result.check_rates else result.rates
     i = int(np.argmax(A))
-    return SteadyResult(params=params.as_dict(), steady=run.steady, t_end=run.t_end, steps=run.steps,
-                        rate_A=float(rates[0]), rate_e=float(rates[1]), peak_r=float(r[i]),
-                        peak_A=float(A[i]), centre_A=float(A[0]),
-                        location=classify(r, A) if run.steady else "not steady",
-                        wall_s=time.perf_counter() - wall0, error=error)
+    stab = result.stability or {}
+    computed = stab.get("computed", False)
+    return SteadyResult(params=params.as_dict(), steady=result.steady, status=result.status, solver=solver,
+                        t_end=result.t_end, steps=result.steps, residual=float(result.residual),
+                        rate_A=float(rates[0]), rate_e=float(rates[1]), peak_r=float(r[i]), peak_A=float(A[i]),
+                        centre_A=float(A[0]), min_A=float(np.min(A)),
+                        location=classify(r, A) if result.steady else "not steady",
+                        stable=stab.get("stable") if computed else None,
+                        max_growth=float(stab.get("max_real", np.nan)) if computed else float("nan"),
+                        oscillatory=stab.get("oscillatory") if computed else None,
+                        wall_s=time.perf_counter() - wall0, how=result.message,
+                        error="" if result.steady else result.message)
+
+
+def _continue(model, params, previous, tol, stability, pseudo_time_steps=2000):
+    """Newton at ``params`` by continuation from the state at ``previous``:
+    one step, then 2, 4, ... (CONTINUATION_HALVINGS times), each from the
+    neighbour's state; last of all PTC from the uniform state."""
+    if previous is not None:
+        saved = [u.x.array.copy() for u in (model.A, model.e, model.V)]
+        for level in range(CONTINUATION_HALVINGS + 1):
+            path = _path(previous, params, 2 ** level)
+            for k, p in enumerate(path):
+                model.update_parameters(p)
+                result = run(model, "newton", tol=tol, initial="current", fallback=False,
+                             stability=stability and k == len(path) - 1)
+                if not result.steady:
+                    break
+            if result.steady:
+                result.message = f"continuation from {_label(previous)} in {len(path)} step(s)"
+                return result
+            for u, values in zip((model.A, model.e, model.V), saved):
+                u.x.array[:] = values
+            model.commit()
+    model.update_parameters(params)
+    return run(model, "newton", tol=tol, initial="uniform", stability=stability,
+               pseudo_time_steps=pseudo_time_steps)
+
+
+def _path(start, end, n):
+    """n parameter steps from start to end: geometric in a parameter that is
+    positive at both ends, linear otherwise; the last is ``end`` itself."""
+    names = ("alpha", "Gamma", "V0", "M", "B", "nu", "e_b")
+    path = []
+    for k in range(1, n):
+        s = k / n
+        values = {}
+        for name in names:
+            a, b = getattr(start, name), getattr(end, name)
+            values[name] = a * (b / a) ** s if a > 0 and b > 0 else a + (b - a) * s
+        path.append(replace(end, **values))
+    return path + [end]
+
+
+def _label(p):
+    return f"Gamma = {p.Gamma:.4g}, V0 = {p.V0:.4g}, alpha = {p.alpha:.4g}"
 
 
 def _profile(model):
@@ -93,23 +155,25 @@ def _profile(model):
     return columns["r"], columns["A"]
 
 
-def sweep(geometry, cells, points, comm=MPI.COMM_WORLD, log=None, **steady_options):
-    """Certified steady states at each Parameters of ``points``, the points
-    dealt round-robin to the ranks of ``comm`` (one COMM_SELF Model each);
-    returns the SteadyResults in the order of ``points`` on every rank.
-    ``log`` (if given) hears of the progress ten times."""
+def sweep(geometry, cells, points, comm=MPI.COMM_WORLD, log=None, solver="newton", **options):
+    """Steady states at each Parameters of ``points`` (see the module
+    docstring); returns the SteadyResults in the order of ``points`` on every
+    rank. ``log`` (if given) hears of the progress ten times a rank."""
     points = list(points)
-    mine = list(range(comm.rank, len(points), comm.size))
+    bounds = np.linspace(0, len(points), comm.size + 1).round().astype(int)
+    mine = list(range(bounds[comm.rank], bounds[comm.rank + 1]))
     results = {}
     if mine:
         model = Model(geometry, points[mine[0]], cells, comm=MPI.COMM_SELF)
         wall0 = time.perf_counter()
         every = max(1, len(mine) // 10)
+        previous = None
         for k, i in enumerate(mine):
-            results[i] = steady_state(model, points[i], **steady_options)
+            results[i] = steady_state(model, points[i], solver=solver, previous=previous, **options)
+            previous = points[i] if results[i].steady else None
             if log is not None and ((k + 1) % every == 0 or k + 1 == len(mine)):
                 log(f"sweep: rank {comm.rank} has done {k + 1} of its {len(mine)} points "
-                    f"({time.perf_counter() - wall0:.0f} s)")
+                    f"({time.perf_counter() - wall0:.1f} s)")
     gathered = {}
     for part in comm.allgather(results):
         gathered.update(part)
@@ -123,3 +187,14 @@ def grid(base, **axes):
     mesh = np.meshgrid(*[np.asarray(axes[n], dtype=float) for n in names], indexing="ij")
     return [replace(base, **{n: float(m.flat[k]) for n, m in zip(names, mesh)})
             for k in range(mesh[0].size)]
+
+
+def snake(n_slow, n_fast):
+    """Order of the points of an n_slow x n_fast grid (row-major indices) in
+    which each point neighbours the one before it: the fast index runs up,
+    then down, then up ..."""
+    order = []
+    for i in range(n_slow):
+        row = range(n_fast) if i % 2 == 0 else range(n_fast - 1, -1, -1)
+        order.extend(i * n_fast + j for j in row)
+    return order

@@ -1,6 +1,10 @@
-"""Time integration: the step-size rule, the loop, and the steady-state test.
+"""Time stepping: the step-size rule and two strategies of the run driver
+(:mod:`dolfinx_halo.driver`) built on :meth:`Model.advance`:
 
-The loop knows nothing about files: observers (see :mod:`dolfinx_halo.output`)
+* :func:`march`        time-accurate steps of dT up to T ('transient');
+* :func:`pseudo_time`  steps until steady, with a certificate ('pseudo-time').
+
+The loops know nothing about files: observers (see :mod:`dolfinx_halo.output`)
 are called after every step and decide from their own schedules what to do.
 
 Steady state. The run is steady when the mean absolute rates
@@ -24,11 +28,19 @@ pseudo-time step is halved and the loop goes on. The step is also halved when
 the rates stall (no 30 % decrease of their minimum over a window of 100
 steps): a lagged V-e coupling can lock into a limit cycle at the singular
 centre at a large dT that disappears at a smaller one.
+
+Budget. A steady search gives up at T_max, counted in units of the slowest
+decay time 1 / min(1, Gamma) (a network that disassembles slowly needs a
+longer pseudo-time to settle), or after ``max_steps`` steps. After a solver
+failure (non-finite values) it starts again from where it started at a 4
+times shorter step, up to ``retries`` times.
 """
 
 import time
-from dataclasses import dataclass, field
 
+import numpy as np
+
+from .driver import Result, RunState, notify
 from .solvers import SolverError
 
 
@@ -48,68 +60,93 @@ def check_step(model):
 STALL_WINDOW, STALL_FACTOR = 100, 0.7
 
 
-@dataclass
-class RunResult:
-    steps: int = 0
-    t_end: float = 0.0
-    steady: bool = False
-    residual: float = float("inf")
-    rates: tuple = (float("inf"), float("inf"))
-    wall_s: float = 0.0
-    history: list = field(default_factory=list)  # (t, r_A, r_e) per step
-    dt_final: float = 0.0  # the pseudo-time step at the end (halved by the steady loop)
-    check_rates: tuple | None = None  # rates of the certificate step, when steady
+class _Stepper:
+    """Takes steps of the model, keeps t, step and the history, tells the observers."""
 
+    def __init__(self, model, result, observers, t0, step0):
+        self.model, self.result, self.observers = model, result, observers
+        self.t, self.step = t0, step0
 
-def integrate(model, dt, T=None, steady=False, tol=1e-6, T_max=200.0, observers=(), t0=0.0,
-              step0=0, max_steps=None):
-    """Advance ``model`` with steps of ``dt`` up to time T, or, with ``steady``,
-    until both mean rates fall below ``tol`` and a check step certifies it (or
-    T_max is reached: then ``result.steady`` is False); see the module
-    docstring. ``observers`` are called as obs(model, t, step) after each step,
-    and with ``final=True`` once at the end; an observer's optional
-    ``start(model, t0, step0)`` is called before the first step. A steady
-    search also gives up after ``max_steps`` steps, if given."""
-    if (T is None) == (not steady):
-        raise ValueError("give exactly one of T or steady=True")
-    t_stop = T_max if steady else T
-    result = RunResult(t_end=t0, steps=step0)
-    start = time.perf_counter()
-    t, step = t0, step0
-    for obs in observers:
-        if hasattr(obs, "start"):
-            obs.start(model, t, step)
-    def take(h):
-        nonlocal t, step
+    def take(self, h, dt_in_use=None):
         try:
-            rates = model.advance(h)
+            rates = self.model.advance(h)
         except SolverError as err:
-            raise SolverError(f"step {step + 1} at T = {t:.6g}: {err}") from err
-        t += h
-        step += 1
-        result.history.append((t, *rates))
-        result.rates, result.residual = rates, max(rates)
-        for obs in observers:
-            obs(model, t, step)
+            raise SolverError(f"step {self.step + 1} at T = {self.t:.6g}: {err}") from err
+        self.t += h
+        self.step += 1
+        self.result.history.append((self.t, *rates))
+        self.result.rates, self.result.residual = rates, max(rates)
+        notify(self.observers, self.model, RunState(self.t, self.step, dt_in_use or h, rates))
         return max(rates)
 
+    def finish(self, dt, start):
+        r = self.result
+        r.t_end, r.steps, r.dt = self.t, self.step, dt
+        r.wall_s = time.perf_counter() - start
+        notify(self.observers, self.model, RunState(self.t, self.step, dt, r.rates, final=True))
+        return r
+
+
+def march(model, dt, T, observers=(), t0=0.0, step0=0, **_):
+    """Steps of ``dt`` (the last one shortened) from t0 to T: status
+    'completed', or 'diverged' if a solve fails."""
+    result = Result("transient")
+    start = time.perf_counter()
+    notify(observers, model, RunState(t0, step0, dt), start=True)
+    stepper = _Stepper(model, result, observers, t0, step0)
+    try:
+        while stepper.t < T - 1e-12 * max(1.0, T):
+            stepper.take(min(dt, T - stepper.t), dt)
+        result.status = "completed"
+    except SolverError as err:
+        result.status, result.message = "diverged", str(err)
+    return stepper.finish(dt, start)
+
+
+def pseudo_time(model, dt, tol=1e-6, T_max=200.0, max_steps=None, observers=(), t0=0.0, step0=0,
+                retries=2, **_):
+    """Steps until both mean rates are below ``tol`` and a check step
+    certifies it (status 'steady'), or the budget is spent ('not_steady'), or
+    every retry failed ('diverged'); see the module docstring."""
+    start = time.perf_counter()
+    initial = [u.x.array.copy() for u in (model.A, model.e)]
+    t_stop = t0 + T_max / min(1.0, float(model.c.Gamma.value))
+    for attempt in range(retries + 1):
+        result = Result("pseudo-time")
+        notify(observers, model, RunState(t0, step0, dt), start=True)
+        stepper = _Stepper(model, result, observers, t0, step0)
+        try:
+            dt = _certified_loop(model, stepper, dt, tol, t_stop, max_steps, step0)
+            break
+        except SolverError as err:
+            result.status, result.message = "diverged", str(err)
+            if attempt == retries:
+                break
+            for u, values in zip((model.A, model.e), initial):
+                u.x.array[:] = values
+            model.commit()
+            model.solve_velocity()
+            dt /= 4
+    return stepper.finish(dt, start)
+
+
+def _certified_loop(model, stepper, dt, tol, t_stop, max_steps, step0):
+    result = stepper.result
     window = []
-    while t < t_stop - 1e-12 * max(1.0, t_stop):
-        residual = take(min(dt, t_stop - t))
-        if not steady:
-            continue
-        if max_steps is not None and step - step0 >= max_steps:
+    while stepper.t < t_stop - 1e-12 * max(1.0, t_stop):
+        residual = stepper.take(min(dt, t_stop - stepper.t), dt)
+        if max_steps is not None and stepper.step - step0 >= max_steps:
             break
         if residual < tol:
             dt_check = check_step(model)
             if dt > dt_check:
-                if t >= t_stop:  # no time left for the check step
+                if stepper.t >= t_stop:  # no time left for the check step
                     break
-                take(dt_check)
+                stepper.take(dt_check, dt)
             result.check_rates = tuple(result.rates)
             if max(result.check_rates) < tol:
-                result.steady = True
-                break
+                result.status = "steady"
+                return dt
             dt, window = max(dt / 2, dt_check), []
             continue
         window.append(residual)
@@ -117,8 +154,12 @@ def integrate(model, dt, T=None, steady=False, tol=1e-6, T_max=200.0, observers=
             if min(window[STALL_WINDOW:]) > STALL_FACTOR * min(window[:STALL_WINDOW]):
                 dt = min(dt, max(dt / 2, check_step(model)))  # never below dT_check, never up
             window = window[STALL_WINDOW:]
-    result.t_end, result.steps, result.dt_final = t, step, dt
-    result.wall_s = time.perf_counter() - start
-    for obs in observers:
-        obs(model, t, step, final=True)
-    return result
+    if _growing(result):
+        result.message = ("the rates grow: the lagged velocity-strain coupling may be too stiff for this dT; "
+                          "try a smaller --dt, or --solver newton")
+    return dt
+
+
+def _growing(result):
+    h = np.array([max(r[1:]) for r in result.history[-200:]])
+    return len(h) > 10 and h[-1] > 2 * h.min()

@@ -8,10 +8,15 @@ Lengths are scaled by the droplet radius, times by 1/lambda and stresses by
 the effective viscosity eta_bar = 2 eta + eta', so the defaults eta = 1,
 eta' = -1 give the paper's 2D equation  Laplace(V) + grad S = 0  and, in radial
 symmetry, (R^(1-d) (R^(d-1) V)')' + S' = 0 (only eta_bar matters there).
-A_+ = max(A, 0) keeps A^nu real where a stabilised A dips below zero.
+A_+ = max(A, A_FLOOR) keeps A^nu real where a stabilised A dips below zero,
+and its derivative finite (nu A_+^(nu - 1) is 0 * inf = NaN at A_+ = 0 when
+nu = 0; the floor 1e-300 changes no value that matters).
 """
 
 import ufl
+
+#: the smallest density in the elastic modulus A_+^nu
+A_FLOOR = 1e-300
 
 
 def viscous_stress(ops, V, eta, eta_prime):
@@ -21,8 +26,8 @@ def viscous_stress(ops, V, eta, eta_prime):
 
 
 def elastic_stress(A, e, alpha, nu):
-    """Isotropic elastic stress G(A)(1 - e) with G = alpha A_+^nu."""
-    return alpha * ufl.max_value(A, 0.0) ** nu * (1.0 - e)
+    """Isotropic elastic stress G(A)(1 - e) with G = alpha A_+^nu, A_+ = max(A, A_FLOOR)."""
+    return alpha * ufl.max_value(A, A_FLOOR) ** nu * (1.0 - e)
 
 
 def myosin_stress(A, M):
@@ -45,9 +50,9 @@ def compression_response(A, e, c):
     symmetry, where div V + S / (2 eta + eta') is uniform). The transport steps
     use it to treat the stiff stress-compression feedback implicitly."""
     kappa = 1.0 / (2.0 * c.eta + c.eta_prime)
-    A_pos = ufl.max_value(A, 1e-300)
+    A_pos = ufl.max_value(A, A_FLOOR)
     dS_dA = c.alpha * c.nu * A_pos ** (c.nu - 1.0) * (1.0 - e) + c.M
-    dS_de = -c.alpha * ufl.max_value(A, 0.0) ** c.nu
+    dS_de = -c.alpha * A_pos ** c.nu
     return kappa * dS_dA, kappa * dS_de
 
 

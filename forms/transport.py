@@ -36,15 +36,26 @@ def strain_relaxation(e_old, q):
 
 
 def supg_tau(ops, V, rate):
-    """tau = ((2|V|/h)^2 + rate^2 + eps)^(-1/2)."""
+    """tau = ((2|V|/h)^2 + rate^2 + eps)^(-1/2). (|V|^2 enters directly, so tau
+    is smooth in V where V = 0 and a Newton Jacobian of it is finite.)"""
     v = ops.vec(V)
-    return 1.0 / ufl.sqrt((2.0 * ufl.sqrt(ufl.dot(v, v)) / ops.h) ** 2 + rate**2 + 1e-12)
+    return 1.0 / ufl.sqrt(4.0 * ufl.dot(v, v) / ops.h**2 + rate**2 + 1e-12)
+
+
+def steady_residual(ops, u, V, source, rate):
+    """Strong steady residual div(V u) + k u - s = V.grad u + u div V + k u - s."""
+    v = ops.vec(V)
+    return ufl.dot(v, ops.grad(u)) + u * ops.div(V) + rate * u - source
+
+
+def supg_test(ops, V, rate, w):
+    """SUPG test function w + tau V.grad w."""
+    return w + supg_tau(ops, V, rate) * ufl.dot(ops.vec(V), ops.grad(w))
 
 
 def residual(ops, u, u_old, V, dt, source, rate):
     """Strong residual (u - u_old)/dT + V.grad u + u div V + k u - s."""
-    v = ops.vec(V)
-    return (u - u_old) / dt + ufl.dot(v, ops.grad(u)) + u * ops.div(V) + rate * u - source
+    return (u - u_old) / dt + steady_residual(ops, u, V, source, rate)
 
 
 def advection_reaction(ops, u, w, u_old, V, dt, source, rate, feedback=None):
@@ -53,10 +64,8 @@ def advection_reaction(ops, u, w, u_old, V, dt, source, rate, feedback=None):
         int R(u) w  +  int tau (V.grad w) R(u)  = 0   for all w,
 
     R the strong residual, split into the parts bilinear in (u, w) and the rest."""
-    v = ops.vec(V)
-    tau = supg_tau(ops, V, rate)
     R = residual(ops, u, u_old, V, dt, source, rate)
-    F = R * (w + tau * ufl.dot(v, ops.grad(w))) * ops.J * ops.dx
+    F = R * supg_test(ops, V, rate, w) * ops.J * ops.dx
     if feedback is not None:  # Galerkin part only: tau is not built for it
         F += ufl.max_value(u_old * feedback, 0.0) * (u - u_old) * w * ops.J * ops.dx
     return ufl.lhs(F), ufl.rhs(F)

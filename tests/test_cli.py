@@ -44,20 +44,35 @@ def test_solve_steady_sphere_writes_the_contract(tmp_path):
     total = profile["sigma_total"][inner]
     assert np.ptp(total) < 0.05 * np.max(np.abs(profile["sigma_viscous"][inner]))
 
+    assert summary["solver"] == "newton" and summary["residual"] < 1e-10  # relative steady residual
+    assert summary["stability"]["computed"] and summary["stability"]["stable"]
     with h5py.File(out / "fields.h5") as h5:
         names = set(h5["Function"].keys())
         assert {"A", "e", "V"} <= names
-        assert len(h5["Function/A"].keys()) >= 2  # a time series
+        assert len(h5["Function/A"].keys()) == 1  # Newton writes its answer, not a search
     assert (out / "fields.xdmf").exists()
 
 
 def test_steady_mode_says_when_it_did_not_get_there(tmp_path):
-    proc = run_cli("solve", "--geometry", "strip", "--cells", "40", "--steady", "--T-max", "0.5",
-                   "--out", tmp_path / "short")
-    assert proc.returncode == 0, proc.stderr
+    proc = run_cli("solve", "--geometry", "strip", "--cells", "40", "--steady", "--solver", "pseudo-time",
+                   "--T-max", "0.5", "--out", tmp_path / "short")
+    assert proc.returncode == 3, proc.stderr
     assert "NOT STEADY" in proc.stdout
     summary = json.loads((tmp_path / "short" / "summary.json").read_text())
-    assert summary["steady"] is False and np.isclose(summary["t_end"], 0.5)
+    assert summary["steady"] is False and summary["status"] == "not_steady" and np.isclose(summary["t_end"], 0.5)
+    with h5py.File(tmp_path / "short" / "fields.h5") as h5:
+        assert len(h5["Function/A"].keys()) >= 2  # the time loop writes a series
+
+
+def test_newton_that_fails_says_so_with_status_3(tmp_path):
+    """A Newton budget too small to converge (PETSc option under halo_snes_ is
+    not it: PTC is the globalisation) ends 'not_steady', exit 3, never 'steady'."""
+    proc = run_cli("solve", "--geometry", "sphere", "--cells", "40", "--steady", "--newton-tol", "1e-300",
+                   "--out", tmp_path / "n")
+    assert proc.returncode == 3, proc.stderr
+    summary = json.loads((tmp_path / "n" / "summary.json").read_text())
+    assert summary["status"] == "not_steady" and summary["steady"] is False
+    assert "NOT STEADY (newton)" in proc.stdout
 
 
 @pytest.mark.parametrize("args", [

@@ -15,15 +15,17 @@ from dolfinx_halo import exact
 from dolfinx_halo.meshes import get_geometry
 from dolfinx_halo.model import Model
 from dolfinx_halo.parameters import Parameters
-from dolfinx_halo.timestepping import integrate, step_size
+from dolfinx_halo.driver import run
+from dolfinx_halo.timestepping import step_size
 
 RADIAL = {"strip": 1, "cylinder": 2, "sphere": 3}
 
 
-def steady_model(geometry, params, cells, tol=1e-10):
+def steady_model(geometry, params, cells):
+    """The steady state by Newton (relative residual 1e-10)."""
     model = Model(get_geometry(geometry), params, cells)
-    result = integrate(model, step_size(model, cfl=8.0), steady=True, tol=tol, T_max=500.0)
-    assert result.steady, f"no steady state: residual {result.residual:g}"
+    result = run(model, "newton", stability=False)
+    assert result.steady, f"no steady state: {result.message}"
     return model
 
 
@@ -65,7 +67,7 @@ def test_steady_means_are_exact_for_elastic_and_active_networks(geometry):
     p = Parameters(alpha=0.1, M=1.0, B=0.5, Gamma=2.5, V0=1.0, e_b=1.0)
     errors = []
     for n in (50, 100):
-        model = steady_model(geometry, p, n, tol=1e-8)
+        model = steady_model(geometry, p, n)
         diag = model.diagnostics()
         errors.append((abs(diag["mean_A"] - exact.mean_density(p.Gamma, p.V0, p.B, d)),
                        abs(diag["mean_e"] - exact.mean_strain(p.V0, p.e_b, d))))
@@ -77,17 +79,25 @@ def test_steady_means_are_exact_for_elastic_and_active_networks(geometry):
 def test_quadratic_law_keeps_mean_A_exact():
     """The A balance does not depend on the strain law: mean A = 3 V0 / Gamma."""
     p = Parameters(alpha=0.1, Gamma=2.5, V0=1.0, relaxation="quadratic")
-    model = steady_model("sphere", p, 100, tol=1e-8)
+    model = steady_model("sphere", p, 100)
     assert abs(model.diagnostics()["mean_A"] - 1.2) < 1e-3
 
 
 def test_changing_parameters_needs_no_new_model():
-    """update_parameters (continuation) gives the steady state of a fresh model."""
+    """update_parameters (continuation: Newton from the state at other
+    parameters) gives the steady state of a fresh model."""
     p1 = Parameters(alpha=0.0, Gamma=1.5, V0=0.2, B=0.5, eta=1.0, eta_prime=-1.0)
     p2 = Parameters(alpha=0.1, Gamma=2.5, V0=1.0, B=0.0, eta=0.8, eta_prime=-0.3)
     model = steady_model("sphere", p1, 40)
     model.update_parameters(p2)
-    assert integrate(model, step_size(model, cfl=8.0), steady=True, tol=1e-10, T_max=500.0).steady
+    assert run(model, "newton", initial="current", stability=False).steady  # too far: PTC takes over
     fresh = steady_model("sphere", p2, 40)
-    assert np.allclose(model.A.x.array, fresh.A.x.array, atol=1e-7)
-    assert np.allclose(model.V.x.array, fresh.V.x.array, atol=1e-7)
+    assert np.allclose(model.A.x.array, fresh.A.x.array, atol=1e-9)
+    assert np.allclose(model.V.x.array, fresh.V.x.array, atol=1e-9)
+    # the time loop's fixed velocity matrix follows eta, eta' too
+    model.update_parameters(p1)
+    model.set_initial_state()
+    model.update_parameters(p2)
+    model.set_initial_state()
+    assert run(model, "pseudo-time", dt=step_size(model, 8.0), tol=1e-11, T_max=500.0).steady
+    assert np.allclose(model.A.x.array, fresh.A.x.array, atol=1e-6)

@@ -9,20 +9,21 @@ import pytest
 from dolfinx_halo.meshes import get_geometry
 from dolfinx_halo.model import Model
 from dolfinx_halo.parameters import Parameters
-from dolfinx_halo.timestepping import integrate, step_size
+from dolfinx_halo.driver import RunState
+from dolfinx_halo.timestepping import march, step_size
 
 
 def balance_defect(geometry, cells, p):
     model = Model(get_geometry(geometry), p, cells)
     records = []
 
-    def record(model, t, step, final=False):
-        if not final:
+    def record(model, state):
+        if not state.final:
             d = model.diagnostics()
-            records.append((t, d["mass"], d["influx_A"], d["volume"]))
+            records.append((state.t, d["mass"], d["influx_A"], d["volume"]))
 
-    record(model, 0.0, 0)
-    integrate(model, step_size(model, cfl=0.5), T=2.0, observers=[record])
+    record(model, RunState(0.0, 0, 0.0))
+    march(model, step_size(model, cfl=0.5), T=2.0, observers=[record])
     t, mass, influx, volume = map(np.array, zip(*records))
     dmass = np.diff(mass) / np.diff(t)
     rhs = influx[1:] + p.B * volume[1:] - p.Gamma * mass[1:]

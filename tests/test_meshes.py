@@ -12,13 +12,17 @@ from dolfinx_halo.evaluation import evaluate
 from dolfinx_halo.meshes import get_geometry
 from dolfinx_halo.model import Model
 from dolfinx_halo.parameters import Parameters
-from dolfinx_halo.timestepping import integrate, step_size
+from dolfinx_halo.driver import run
+from dolfinx_halo.timestepping import step_size
 
 
 def alpha0_error(geometry, cells):
     p = Parameters(alpha=0.0, M=0.0, Gamma=1.5, V0=0.2, B=0.5)
     model = Model(get_geometry(geometry), p, cells)
-    assert integrate(model, step_size(model, 4.0), steady=True, tol=1e-8, T_max=300).steady
+    if geometry == "ball":  # the pseudo-time loop: the 3D coupled Jacobian is costly to factorise
+        assert run(model, "pseudo-time", dt=step_size(model, 4.0), tol=1e-8, T_max=300).steady
+    else:
+        assert run(model, "newton", stability=False).steady
     d = model.geometry.dim
     x = ufl.SpatialCoordinate(model.mesh)
     r = ufl.sqrt(ufl.dot(x, x))
@@ -39,7 +43,7 @@ def test_disk_and_ball_match_the_exact_radial_solution(geometry, cells):
 def square_state(comm):
     p = Parameters(alpha=0.1, Gamma=2.5, V0=1.0)
     model = Model(get_geometry("square"), p, 16, comm=comm)
-    integrate(model, step_size(model, 1.0), T=0.5)
+    run(model, "transient", dt=step_size(model, 1.0), T=0.5)
     points = np.array([[x, y, 0.0] for x in (0.1, 0.3, 0.5, 0.77) for y in (0.2, 0.5, 0.9)])
     return evaluate({"A": model.A, "e": model.e, "V": model.V}, points), model.diagnostics()
 

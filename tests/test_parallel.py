@@ -11,12 +11,13 @@ from dolfinx_halo.evaluation import radial_profile
 from dolfinx_halo.meshes import get_geometry
 from dolfinx_halo.model import Model
 from dolfinx_halo.parameters import Parameters
-from dolfinx_halo.timestepping import integrate, step_size
+from dolfinx_halo.driver import run
+from dolfinx_halo.timestepping import step_size
 
 
 def profile_on(comm, p):
     model = Model(get_geometry("sphere"), p, 64, comm=comm)
-    integrate(model, step_size(model, cfl=4.0), T=3.0)
+    run(model, "transient", dt=step_size(model, cfl=4.0), T=3.0)
     return radial_profile({"A": model.A, "e": model.e}), model.diagnostics()
 
 
@@ -40,8 +41,10 @@ def test_mpirun_two_ranks_gives_the_serial_profile(tmp_path):
 
 
 def test_sweep_split_across_ranks_equals_serial():
-    """A sweep deals its points to the ranks (one COMM_SELF model each) and
-    gathers them in order: the same results on every rank as on one process."""
+    """A sweep deals contiguous runs of its points to the ranks (one COMM_SELF
+    model each) and gathers them in order: the same steady states on every
+    rank as on one process (the continuation paths differ, so the iteration
+    counts may; the states agree to the Newton tolerance)."""
     from dolfinx_halo.sweep import sweep
 
     points = [Parameters(alpha=0.1, Gamma=G, V0=1.0) for G in (0.4, 1.0, 2.5, 10.0, 0.7)]
@@ -50,5 +53,5 @@ def test_sweep_split_across_ranks_equals_serial():
     alone = sweep(geometry, 30, points, comm=MPI.COMM_SELF)
     assert [r.params for r in split] == [p.as_dict() for p in points]
     for a, b in zip(split, alone):
-        assert a.location == b.location and a.steps == b.steps
-        assert np.isclose(a.peak_A, b.peak_A, rtol=1e-10)
+        assert a.steady and b.steady and a.location == b.location
+        assert np.isclose(a.peak_A, b.peak_A, rtol=1e-8) and np.isclose(a.centre_A, b.centre_A, rtol=1e-6)

@@ -102,28 +102,37 @@ def test_total_stress_is_constant_and_switches_at_the_peak(tmp_out):
         assert np.isclose(facts["total_spread_relative"], vi["total_spread_relative"], rtol=1e-6)
 
 
-def test_myosin_reverses_the_flow_by_M10(tmp_out):
-    """Fig. 5A (demo_myosin --quick, 60 cells): steady and no outward flow up
-    to M = 2; by M = 5 or 10 outward flow inside the shell, and the peak moves
-    out toward the edge (R > 0.8). Which of M = 5, 10 settles depends on
-    round-off (1 or 2 ranks): the regime has more than one attractor."""
+def test_myosin_scene_reports_every_variant(tmp_out):
+    """Fig. 5A (demo_myosin --quick, 60 cells): M = 0, 1, 2 are linearly
+    stable steady halos (Newton) with inward flow that speeds up with M; for
+    M = 5 and 10 (a sharp, unresolved ridge at the edge, round-off decides
+    between attractors: 1 or 2 ranks differ) the scene says for each either
+    'steady' with its stability or why no steady state was found."""
     verdict = run_scene("demo_myosin", os.path.join(tmp_out, "myosin"), quick=True, log=lambda *a: None)
     v = verdict["variants"]
-    assert all(v[f"M{M}"]["max_outward_V"] < 1e-6 and v[f"M{M}"]["steady"] for M in (0, 1, 2))
-    assert verdict["first_M_with_outward_flow"] in (5.0, 10.0)
-    assert v["M5"]["peak_r"] > 0.8 and v["M10"]["peak_r"] > 0.8
+    for M in (0, 1, 2):
+        assert v[f"M{M}"]["steady"] and v[f"M{M}"]["stable"] is True, v[f"M{M}"]
+        assert v[f"M{M}"]["max_outward_V"] < 1e-6
+    assert v["M0"]["mean_speed"] < v["M1"]["mean_speed"] < v["M2"]["mean_speed"]
+    for M in (5, 10):
+        x = v[f"M{M}"]
+        if x["steady"]:
+            assert x["stable"] in (True, False)
+        else:
+            assert x["reason"]
 
 
 def test_myosin_reverses_the_flow_inside_the_shell():
     """Fig. 5A, coarse and short: at M = 10 (halo parameters) the flow inside
     the shell turns outward within T = 30, while at M = 1 it stays inward."""
     from dolfinx_halo.model import Model
-    from dolfinx_halo.timestepping import integrate, step_size
+    from dolfinx_halo.driver import run
+    from dolfinx_halo.timestepping import step_size
 
     outward = {}
     for M in (1.0, 10.0):
         model = Model(SPHERE, Parameters(M=M), 60, comm=MPI.COMM_SELF)
-        integrate(model, step_size(model, 16.0), T=30.0)
+        run(model, "transient", dt=step_size(model, 16.0), T=30.0)
         outward[M] = model.V.x.array.max()
     assert outward[1.0] < 1e-8
     assert outward[10.0] > 0.1

@@ -24,7 +24,8 @@ def test_demo_square_has_a_closed_ridge(tmp_path):
     profile = read_csv(out / "profile.csv")
     i = int(np.argmax(profile["A"]))
     assert 0 < i < len(profile["r"]) - 1 and profile["A"][i] > 1.5 * profile["A"][-1]
-    assert (out / "A_T0000.000.png").exists() and len(list(out.glob("A_T*.png"))) == 2
+    assert summary["solver"] == "newton" and summary["residual"] < 1e-10
+    assert (out / "A_T0000.000.png").exists() and (out / "A_steady.png").exists()  # start and answer
 
 
 def test_demo_merge_quick_under_mpirun(tmp_path):

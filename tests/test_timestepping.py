@@ -3,7 +3,9 @@ whose reported rates are known functions of the step."""
 
 from types import SimpleNamespace
 
-from dolfinx_halo.timestepping import check_step, integrate
+import numpy as np
+
+from dolfinx_halo.timestepping import check_step, pseudo_time
 
 
 class FakeModel:
@@ -15,6 +17,7 @@ class FakeModel:
     def __init__(self, decay=0.9, limit_cycle=False):
         self.c = SimpleNamespace(V0=SimpleNamespace(value=1.0), Gamma=SimpleNamespace(value=1.0))
         self.residual, self.decay, self.limit_cycle = 1.0, decay, limit_cycle
+        self.A = self.e = SimpleNamespace(x=SimpleNamespace(array=np.zeros(1)))
         self.steps = []
 
     def h_min(self):
@@ -37,11 +40,11 @@ def test_large_step_rates_do_not_certify():
     until the true residual is below tol."""
     model = FakeModel()
     dt_check = check_step(model)
-    result = integrate(model, 100 * dt_check, steady=True, tol=1e-6, T_max=1e6)
+    result = pseudo_time(model, 100 * dt_check, tol=1e-6, T_max=1e6)
     assert result.steady
     assert model.residual < 1e-6
     assert max(result.check_rates) < 1e-6
-    assert result.dt_final < 100 * dt_check
+    assert result.dt < 100 * dt_check
     assert dt_check in model.steps  # the check steps were taken
 
 
@@ -49,16 +52,16 @@ def test_stalled_rates_halve_the_step():
     """A limit cycle at large dt: the stall test halves dt until it is gone."""
     model = FakeModel(limit_cycle=True)
     dt_check = check_step(model)
-    result = integrate(model, 64 * dt_check, steady=True, tol=1e-6, T_max=1e6)
+    result = pseudo_time(model, 64 * dt_check, tol=1e-6, T_max=1e6)
     assert result.steady
-    assert result.dt_final <= 4 * dt_check
+    assert result.dt <= 4 * dt_check
 
 
 def test_no_time_for_the_check_is_not_steady():
     """Rates below tol on the very last step, with no time left for the check."""
     model = FakeModel(decay=1e-9)
     dt_check = check_step(model)
-    result = integrate(model, 100 * dt_check, steady=True, tol=1e-6, T_max=100 * dt_check)
+    result = pseudo_time(model, 100 * dt_check, tol=1e-6, T_max=100 * dt_check)
     assert not result.steady
     assert result.steps == 1
 
@@ -67,6 +70,6 @@ def test_stall_never_lengthens_a_short_step():
     """A stall at a step already shorter than dt_check leaves the step alone."""
     model = FakeModel(decay=1.0)  # never decays: stalls forever
     dt = check_step(model) / 4
-    result = integrate(model, dt, steady=True, tol=1e-6, T_max=1e6, max_steps=1000)
+    result = pseudo_time(model, dt, tol=1e-6, T_max=1e6, max_steps=1000)
     assert not result.steady
     assert set(model.steps) == {dt}

@@ -2,18 +2,33 @@
 convergence checked at every solve.
 
 Prefixes: ``halo_V_`` force balance, ``halo_A_`` density, ``halo_e_`` strain,
-``halo_proj_`` L2 projections for output. Any PETSc option given on the
-command line under a prefix overrides the defaults set here.
+``halo_proj_`` L2 projections for output (``halo_snes_`` and ``halo_eps_`` are
+the Newton and eigenvalue solvers, see :mod:`.newton`, :mod:`.stability`).
+Any PETSc option given on the command line under a prefix overrides the
+defaults set here.
 """
 
 import dolfinx.fem.petsc as fem_petsc
 from dolfinx import fem
 from petsc4py import PETSc
 
-from .compat import petsc_vec
+from ..compat import petsc_vec
 
 #: direct solves: radial systems, and 2D matrices that are factorised once
 DIRECT = {"ksp_type": "preonly", "pc_type": "lu", "pc_factor_mat_solver_type": "mumps"}
+#: up to this many unknowns, one process factorises with PETSc's own LU
+SMALL_SYSTEM = 5000
+
+
+def direct(comm, size):
+    """Direct-solve options for a system of ``size`` unknowns on ``comm``.
+    MUMPS costs about 0.8 ms a call even on a 401-dof matrix; PETSc's own
+    (sequential) LU made the radial time loop 4.3x faster with the same
+    answers. So: PETSc's LU for small systems on one process, MUMPS otherwise
+    (in parallel, and for the 2D/3D meshes, where it wins)."""
+    if comm.size == 1 and size <= SMALL_SYSTEM:
+        return {"ksp_type": "preonly", "pc_type": "lu", "pc_factor_mat_solver_type": "petsc"}
+    return dict(DIRECT)
 #: iterative defaults for 2D/3D meshes
 ELLIPTIC = {"ksp_type": "cg", "pc_type": "hypre", "pc_hypre_type": "boomeramg", "ksp_rtol": 1e-10}
 TRANSPORT = {"ksp_type": "gmres", "pc_type": "bjacobi", "sub_pc_type": "ilu", "ksp_rtol": 1e-9}

@@ -1,0 +1,104 @@
+"""Linear stability of a steady state w* of M dw/dT = -F(w) (SLEPc, options
+prefix ``halo_eps_``).
+
+Small perturbations grow like exp(sigma T) with sigma an eigenvalue of
+
+    -J x = sigma M x,      J = dF/dw at w*,  M the mass matrix of (A, e).
+
+M is singular (the force balance has no time derivative, and Dirichlet rows
+carry none), so the problem is solved inverted, M x = mu (-J) x with
+mu = 1/sigma: the infinite eigenvalues become mu = 0 and -J is invertible at
+a regular steady state. On one process and up to DENSE_MAX unknowns every
+eigenvalue is computed densely (numpy's LAPACK on (-J)^-1 M), so the
+rightmost one is exact; larger problems get the ``nev`` eigenvalues of
+largest |mu| (smallest |sigma|: the slow modes near the origin, where a
+steady state loses stability as a parameter changes) by SLEPc's
+Krylov-Schur. (SLEPc's own dense solver fails to sort the infinite
+eigenvalues of this pencil: LAPACK tgexc, info = 1.)
+"""
+
+import numpy as np
+from petsc4py import PETSc
+
+from .linear import set_default_options
+
+DENSE_MAX = 1500
+
+
+def growth_rates(J, M, nev=8, prefix="halo_eps_"):
+    """Eigenvalues sigma of -J x = sigma M x (complex numpy array, rightmost
+    first) and the method used ('dense' or 'krylov-schur')."""
+    comm = J.getComm()
+    n = J.getSize()[0]
+    if comm.size == 1 and n <= DENSE_MAX:
+        Jd, Md = (_dense(X) for X in (J, M))
+        mus = np.linalg.eigvals(np.linalg.solve(-Jd, Md))
+        method = "dense"
+    else:
+        mus, method = _krylov_schur(J, M, nev, prefix), "krylov-schur"
+    scale = np.max(np.abs(mus)) if mus.size else 0.0
+    mus = mus[np.abs(mus) > 1e-10 * max(scale, 1e-300)]  # mu = 0: the infinite eigenvalues
+    sigma = 1.0 / mus
+    order = np.argsort(-sigma.real, kind="stable")
+    return sigma[order], method
+
+
+def _dense(X):
+    """A copy of X as a numpy array (convert() without a target would convert X in place)."""
+    D = X.convert("dense", PETSc.Mat())
+    array = D.getDenseArray().copy()
+    D.destroy()
+    return array
+
+
+def _krylov_schur(J, M, nev, prefix):
+    """The nev largest |mu| of M x = mu (-J) x (SLEPc; -J factorised by LU)."""
+    from slepc4py import SLEPc
+
+    from .linear import direct
+
+    comm = J.getComm()
+    minus_J = J.copy()
+    minus_J.scale(-1.0)
+    eps = SLEPc.EPS().create(comm)
+    eps.setOptionsPrefix(prefix)
+    eps.setOperators(M, minus_J)
+    eps.setProblemType(SLEPc.EPS.ProblemType.GNHEP)
+    eps.setType(SLEPc.EPS.Type.KRYLOVSCHUR)
+    eps.setDimensions(nev=nev)
+    eps.setWhichEigenpairs(SLEPc.EPS.Which.LARGEST_MAGNITUDE)
+    ksp = eps.getST().getKSP()
+    options = direct(comm, J.getSize()[0])
+    ksp.setType(options["ksp_type"])
+    ksp.getPC().setType(options["pc_type"])
+    ksp.getPC().setFactorSolverType(options["pc_factor_mat_solver_type"])
+    added = set_default_options(prefix, {})
+    eps.setFromOptions()
+    for key in added:
+        PETSc.Options().delValue(key)
+    eps.solve()
+    mus = np.array([eps.getEigenvalue(i) for i in range(eps.getConverged())], dtype=complex)
+    eps.destroy()
+    minus_J.destroy()
+    return mus
+
+def stability_report(sigma, method, tol=1e-8):
+    """The summary.json 'stability' entry: max Re sigma, the leading
+    eigenvalues, stable / unstable, and oscillatory if the leading one has an
+    imaginary part. Re sigma within ``tol`` (relative to the largest |sigma|
+    found) of 0 counts as marginal."""
+    if sigma.size == 0:
+        return {"computed": False, "reason": "no finite eigenvalue found", "method": method}
+    lead = sigma[0]
+    scale = max(1.0, float(np.max(np.abs(sigma))))
+    marginal = abs(lead.real) <= tol * scale
+    return {
+        "computed": True,
+        "method": method,
+        "max_real": float(lead.real),
+        "leading": [[float(s.real), float(s.imag)] for s in sigma[:6]],
+        "stable": bool(lead.real < 0 and not marginal),
+        "marginal": bool(marginal),
+        "oscillatory": bool(abs(lead.imag) > 1e-8 * max(1.0, abs(lead.real))),
+        "count": int(sigma.size),
+    }

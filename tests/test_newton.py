@@ -1,0 +1,119 @@
+"""The 'newton' strategy: Newton (SNES) on the coupled steady equations, PTC
+from the uniform state, parameter continuation, and linear stability."""
+
+import numpy as np
+import pytest
+from mpi4py import MPI
+
+from dolfinx_halo.driver import run
+from dolfinx_halo.evaluation import radial_profile
+from dolfinx_halo.meshes import get_geometry
+from dolfinx_halo.model import Model
+from dolfinx_halo.parameters import Parameters
+from dolfinx_halo.sweep import sweep
+from dolfinx_halo.timestepping import step_size
+
+
+def profile(model):
+    columns = radial_profile({"A": model.A, "e": model.e})
+    return model.comm.bcast(columns, root=0)
+
+
+@pytest.mark.parametrize("geometry, params", [
+    ("cylinder", Parameters(alpha=0.1, Gamma=0.4, V0=1.0, M=0.5)),   # centre maximum, M != 0
+    ("sphere", Parameters(alpha=0.5, Gamma=3.0, V0=0.5, B=0.3, nu=1.4)),  # edge maximum, superlinear
+])
+def test_newton_and_pseudo_time_agree(geometry, params):
+    """Where both converge, the two strategies solve the same discrete
+    equations: their steady profiles agree to 1e-8 (relative to max A, e)."""
+    model = Model(get_geometry(geometry), params, 40)
+    newton = run(model, "newton", stability=False)
+    assert newton.steady and newton.residual < 1e-10, newton.message
+    ref = profile(model)
+    model.set_initial_state()
+    pt = run(model, "pseudo-time", dt=step_size(model, 8.0), tol=1e-13, T_max=2000.0)
+    assert pt.steady
+    got = profile(model)
+    for key in ("A", "e"):
+        err = np.max(np.abs(got[key] - ref[key])) / np.max(np.abs(ref[key]))
+        assert err < 1e-8, (key, err)
+
+
+def test_newton_converges_quadratically_from_a_neighbour():
+    """Continuation: from the steady state at V0 = 1, Newton reaches V0 = 1.1
+    in a few iterations with the residual falling quadratically."""
+    model = Model(get_geometry("sphere"), Parameters(alpha=0.1, Gamma=2.5, V0=1.0), 60)
+    assert run(model, "newton", stability=False).steady
+    model.update_parameters(Parameters(alpha=0.1, Gamma=2.5, V0=1.1))
+    norms = []
+    solver = model.steady_system().solver
+    solver.snes.setMonitor(lambda snes, its, norm: norms.append(norm))
+    result = run(model, "newton", initial="current", fallback=False, stability=False)
+    solver.snes.cancelMonitor()
+    assert result.steady and result.iterations <= 6, (result.iterations, norms)
+    rates = [np.log(norms[k + 1]) / np.log(norms[k]) for k in range(len(norms) - 1)
+             if norms[k] < 1e-2 and norms[k + 1] > 1e-13]
+    assert rates and max(rates) > 1.7, norms  # |F_k+1| ~ |F_k|^2 once close
+
+
+def test_continuation_sweep_equals_fresh_solves():
+    """A sweep that continues from neighbour to neighbour gives the steady
+    states that fresh solves from the uniform state give."""
+    geometry = get_geometry("sphere")
+    points = [Parameters(alpha=0.1, Gamma=2.5, V0=V) for V in (0.8, 1.0, 1.25, 1.5)]
+    swept = sweep(geometry, 40, points, comm=MPI.COMM_SELF)
+    assert all(r.steady for r in swept)
+    assert any("continuation" in r.how for r in swept[1:])
+    for p, r in zip(points, swept):
+        model = Model(geometry, p, 40, comm=MPI.COMM_SELF)
+        assert run(model, "newton", stability=False).steady
+        A = profile(model)["A"]
+        assert np.isclose(r.peak_A, A.max(), rtol=1e-9) and np.isclose(r.centre_A, A[0], rtol=1e-7, atol=1e-9)
+
+
+def test_stability_of_a_stable_and_an_unstable_steady_state():
+    """The halo (alpha 0.1, Gamma 2.5, V0 1) is linearly stable, its slowest
+    mode decaying at about the strain relaxation rate 1; at alpha = 1,
+    Gamma = 0.37, V0 = 1.55 (a grey point of the old phase diagram, where the
+    time loop never settled) Newton finds a steady state that is unstable."""
+    model = Model(get_geometry("sphere"), Parameters(alpha=0.1, Gamma=2.5, V0=1.0), 30, comm=MPI.COMM_SELF)
+    stable = run(model, "newton")
+    assert stable.steady and stable.stability["stable"]
+    assert stable.stability["method"] == "dense"
+    assert -1.1 < stable.stability["max_real"] < -0.9
+    model.update_parameters(Parameters(alpha=1.0, Gamma=0.3728, V0=1.554))
+    unstable = run(model, "newton", pseudo_time_steps=0)
+    assert unstable.steady and unstable.residual < 1e-10
+    assert unstable.stability["stable"] is False and unstable.stability["max_real"] > 1.0
+
+
+def test_small_systems_use_petsc_lu_and_agree_with_mumps():
+    """solvers.direct: PETSc's own LU on one process for small systems; the
+    answer is MUMPS' to round-off."""
+    from petsc4py import PETSc
+
+    from dolfinx_halo.solvers import direct
+
+    assert direct(MPI.COMM_SELF, 1000)["pc_factor_mat_solver_type"] == "petsc"
+    assert direct(MPI.COMM_SELF, 10**6)["pc_factor_mat_solver_type"] == "mumps"
+    params = Parameters(alpha=0.1, Gamma=2.5, V0=1.0)
+    default = Model(get_geometry("sphere"), params, 50, comm=MPI.COMM_SELF)
+    assert default.density.ksp.getPC().getFactorSolverType() == "petsc"
+    opts = PETSc.Options()
+    for prefix in ("halo_V_", "halo_A_", "halo_e_"):
+        opts[prefix + "pc_factor_mat_solver_type"] = "mumps"
+    try:
+        mumps = Model(get_geometry("sphere"), params, 50, comm=MPI.COMM_SELF)
+    finally:
+        for prefix in ("halo_V_", "halo_A_", "halo_e_"):
+            opts.delValue(prefix + "pc_factor_mat_solver_type")
+    assert mumps.density.ksp.getPC().getFactorSolverType() == "mumps"
+    for m in (default, mumps):
+        run(m, "transient", dt=step_size(m, 4.0), T=1.0)
+    assert np.allclose(default.A.x.array, mumps.A.x.array, rtol=1e-10, atol=1e-12)
+
+
+def test_unknown_strategy_is_a_value_error():
+    model = Model(get_geometry("strip"), Parameters(), 10, comm=MPI.COMM_SELF)
+    with pytest.raises(ValueError, match="unknown strategy"):
+        run(model, "runge-kutta")
