@@ -1,10 +1,12 @@
 """Geometries of the droplet and the meshes that discretise them (radial intervals,
 boxes from dolfinx, disks and balls from gmsh).
 
-A :class:`Geometry` says how to mesh the domain, which boundary assembles
-actin, and which way the boundary velocity points. Radial geometries are the
-interval [0, 1] in the distance R from the centre, solved with the radial
-operators of :mod:`dolfinx_halo.forms.operators`.
+A :class:`Geometry` says how to mesh the domain, which operators and measure
+the forms use there, which boundary assembles actin, where V is pinned, which
+way the boundary velocity points and how a profile along a radius is sampled,
+so that nothing else needs to ask whether a run is radial. Radial geometries
+are the interval [0, 1] in the distance R from the centre, solved with the
+radial operators of :mod:`dolfinx_halo.forms.operators`.
 """
 
 from dataclasses import dataclass
@@ -41,6 +43,48 @@ class Geometry:
             return dmesh.create_rectangle(comm, [[0.0, 0.0], list(self.extent)], n,
                                           dmesh.CellType.triangle, diagonal=dmesh.DiagonalType.crossed)
         return ball_mesh(comm, self.dim, 1.0 / cells)
+
+    def operators(self, mesh, degree):
+        """The forms' operators (grad, div, volume element) on ``mesh``, with a
+        quadrature exact for products of degree ``degree`` fields (plus the
+        radial weight R^(d-1))."""
+        from .forms import Cartesian, Radial
+
+        if self.radial:
+            return Radial(mesh, self.dim, quadrature_degree=2 * degree + self.dim)
+        return Cartesian(mesh, quadrature_degree=2 * degree + 1)
+
+    def velocity_shape(self, mesh):
+        """Value shape of V: a scalar (its radial component) in radial symmetry,
+        else a vector of the mesh's dimension."""
+        return None if self.radial else (mesh.geometry.dim,)
+
+    def pinned_velocity(self):
+        """Marker of the points where V = 0 besides the boundary data (the
+        symmetry centre R = 0 of a radial geometry), or None."""
+        return self.centre if self.radial else None
+
+    @property
+    def draws_frames(self):
+        """Whether scenes draw PNG frames of A (2D meshes)."""
+        return self.dim == 2 and not self.radial
+
+    def profile(self, functions, samples=201):
+        """{'r': ..., name: ...} along a radius, sorted by r (rank 0; None
+        elsewhere; collective): at the dofs of the first function's space in
+        radial symmetry (all must share it), else at ``samples`` points on the
+        ray from the centre along +x, taking the x component of vectors (the
+        radial one on that ray)."""
+        from .evaluation import evaluate, radial_profile
+
+        if self.radial:
+            return radial_profile(functions)
+        r = np.linspace(0.0, self.radius(), samples)
+        points = self.centre_point[None, :] + r[:, None] * np.array([1.0, 0.0, 0.0])
+        points[-1, 0] -= 1e-12  # on the boundary, not just outside it
+        values = evaluate(functions, points)
+        comm = next(iter(functions.values())).function_space.mesh.comm
+        return {"r": r, **{name: v[:, 0] for name, v in values.items()}} if comm.rank == 0 else None
 
     def assembling_boundary(self, x):
         """Marker of the boundary where actin assembles (V = V0 inward, A = 1, e = e_b):

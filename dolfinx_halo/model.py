@@ -19,7 +19,7 @@ from petsc4py import PETSc
 from . import forms
 from .compat import cell_geometry_dofs, function_space, interpolation_points, mixed_space
 from .parameters import Constants, Parameters
-from .solvers import DIRECT, ELLIPTIC, TRANSPORT, LinearSolver, SolverError, direct
+from .solvers import ELLIPTIC, TRANSPORT, LinearSolver, SolverError, direct
 
 
 class Model:
@@ -37,13 +37,8 @@ class Model:
         self.vdegree = int(vdegree) if vdegree is not None else self.degree + 1
         self.mesh = mesh = geometry.create_mesh(comm, cells)
         tdim = mesh.topology.dim
-        qdeg = 2 * max(self.degree, self.vdegree) + (geometry.dim - 1 if geometry.radial else 0) + 1
-        if geometry.radial:
-            self.ops = forms.Radial(mesh, geometry.dim, quadrature_degree=qdeg)
-            vshape = None
-        else:
-            self.ops = forms.Cartesian(mesh, quadrature_degree=qdeg)
-            vshape = (mesh.geometry.dim,)
+        self.ops = geometry.operators(mesh, max(self.degree, self.vdegree))
+        vshape = geometry.velocity_shape(mesh)
         self.c = Constants(mesh, self.params)
         self.dt = fem.Constant(mesh, PETSc.ScalarType(1e-3))
 
@@ -55,15 +50,11 @@ class Model:
         self.V_b = fem.Function(self.W)  # boundary velocity V0 * inward direction
         self.set_boundary_velocity()
 
-        # Dirichlet data: V on the assembling boundary (and V = 0 at a radial centre);
-        # A = 1 and e = e_b on the assembling boundary, which is all inflow.
+        # Dirichlet data: V on the assembling boundary (and V = 0 where the geometry
+        # pins it); A = 1 and e = e_b on the assembling boundary, which is all inflow.
         mesh.topology.create_connectivity(tdim - 1, tdim)
         outer_facets = _locate_facets(mesh, geometry.assembling_boundary)
-        V_dofs = fem.locate_dofs_topological(self.W, tdim - 1, outer_facets)
-        self.bcs_V = [fem.dirichletbc(self.V_b, V_dofs)]
-        if geometry.radial:
-            centre = fem.locate_dofs_topological(self.W, tdim - 1, _locate_facets(mesh, geometry.centre))
-            self.bcs_V.append(fem.dirichletbc(PETSc.ScalarType(0.0), centre, self.W))
+        self.bcs_V = velocity_bcs(geometry, self.W, self.V_b, outer_facets)
         Q_dofs = fem.locate_dofs_topological(self.Q, tdim - 1, outer_facets)
         self.A_boundary = fem.Constant(mesh, PETSc.ScalarType(1.0))
         self.bcs_A = [fem.dirichletbc(self.A_boundary, Q_dofs, self.Q)]
@@ -77,7 +68,6 @@ class Model:
     # -- set-up ---------------------------------------------------------------
     def _build_solvers(self):
         ops, c = self.ops, self.c
-        radial = self.geometry.radial
         v, w = ufl.TrialFunction(self.W), ufl.TestFunction(self.W)
         a_V, L_V = forms.force_balance(ops, v, w, self.A, self.e, c)
         self.velocity = LinearSolver(a_V, L_V, self.bcs_V, self.V, "halo_V_",
@@ -88,7 +78,8 @@ class Model:
         _, de = forms.compression_response(self.A, self.e_old, c)
         a_A, L_A = forms.advection_reaction(ops, u, q, self.A_old, self.V, self.dt, c.B, c.Gamma,
                                             feedback=-dA)
-        transport = direct(self.comm, self.num_dofs["A"]) if radial else TRANSPORT
+        # 1D (radial) systems are small and banded: direct; on meshes, GMRES + ILU
+        transport = direct(self.comm, self.num_dofs["A"]) if self.mesh.topology.dim == 1 else TRANSPORT
         self.density = LinearSolver(a_A, L_A, self.bcs_A, self.A, "halo_A_", transport)
         s, k = forms.strain_relaxation(self.e_old, c.q)
         a_e, L_e = forms.advection_reaction(ops, u, q, self.e_old, self.V, self.dt, s, k, feedback=-de)
@@ -254,7 +245,7 @@ class SteadySystem:
         self.model = model
         mesh, g = model.mesh, model.geometry
         tdim = mesh.topology.dim
-        vshape = None if g.radial else (mesh.geometry.dim,)
+        vshape = g.velocity_shape(mesh)
         self.Z = Z = mixed_space(mesh, [(model.vdegree, vshape), (model.degree, None), (model.degree, None)])
         self.w = fem.Function(Z)
         V, A, e = ufl.split(self.w)
@@ -265,11 +256,7 @@ class SteadySystem:
         self.V_b = fem.Function(Z0)
         self.V_b.interpolate(model.V_b)
         outer = _locate_facets(mesh, g.assembling_boundary)
-        self.bcs = [fem.dirichletbc(self.V_b, fem.locate_dofs_topological((Z.sub(0), Z0), tdim - 1, outer),
-                                    Z.sub(0))]
-        if g.radial:
-            centre = fem.locate_dofs_topological(Z.sub(0), tdim - 1, _locate_facets(mesh, g.centre))
-            self.bcs.append(fem.dirichletbc(PETSc.ScalarType(0.0), centre, Z.sub(0)))
+        self.bcs = velocity_bcs(g, Z.sub(0), self.V_b, outer, collapsed=Z0)
         for i, value in ((1, model.A_boundary), (2, model.c.e_b)):
             self.bcs.append(fem.dirichletbc(value, fem.locate_dofs_topological(Z.sub(i), tdim - 1, outer),
                                             Z.sub(i)))
@@ -302,6 +289,21 @@ class SteadySystem:
             self._M = fem_petsc.assemble_matrix(form, bcs=self.bcs, diagonal=0.0)
             self._M.assemble()
         return self._M
+
+
+def velocity_bcs(geometry, space, V_b, outer_facets, collapsed=None):
+    """V = V_b on the assembling boundary and V = 0 where the geometry pins it
+    (``space`` may be a subspace of a mixed space, ``collapsed`` its collapse)."""
+    mesh = space.mesh
+    fdim = mesh.topology.dim - 1
+    where = (space, collapsed) if collapsed is not None else space
+    bcs = [fem.dirichletbc(V_b, fem.locate_dofs_topological(where, fdim, outer_facets),
+                           *((space,) if collapsed is not None else ()))]
+    pinned = geometry.pinned_velocity()
+    if pinned is not None:
+        dofs = fem.locate_dofs_topological(space, fdim, _locate_facets(mesh, pinned))
+        bcs.append(fem.dirichletbc(PETSc.ScalarType(0.0), dofs, space))
+    return bcs
 
 
 def _locate_facets(mesh, marker):

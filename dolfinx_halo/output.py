@@ -44,7 +44,7 @@ class FieldSeries:
         resumed run) adds to an existing series instead."""
         self.model, self.path, self.schedule = model, path, schedule
         mesh = model.mesh
-        shape = None if model.geometry.radial else (mesh.geometry.dim,)
+        shape = model.geometry.velocity_shape(mesh)
         self.P1, self.P1v = function_space(mesh, 1), function_space(mesh, 1, shape)
         self.out = {
             "A": fem.Function(self.P1, name="A"),

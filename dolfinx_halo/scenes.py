@@ -51,7 +51,7 @@ def run_scene(name, out=None, quick=False, comm=MPI.COMM_WORLD, log=print, **ove
         return module.run(case, out, comm=comm, log=log, **extra)
     geometry = case.geometry_object()
     observers = []
-    if geometry.dim == 2 and not geometry.radial:
+    if geometry.draws_frames:
         observers.append(FrameWriter(out, title=f"{name}: A"))
     summary = run_case(case, out, comm=comm, log=log, observers=observers)
     if case.steady and not summary["steady"]:

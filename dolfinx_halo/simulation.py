@@ -14,7 +14,7 @@ from mpi4py import MPI
 from .checkpoint import CheckpointWriter, latest_checkpoint, read_checkpoint
 from .compat import DOLFINX_VERSION
 from .driver import run
-from .evaluation import evaluate, global_extremum, radial_profile
+from .evaluation import evaluate, global_extremum
 from .meshes import get_geometry
 from .model import Model
 from .output import FieldSeries, OutputSchedule, write_csv, write_json
@@ -183,20 +183,12 @@ def profile_columns(model, samples=201):
     """r, A, e, V and the stresses along a radius, sorted by r (on rank 0): at the
     dofs of A's space for radial geometries; for meshes, at ``samples`` points on
     the ray from the centre along +x, V being the component along that ray."""
-    V = fem.Function(model.Q, name="V")
     stresses = model.stress_fields()
-    if model.geometry.radial:
+    V = model.V
+    if model.V.ufl_shape == ():  # a radial V: to the space of A, so all columns share the dofs
+        V = fem.Function(model.Q, name="V")
         V.interpolate(model.V)
-        return radial_profile({"A": model.A, "e": model.e, "V": V, **stresses})
-    g = model.geometry
-    r = np.linspace(0.0, g.radius(), samples)
-    points = g.centre_point[None, :] + r[:, None] * np.array([1.0, 0.0, 0.0])
-    points[-1, 0] -= 1e-12  # on the boundary, not just outside it
-    values = evaluate({"A": model.A, "e": model.e, "V": model.V, **stresses}, points)
-    columns = {"r": r}
-    for name, v in values.items():
-        columns[name] = v[:, 0]  # the x component of V is the radial one on this ray
-    return columns if model.comm.rank == 0 else None
+    return model.geometry.profile({"A": model.A, "e": model.e, "V": V, **stresses}, samples)
 
 
 def summarize(model, case, result, dt):

@@ -18,7 +18,6 @@ and the growth rates of small perturbations of a steady state w* are the
 eigenvalues sigma of  -J(w*) x = sigma M x.
 """
 
-import ufl
 
 from .force_balance import force_balance
 from .transport import steady_residual as transport_residual

@@ -109,3 +109,17 @@ def test_demo_halo_quick_writes_profile_png(tmp_path):
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and png.stat().st_size > 10_000
     summary = json.loads((tmp_path / "demo" / "summary.json").read_text())
     assert summary["steady"] and 0.4 < summary["peak_r"] < 0.65
+
+
+def test_the_parser_imports_no_scene_it_does_not_run():
+    import subprocess
+    import sys
+
+    code = ("import sys; from dolfinx_halo import cli; cli.build_parser(['solve', '--help']); "
+            "print(sorted(m for m in sys.modules if '.demos.demo_' in m))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert out.strip() == "[]"
+    code = ("import sys; from dolfinx_halo import cli; cli.build_parser(['demo_halo']); "
+            "print(sorted(m for m in sys.modules if '.demos.demo_' in m))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert out.strip() == "['dolfinx_halo.demos.demo_halo']"

@@ -86,3 +86,27 @@ def test_checkpoint_from_two_ranks_restarts_on_one_and_two(tmp_path):
         profile = read_csv(copy / "profile.csv")
         for key in ("A", "e", "V"):
             assert np.allclose(profile[key], reference[key], rtol=1e-6, atol=1e-7), (ranks, key)
+
+
+def test_checkpoint_carries_the_step_in_use_and_resume_continues_with_it(tmp_out):
+    """A pseudo-time steady search halves its step (failed certificate, stall);
+    the final checkpoint records the step in use (summary dt_final), not the
+    first one, and `resume` reads it back."""
+    import h5py
+
+    from dolfinx_halo.checkpoint import read_checkpoint
+    from dolfinx_halo.meshes import get_geometry
+    from dolfinx_halo.model import Model
+
+    run = os.path.join(tmp_out, "steady")
+    c = Case(geometry="sphere", params=Parameters(alpha=0.1, Gamma=2.5, V0=1.0), cells=40, steady=True,
+             solver="pseudo-time", cfl=64.0, tol=1e-7)
+    summary = run_case(c, run, log=quiet)
+    assert summary["steady"] and summary["dt_final"] < summary["dt"]  # the step was halved
+    path = latest_checkpoint(os.path.join(run, "checkpoints"))
+    if MPI.COMM_WORLD.rank == 0:
+        with h5py.File(path) as h5:
+            assert np.isclose(h5.attrs["dt"], summary["dt_final"])
+    model = Model(get_geometry("sphere"), c.params, 40)
+    _, _, dt = read_checkpoint(model, path)
+    assert np.isclose(dt, summary["dt_final"])
