@@ -4,7 +4,9 @@ linear stability.
 
 Points are visited along a snake path through each panel (V0 up, then down,
 Gamma rising), so that each Newton solve continues from a converged
-neighbour; the path is cut into contiguous runs, one per MPI rank."""
+neighbour; each panel's path is cut into contiguous runs, one per MPI rank,
+so that every rank gets an equal share of every panel (alpha = 1 is the
+costly one)."""
 
 import os
 from dataclasses import asdict, replace
@@ -28,15 +30,23 @@ def run_phase(case, out, alphas, gammas, v0s, points=(), comm=None, log=print, m
         os.makedirs(out, exist_ok=True)
     geometry = case.geometry_object()
     d = geometry.dim
+    # each rank gets a contiguous run of every panel's snake path: equal shares of easy and hard panels
     panel = snake(len(gammas), len(v0s))
-    order = [k * len(panel) + i for k in range(len(alphas)) for i in panel]
+    bounds = np.linspace(0, len(panel), comm.size + 1).round().astype(int)
+    runs = [[k * len(panel) + i for k in range(len(alphas)) for i in panel[bounds[r]:bounds[r + 1]]]
+            for r in range(comm.size)]
+    order = [i for run in runs for i in run]
+    chunks, start = [], 0
+    for run in runs:
+        chunks.append(list(range(start, start + len(run))))
+        start += len(run)
     params = [p for a in alphas for p in grid(replace(case.params, alpha=float(a)), Gamma=gammas, V0=v0s)]
     solver = case.solver or "newton"
     log(f"phase: {len(params)} steady states ({solver}) on {comm.size} rank(s), {case.geometry}, "
         f"{case.cells} cells")
     options = {"solver": solver, "cfl": case.cfl or 16.0, "tol": case.tol, "newton_tol": case.newton_tol,
                "T_max": case.T_max, "max_steps": max_steps, "stability": case.stability}
-    visited = sweep(geometry, case.cells, [params[i] for i in order], comm=comm, log=log, **options)
+    visited = sweep(geometry, case.cells, [params[i] for i in order], comm=comm, log=log, chunks=chunks, **options)
     results = [None] * len(params)
     for i, r in zip(order, visited):
         results[i] = r

@@ -78,6 +78,10 @@ def newton(model, tol=1e-10, initial="uniform", fallback=True, observers=(), t0=
                                                 wall_max=wall_max)
             result.iterations += steps
             how = (how + "; failed, then " if how else "") + f"PTC from the uniform state, {steps} steps"
+            if not converged and np.isfinite(norm):  # Newton from PTC's best iterate
+                converged, its, norm = solver.solve(atol)
+                result.iterations += its
+                how += f", then Newton from its best iterate, {its} iterations"
             if not converged and pseudo_time_steps:
                 converged, norm, more = _after_pseudo_time(model, system, atol, pseudo_time_steps, cfl)
                 result.iterations += more[0]

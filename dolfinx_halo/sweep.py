@@ -6,9 +6,10 @@ Each point is solved by the run driver (:mod:`dolfinx_halo.driver`):
 * ``newton`` (default), with parameter continuation: a point starts from the
   converged state of the point before it (the caller orders the points so
   that neighbours are near, e.g. :func:`snake`); if Newton fails there the
-  parameter step is halved (up to CONTINUATION_HALVINGS times), and last of
-  all PTC runs from the uniform state. Each steady state gets its linear
-  stability.
+  parameter step is halved (up to CONTINUATION_HALVINGS times); then it
+  starts from the nearest other states this rank has converged (up to
+  MORE_NEIGHBOURS of them, one halving each), and last of all PTC runs from
+  the uniform state. Each steady state gets its linear stability.
 * ``pseudo-time``: the certified time loop from the uniform state.
 
 A point with no steady state is reported with the reason, never coloured as
@@ -31,8 +32,10 @@ from .timestepping import step_size
 
 #: where the maximum of A lies
 LOCATIONS = ("centre", "shell", "edge")
-#: how often a failed continuation step is halved before PTC from the uniform state
+#: how often a failed continuation step is halved before other starts are tried
 CONTINUATION_HALVINGS = 3
+#: how many more converged states (nearest in parameters) a failed point starts from
+MORE_NEIGHBOURS = 2
 
 
 @dataclass
@@ -74,15 +77,18 @@ def classify(r, A, margin=1e-3):
     return "shell"
 
 
-def steady_state(model, params, solver="newton", previous=None, cfl=16.0, tol=1e-6, newton_tol=1e-10,
-                 T_max=200.0, max_steps=20_000, stability=True, pseudo_time_steps=2000):
-    """Steady state of ``model`` at ``params``. For newton, ``previous`` (the
-    Parameters of the state the model holds, a converged neighbour) starts a
-    continuation; None starts from the uniform state; ``pseudo_time_steps``
-    is the budget of its last resort (see dolfinx_halo.steady)."""
+def steady_state(model, params, solver="newton", starts=(), cfl=16.0, tol=1e-6, newton_tol=1e-10,
+                 T_max=200.0, max_steps=20_000, stability=True, pseudo_time_steps=0):
+    """Steady state of ``model`` at ``params``. For newton, ``starts`` are
+    converged neighbours (Parameters, state arrays (A, e, V)) to continue
+    from, the first with CONTINUATION_HALVINGS halvings, the others with one;
+    without any, PTC from the uniform state; ``pseudo_time_steps`` is the
+    budget of the last resort (see dolfinx_halo.steady), off by default: over
+    the 900 points of demo_phase's alpha = 1 panel, 2000 such steps found no
+    steady state that continuation and PTC had missed, and cost 28 s."""
     wall0 = time.perf_counter()
     if solver == "newton":
-        result = _continue(model, params, previous, newton_tol, stability, pseudo_time_steps)
+        result = _continue(model, params, starts, newton_tol, stability, pseudo_time_steps)
     else:
         model.update_parameters(params)
         model.set_initial_state()
@@ -104,13 +110,12 @@ def steady_state(model, params, solver="newton", previous=None, cfl=16.0, tol=1e
                         error="" if result.steady else result.message)
 
 
-def _continue(model, params, previous, tol, stability, pseudo_time_steps=2000):
-    """Newton at ``params`` by continuation from the state at ``previous``:
-    one step, then 2, 4, ... (CONTINUATION_HALVINGS times), each from the
-    neighbour's state; last of all PTC from the uniform state."""
-    if previous is not None:
-        saved = [u.x.array.copy() for u in (model.A, model.e, model.V)]
-        for level in range(CONTINUATION_HALVINGS + 1):
+def _continue(model, params, starts, tol, stability, pseudo_time_steps=0):
+    """Newton at ``params`` by continuation from each of ``starts`` in turn
+    (see steady_state); last of all from the uniform state."""
+    for n, (previous, state) in enumerate(starts):
+        for level in range(CONTINUATION_HALVINGS + 1 if n == 0 else 2):
+            _set_state(model, state)
             path = _path(previous, params, 2 ** level)
             for k, p in enumerate(path):
                 model.update_parameters(p)
@@ -121,12 +126,25 @@ def _continue(model, params, previous, tol, stability, pseudo_time_steps=2000):
             if result.steady:
                 result.message = f"continuation from {_label(previous)} in {len(path)} step(s)"
                 return result
-            for u, values in zip((model.A, model.e, model.V), saved):
-                u.x.array[:] = values
-            model.commit()
     model.update_parameters(params)
     return run(model, "newton", tol=tol, initial="uniform", stability=stability,
                pseudo_time_steps=pseudo_time_steps)
+
+
+def _state(model):
+    return [u.x.array.copy() for u in (model.A, model.e, model.V)]
+
+
+def _set_state(model, state):
+    for u, values in zip((model.A, model.e, model.V), state):
+        u.x.array[:] = values
+    model.commit()
+
+
+def _distance(p, q):
+    """How far apart two parameter sets are (log scale, 1e-3 as the zero)."""
+    names = ("alpha", "Gamma", "V0", "M", "B", "nu", "e_b")
+    return sum(abs(np.log((getattr(p, n) + 1e-3) / (getattr(q, n) + 1e-3))) for n in names)
 
 
 def _path(start, end, n):
@@ -155,22 +173,33 @@ def _profile(model):
     return columns["r"], columns["A"]
 
 
-def sweep(geometry, cells, points, comm=MPI.COMM_WORLD, log=None, solver="newton", **options):
+def sweep(geometry, cells, points, comm=MPI.COMM_WORLD, log=None, solver="newton", chunks=None, **options):
     """Steady states at each Parameters of ``points`` (see the module
     docstring); returns the SteadyResults in the order of ``points`` on every
-    rank. ``log`` (if given) hears of the progress ten times a rank."""
+    rank. ``chunks``, if given, lists the indices each rank solves, in order
+    (default: contiguous runs of equal length). ``log`` (if given) hears of
+    the progress ten times a rank."""
     points = list(points)
-    bounds = np.linspace(0, len(points), comm.size + 1).round().astype(int)
-    mine = list(range(bounds[comm.rank], bounds[comm.rank + 1]))
+    if chunks is None:
+        bounds = np.linspace(0, len(points), comm.size + 1).round().astype(int)
+        chunks = [list(range(bounds[r], bounds[r + 1])) for r in range(comm.size)]
+    mine = list(chunks[comm.rank])
     results = {}
     if mine:
         model = Model(geometry, points[mine[0]], cells, comm=MPI.COMM_SELF)
         wall0 = time.perf_counter()
         every = max(1, len(mine) // 10)
-        previous = None
+        converged = []  # (Parameters, state) of this rank's steady states, newest last
         for k, i in enumerate(mine):
-            results[i] = steady_state(model, points[i], solver=solver, previous=previous, **options)
-            previous = points[i] if results[i].steady else None
+            p = points[i]
+            starts = []
+            if solver == "newton" and converged:
+                last = converged[-1] if results[mine[k - 1]].steady else None
+                others = sorted((c for c in converged if c is not last), key=lambda c: _distance(c[0], p))
+                starts = ([last] if last else []) + others[:MORE_NEIGHBOURS]
+            results[i] = steady_state(model, p, solver=solver, starts=starts, **options)
+            if results[i].steady:
+                converged.append((p, _state(model)))
             if log is not None and ((k + 1) % every == 0 or k + 1 == len(mine)):
                 log(f"sweep: rank {comm.rank} has done {k + 1} of its {len(mine)} points "
                     f"({time.perf_counter() - wall0:.1f} s)")

@@ -97,10 +97,12 @@ class NewtonSolver:
     # -- solves -------------------------------------------------------------------
     def solve(self, atol):
         """Newton (SNES, line search) from the current w until |F| <= atol.
-        Returns (converged, iterations, |F|); w holds the last iterate."""
+        Returns (converged, iterations, |F|); w holds the last iterate, or the
+        first if a failed solve ended worse than it started."""
         self.shift.value = 0.0
         self.snes.setTolerances(atol=atol)
         x = petsc_vec(self.w)
+        start, start_norm = self.w.x.array.copy(), self.residual_norm()
         try:
             self.snes.solve(None, x)
         except PETSc.Error as err:
@@ -111,14 +113,20 @@ class NewtonSolver:
         self.iterations += its
         norm = self.residual_norm()
         converged = self.snes.getConvergedReason() > 0 and np.isfinite(norm) and norm <= atol
+        if not converged and not norm < start_norm:
+            self.w.x.array[:] = start
+            norm = start_norm
         return converged, its, norm
 
     def ptc(self, atol, dt0, max_steps=200, dt_max=1e12, observer=None, wall_max=None):
         """Pseudo-transient continuation from the current w until |F| <= atol
         (see the module docstring). ``observer(step, dt, norm)`` hears of each
-        accepted step. Returns (converged, steps, |F|)."""
+        accepted step. Returns (converged, steps, |F|). Without convergence, w
+        is left at the iterate of smallest residual (near an unstable steady
+        state the time steps are repelled from it; Newton from there may not)."""
         x = petsc_vec(self.w)
         norm = self.residual_norm()
+        best, best_norm = self.w.x.array.copy(), norm
         dt, steps, rejected = dt0, 0, 0
         start = time.perf_counter()
         while np.isfinite(norm) and norm > atol and steps + rejected < max_steps:
@@ -148,10 +156,15 @@ class NewtonSolver:
             steps += 1
             dt = min(dt * min(norm / max(new, 1e-300), 10.0), dt_max)
             norm = new
+            if norm < best_norm:
+                best[:], best_norm = self.w.x.array, norm
             if observer is not None:
                 observer(steps, dt, norm)
         self.shift.value = 0.0
         self.iterations += steps + rejected
+        if not (np.isfinite(norm) and norm <= atol) and best_norm < norm:
+            self.w.x.array[:] = best
+            norm = best_norm
         return bool(np.isfinite(norm) and norm <= atol), steps + rejected, norm
 
     def destroy(self):
