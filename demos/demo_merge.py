@@ -7,24 +7,29 @@
    [1/2, 1] x [1/4, 3/4]; in the rest of the square, the boundary state A = 1,
    e = e_b (newly assembled, unstrained network). The meshes are the same
    crossed grids, so the copies are exact on any number of ranks.
-3. The unit square evolves (time-accurate, Courant number 1) until steady.
+3. The unit square evolves time-accurately (Courant number 1) until the halos
+   have merged and MERGED_FOR more time has passed (at most to T).
+4. The steady state of the merged halo by Newton from there (folder steady/):
+   the time loop after the merge would only be a slow search for it.
 
 Merge time: along the midline y = 1/2, the two halos are four ridge crossings
 (maxima of A with a prominence above 2 % of the range of A there); the merge
 time is the first monitored time (every 0.05) at which at most two remain, the
-two sides of the single halo. Writes the run files, PNG frames A_T*.png and
-summary.json with merge_time.
+two sides of the single halo. Writes the run files, PNG frames A_T*.png,
+steady/ (the final steady state, A_steady.png) and summary.json with
+merge_time and the steady state's facts (status, peak, residual, stability).
 """
 
 import hashlib
 import json
 import os
 import shutil
+from dataclasses import replace
 
 import numpy as np
 from mpi4py import MPI
 
-from dolfinx_halo.checkpoint import latest_checkpoint, lookup, read_fields
+from dolfinx_halo.checkpoint import latest_checkpoint, lookup, read_checkpoint, read_fields
 from dolfinx_halo.evaluation import PointEvaluator
 from dolfinx_halo.output import FrameWriter, OutputSchedule, write_json
 from dolfinx_halo.parameters import Parameters
@@ -34,15 +39,14 @@ SCENE = Case(
     geometry="square",
     params=Parameters(alpha=0.1, Gamma=2.5, V0=1.0, M=0.0, B=0.0, nu=1.0),
     cells=64,  # per unit length: 32 across each small square; a multiple of 4
-    steady=True,
-    solver="pseudo-time",  # time-accurate (Courant number 1) until certified steady: the merge is the point
+    T=20.0,  # time-accurate up to the merge (+ MERGED_FOR), at most to T
     cfl=1.0,
-    tol=1e-6,
-    T_max=60.0,
     output_interval=0.25,
 )
 
-QUICK = {"cells": 16, "tol": 1e-4, "T_max": 20.0}
+QUICK = {"cells": 16}
+#: how long the time loop goes on after the merge
+MERGED_FOR = 0.5
 
 FRAMES = (0.0, 0.5, 1.0, 2.0, 4.0, 8.0)
 MONITOR_INTERVAL = 0.05
@@ -69,15 +73,17 @@ def count_ridges(values, rel_prominence=0.02):
 
 
 class MergeMonitor:
-    """Observer: counts ridge crossings of A along y = 1/2 on a schedule."""
+    """Observer: counts ridge crossings of A along y = 1/2 on a schedule; sets
+    ``stop`` once the halos have been merged for ``stop_after`` (if given)."""
 
-    def __init__(self, interval=MONITOR_INTERVAL, samples=401):
+    def __init__(self, interval=MONITOR_INTERVAL, samples=401, stop_after=None):
         x = np.linspace(0.0, 1.0, samples)[1:-1]
         self.points = np.column_stack([x, np.full_like(x, 0.5), np.zeros_like(x)])
         self.schedule = OutputSchedule(interval)
         self.history = []  # (t, ridges)
         self.merge_time = None
         self.evaluator = None  # made at the start, once the mesh exists
+        self.stop_after, self.stop = stop_after, False
 
     def measure(self, model, t):
         A = self.evaluator({"A": model.A})["A"][:, 0]
@@ -85,6 +91,8 @@ class MergeMonitor:
         self.history.append((t, ridges))
         if self.merge_time is None and ridges <= 2 and self.history[0][1] > 2:
             self.merge_time = t
+        if self.stop_after is not None and self.merge_time is not None:
+            self.stop = t >= self.merge_time + self.stop_after - 1e-9
 
     def start(self, model, state):
         self.evaluator = PointEvaluator(model.mesh, self.points)
@@ -139,20 +147,39 @@ def two_halos(path, e_b):
     return initial_state
 
 
+def from_checkpoint(path):
+    """initial_state(model): the state of a checkpoint of the same mesh."""
+
+    def initial_state(model):
+        read_checkpoint(model, path)
+
+    return initial_state
+
+
 def run(case, out, comm=MPI.COMM_WORLD, log=print):
     if case.cells % 4:
         raise ValueError("demo_merge needs cells divisible by 4 (the halos sit on the grid)")
     small = small_square_state(case, out, comm, log)
-    monitor = MergeMonitor()
+    monitor = MergeMonitor(stop_after=MERGED_FOR)
     frames = FrameWriter(out, FRAMES, title="demo_merge: A")
     summary = run_case(case, out, comm=comm, log=log, observers=[monitor, frames],
                        initial_state=two_halos(small, case.params.e_b))
+    if monitor.merge_time is None:
+        log(f"demo_merge: the halos did not merge by T = {summary['t_end']:g}")
+    log(f"demo_merge: merged at T = {monitor.merge_time}; the steady state by Newton from T = "
+        f"{summary['t_end']:.4g}")
+    steady = replace(case, T=None, steady=True, solver="newton")
+    final = run_case(steady, os.path.join(out, "steady"), comm=comm, log=log,
+                     observers=[FrameWriter(os.path.join(out, "steady"), title="demo_merge: steady A")],
+                     initial_state=from_checkpoint(latest_checkpoint(os.path.join(out, "checkpoints"))))
     summary.update(merge_time=monitor.merge_time, ridges_history=monitor.history,
                    merge_rule="first time at which at most 2 ridge crossings of A remain on y = 1/2",
-                   frames=[os.path.basename(p) for p in frames.paths])
+                   frames=[os.path.basename(p) for p in frames.paths],
+                   steady_state={k: final[k] for k in ("status", "solver", "residual", "newton_iterations",
+                                                        "peak_r", "peak_A", "center_A", "min_A", "stability",
+                                                        "message", "solve_wall_s")},
+                   status=final["status"], steady=final["steady"])
     write_json(os.path.join(out, "summary.json"), summary, comm)
-    if monitor.merge_time is None:
-        log("demo_merge: the halos did not merge before the end of the run")
-    if case.steady and not summary["steady"]:
-        raise RuntimeError(f"demo_merge: no steady state by T_max = {case.T_max}")
+    if not final["steady"]:
+        raise RuntimeError(f"demo_merge: no steady state after the merge ({final['message']})")
     return summary

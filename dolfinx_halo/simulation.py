@@ -110,6 +110,7 @@ def run_case(case, out, comm=MPI.COMM_WORLD, observers=(), log=print, initial_st
     model = Model(case.geometry_object(), case.params, case.cells, case.degree, case.vdegree, comm)
     if initial_state is not None:
         initial_state(model)
+        model.solve_velocity()
     cfl = case.cfl or (CFL_STEADY if case.steady else CFL_TRANSIENT)
     dt = case.dt or step_size(model, cfl)
     start = "current" if initial_state is not None else "uniform"

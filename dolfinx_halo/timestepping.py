@@ -89,7 +89,9 @@ class _Stepper:
 
 def march(model, dt, T, observers=(), t0=0.0, step0=0, **_):
     """Steps of ``dt`` (the last one shortened) from t0 to T: status
-    'completed', or 'diverged' if a solve fails."""
+    'completed', or 'diverged' if a solve fails. An observer that sets its
+    attribute ``stop`` (a tracker: 'the event I watch has happened') ends the
+    run early, still 'completed', with t_end the time it stopped."""
     result = Result("transient")
     start = time.perf_counter()
     notify(observers, model, RunState(t0, step0, dt), start=True)
@@ -97,6 +99,10 @@ def march(model, dt, T, observers=(), t0=0.0, step0=0, **_):
     try:
         while stepper.t < T - 1e-12 * max(1.0, T):
             stepper.take(min(dt, T - stepper.t), dt)
+            stopper = next((o for o in observers if getattr(o, "stop", False)), None)
+            if stopper is not None:
+                result.message = f"stopped at T = {stepper.t:.6g} by {type(stopper).__name__}"
+                break
         result.status = "completed"
     except SolverError as err:
         result.status, result.message = "diverged", str(err)

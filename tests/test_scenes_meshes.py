@@ -36,6 +36,10 @@ def test_demo_merge_quick_under_mpirun(tmp_path):
     ridges = [n for _, n in summary["ridges_history"]]
     assert ridges[0] == 4 and ridges[-1] == 2  # two halos, then one
     assert 0.5 < summary["merge_time"] < summary["t_end"]
+    # the time loop stops once merged; Newton gives the steady state from there
+    assert abs(summary["t_end"] - summary["merge_time"] - 0.5) < 0.1
+    assert summary["steady_state"]["solver"] == "newton" and summary["steady_state"]["residual"] < 1e-10
+    assert summary["steady_state"]["stability"]["stable"]
     assert len(summary["frames"]) >= 5
     assert (tmp_path / "merge" / "fields.xdmf").exists()
     # the small-square state is cached, keyed by its parameters: a second run reuses it
