@@ -51,9 +51,9 @@ def newton(model, tol=1e-10, initial="uniform", fallback=True, observers=(), t0=
     model's state first, then PTC from the uniform state if ``fallback``).
     Status 'steady' when |F|/|F(w_0)| <= tol; then the model holds the state
     and ``result.stability`` its growth rates."""
-    start = time.perf_counter()
-    system = model.steady_system()
+    system = model.steady_system()  # set-up (forms, first use only), like the time loop's in Model()
     solver = system.solver
+    start = time.perf_counter()
     result = Result("newton", t_end=t0, steps=step0)
     notify(observers, model, RunState(t0, step0, 0.0), start=True)
     ref = reference_norm(model, system)
@@ -92,12 +92,15 @@ def newton(model, tol=1e-10, initial="uniform", fallback=True, observers=(), t0=
         result.status, result.message = "diverged", str(err)
     result.residual_abs, result.residual = float(norm), float(norm / ref) if ref > 0 else float(norm)
     result.steps = step0 + result.iterations
+    result.wall_s = time.perf_counter() - start  # the solve; the eigenvalues have their own wall_s
     if converged:
         system.store()
         result.status = "steady"
         result.message = how
         if stability:
+            t = time.perf_counter()
             result.stability = linear_stability(model)
+            result.stability["wall_s"] = time.perf_counter() - t
     elif result.status != "diverged":
         finite = bool(np.isfinite(norm))
         result.status = "not_steady" if finite else "diverged"
@@ -105,7 +108,6 @@ def newton(model, tol=1e-10, initial="uniform", fallback=True, observers=(), t0=
                           else f"{how}: non-finite residual")
         if finite:
             system.store()  # the last iterate, for inspection; the status says what it is
-    result.wall_s = time.perf_counter() - start
     notify(observers, model, RunState(t0, result.steps, 0.0, residual=result.residual, final=True))
     return result
 
