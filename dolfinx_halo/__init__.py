@@ -21,4 +21,14 @@ Where things live:
   compat.py      every dolfinx 0.5 / 0.9 difference
 """
 
+import os as _os
+
+# One BLAS/OpenMP thread per process unless the user says otherwise: MUMPS and
+# numpy call OpenBLAS, whose threads oversubscribe the cores under mpirun
+# (demo_merge on 2 ranks of 2 cores: 34 s with one thread, 71-104 s without).
+# Set before numpy, PETSc or MUMPS load OpenBLAS (this package is imported first
+# by `python -m dolfinx_halo`).
+for _name in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS"):
+    _os.environ.setdefault(_name, "1")
+
 __version__ = "0.1.0"

@@ -116,6 +116,21 @@ class Geometry:
         matrix is factorised once, is cheaper."""
         return "pseudo-time" if (not self.radial and self.dim == 3) else "newton"
 
+    @property
+    def newton_globalisation(self):
+        """How Newton gets near a steady state from the uniform state, in the
+        order tried (see dolfinx_halo.steady): radial systems are cheap to
+        factorise, so pseudo-transient continuation (one factorisation a
+        step) first; on meshes a factorisation of the coupled Jacobian costs
+        ~20 time steps (unit square, 82k unknowns: 1.7 s against 70 ms), so
+        the time loop first, to loose rates (WARM_TOL), then Newton."""
+        return ("ptc", "pseudo-time") if self.radial else ("pseudo-time", "ptc")
+
+    @property
+    def pseudo_time_cfl(self):
+        """Courant number of pseudo-time steps: 16 radial, 4 on meshes (16 did not settle on the square)."""
+        return 16.0 if self.radial else 4.0
+
     def radius(self):
         """Length of the ray from the centre to the boundary along +x."""
         return self.extent[0] / 2 if self.shape == "box" else 1.0

@@ -150,7 +150,8 @@ def _advance(case, out, model, dt, t0, step0, append, observers, log, wall0, sta
     checkpoints = CheckpointWriter(os.path.join(out, "checkpoints"), case.checkpoint_interval, t0)
     options = {"transient": {"T": case.T},
                "pseudo-time": {"tol": case.tol, "T_max": case.T_max, "max_steps": case.max_steps},
-               "newton": {"tol": case.newton_tol, "initial": start, "stability": case.stability}}[strategy]
+               "newton": {"tol": case.newton_tol, "initial": start, "stability": case.stability,
+                          "cfl": case.cfl}}[strategy]
     result = run(model, strategy, dt=dt, observers=[series, checkpoints, *observers], t0=t0, step0=step0,
                  **options)
     summary = summarize(model, case, result, dt)

@@ -9,14 +9,20 @@ default target is 1e-10.
 
 Globalisation. From the current state (a converged neighbour in a sweep, a
 checkpoint) plain Newton with a backtracking line search is tried first; if
-it fails, or when asked to start from the uniform state, pseudo-transient
-continuation (PTC, :meth:`NewtonSolver.ptc`) runs from the uniform state with
-a first step ``dt0`` that grows as the residual falls. PTC takes one Newton
-step per time step and can miss a steady state that a patient time loop
-reaches (a sharp ridge, e.g. myosin M = 5 at the halo parameters): last of
-all, up to ``pseudo_time_steps`` steps of the certified pseudo-time loop run
-from the uniform state and Newton starts from where they end. A state found
-that way is still certified by Newton's residual, never by the rates.
+it fails, or when asked to start from the uniform state, the geometry's
+globalisation methods are tried in turn (Geometry.newton_globalisation):
+
+* 'ptc': pseudo-transient continuation (:meth:`NewtonSolver.ptc`) from the
+  uniform state with a first step ``dt0`` that grows as the residual falls,
+  then Newton from its best iterate (radial geometries: first);
+* 'pseudo-time': the certified pseudo-time loop from the uniform state (to
+  rates WARM_TOL when it comes first, as on meshes, where a factorisation of
+  the coupled Jacobian costs many time steps; to 1e-6 as the last resort of
+  the radial case, where PTC can miss a steady state that a patient time loop
+  reaches: a sharp ridge, e.g. myosin M = 5 at the halo parameters), then
+  Newton from where it ends.
+
+A state is always certified by Newton's residual, never by the rates.
 """
 
 import time
@@ -29,6 +35,8 @@ from .solvers.stability import growth_rates, stability_report
 
 #: first PTC step, in units of 1 / max(1, Gamma)
 PTC_DT0 = 0.2
+#: mean rates at which a pseudo-time warm start hands over to Newton
+WARM_TOL = 1e-3
 
 
 def reference_norm(model, system):
@@ -45,53 +53,48 @@ def reference_norm(model, system):
 
 
 def newton(model, tol=1e-10, initial="uniform", fallback=True, observers=(), t0=0.0, step0=0, dt0=None,
-           max_ptc=300, stability=True, wall_max=None, pseudo_time_steps=20_000, cfl=16.0, **_):
+           max_ptc=300, stability=True, wall_max=None, pseudo_time_steps=20_000, cfl=None, globalisation=None,
+           **_):
     """Steady state by Newton (see the module docstring). ``initial`` is
-    'uniform' (PTC from the uniform state) or 'current' (Newton from the
-    model's state first, then PTC from the uniform state if ``fallback``).
-    Status 'steady' when |F|/|F(w_0)| <= tol; then the model holds the state
-    and ``result.stability`` its growth rates."""
+    'uniform' or 'current' (Newton from the model's state first, then, if
+    ``fallback``, from the uniform state). From the uniform state the
+    ``globalisation`` methods are tried in turn ('ptc', 'pseudo-time'; default:
+    the geometry's). Status 'steady' when |F|/|F(w_0)| <= tol; then the model
+    holds the state and ``result.stability`` its growth rates."""
     system = model.steady_system()  # set-up (forms, first use only), like the time loop's in Model()
     solver = system.solver
     start = time.perf_counter()
-    result = Result("newton", t_end=t0, steps=step0)
+    result = Result("newton", t_end=t0, steps=0)  # counts time steps (pseudo-time) until the end
     notify(observers, model, RunState(t0, step0, 0.0), start=True)
     ref = reference_norm(model, system)
     atol = tol * ref
-    converged, norm, how = False, np.inf, ""
+    converged, norm, how = False, np.inf, []
+    cfl = cfl or model.geometry.pseudo_time_cfl
     try:
         if initial == "current":
             system.load()
             converged, its, norm = solver.solve(atol)
             result.iterations += its
-            how = f"Newton from the given state, {its} iterations"
+            how.append(f"Newton from the given state, {its} iterations")
         if not converged and (fallback or initial != "current"):
-            model.set_initial_state()
-            system.load()
-            gamma = float(model.c.Gamma.value)
-            ptc_dt0 = dt0 or PTC_DT0 / max(1.0, gamma)
-
-            def heard(step, dt, r):
-                notify(observers, model, RunState(t0, step0 + result.iterations + step, dt, residual=r / ref))
-
-            converged, steps, norm = solver.ptc(atol, ptc_dt0, max_steps=max_ptc, observer=heard,
-                                                wall_max=wall_max)
-            result.iterations += steps
-            how = (how + "; failed, then " if how else "") + f"PTC from the uniform state, {steps} steps"
-            if not converged and np.isfinite(norm):  # Newton from PTC's best iterate
-                converged, its, norm = solver.solve(atol)
-                result.iterations += its
-                how += f", then Newton from its best iterate, {its} iterations"
-            if not converged and pseudo_time_steps:
-                converged, norm, more = _after_pseudo_time(model, system, atol, pseudo_time_steps, cfl)
-                result.iterations += more[0]
-                result.t_end = more[2]
-                how += (f" (relative residual {norm / ref:.2g}); failed, then {more[1]} pseudo-time steps "
-                        f"and Newton, {more[0]} iterations")
+            for method in globalisation or model.geometry.newton_globalisation:
+                if method == "ptc":
+                    converged, norm, words = _ptc(model, system, atol, ref, result, observers, t0, step0,
+                                                  dt0, max_ptc, wall_max)
+                elif pseudo_time_steps:
+                    first = method == (globalisation or model.geometry.newton_globalisation)[0]
+                    converged, norm, words = _after_pseudo_time(model, system, atol, pseudo_time_steps, cfl,
+                                                                WARM_TOL if first else 1e-6, result)
+                else:
+                    continue
+                how.append(words + ("" if converged else f" (relative residual {norm / ref:.2g})"))
+                if converged:
+                    break
     except SolverError as err:
         result.status, result.message = "diverged", str(err)
+    how = "; failed, then ".join(how)
     result.residual_abs, result.residual = float(norm), float(norm / ref) if ref > 0 else float(norm)
-    result.steps = step0 + result.iterations
+    result.steps = step0 + result.iterations + result.steps
     result.wall_s = time.perf_counter() - start  # the solve; the eigenvalues have their own wall_s
     if converged:
         system.store()
@@ -112,17 +115,42 @@ def newton(model, tol=1e-10, initial="uniform", fallback=True, observers=(), t0=
     return result
 
 
-def _after_pseudo_time(model, system, atol, steps, cfl):
-    """Pseudo-time steps from the uniform state, then Newton from where they end."""
+def _ptc(model, system, atol, ref, result, observers, t0, step0, dt0, max_ptc, wall_max):
+    """PTC from the uniform state, then Newton from its best iterate."""
+    model.set_initial_state()
+    system.load()
+    ptc_dt0 = dt0 or PTC_DT0 / max(1.0, float(model.c.Gamma.value))
+
+    def heard(step, dt, r):
+        notify(observers, model, RunState(t0, step0 + result.iterations + step, dt, residual=r / ref))
+
+    converged, steps, norm = system.solver.ptc(atol, ptc_dt0, max_steps=max_ptc, observer=heard,
+                                               wall_max=wall_max)
+    result.iterations += steps
+    words = f"PTC from the uniform state, {steps} steps"
+    if not converged and np.isfinite(norm):
+        converged, its, norm = system.solver.solve(atol)
+        result.iterations += its
+        words += f", then Newton from its best iterate, {its} iterations"
+    return converged, norm, words
+
+
+def _after_pseudo_time(model, system, atol, steps, cfl, tol, result):
+    """Pseudo-time steps from the uniform state until the mean rates are below
+    ``tol`` (certified; or ``steps`` steps), then Newton from where they end."""
     from .timestepping import pseudo_time, step_size
 
     model.set_initial_state()
-    pt = pseudo_time(model, step_size(model, cfl), max_steps=steps, retries=1)
+    pt = pseudo_time(model, step_size(model, cfl), tol=tol, max_steps=steps, retries=1)
+    result.t_end = pt.t_end
+    result.steps += pt.steps
+    words = f"{pt.steps} pseudo-time steps (rates to {tol:g}: {pt.status})"
     if pt.status == "diverged":
-        return False, np.inf, (0, pt.steps, pt.t_end)
+        return False, np.inf, words
     system.load()
     converged, its, norm = system.solver.solve(atol)
-    return converged, norm, (its, pt.steps, pt.t_end)
+    result.iterations += its
+    return converged, norm, words + f", then Newton, {its} iterations"
 
 
 def linear_stability(model, nev=8):

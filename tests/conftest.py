@@ -5,6 +5,9 @@ import os
 import subprocess
 import sys
 
+for _name in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS"):  # as dolfinx_halo does, before numpy loads
+    os.environ.setdefault(_name, "1")
+
 import pytest
 from mpi4py import MPI
 
