@@ -84,7 +84,8 @@ def newton(model, tol=1e-10, initial="uniform", fallback=True, observers=(), t0=
                 elif pseudo_time_steps:
                     first = method == (globalisation or model.geometry.newton_globalisation)[0]
                     converged, norm, words = _after_pseudo_time(model, system, atol, pseudo_time_steps, cfl,
-                                                                WARM_TOL if first else 1e-6, result)
+                                                                WARM_TOL if first else 1e-6, result,
+                                                                [_StepsOnly(o) for o in observers])
                 else:
                     continue
                 how.append(words + ("" if converged else f" (relative residual {norm / ref:.2g})"))
@@ -135,13 +136,26 @@ def _ptc(model, system, atol, ref, result, observers, t0, step0, dt0, max_ptc, w
     return converged, norm, words
 
 
-def _after_pseudo_time(model, system, atol, steps, cfl, tol, result):
+class _StepsOnly:
+    """An observer that hears the steps of an inner time loop, not its start or end
+    (the Newton run has its own)."""
+
+    def __init__(self, observer):
+        self.observer = observer
+
+    def __call__(self, model, state):
+        if not state.final:
+            self.observer(model, state)
+
+
+def _after_pseudo_time(model, system, atol, steps, cfl, tol, result, observers=()):
     """Pseudo-time steps from the uniform state until the mean rates are below
-    ``tol`` (certified; or ``steps`` steps), then Newton from where they end."""
+    ``tol`` (certified; or ``steps`` steps), then Newton from where they end.
+    ``observers`` hear the time steps (monitors of the time loop's dynamics)."""
     from .timestepping import pseudo_time, step_size
 
     model.set_initial_state()
-    pt = pseudo_time(model, step_size(model, cfl), tol=tol, max_steps=steps, retries=1)
+    pt = pseudo_time(model, step_size(model, cfl), tol=tol, max_steps=steps, retries=1, observers=observers)
     result.t_end = pt.t_end
     result.steps += pt.steps
     words = f"{pt.steps} pseudo-time steps (rates to {tol:g}: {pt.status})"
