@@ -17,7 +17,8 @@ Merge time: along the midline y = 1/2, the two halos are four ridge crossings
 time is the first monitored time (every 0.05) at which at most two remain, the
 two sides of the single halo. Writes the run files, PNG frames A_T*.png,
 steady/ (the final steady state, A_steady.png) and summary.json with
-merge_time and the steady state's facts (status, peak, residual, stability).
+merge_time and the steady state's facts (status, peak, residual; its
+stability is demo_square's, the same state).
 """
 
 import hashlib
@@ -29,7 +30,7 @@ from dataclasses import replace
 import numpy as np
 from mpi4py import MPI
 
-from dolfinx_halo.checkpoint import latest_checkpoint, lookup, read_checkpoint, read_fields
+from dolfinx_halo.checkpoint import latest_checkpoint, lookup, read_fields
 from dolfinx_halo.evaluation import PointEvaluator
 from dolfinx_halo.output import FrameWriter, OutputSchedule, write_json
 from dolfinx_halo.parameters import Parameters
@@ -147,15 +148,6 @@ def two_halos(path, e_b):
     return initial_state
 
 
-def from_checkpoint(path):
-    """initial_state(model): the state of a checkpoint of the same mesh."""
-
-    def initial_state(model):
-        read_checkpoint(model, path)
-
-    return initial_state
-
-
 def run(case, out, comm=MPI.COMM_WORLD, log=print):
     if case.cells % 4:
         raise ValueError("demo_merge needs cells divisible by 4 (the halos sit on the grid)")
@@ -168,16 +160,18 @@ def run(case, out, comm=MPI.COMM_WORLD, log=print):
         log(f"demo_merge: the halos did not merge by T = {summary['t_end']:g}")
     log(f"demo_merge: merged at T = {monitor.merge_time}; the steady state by Newton from T = "
         f"{summary['t_end']:.4g}")
-    steady = replace(case, T=None, steady=True, solver="newton")
-    final = run_case(steady, os.path.join(out, "steady"), comm=comm, log=log,
-                     observers=[FrameWriter(os.path.join(out, "steady"), title="demo_merge: steady A")],
-                     initial_state=from_checkpoint(latest_checkpoint(os.path.join(out, "checkpoints"))))
+    # no eigenvalues here: the merged halo is demo_square's steady state, whose stability that
+    # scene reports (at 82k unknowns they cost 4.5 s of this scene's 38 on 2 ranks)
+    steady = replace(case, T=None, steady=True, solver="newton", stability=False)
+    final = run_case(steady, os.path.join(out, "steady"), comm=comm, log=log, model=summary.model,
+                     observers=[FrameWriter(os.path.join(out, "steady"), title="demo_merge: steady A",
+                                            at_start=False, final_name="A_steady.png")])
     summary.update(merge_time=monitor.merge_time, ridges_history=monitor.history,
                    merge_rule="first time at which at most 2 ridge crossings of A remain on y = 1/2",
                    frames=[os.path.basename(p) for p in frames.paths],
                    steady_state={k: final[k] for k in ("status", "solver", "residual", "newton_iterations",
-                                                        "peak_r", "peak_A", "center_A", "min_A", "stability",
-                                                        "message", "solve_wall_s")},
+                                                        "peak_r", "peak_A", "center_A", "min_A", "message",
+                                                        "solve_wall_s")},
                    status=final["status"], steady=final["steady"])
     write_json(os.path.join(out, "summary.json"), summary, comm)
     if not final["steady"]:

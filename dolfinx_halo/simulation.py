@@ -97,23 +97,34 @@ class Case:
         return self
 
 
-def run_case(case, out, comm=MPI.COMM_WORLD, observers=(), log=print, initial_state=None):
+def run_case(case, out, comm=MPI.COMM_WORLD, observers=(), log=print, initial_state=None, model=None):
     """Run ``case``, write its files into ``out`` and return the :class:`Summary`
-    (summary.json's dict, with the profile columns as ``.profile`` on rank 0).
-    ``initial_state(model)``, if given, replaces the uniform initial state
-    (and a Newton solve then starts from it)."""
+    (summary.json's dict, with the profile columns as ``.profile`` on rank 0
+    and the Model as ``.model``). ``initial_state(model)``, if given, replaces
+    the uniform initial state (and a Newton solve then starts from it).
+    ``model``, if given, is a Model of this case's discretisation that goes on
+    from the state it holds (the end of an earlier run), at the case's
+    parameters: nothing is built or compiled again."""
     case.validate()
     wall0 = time.perf_counter()
     if comm.rank == 0:
         os.makedirs(out, exist_ok=True)
     write_json(os.path.join(out, "case.json"), case.to_dict(), comm)
-    model = Model(case.geometry_object(), case.params, case.cells, case.degree, case.vdegree, comm)
+    given = model is not None
+    if not given:
+        model = Model(case.geometry_object(), case.params, case.cells, case.degree, case.vdegree, comm)
+    else:
+        mine = (model.geometry, model.cells, model.degree, model.vdegree)
+        asked = (case.geometry_object(), case.cells, case.degree, case.vdegree or case.degree + 1)
+        if mine != asked:
+            raise ValueError(f"the given model {mine} is not this case's discretisation {asked}")
+        model.update_parameters(case.params)
     if initial_state is not None:
         initial_state(model)
         model.solve_velocity()
     cfl = case.cfl or (CFL_STEADY if case.steady else CFL_TRANSIENT)
     dt = case.dt or step_size(model, cfl)
-    start = "current" if initial_state is not None else "uniform"
+    start = "current" if initial_state is not None or given else "uniform"
     return _advance(case, out, model, dt, 0.0, 0, False, observers, log, wall0, start)
 
 
@@ -161,16 +172,17 @@ def _advance(case, out, model, dt, t0, step0, append, observers, log, wall0, sta
     write_json(os.path.join(out, "summary.json"), summary, comm)
     if result.status in ("not_steady", "diverged") and comm.rank == 0:
         log(f"{result.status.upper().replace('_', ' ')} ({result.strategy}): {_why(case, result)}")
-    return Summary(summary, profile)
+    return Summary(summary, profile, model)
 
 
 class Summary(dict):
-    """summary.json's contents, and the profile columns (``.profile``, rank 0
-    only: None elsewhere) that profile.csv holds, so callers need not re-read it."""
+    """summary.json's contents, the profile columns (``.profile``, rank 0
+    only: None elsewhere) that profile.csv holds, so callers need not re-read
+    it, and the Model (``.model``), whose state is the run's last."""
 
-    def __init__(self, data, profile=None):
+    def __init__(self, data, profile=None, model=None):
         super().__init__(data)
-        self.profile = profile
+        self.profile, self.model = profile, model
 
 
 def _why(case, result):

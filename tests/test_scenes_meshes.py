@@ -39,7 +39,6 @@ def test_demo_merge_quick_under_mpirun(tmp_path):
     # the time loop stops once merged; Newton gives the steady state from there
     assert abs(summary["t_end"] - summary["merge_time"] - 0.5) < 0.1
     assert summary["steady_state"]["solver"] == "newton" and summary["steady_state"]["residual"] < 1e-10
-    assert summary["steady_state"]["stability"]["stable"]
     assert len(summary["frames"]) >= 5
     assert (tmp_path / "merge" / "fields.xdmf").exists()
     # the small-square state is cached, keyed by its parameters: a second run reuses it
