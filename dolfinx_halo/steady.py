@@ -35,8 +35,9 @@ from .solvers.stability import growth_rates, stability_report
 
 #: first PTC step, in units of 1 / max(1, Gamma)
 PTC_DT0 = 0.2
-#: mean rates at which a pseudo-time warm start hands over to Newton
-WARM_TOL = 1e-3
+#: mean rates at which a pseudo-time warm start hands over to Newton (small square of
+#: demo_merge: 1e-3 took 362 steps + 3 iterations, 8.9 s; 1e-2 212 + 5, 6.1 s; 3e-2 failed)
+WARM_TOL = 1e-2
 
 
 def reference_norm(model, system):
