@@ -136,6 +136,16 @@ class Model:
         self.commit()
         self.velocity.solve()
 
+    def snapshot(self):
+        """Copies of the state (A, e, V), for :meth:`restore`."""
+        return [u.x.array.copy() for u in (self.A, self.e, self.V)]
+
+    def restore(self, snapshot):
+        """Go back to a :meth:`snapshot` (and make it the old state too)."""
+        for u, values in zip((self.A, self.e, self.V), snapshot):
+            u.x.array[:] = values
+        self.commit()
+
     def commit(self):
         """Make the current A and e the old state of the next time step."""
         self.A_old.x.array[:] = self.A.x.array

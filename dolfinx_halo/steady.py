@@ -43,13 +43,11 @@ WARM_TOL = 1e-2
 def reference_norm(model, system):
     """|F| at the uniform initial state of the current parameters; the
     model's state is left as it was."""
-    saved = [u.x.array.copy() for u in (model.A, model.e, model.V)]
+    saved = model.snapshot()
     model.set_initial_state()
     system.load()
     norm = system.solver.residual_norm()
-    for u, values in zip((model.A, model.e, model.V), saved):
-        u.x.array[:] = values
-    model.commit()
+    model.restore(saved)
     return norm
 
 

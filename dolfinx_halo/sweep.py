@@ -115,7 +115,7 @@ def _continue(model, params, starts, tol, stability, pseudo_time_steps=0):
     (see steady_state); last of all from the uniform state."""
     for n, (previous, state) in enumerate(starts):
         for level in range(CONTINUATION_HALVINGS + 1 if n == 0 else 2):
-            _set_state(model, state)
+            model.restore(state)
             path = _path(previous, params, 2 ** level)
             for k, p in enumerate(path):
                 model.update_parameters(p)
@@ -129,16 +129,6 @@ def _continue(model, params, starts, tol, stability, pseudo_time_steps=0):
     model.update_parameters(params)
     return run(model, "newton", tol=tol, initial="uniform", stability=stability,
                pseudo_time_steps=pseudo_time_steps)
-
-
-def _state(model):
-    return [u.x.array.copy() for u in (model.A, model.e, model.V)]
-
-
-def _set_state(model, state):
-    for u, values in zip((model.A, model.e, model.V), state):
-        u.x.array[:] = values
-    model.commit()
 
 
 def _distance(p, q):
@@ -199,7 +189,7 @@ def sweep(geometry, cells, points, comm=MPI.COMM_WORLD, log=None, solver="newton
                 starts = ([last] if last else []) + others[:MORE_NEIGHBOURS]
             results[i] = steady_state(model, p, solver=solver, starts=starts, **options)
             if results[i].steady:
-                converged.append((p, _state(model)))
+                converged.append((p, model.snapshot()))
             if log is not None and ((k + 1) % every == 0 or k + 1 == len(mine)):
                 log(f"sweep: rank {comm.rank} has done {k + 1} of its {len(mine)} points "
                     f"({time.perf_counter() - wall0:.1f} s)")

@@ -115,7 +115,7 @@ def pseudo_time(model, dt, tol=1e-6, T_max=200.0, max_steps=None, observers=(), 
     certifies it (status 'steady'), or the budget is spent ('not_steady'), or
     every retry failed ('diverged'); see the module docstring."""
     start = time.perf_counter()
-    initial = [u.x.array.copy() for u in (model.A, model.e)]
+    initial = model.snapshot()
     t_stop = t0 + T_max / min(1.0, float(model.c.Gamma.value))
     for attempt in range(retries + 1):
         result = Result("pseudo-time")
@@ -128,10 +128,7 @@ def pseudo_time(model, dt, tol=1e-6, T_max=200.0, max_steps=None, observers=(), 
             result.status, result.message = "diverged", str(err)
             if attempt == retries:
                 break
-            for u, values in zip((model.A, model.e), initial):
-                u.x.array[:] = values
-            model.commit()
-            model.solve_velocity()
+            model.restore(initial)
             dt /= 4
     return stepper.finish(dt, start)
 

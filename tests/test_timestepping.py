@@ -3,8 +3,7 @@ whose reported rates are known functions of the step."""
 
 from types import SimpleNamespace
 
-import numpy as np
-
+from dolfinx_halo.solvers import SolverError
 from dolfinx_halo.timestepping import check_step, pseudo_time
 
 
@@ -17,8 +16,14 @@ class FakeModel:
     def __init__(self, decay=0.9, limit_cycle=False):
         self.c = SimpleNamespace(V0=SimpleNamespace(value=1.0), Gamma=SimpleNamespace(value=1.0))
         self.residual, self.decay, self.limit_cycle = 1.0, decay, limit_cycle
-        self.A = self.e = SimpleNamespace(x=SimpleNamespace(array=np.zeros(1)))
         self.steps = []
+
+    def snapshot(self):
+        return self.residual
+
+    def restore(self, snapshot):
+        self.residual = snapshot
+        self.restored = getattr(self, "restored", 0) + 1
 
     def h_min(self):
         return 0.01
@@ -73,3 +78,26 @@ def test_stall_never_lengthens_a_short_step():
     result = pseudo_time(model, dt, tol=1e-6, T_max=1e6, max_steps=1000)
     assert not result.steady
     assert set(model.steps) == {dt}
+
+
+class BlowsUp(FakeModel):
+    """Fails (non-finite values) at any step longer than 8 dt_check."""
+
+    def advance(self, dt):
+        if dt > 8 * check_step(self):
+            raise SolverError("non-finite values")
+        return super().advance(dt)
+
+
+def test_a_failed_solve_restarts_from_the_start_at_a_quarter_step():
+    model = BlowsUp()
+    dt_check = check_step(model)
+    result = pseudo_time(model, 64 * dt_check, tol=1e-6, T_max=1e6)
+    assert result.steady and model.restored == 2  # 64 -> 16 -> 4 dt_check
+    assert max(model.steps) <= 8 * dt_check
+
+
+def test_every_retry_failing_is_diverged():
+    model = BlowsUp()
+    result = pseudo_time(model, 1e4 * check_step(model), tol=1e-6, T_max=1e6, retries=2)
+    assert result.status == "diverged" and "non-finite" in result.message
