@@ -156,8 +156,9 @@ def _advance(case, out, model, dt, t0, step0, append, observers, log, wall0, sta
     comm = model.comm
     strategy = case.strategy
     interval = None if strategy == "newton" else (case.output_interval or (1.0 if case.steady else case.T / 20))
-    series = FieldSeries(model, os.path.join(out, "fields.xdmf"), OutputSchedule(interval, t0), t0, append,
-                         initial=strategy != "newton")
+    # a Newton run's series holds just its answer: a resumed one writes it anew
+    series = FieldSeries(model, os.path.join(out, "fields.xdmf"), OutputSchedule(interval, t0), t0,
+                         append and strategy != "newton", initial=strategy != "newton")
     checkpoints = CheckpointWriter(os.path.join(out, "checkpoints"), case.checkpoint_interval, t0)
     options = {"transient": {"T": case.T},
                "pseudo-time": {"tol": case.tol, "T_max": case.T_max, "max_steps": case.max_steps},

@@ -110,3 +110,15 @@ def test_checkpoint_carries_the_step_in_use_and_resume_continues_with_it(tmp_out
     model = Model(get_geometry("sphere"), c.params, 40)
     _, _, dt = read_checkpoint(model, path)
     assert np.isclose(dt, summary["dt_final"])
+
+
+def test_a_newton_run_resumes_from_its_checkpoint(tmp_out):
+    """`resume` of a steady Newton run starts Newton from the checkpoint (already
+    converged: no PTC) and writes its answer anew."""
+    run = os.path.join(tmp_out, "newton")
+    c = Case(geometry="sphere", params=Parameters(alpha=0.1, Gamma=2.5, V0=1.0), cells=40, steady=True)
+    first = run_case(c, run, log=quiet)
+    again = resume(run, log=quiet)
+    assert first["steady"] and again["steady"] and again["solver"] == "newton"
+    assert "PTC" not in again["message"] and again["newton_iterations"] <= 2
+    assert np.isclose(again["peak_A"], first["peak_A"], rtol=1e-10)
