@@ -2,15 +2,18 @@
 material that keeps assembling and disassembling (Biophys. J. 2014), with FEniCSx.
 
 Where things live:
-  forms/ (dolfinx_halo.forms)  the physics as UFL: force balance, transport
-  model.py       spaces, unknowns, boundary data, one time step
-  meshes.py      geometries and meshes
-  solvers.py     PETSc KSPs (one options prefix each)
-  timestepping.py  step-size rule, time loop, steady-state test and certificate
+  forms/ (dolfinx_halo.forms)  the physics as UFL: force balance, transport,
+                 the coupled steady equations
+  model.py       spaces, unknowns, boundary data, one time step, the steady system
+  meshes.py      geometries and what differs between them
+  driver.py      run(model, strategy) -> Result: transient, pseudo-time, newton
+  solvers/       linear (KSP), newton (SNES + PTC), stability (SLEPc / dense)
+  steady.py      the newton strategy: globalisation, fallbacks, stability
+  timestepping.py  step-size rule, the transient and pseudo-time strategies
   output.py      XDMF series, JSON/CSV, output schedules
   evaluation.py  collective gathers and point values
   simulation.py  one run: Case -> files
-  sweep.py       many steady states on one model, split across ranks
+  sweep.py       many steady states on one model (continuation), split across ranks
   phase.py       phase diagrams (Fig. 3)
   family.py      a few runs side by side (a parameter varied)
   exact.py       closed forms: the alpha = 0 solution, exact means
