@@ -20,10 +20,6 @@ have it: they keep their own schedules, the loops know nothing about files.
 
 from dataclasses import dataclass, field
 
-#: the statuses a run can end with
-STATUSES = ("steady", "completed", "not_steady", "diverged")
-
-
 @dataclass
 class RunState:
     """What an observer is told: time, step count, the step size in use, and

@@ -11,6 +11,7 @@ from mpi4py import MPI
 
 from .output import write_json
 from .simulation import Case, run_case
+from .solvers.stability import stability_facts
 from .sweep import classify
 
 #: summary.json keys copied into table.csv
@@ -59,10 +60,7 @@ def run_family(variants, out, comm=MPI.COMM_WORLD, log=print, observers=None):
         row.update({k: summary[k] for k in TABLE_KEYS})
         row["location"] = classify(profile["r"], profile["A"]) if summary["steady"] else "not steady"
         row["max_outward_V"] = float(np.max(profile["V"]))
-        stab = summary.get("stability") or {}
-        row["stable"] = stab.get("stable") if stab.get("computed") else None
-        row["max_growth"] = stab.get("max_real") if stab.get("computed") else None
-        row["oscillatory"] = stab.get("oscillatory") if stab.get("computed") else None
+        row["stable"], row["max_growth"], row["oscillatory"] = stability_facts(summary.get("stability"))
         rows.append(row)
         log(f"{v.label}: {row['location']}, peak R = {row['peak_r']:.3f}, A = {row['peak_A']:.4g}, "
             f"status {row['status']} ({row['solver'] if v.case.steady else 'transient'})"

@@ -48,6 +48,7 @@ class Model:
         self.e, self.e_old = fem.Function(self.Q, name="e"), fem.Function(self.Q)
         self.V = fem.Function(self.W, name="V")
         self.V_b = fem.Function(self.W)  # boundary velocity V0 * inward direction
+        self._steady = None  # the coupled steady system, built on first use
         self.set_boundary_velocity()
 
         # Dirichlet data: V on the assembling boundary (and V = 0 where the geometry
@@ -116,7 +117,7 @@ class Model:
         """V_b = V0 times the geometry's inward direction."""
         V0 = float(self.c.V0.value)
         self.V_b.interpolate(lambda x: V0 * self.geometry.inward(x))
-        if getattr(self, "_steady", None) is not None:
+        if self._steady is not None:
             self._steady.V_b.interpolate(self.V_b)
 
     def update_parameters(self, params):
@@ -158,7 +159,7 @@ class Model:
 
     def steady_system(self):
         """The coupled steady problem (built on first use): see SteadySystem."""
-        if getattr(self, "_steady", None) is None:
+        if self._steady is None:
             self._steady = SteadySystem(self)
         return self._steady
 
@@ -271,22 +272,25 @@ class SteadySystem:
             self.bcs.append(fem.dirichletbc(value, fem.locate_dofs_topological(Z.sub(i), tdim - 1, outer),
                                             Z.sub(i)))
         self.solver = NewtonSolver(F, self.w, self.bcs, self.mass)
-        self._parts = [(i, u, Z.sub(i).collapse()) for i, u in enumerate((model.V, model.A, model.e))]
+        self.reference = {}  # |F| of the uniform state, per parameter set (dolfinx_halo.steady)
+        # (model function, function on the collapsed subspace, its dofs in w)
+        self._parts = []
+        for i, u in enumerate((model.V, model.A, model.e)):
+            Zi, dofs = Z.sub(i).collapse()
+            self._parts.append((u, fem.Function(Zi), dofs))
 
     def load(self):
         """w <- (V, A, e) of the model."""
-        for i, u, (Zi, dofs) in self._parts:
-            tmp = fem.Function(Zi)
-            tmp.interpolate(u)
-            self.w.x.array[dofs] = tmp.x.array
+        for u, part, dofs in self._parts:
+            part.interpolate(u)
+            self.w.x.array[dofs] = part.x.array
         self.w.x.scatter_forward()
 
     def store(self):
         """(V, A, e) of the model <- w, and the old state too."""
-        for i, u, (Zi, dofs) in self._parts:
-            tmp = fem.Function(Zi)
-            tmp.x.array[:] = self.w.x.array[dofs]
-            u.interpolate(tmp)
+        for u, part, dofs in self._parts:
+            part.x.array[:] = self.w.x.array[dofs]
+            u.interpolate(part)
             u.x.scatter_forward()
         self.model.commit()
 

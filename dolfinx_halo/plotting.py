@@ -95,7 +95,12 @@ def plot_phase(columns, alphas, gammas, v0s, points, marked, d, path, title=""):
         ax.set_ylabel("V0 (polymerisation speed)")
         ax.set_title(f"alpha = {a:g}")
     handles = [Patch(color=PHASE_COLOURS[k], label=PHASE_NAMES[k]) for k in (0, 1, 2, -1)]
-    handles += axes[0][0].get_legend_handles_labels()[0]
+    seen = set()
+    for ax in axes[0]:  # each line once, from whichever panel has it (crosses: only some panels)
+        for h, label in zip(*ax.get_legend_handles_labels()):
+            if label not in seen:
+                seen.add(label)
+                handles.append(h)
     axes[0][0].legend(handles=handles, loc="lower right", fontsize=7, framealpha=0.9)
     if title:
         fig.suptitle(f"Location of the maximum of A: {title}")

@@ -32,6 +32,7 @@ import numpy as np
 from .driver import Result, RunState, notify
 from .solvers import SolverError
 from .solvers.stability import growth_rates, stability_report
+from .timestepping import pseudo_time, step_size
 
 #: first PTC step, in units of 1 / max(1, Gamma)
 PTC_DT0 = 0.2
@@ -41,19 +42,21 @@ WARM_TOL = 1e-2
 
 
 def reference_norm(model, system):
-    """|F| at the uniform initial state of the current parameters; the
+    """|F| at the uniform initial state of the current parameters (computed
+    once per parameter set: continuation calls Newton many times at one); the
     model's state is left as it was."""
-    saved = model.snapshot()
-    model.set_initial_state()
-    system.load()
-    norm = system.solver.residual_norm()
-    model.restore(saved)
-    return norm
+    key = tuple(model.params.as_dict().values())
+    if system.reference.get("key") != key:
+        saved = model.snapshot()
+        model.set_initial_state()
+        system.load()
+        system.reference = {"key": key, "norm": system.solver.residual_norm()}
+        model.restore(saved)
+    return system.reference["norm"]
 
 
 def newton(model, tol=1e-10, initial="uniform", fallback=True, observers=(), t0=0.0, step0=0, dt0=None,
-           max_ptc=300, stability=True, wall_max=None, pseudo_time_steps=20_000, cfl=None, globalisation=None,
-           **_):
+           max_ptc=300, stability=True, pseudo_time_steps=20_000, cfl=None, globalisation=None, **_):
     """Steady state by Newton (see the module docstring). ``initial`` is
     'uniform' or 'current' (Newton from the model's state first, then, if
     ``fallback``, from the uniform state). From the uniform state the
@@ -79,7 +82,7 @@ def newton(model, tol=1e-10, initial="uniform", fallback=True, observers=(), t0=
             for method in globalisation or model.geometry.newton_globalisation:
                 if method == "ptc":
                     converged, norm, words = _ptc(model, system, atol, ref, result, observers, t0, step0,
-                                                  dt0, max_ptc, wall_max)
+                                                  dt0, max_ptc)
                 elif pseudo_time_steps:
                     first = method == (globalisation or model.geometry.newton_globalisation)[0]
                     converged, norm, words = _after_pseudo_time(model, system, atol, pseudo_time_steps, cfl,
@@ -115,7 +118,7 @@ def newton(model, tol=1e-10, initial="uniform", fallback=True, observers=(), t0=
     return result
 
 
-def _ptc(model, system, atol, ref, result, observers, t0, step0, dt0, max_ptc, wall_max):
+def _ptc(model, system, atol, ref, result, observers, t0, step0, dt0, max_ptc):
     """PTC from the uniform state, then Newton from its best iterate."""
     model.set_initial_state()
     system.load()
@@ -124,8 +127,7 @@ def _ptc(model, system, atol, ref, result, observers, t0, step0, dt0, max_ptc, w
     def heard(step, dt, r):
         notify(observers, model, RunState(t0, step0 + result.iterations + step, dt, residual=r / ref))
 
-    converged, steps, norm = system.solver.ptc(atol, ptc_dt0, max_steps=max_ptc, observer=heard,
-                                               wall_max=wall_max)
+    converged, steps, norm = system.solver.ptc(atol, ptc_dt0, max_steps=max_ptc, observer=heard)
     result.iterations += steps
     words = f"PTC from the uniform state, {steps} steps"
     if not converged and np.isfinite(norm):
@@ -151,8 +153,6 @@ def _after_pseudo_time(model, system, atol, steps, cfl, tol, result, observers=(
     """Pseudo-time steps from the uniform state until the mean rates are below
     ``tol`` (certified; or ``steps`` steps), then Newton from where they end.
     ``observers`` hear the time steps (monitors of the time loop's dynamics)."""
-    from .timestepping import pseudo_time, step_size
-
     model.set_initial_state()
     pt = pseudo_time(model, step_size(model, cfl), tol=tol, max_steps=steps, retries=1, observers=observers)
     result.t_end = pt.t_end

@@ -28,6 +28,7 @@ from mpi4py import MPI
 from .driver import run
 from .evaluation import radial_profile
 from .model import Model
+from .solvers.stability import stability_facts
 from .timestepping import step_size
 
 #: where the maximum of A lies
@@ -96,16 +97,14 @@ def steady_state(model, params, solver="newton", starts=(), cfl=16.0, tol=1e-6, 
     r, A = _profile(model)
     rates = result.check_rates if result.check_rates else result.rates
     i = int(np.argmax(A))
-    stab = result.stability or {}
-    computed = stab.get("computed", False)
+    stable, max_growth, oscillatory = stability_facts(result.stability)
     return SteadyResult(params=params.as_dict(), steady=result.steady, status=result.status, solver=solver,
                         t_end=result.t_end, steps=result.steps, residual=float(result.residual),
                         rate_A=float(rates[0]), rate_e=float(rates[1]), peak_r=float(r[i]), peak_A=float(A[i]),
                         centre_A=float(A[0]), min_A=float(np.min(A)),
                         location=classify(r, A) if result.steady else "not steady",
-                        stable=stab.get("stable") if computed else None,
-                        max_growth=float(stab.get("max_real", np.nan)) if computed else float("nan"),
-                        oscillatory=stab.get("oscillatory") if computed else None,
+                        stable=stable, max_growth=float("nan") if max_growth is None else max_growth,
+                        oscillatory=oscillatory,
                         wall_s=time.perf_counter() - wall0, how=result.message,
                         error="" if result.steady else result.message)
 

@@ -15,8 +15,6 @@ Residual norms are the 2-norm of the assembled residual vector with the
 Dirichlet rows replaced by w - g (what SNES sees).
 """
 
-import time
-
 import dolfinx.fem.petsc as fem_petsc
 import numpy as np
 import ufl
@@ -118,27 +116,28 @@ class NewtonSolver:
             norm = start_norm
         return converged, its, norm
 
-    def ptc(self, atol, dt0, max_steps=200, dt_max=1e12, observer=None, wall_max=None):
+    def ptc(self, atol, dt0, max_steps=200, dt_max=1e12, observer=None):
         """Pseudo-transient continuation from the current w until |F| <= atol
         (see the module docstring). ``observer(step, dt, norm)`` hears of each
         accepted step. Returns (converged, steps, |F|). Without convergence, w
         is left at the iterate of smallest residual (near an unstable steady
-        state the time steps are repelled from it; Newton from there may not)."""
+        state the time steps are repelled from it; Newton from there may not).
+
+        Each step assembles F once: at the start of a step w_prev = w, so the
+        right-hand side F(w) + m(w - w_prev)/dT is the F(w) that judged the
+        step before."""
         x = petsc_vec(self.w)
-        norm = self.residual_norm()
+        norm = self.residual_norm()  # self.b = F(w)
+        F_w = self.b.copy()
         best, best_norm = self.w.x.array.copy(), norm
         dt, steps, rejected = dt0, 0, 0
-        start = time.perf_counter()
         while np.isfinite(norm) and norm > atol and steps + rejected < max_steps:
-            if wall_max is not None and time.perf_counter() - start > wall_max:
-                break
             self.w_prev.x.array[:] = self.w.x.array
             self.shift.value = 0.0 if dt >= dt_max else 1.0 / dt
-            self._residual(None, x, self.b)
             self._jacobian(None, x, self.A, self.A)
             self.ksp.setOperators(self.A)
             try:
-                self.ksp.solve(self.b, self.dx)
+                self.ksp.solve(F_w, self.dx)
                 ok = self.ksp.getConvergedReason() > 0
             except PETSc.Error:
                 ok = False
@@ -147,12 +146,13 @@ class NewtonSolver:
                 self.w.x.scatter_forward()
                 new = self.residual_norm()
             if not ok or not np.isfinite(new) or new > 3.0 * norm:
-                self.w.x.array[:] = self.w_prev.x.array  # reject: back, and a shorter step
+                self.w.x.array[:] = self.w_prev.x.array  # reject: back (F_w still holds F(w)), shorter step
                 rejected += 1
                 dt /= 4.0
                 if dt < 1e-12 * dt0:
                     break
                 continue
+            self.b.copy(F_w)
             steps += 1
             dt = min(dt * min(norm / max(new, 1e-300), 10.0), dt_max)
             norm = new
@@ -160,6 +160,7 @@ class NewtonSolver:
                 best[:], best_norm = self.w.x.array, norm
             if observer is not None:
                 observer(steps, dt, norm)
+        F_w.destroy()
         self.shift.value = 0.0
         self.iterations += steps + rejected
         if not (np.isfinite(norm) and norm <= atol) and best_norm < norm:
