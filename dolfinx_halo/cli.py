@@ -5,11 +5,13 @@ solver has its own prefix (see dolfinx_halo.solvers). Scenes are imported
 only when one is run (or listed), not to build the parser.
 
 Exit status: 0 steady / completed, 3 not steady or diverged, 2 bad usage,
-1 internal error.
+1 internal error, 128 + N when stopped by signal N (Ctrl-C: 130; mpirun
+passes it on as SIGTERM: 143), with one line saying so.
 """
 
 import argparse
 import json
+import signal
 import sys
 import traceback
 
@@ -25,6 +27,18 @@ from .solvers import apply_petsc_args
 
 class UsageError(Exception):
     pass
+
+
+class Stopped(Exception):
+    """The run was stopped by a signal (SIGINT, SIGTERM)."""
+
+    def __init__(self, signum):
+        super().__init__(signal.Signals(signum).name)
+        self.signum = signum
+
+
+def _stop(signum, frame):
+    raise Stopped(signum)
 
 
 class Parser(argparse.ArgumentParser):
@@ -114,7 +128,7 @@ def build_parser(argv=None):
     wanted = set(argv or ())
     for name in scenes.names():
         # only the scene asked for is imported, for its description
-        doc = scenes.load(name).__doc__ if name in wanted or "list" in wanted else f"scene {name}"
+        doc = scenes.load(name).__doc__ if name in wanted else f"scene {name}"
         demo = sub.add_parser(name, help=f"scene ({name}; see list)", description=doc,
                               formatter_class=argparse.RawDescriptionHelpFormatter)
         demo.add_argument("--out", metavar="DIR", default=None, help=f"output folder (default results/{name})")
@@ -158,6 +172,8 @@ def main(argv=None):
         i = argv.index("--")
         argv, petsc_args = argv[:i], argv[i + 1:]
     comm = MPI.COMM_WORLD
+    for signum in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(signum, _stop)
     quiet_jit_logging()
     log = print if comm.rank == 0 else (lambda *a, **k: None)
     parser = build_parser(argv)
@@ -193,6 +209,15 @@ def main(argv=None):
         if facts:
             log(json.dumps(facts))
         return 3 if summary.get("status") in ("not_steady", "diverged") else 0
+    except Stopped as stop:
+        where = getattr(args, "out", None) or getattr(args, "dir", None)
+        if comm.rank == 0:
+            print(f"{parser.prog}: stopped by {stop} before the run finished"
+                  + (f"; the files in {where} are incomplete" if where else ""), file=sys.stderr)
+        sys.stderr.flush()
+        if comm.size > 1:
+            comm.Abort(128 + stop.signum)
+        return 128 + stop.signum
     except Exception:  # one rank failing must not leave the others waiting
         traceback.print_exc()
         sys.stderr.flush()

@@ -85,15 +85,17 @@ class Case:
             raise ValueError("degrees must be >= 1")
         if (self.T is None) == (not self.steady):
             raise ValueError("give exactly one of --T or --steady")
-        if self.T is not None and self.T <= 0:
-            raise ValueError(f"T must be > 0, got {self.T}")
+        if self.T is not None and not (np.isfinite(self.T) and self.T > 0):
+            raise ValueError(f"T must be finite and > 0, got {self.T}")
         if self.solver is not None and self.solver not in STEADY_SOLVERS:
             raise ValueError(f"solver must be one of {', '.join(STEADY_SOLVERS)}, not {self.solver!r}")
         for name in ("dt", "cfl", "tol", "newton_tol", "T_max", "max_steps", "output_interval",
                      "checkpoint_interval"):
             value = getattr(self, name)
-            if value is not None and value <= 0:
-                raise ValueError(f"{name} must be > 0, got {value}")
+            if value is not None and not (np.isfinite(value) and value > 0):
+                raise ValueError(f"{name} must be finite and > 0, got {value}")
+        if not self.newton_tol < 1:  # relative to the uniform state: 1 would certify the start
+            raise ValueError(f"newton_tol must be < 1 (it is relative to the uniform state), got {self.newton_tol}")
         return self
 
 
@@ -155,10 +157,10 @@ def resume(out, comm=MPI.COMM_WORLD, T=None, observers=(), log=print):
 def _advance(case, out, model, dt, t0, step0, append, observers, log, wall0, start):
     comm = model.comm
     strategy = case.strategy
-    interval = None if strategy == "newton" else (case.output_interval or (1.0 if case.steady else case.T / 20))
-    # a Newton run's series holds just its answer: a resumed one writes it anew
+    answer_only = strategy == "newton"  # its series holds just the answer (a resumed one writes it anew)
+    interval = None if answer_only else (case.output_interval or (1.0 if case.steady else case.T / 20))
     series = FieldSeries(model, os.path.join(out, "fields.xdmf"), OutputSchedule(interval, t0), t0,
-                         append and strategy != "newton", initial=strategy != "newton")
+                         append and not answer_only, initial=not answer_only)
     checkpoints = CheckpointWriter(os.path.join(out, "checkpoints"), case.checkpoint_interval, t0)
     options = {"transient": {"T": case.T},
                "pseudo-time": {"tol": case.tol, "T_max": case.T_max, "max_steps": case.max_steps},

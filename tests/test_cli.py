@@ -81,6 +81,11 @@ def test_newton_that_fails_says_so_with_status_3(tmp_path):
     ["solve", "--geometry", "sphere", "--cells", "10", "--V0", "-1", "--T", "1", "--out", "x"],
     ["solve", "--geometry", "sphere", "--cells", "10", "--out", "x"],
     ["solve", "--geometry", "sphere", "--cells", "10", "--T", "1", "--steady", "--out", "x"],
+    ["solve", "--geometry", "sphere", "--cells", "10", "--steady", "--solver", "foo", "--out", "x"],
+    ["solve", "--geometry", "sphere", "--cells", "10", "--steady", "--newton-tol", "nan", "--out", "x"],
+    ["solve", "--geometry", "sphere", "--cells", "10", "--steady", "--newton-tol", "inf", "--out", "x"],
+    ["solve", "--geometry", "sphere", "--cells", "10", "--steady", "--newton-tol", "1", "--out", "x"],
+    ["solve", "--geometry", "sphere", "--cells", "10", "--T", "inf", "--out", "x"],
     ["frobnicate"],
     [],
 ])
@@ -123,3 +128,27 @@ def test_the_parser_imports_no_scene_it_does_not_run():
             "print(sorted(m for m in sys.modules if '.demos.demo_' in m))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
     assert out.strip() == "['dolfinx_halo.demos.demo_halo']"
+
+
+def test_ctrl_c_ends_a_run_with_one_line_and_status_130(tmp_path):
+    """SIGINT (Ctrl-C) in the middle of a run: one line naming the signal and
+    the incomplete folder, exit status 128 + 2, no traceback."""
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    out = tmp_path / "stopped"
+    proc = subprocess.Popen([sys.executable, "-m", "dolfinx_halo", "solve", "--geometry", "square", "--cells", "64",
+                             "--steady", "--solver", "pseudo-time", "--out", str(out)],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    deadline = time.time() + 120
+    while not (out / "fields.h5").exists() and time.time() < deadline and proc.poll() is None:
+        time.sleep(0.2)
+    time.sleep(1.0)
+    assert proc.poll() is None, "the run ended before it could be interrupted"
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=60)
+    lines = [line for line in err.strip().splitlines() if not line.startswith("INFO")]
+    assert proc.returncode == 130, err
+    assert len(lines) == 1 and "stopped by SIGINT" in lines[0] and str(out) in lines[0], err
