@@ -32,8 +32,10 @@ def run(case, out, comm=MPI.COMM_WORLD, log=print):
     sphere_case = Case(geometry="sphere", params=case.params, cells=400, steady=True, tol=case.tol)
     sphere = run_case(sphere_case, os.path.join(out, "sphere"), comm=comm, log=log)
     comparison = {
-        "ball": {k: ball[k] for k in ("peak_r", "peak_A", "center_A", "cells", "dofs", "steady")},
-        "sphere": {k: sphere[k] for k in ("peak_r", "peak_A", "center_A", "cells", "dofs", "steady")},
+        "ball": {k: ball[k] for k in ("peak_r", "peak_A", "center_A", "cells", "dofs", "steady", "status",
+                                        "failed_checks", "found")},
+        "sphere": {k: sphere[k] for k in ("peak_r", "peak_A", "center_A", "cells", "dofs", "steady", "status",
+                                          "failed_checks", "found")},
         "peak_r_difference": ball["peak_r"] - sphere["peak_r"],
         "peak_A_difference": ball["peak_A"] - sphere["peak_A"],
         "peak_A_relative_difference": (ball["peak_A"] - sphere["peak_A"]) / sphere["peak_A"],

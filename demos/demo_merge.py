@@ -115,8 +115,12 @@ def small_square_state(case, out, comm, log):
         return cached
     log("demo_merge: computing the steady halo of the square of edge 1/2")
     summary = run_case(small, os.path.join(out, "small_square"), comm=comm, log=log)
-    if not summary["steady"]:
-        raise RuntimeError("demo_merge: the small square did not reach a steady state")
+    if not summary.result.found:
+        raise RuntimeError(f"demo_merge: no steady state of the small square ({summary['status']}: "
+                           f"{summary['message']})")
+    if not summary["steady"]:  # an initial state: its checks are reported, the merge goes on
+        log(f"demo_merge: the small square's steady state is {summary['status']} "
+            f"({', '.join(summary['failed_checks'])}); used as the initial state all the same")
     if comm.rank == 0:
         os.makedirs(os.path.dirname(cached), exist_ok=True)
         src = latest_checkpoint(os.path.join(out, "small_square", "checkpoints"))
@@ -171,9 +175,9 @@ def run(case, out, comm=MPI.COMM_WORLD, log=print):
                    frames=[os.path.basename(p) for p in frames.paths],
                    steady_state={k: final[k] for k in ("status", "solver", "residual", "newton_iterations",
                                                         "peak_r", "peak_A", "center_A", "min_A", "message",
-                                                        "solve_wall_s")},
+                                                        "solve_wall_s", "failed_checks")},
                    status=final["status"], steady=final["steady"])
     write_json(os.path.join(out, "summary.json"), summary, comm)
-    if not final["steady"]:
-        raise RuntimeError(f"demo_merge: no steady state after the merge ({final['message']})")
+    if not final["steady"]:  # the merge time stands; the final state is reported for what it is (exit 3)
+        log(f"demo_merge: the steady state after the merge is {final['status']}: {final['message']}")
     return summary

@@ -76,7 +76,9 @@ def run(case, out, comm=MPI.COMM_WORLD, log=print):
         for row in rows:
             if row["label"] not in profiles:  # diverged
                 verdict["variants"][row["label"]] = {"M": row["M"], "steady": False, "location": row["location"],
-                                                     "error": row["error"], "max_outward_V": float("nan")}
+                                                     "error": row["error"], "reason": row["error"],
+                                                     "status": "diverged",
+                                                     "max_outward_V": float("nan")}
                 continue
             mean, half = flow_speed(profiles[row["label"]])
             verdict["variants"][row["label"]] = {"M": row["M"], "steady": row["steady"], "location": row["location"],

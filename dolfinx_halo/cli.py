@@ -4,13 +4,14 @@ PETSc options go after ``--``, e.g. ``... -- -halo_V_ksp_monitor``; every
 solver has its own prefix (see dolfinx_halo.solvers). Scenes are imported
 only when one is run (or listed), not to build the parser.
 
-Exit status: 0 steady / completed, 3 not steady or diverged, 2 bad usage,
-1 internal error, 128 + N when stopped by signal N (Ctrl-C: 130; mpirun
-passes it on as SIGTERM: 143), with one line saying so.
+Exit status: 0 steady / completed (every check passed), 3 not steady,
+unresolved (a check failed), diverged, or a solver that gave no solution
+(e.g. a direct solve whose residual is wrong), 2 bad usage, 1 internal
+error, 128 + N when stopped by signal N (Ctrl-C: 130; mpirun passes it on
+as SIGTERM: 143), with one line saying so.
 """
 
 import argparse
-import json
 import signal
 import sys
 import traceback
@@ -22,7 +23,12 @@ from .compat import quiet_jit_logging
 from .meshes import GEOMETRIES
 from .parameters import RELAXATION_LAWS, Parameters
 from .simulation import CFL_STEADY, CFL_TRANSIENT, STEADY_SOLVERS, Case, resume, run_case
-from .solvers import apply_petsc_args
+from .output import json_line
+from .refinement import REFINE_POLICIES
+from .solvers import SolverError, apply_petsc_args
+
+#: statuses that are not an answer: exit status 3
+NO_ANSWER = ("not_steady", "diverged", "unresolved")
 
 
 class UsageError(Exception):
@@ -89,6 +95,10 @@ def _add_discretisation_options(p, required=True):
     g.add_argument("--newton-tol", type=float, default=None,
                    help="newton: steady when |F| / |F(uniform state)| is below this (default 1e-10)")
     g.add_argument("--no-stability", action="store_true", help="newton: skip the eigenvalues of the steady state")
+    g.add_argument("--refine", choices=REFINE_POLICIES, default=None,
+                   help="auto: when a steady state fails a resolution check (positivity, balances, boundary "
+                        "layer, oscillation), solve again with twice the cells, up to a cap; off: report it "
+                        "'unresolved' (default: auto for steady radial runs, off otherwise)")
     g.add_argument("--tol", type=float, default=None,
                    help="pseudo-time: steady when the mean |dA/dT| and |de/dT| are below this (default 1e-6)")
     g.add_argument("--T-max", type=float, default=None, help="give up on a steady state at this time (default 200)")
@@ -124,6 +134,17 @@ def build_parser(argv=None):
     res.add_argument("dir", metavar="DIR")
     res.add_argument("--T", type=float, default=None, help="run to this time instead of the run's own end")
 
+    stress = sub.add_parser("stress", help="the numerical stability stress suite (random cases, judged)",
+                            description="Random cases from the documented parameter box (steady radial, "
+                                        "fixed-step radial, steady 2D square), dealt to the MPI ranks; an "
+                                        "independent judge recomputes positivity and the balances from the "
+                                        "written files and counts silent failures. Writes DIR/stress.csv and "
+                                        "DIR/summary.json.")
+    stress.add_argument("--points", type=positive_int, default=500, help="number of cases (default 500)")
+    stress.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    stress.add_argument("--quick", action="store_true", help="40 cases on coarser meshes")
+    stress.add_argument("--out", required=True, metavar="DIR", help="output folder")
+
     sub.add_parser("list", help="list the scenes (demos)", description="List the scenes.")
     wanted = set(argv or ())
     for name in scenes.names():
@@ -143,7 +164,7 @@ def _case_from_args(args):
     case = Case(geometry=args.geometry, params=params, cells=args.cells, degree=args.degree or 1,
                 vdegree=args.vdegree, dt=args.dt, cfl=args.cfl, T=args.T, steady=args.steady,
                 output_interval=args.output_interval, checkpoint_interval=args.checkpoint_interval,
-                stability=not args.no_stability)
+                stability=not args.no_stability, refine=args.refine)
     if args.solver is not None:
         case.solver = args.solver
     if args.newton_tol is not None:
@@ -158,7 +179,7 @@ def _case_from_args(args):
 
 def _discretisation_overrides(args):
     keys = ("cells", "degree", "vdegree", "dt", "cfl", "solver", "newton_tol", "tol", "T_max", "max_steps",
-            "output_interval", "checkpoint_interval")
+            "output_interval", "checkpoint_interval", "refine")
     overrides = {k: getattr(args, k) for k in keys}
     if args.no_stability:
         overrides["stability"] = False
@@ -192,6 +213,11 @@ def main(argv=None):
             for name, module in scenes.available().items():
                 log(f"{name:16s} {scenes.describe(module)}")
             return 0
+        if args.command == "stress":
+            from .stress import run_stress
+
+            result = run_stress(args.out, args.points, args.seed, args.quick, comm=comm, log=log)
+            return 3 if result["silent_failures"] else 0
         if args.command == "solve":
             summary = run_case(case, args.out, comm=comm, log=log)
         elif args.command == "resume":
@@ -200,15 +226,19 @@ def main(argv=None):
             summary = scenes.run_scene(args.command, args.out, quick=args.quick, comm=comm, log=log,
                                        **_discretisation_overrides(args))
         summary = summary or {}
-        facts = {k: summary[k] for k in ("geometry", "cells", "ranks", "solver", "status", "steps",
-                                         "newton_iterations", "t_end", "steady", "residual", "peak_r", "peak_A",
-                                         "wall_s") if k in summary}
+        facts = {k: summary[k] for k in ("geometry", "cells", "ranks", "solver", "status", "failed_checks",
+                                         "steps", "newton_iterations", "t_end", "steady", "residual", "peak_r",
+                                         "peak_A", "wall_s") if k in summary}
         stab = summary.get("stability") or {}
         if stab.get("computed"):
             facts["stable"], facts["max_growth_rate"] = stab["stable"], stab["max_real"]
         if facts:
-            log(json.dumps(facts))
-        return 3 if summary.get("status") in ("not_steady", "diverged") else 0
+            log(json_line(facts))
+        return 3 if summary.get("status") in NO_ANSWER else 0
+    except SolverError as err:  # collective: every rank's solve failed alike
+        if comm.rank == 0:
+            print(f"{parser.prog}: no solution: {err}", file=sys.stderr)
+        return 3
     except Stopped as stop:
         where = getattr(args, "out", None) or getattr(args, "dir", None)
         if comm.rank == 0:

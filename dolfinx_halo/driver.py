@@ -12,12 +12,17 @@ How to step is a strategy chosen by name; when to stop belongs to it:
                    (:func:`dolfinx_halo.steady.newton`), with the linear
                    stability of the answer.
 
+Every answer is judged before it is returned (:func:`judge`, the checks of
+:mod:`dolfinx_halo.checks`): a 'steady' or 'completed' state that fails a
+check is 'unresolved' (or 'diverged'), the message naming the check and its fix.
+
 Observers (field series, checkpoints, monitors) are called as
 ``obs(model, state)`` with a :class:`RunState` after every step (``state.final``
 once at the end), and ``obs.start(model, state)`` before the first, if they
 have it: they keep their own schedules, the loops know nothing about files.
 """
 
+import time
 from dataclasses import dataclass, field
 
 @dataclass
@@ -37,8 +42,13 @@ class RunState:
 class Result:
     """The outcome of one run of one strategy.
 
-    status      'steady' (certified), 'completed' (a transient run reached T),
+    status      'steady' (certified, every check passed), 'completed' (a
+                transient run reached T, every check passed), 'unresolved'
+                (found, but a check failed: see ``checks`` and the message),
                 'not_steady' (gave up), 'diverged' (a solve failed or blew up)
+    found       the strategy found its answer (steady or completed) before
+                the checks judged it (continuation may start from it)
+    checks      {name: {value, limit, ok[, fix]}} (see dolfinx_halo.checks)
     residual    the strategy's own convergence measure: the relative residual
                 of the steady equations (newton), the largest mean rate
                 (pseudo-time, transient)
@@ -60,10 +70,16 @@ class Result:
     message: str = ""
     stability: dict | None = None
     history: list = field(default_factory=list)
+    found: bool = False
+    checks: dict = field(default_factory=dict)
 
     @property
     def steady(self):
         return self.status == "steady"
+
+    @property
+    def failed_checks(self):
+        return [name for name, c in self.checks.items() if not c["ok"]]
 
     def facts(self):
         """The run facts of summary.json."""
@@ -73,7 +89,8 @@ class Result:
                 "residual_abs": self.residual_abs if self.strategy == "newton" else None,
                 "rate_A": self.rates[0], "rate_e": self.rates[1],
                 "check_rates": list(self.check_rates) if self.check_rates else None,
-                "solve_wall_s": self.wall_s, "message": self.message, "stability": self.stability}
+                "solve_wall_s": self.wall_s, "message": self.message, "stability": self.stability,
+                "found": self.found, "checks": self.checks, "failed_checks": self.failed_checks}
 
 
 def strategies():
@@ -84,13 +101,47 @@ def strategies():
     return {"transient": march, "pseudo-time": pseudo_time, "newton": newton}
 
 
-def run(model, strategy, **options):
-    """Run ``model`` with the named strategy; see the strategy for its options."""
+def run(model, strategy, check=True, **options):
+    """Run ``model`` with the named strategy (see the strategy for its
+    options) and, with ``check``, judge the answer (:func:`judge`); a Newton
+    steady state that stands gets its linear stability (option
+    ``stability``, default True)."""
     try:
         solve = strategies()[strategy]
     except KeyError:
         raise ValueError(f"unknown strategy {strategy!r}; choose from {', '.join(strategies())}") from None
-    return solve(model, **options)
+    result = solve(model, **options)
+    result.found = result.status in ("steady", "completed")
+    if check:
+        judge(model, result, options.get("tol") if strategy == "newton" else None)
+    if strategy == "newton" and options.get("stability", True) and result.steady and (result.checks or not check):
+        from .steady import linear_stability
+
+        t = time.perf_counter()
+        result.stability = linear_stability(model)
+        result.stability["wall_s"] = time.perf_counter() - t
+    return result
+
+
+def judge(model, result, newton_tol=None):
+    """Attach the checks of the model's state to ``result``; a found answer
+    that fails one becomes 'unresolved' ('diverged' if not finite), with the
+    failed checks and their fixes in the message."""
+    from .checks import PSEUDO_TIME_RESIDUAL, assess
+
+    if result.status == "diverged":
+        return result
+    steady = result.status == "steady"
+    measured = result.residual if result.strategy == "newton" and steady else None
+    checks = assess(model, steady and result.found, measured,
+                    newton_tol if newton_tol is not None else PSEUDO_TIME_RESIDUAL)
+    result.checks = {**{c.name: c.as_dict() for c in checks}, **result.checks}  # the strategy's own come last
+    failed = [c for c in checks if not c.ok]
+    if failed and result.found:
+        result.status = "diverged" if failed[0].name == "finite" else "unresolved"
+        words = "; ".join(f"{c.name} ({c.fix})" if c.fix else c.name for c in failed)
+        result.message = (result.message + "; " if result.message else "") + f"failed checks: {words}"
+    return result
 
 
 def notify(observers, model, state, start=False):

@@ -106,6 +106,8 @@ class Model:
             "rate_e": f(forms.rate_l1(ops, self.e, self.e_old, self.dt)),
             "influx_A": f(forms.boundary_influx(ops, self.V, self.A_boundary)),
             "influx_e": f(forms.boundary_influx(ops, self.V, self.c.e_b)),
+            # the relaxation law k(e)(1 - e) integrated (dolfinx_halo.checks: the strain balance)
+            "relaxation": f(forms.integral(ops, forms.strain_relaxation(self.e, self.c.q)[0] * (1.0 - self.e))),
         }
 
     def integrate(self, name):
@@ -184,6 +186,11 @@ class Model:
         local = float(np.min(diam)) if n else np.inf
         return self.comm.allreduce(local, op=MPI.MIN)
 
+    def h_boundary(self):
+        """Cell size at the assembling boundary: the meshes are uniform, with
+        ``cells`` cells across the unit length."""
+        return 1.0 / self.cells
+
     def max_speed(self):
         v = self.V.x.array.reshape(-1, self.W.dofmap.index_map_bs)
         local = float(np.max(np.linalg.norm(v, axis=1))) if v.size else 0.0
@@ -197,8 +204,8 @@ class Model:
         self.velocity.solve()
         self.density.solve()
         self.strain.solve()
-        for u in (self.A, self.e):
-            if not np.all(np.isfinite(u.x.array)):
+        for u in (self.V, self.A, self.e):  # collectively: every rank raises, or none
+            if not self.comm.allreduce(bool(np.all(np.isfinite(u.x.array))), op=MPI.LAND):
                 raise SolverError(f"non-finite values in {u.name} after a step of dt = {dt:g}")
         rates = self.integrate("rate_A") / self.volume, self.integrate("rate_e") / self.volume
         self.commit()

@@ -130,6 +130,11 @@ def write_json(path, data, comm):
     comm.barrier()
 
 
+def json_line(data):
+    """``data`` as one line of strict JSON (non-finite numbers as null)."""
+    return json.dumps(_strict(data), default=_json_default, allow_nan=False)
+
+
 def write_csv(path, columns, comm):
     """Write a dict of equal-length columns as CSV from rank 0."""
     if comm.rank == 0:

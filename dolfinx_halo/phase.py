@@ -16,9 +16,10 @@ from mpi4py import MPI
 
 from .exact import location_alpha0
 from .output import write_csv, write_json
+from .refinement import policy
 from .sweep import LOCATIONS, grid, snake, sweep
 
-CODES = {name: i for i, name in enumerate(LOCATIONS)} | {"not steady": -1}
+CODES = {name: i for i, name in enumerate(LOCATIONS)} | {"not steady": -1, "unresolved": -2}
 
 
 def run_phase(case, out, alphas, gammas, v0s, points=(), comm=None, log=print, max_steps=20_000):
@@ -45,7 +46,8 @@ def run_phase(case, out, alphas, gammas, v0s, points=(), comm=None, log=print, m
     log(f"phase: {len(params)} steady states ({solver}) on {comm.size} rank(s), {case.geometry}, "
         f"{case.cells} cells")
     options = {"solver": solver, "cfl": case.cfl or 16.0, "tol": case.tol, "newton_tol": case.newton_tol,
-               "T_max": case.T_max, "max_steps": max_steps, "stability": case.stability}
+               "T_max": case.T_max, "max_steps": max_steps, "stability": case.stability,
+               "refine": policy(case.refine, geometry, True)}
     visited = sweep(geometry, case.cells, [params[i] for i in order], comm=comm, log=log, chunks=chunks, **options)
     results = [None] * len(params)
     for i, r in zip(order, visited):
@@ -91,7 +93,12 @@ def _panel(results, alpha, d):
     panel["oscillatory_unstable"] = sum(r.stable is False and bool(r.oscillatory) for r in mine)
     panel["stability_unknown"] = sum(r.steady and r.stable is None for r in mine)
     panel["not_steady_reasons"] = {f"Gamma={r.params['Gamma']:.4g},V0={r.params['V0']:.4g}": r.error or r.status
-                                   for r in mine if not r.steady}
+                                   for r in mine if r.location == "not steady"}
+    panel["unresolved_checks"] = {f"Gamma={r.params['Gamma']:.4g},V0={r.params['V0']:.4g}":
+                                  f"{', '.join(r.failed_checks)} at {r.cells} cells"
+                                  for r in mine if r.location == "unresolved"}
+    panel["refined"] = sum(r.cells != results[0].cells and r.steady for r in mine)
+    panel["max_cells"] = max(r.cells for r in mine)
     if alpha == 0.0:
         exact = [location_alpha0(r.params["Gamma"], r.params["V0"], d) for r in mine]
         agree = [r.location == x for r, x in zip(mine, exact) if r.steady]

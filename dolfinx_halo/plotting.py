@@ -51,8 +51,8 @@ def plot_triangle_field(coords, values, path, title="", label="A", vmin=None, vm
     return path
 
 
-PHASE_COLOURS = {-1: "0.75", 0: "tab:blue", 1: "tab:red", 2: "tab:olive"}
-PHASE_NAMES = {-1: "not steady", 0: "centre", 1: "shell (halo)", 2: "edge"}
+PHASE_COLOURS = {-2: "0.45", -1: "0.75", 0: "tab:blue", 1: "tab:red", 2: "tab:olive"}
+PHASE_NAMES = {-2: "unresolved (a check failed)", -1: "not steady", 0: "centre", 1: "shell (halo)", 2: "edge"}
 
 
 def plot_phase(columns, alphas, gammas, v0s, points, marked, d, path, title=""):
@@ -63,8 +63,8 @@ def plot_phase(columns, alphas, gammas, v0s, points, marked, d, path, title=""):
     from matplotlib.colors import BoundaryNorm, ListedColormap
     from matplotlib.patches import Patch
 
-    cmap = ListedColormap([PHASE_COLOURS[k] for k in (-1, 0, 1, 2)])
-    norm = BoundaryNorm([-1.5, -0.5, 0.5, 1.5, 2.5], cmap.N)
+    cmap = ListedColormap([PHASE_COLOURS[k] for k in (-2, -1, 0, 1, 2)])
+    norm = BoundaryNorm([-2.5, -1.5, -0.5, 0.5, 1.5, 2.5], cmap.N)
     fig, axes = plt.subplots(1, len(alphas), figsize=(4.6 * len(alphas), 4.4), constrained_layout=True,
                              squeeze=False)
     G_edges, V_edges = _log_edges(gammas), _log_edges(v0s)
@@ -94,7 +94,7 @@ def plot_phase(columns, alphas, gammas, v0s, points, marked, d, path, title=""):
         ax.set_xlabel("Gamma (disassembly / strain relaxation)")
         ax.set_ylabel("V0 (polymerisation speed)")
         ax.set_title(f"alpha = {a:g}")
-    handles = [Patch(color=PHASE_COLOURS[k], label=PHASE_NAMES[k]) for k in (0, 1, 2, -1)]
+    handles = [Patch(color=PHASE_COLOURS[k], label=PHASE_NAMES[k]) for k in (0, 1, 2, -1, -2)]
     seen = set()
     for ax in axes[0]:  # each line once, from whichever panel has it (crosses: only some panels)
         for h, label in zip(*ax.get_legend_handles_labels()):

@@ -54,8 +54,6 @@ def run_scene(name, out=None, quick=False, comm=MPI.COMM_WORLD, log=print, **ove
     if geometry.draws_frames:
         observers.append(FrameWriter(out, title=f"{name}: A"))
     summary = run_case(case, out, comm=comm, log=log, observers=observers)
-    if case.steady and not summary["steady"]:
-        raise RuntimeError(f"{name}: no steady state ({summary['status']}: {summary['message']})")
     if comm.rank == 0 and summary["radial"]:
         from .plotting import plot_radial_profile
 

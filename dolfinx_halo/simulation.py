@@ -19,6 +19,7 @@ from .meshes import get_geometry
 from .model import Model
 from .output import FieldSeries, OutputSchedule, write_csv, write_json
 from .parameters import Parameters
+from .refinement import REFINE_POLICIES, next_cells, policy, transfer_state, wants_refinement
 from .timestepping import step_size
 
 #: Courant numbers of the default step-size rule: time-accurate runs, and
@@ -52,6 +53,7 @@ class Case:
     output_interval: float | None = None  # None: 20 frames over T, or every 1.0 when steady
     checkpoint_interval: float | None = None  # None: a checkpoint at the end only
     stability: bool = True  # newton: eigenvalues of the steady state
+    refine: str | None = None  # 'auto' | 'off'; None: the default of dolfinx_halo.refinement
 
     def to_dict(self):
         return asdict(self)
@@ -87,6 +89,8 @@ class Case:
             raise ValueError("give exactly one of --T or --steady")
         if self.T is not None and not (np.isfinite(self.T) and self.T > 0):
             raise ValueError(f"T must be finite and > 0, got {self.T}")
+        if self.refine is not None and self.refine not in REFINE_POLICIES:
+            raise ValueError(f"refine must be one of {', '.join(REFINE_POLICIES)}, not {self.refine!r}")
         if self.solver is not None and self.solver not in STEADY_SOLVERS:
             raise ValueError(f"solver must be one of {', '.join(STEADY_SOLVERS)}, not {self.solver!r}")
         for name in ("dt", "cfl", "tol", "newton_tol", "T_max", "max_steps", "output_interval",
@@ -127,7 +131,43 @@ def run_case(case, out, comm=MPI.COMM_WORLD, observers=(), log=print, initial_st
     cfl = case.cfl or (CFL_STEADY if case.steady else CFL_TRANSIENT)
     dt = case.dt or step_size(model, cfl)
     start = "current" if initial_state is not None or given else "uniform"
-    return _advance(case, out, model, dt, 0.0, 0, False, observers, log, wall0, start)
+    geometry = case.geometry_object()
+    refining = policy(case.refine, geometry, case.steady) == "auto"
+    summary = _advance(case, out, model, dt, 0.0, 0, False, observers, log, wall0, start, write=not refining)
+    if not refining:
+        return summary
+    steps, asked = [], case.cells  # the coarser attempts
+    while wants_refinement(summary.result):
+        cells = next_cells(geometry, case.cells, asked)
+        failed = summary.result.failed_checks
+        if cells is None:
+            summary.result.message += f"; refinement stopped at the cap ({case.cells} cells)"
+            summary["message"] = summary.result.message
+            break
+        steps.append({"cells": case.cells, "status": summary["status"], "failed_checks": failed,
+                      "solve_wall_s": summary["solve_wall_s"]})
+        log(f"refine: {', '.join(failed)} failed at {case.cells} cells; solving again at {cells}")
+        fine_case = replace(case, cells=cells)
+        fine = Model(geometry, case.params, cells, case.degree, case.vdegree, comm)
+        moved = transfer_state(model, fine)
+        fine.solve_velocity()
+        attempt = _advance(fine_case, out, fine, fine_case.dt or step_size(fine, cfl), 0.0, 0, False, observers,
+                           log, wall0, "current" if moved else "uniform", write=False, refined=moved)
+        if not attempt.result.found:  # the coarser state stands, unresolved: its files again
+            steps.pop()
+            note = f"; at {cells} cells no steady state was found ({attempt['status']})"
+            summary = _advance(case, out, model, dt, 0.0, 0, False, observers, log, wall0, "current", write=False,
+                               refined=True)
+            summary.result.message += note
+            summary["message"] = summary.result.message
+            break
+        case, model, summary, dt = fine_case, fine, attempt, attempt["dt"]
+    summary["refinements"] = steps
+    summary["cells_asked"] = asked
+    if steps:  # the folder's case is the one solved last (resume goes on from it)
+        write_json(os.path.join(out, "case.json"), case.to_dict(), comm)
+    _write(out, summary, comm, log)
+    return summary
 
 
 def resume(out, comm=MPI.COMM_WORLD, T=None, observers=(), log=print):
@@ -154,8 +194,7 @@ def resume(out, comm=MPI.COMM_WORLD, T=None, observers=(), log=print):
     return _advance(case, out, model, dt, t0, step0, True, observers, log, wall0, "current")
 
 
-def _advance(case, out, model, dt, t0, step0, append, observers, log, wall0, start):
-    comm = model.comm
+def _advance(case, out, model, dt, t0, step0, append, observers, log, wall0, start, write=True, refined=False):
     strategy = case.strategy
     answer_only = strategy == "newton"  # its series holds just the answer (a resumed one writes it anew)
     interval = None if answer_only else (case.output_interval or (1.0 if case.steady else case.T / 20))
@@ -165,17 +204,28 @@ def _advance(case, out, model, dt, t0, step0, append, observers, log, wall0, sta
     options = {"transient": {"T": case.T},
                "pseudo-time": {"tol": case.tol, "T_max": case.T_max, "max_steps": case.max_steps},
                "newton": {"tol": case.newton_tol, "initial": start, "stability": case.stability,
-                          "cfl": case.cfl}}[strategy]
+                          "cfl": case.cfl,
+                          "pseudo_time_steps": 20_000 if case.max_steps is None else case.max_steps}}[strategy]
+    if refined and strategy == "newton":  # a refinement starts from a solved coarse state: Newton, then PTC
+        options["pseudo_time_steps"] = 0
     result = run(model, strategy, dt=dt, observers=[series, checkpoints, *observers], t0=t0, step0=step0,
                  **options)
     summary = summarize(model, case, result, dt)
     summary["wall_s"] = time.perf_counter() - wall0
-    profile = profile_columns(model)
-    write_csv(os.path.join(out, "profile.csv"), profile, comm)
-    write_json(os.path.join(out, "summary.json"), summary, comm)
-    if result.status in ("not_steady", "diverged") and comm.rank == 0:
-        log(f"{result.status.upper().replace('_', ' ')} ({result.strategy}): {_why(case, result)}")
-    return Summary(summary, profile, model)
+    summary = Summary(summary, profile_columns(model), model, result, case, wall0)
+    if write:
+        _write(out, summary, model.comm, log)
+    return summary
+
+
+def _write(out, summary, comm, log):
+    """profile.csv and summary.json of a finished run, and a line when it is not an answer."""
+    summary["wall_s"] = time.perf_counter() - summary.wall0 if summary.wall0 else summary["wall_s"]
+    write_csv(os.path.join(out, "profile.csv"), summary.profile, comm)
+    write_json(os.path.join(out, "summary.json"), dict(summary), comm)
+    result = summary.result
+    if result.status in ("not_steady", "diverged", "unresolved") and comm.rank == 0:
+        log(f"{result.status.upper().replace('_', ' ')} ({result.strategy}): {_why(summary.case, result)}")
 
 
 class Summary(dict):
@@ -183,9 +233,9 @@ class Summary(dict):
     only: None elsewhere) that profile.csv holds, so callers need not re-read
     it, and the Model (``.model``), whose state is the run's last."""
 
-    def __init__(self, data, profile=None, model=None):
+    def __init__(self, data, profile=None, model=None, result=None, case=None, wall0=None):
         super().__init__(data)
-        self.profile, self.model = profile, model
+        self.profile, self.model, self.result, self.case, self.wall0 = profile, model, result, case, wall0
 
 
 def _why(case, result):

@@ -56,13 +56,14 @@ def reference_norm(model, system):
 
 
 def newton(model, tol=1e-10, initial="uniform", fallback=True, observers=(), t0=0.0, step0=0, dt0=None,
-           max_ptc=300, stability=True, pseudo_time_steps=20_000, cfl=None, globalisation=None, **_):
+           max_ptc=300, pseudo_time_steps=20_000, cfl=None, globalisation=None, **_):
     """Steady state by Newton (see the module docstring). ``initial`` is
     'uniform' or 'current' (Newton from the model's state first, then, if
     ``fallback``, from the uniform state). From the uniform state the
     ``globalisation`` methods are tried in turn ('ptc', 'pseudo-time'; default:
     the geometry's). Status 'steady' when |F|/|F(w_0)| <= tol; then the model
-    holds the state and ``result.stability`` its growth rates."""
+    holds the state. ``stability`` is the driver's (dolfinx_halo.driver.run): the
+    growth rates of a steady state that passes its checks."""
     system = model.steady_system()  # set-up (forms, first use only), like the time loop's in Model()
     solver = system.solver
     start = time.perf_counter()
@@ -103,10 +104,6 @@ def newton(model, tol=1e-10, initial="uniform", fallback=True, observers=(), t0=
         system.store()
         result.status = "steady"
         result.message = how
-        if stability:
-            t = time.perf_counter()
-            result.stability = linear_stability(model)
-            result.stability["wall_s"] = time.perf_counter() - t
     elif result.status != "diverged":
         finite = bool(np.isfinite(norm))
         result.status = "not_steady" if finite else "diverged"

@@ -28,6 +28,7 @@ from mpi4py import MPI
 from .driver import run
 from .evaluation import radial_profile
 from .model import Model
+from .refinement import next_cells, transfer_state, wants_refinement
 from .solvers.stability import stability_facts
 from .timestepping import step_size
 
@@ -54,13 +55,16 @@ class SteadyResult:
     peak_A: float
     centre_A: float
     min_A: float
-    location: str  # one of LOCATIONS, or "not steady"
+    location: str  # one of LOCATIONS, "unresolved" (found, a check failed) or "not steady"
     stable: bool | None  # linear stability of the steady state (newton), None if not computed
     max_growth: float  # max Re sigma (< 0: stable)
     oscillatory: bool | None
     wall_s: float
     how: str = ""  # how it was found, or why not
     error: str = ""
+    found: bool = False  # the solver converged (continuation may start from it), checks aside
+    cells: int = 0  # the cells of the state reported (more than asked where refined)
+    failed_checks: tuple = ()
 
 
 def classify(r, A, margin=1e-3):
@@ -79,14 +83,20 @@ def classify(r, A, margin=1e-3):
 
 
 def steady_state(model, params, solver="newton", starts=(), cfl=16.0, tol=1e-6, newton_tol=1e-10,
-                 T_max=200.0, max_steps=20_000, stability=True, pseudo_time_steps=0):
+                 T_max=200.0, max_steps=20_000, stability=True, pseudo_time_steps=0, refine="auto",
+                 finer=None):
     """Steady state of ``model`` at ``params``. For newton, ``starts`` are
     converged neighbours (Parameters, state arrays (A, e, V)) to continue
     from, the first with CONTINUATION_HALVINGS halvings, the others with one;
     without any, PTC from the uniform state; ``pseudo_time_steps`` is the
     budget of the last resort (see dolfinx_halo.steady), off by default: over
     the 900 points of demo_phase's alpha = 1 panel, 2000 such steps found no
-    steady state that continuation and PTC had missed, and cost 28 s."""
+    steady state that continuation and PTC had missed, and cost 28 s.
+    With ``refine`` 'auto', a state that fails a resolution check is solved
+    again from it on twice the cells (dolfinx_halo.refinement), on Models
+    kept in ``finer`` (cells -> Model), until its checks pass or the cap; the
+    point is reported on the mesh it ended on, while ``model`` keeps the
+    coarse state for the continuation of the next point."""
     wall0 = time.perf_counter()
     if solver == "newton":
         result = _continue(model, params, starts, newton_tol, stability, pseudo_time_steps)
@@ -94,7 +104,11 @@ def steady_state(model, params, solver="newton", starts=(), cfl=16.0, tol=1e-6, 
         model.update_parameters(params)
         model.set_initial_state()
         result = run(model, "pseudo-time", dt=step_size(model, cfl), tol=tol, T_max=T_max, max_steps=max_steps)
-    r, A = _profile(model)
+    found = result.found
+    solved = model
+    if refine == "auto":
+        result, solved = _refine(model, params, result, {} if finer is None else finer, newton_tol, stability)
+    r, A = _profile(solved)
     rates = result.check_rates if result.check_rates else result.rates
     i = int(np.argmax(A))
     stable, max_growth, oscillatory = stability_facts(result.stability)
@@ -102,11 +116,38 @@ def steady_state(model, params, solver="newton", starts=(), cfl=16.0, tol=1e-6, 
                         t_end=result.t_end, steps=result.steps, residual=float(result.residual),
                         rate_A=float(rates[0]), rate_e=float(rates[1]), peak_r=float(r[i]), peak_A=float(A[i]),
                         centre_A=float(A[0]), min_A=float(np.min(A)),
-                        location=classify(r, A) if result.steady else "not steady",
+                        location=(classify(r, A) if result.steady else
+                                  "unresolved" if result.status == "unresolved" else "not steady"),
                         stable=stable, max_growth=float("nan") if max_growth is None else max_growth,
                         oscillatory=oscillatory,
                         wall_s=time.perf_counter() - wall0, how=result.message,
-                        error="" if result.steady else result.message)
+                        error="" if result.steady else result.message, found=found, cells=solved.cells,
+                        failed_checks=tuple(result.failed_checks))
+
+
+def _refine(model, params, result, finer, tol, stability):
+    """(result, model it holds) after doubling the cells while the checks ask for it."""
+    solved = model
+    while wants_refinement(result):
+        cells = next_cells(model.geometry, solved.cells, model.cells)
+        if cells is None:
+            result.message += f"; refinement stopped at the cap ({solved.cells} cells)"
+            break
+        fine = finer.get(cells)
+        if fine is None:
+            fine = finer[cells] = Model(model.geometry, params, cells, model.degree, model.vdegree,
+                                        comm=model.comm)
+        fine.update_parameters(params)
+        transfer_state(solved, fine)
+        fine.solve_velocity()
+        coarse = solved.cells
+        attempt = run(fine, "newton", tol=tol, initial="current", stability=stability, pseudo_time_steps=0)
+        if not attempt.found:  # the coarser state stands, unresolved
+            result.message += f"; at {cells} cells no steady state was found ({attempt.status})"
+            break
+        attempt.message = f"refined from {coarse} cells: {attempt.message}"
+        result, solved = attempt, fine
+    return result, solved
 
 
 def _continue(model, params, starts, tol, stability, pseudo_time_steps=0):
@@ -118,12 +159,14 @@ def _continue(model, params, starts, tol, stability, pseudo_time_steps=0):
             path = _path(previous, params, 2 ** level)
             for k, p in enumerate(path):
                 model.update_parameters(p)
+                last = k == len(path) - 1
                 result = run(model, "newton", tol=tol, initial="current", fallback=False,
-                             stability=stability and k == len(path) - 1)
-                if not result.steady:
+                             stability=stability and last, check=last)
+                if not result.found:
                     break
-            if result.steady:
-                result.message = f"continuation from {_label(previous)} in {len(path)} step(s)"
+            if result.found:
+                how = f"continuation from {_label(previous)} in {len(path)} step(s)"
+                result.message = how + (f"; {result.message}" if result.status == "unresolved" else "")
                 return result
     model.update_parameters(params)
     return run(model, "newton", tol=tol, initial="uniform", stability=stability,
@@ -178,16 +221,17 @@ def sweep(geometry, cells, points, comm=MPI.COMM_WORLD, log=None, solver="newton
         model = Model(geometry, points[mine[0]], cells, comm=MPI.COMM_SELF)
         wall0 = time.perf_counter()
         every = max(1, len(mine) // 10)
-        converged = []  # (Parameters, state) of this rank's steady states, newest last
+        converged = []  # (Parameters, state) of this rank's solved states on ``model``, newest last
+        finer = {}  # refined Models, by cells
         for k, i in enumerate(mine):
             p = points[i]
             starts = []
             if solver == "newton" and converged:
-                last = converged[-1] if results[mine[k - 1]].steady else None
+                last = converged[-1] if results[mine[k - 1]].found else None
                 others = sorted((c for c in converged if c is not last), key=lambda c: _distance(c[0], p))
                 starts = ([last] if last else []) + others[:MORE_NEIGHBOURS]
-            results[i] = steady_state(model, p, solver=solver, starts=starts, **options)
-            if results[i].steady:
+            results[i] = steady_state(model, p, solver=solver, starts=starts, finer=finer, **options)
+            if results[i].found:
                 converged.append((p, model.snapshot()))
             if log is not None and ((k + 1) % every == 0 or k + 1 == len(mine)):
                 log(f"sweep: rank {comm.rank} has done {k + 1} of its {len(mine)} points "

@@ -40,6 +40,7 @@ import time
 
 import numpy as np
 
+from .checks import MIN_STEPS, Check, StepGuard
 from .driver import Result, RunState, notify
 from .solvers import SolverError
 
@@ -89,21 +90,36 @@ class _Stepper:
 
 def march(model, dt, T, observers=(), t0=0.0, step0=0, **_):
     """Steps of ``dt`` (the last one shortened) from t0 to T: status
-    'completed', or 'diverged' if a solve fails. An observer that sets its
+    'completed', or 'diverged' if a solve fails, or 'unresolved' when a step
+    breaks the bounds of :class:`~dolfinx_halo.checks.StepGuard` (the run
+    stops there). An observer that sets its
     attribute ``stop`` (a tracker: 'the event I watch has happened') ends the
     run early, still 'completed', with t_end the time it stopped."""
     result = Result("transient")
     start = time.perf_counter()
+    guard = StepGuard()  # bounds of every step (dolfinx_halo.checks)
+    observers = [guard, *observers]
     notify(observers, model, RunState(t0, step0, dt), start=True)
     stepper = _Stepper(model, result, observers, t0, step0)
     try:
+        result.status = "completed"
         while stepper.t < T - 1e-12 * max(1.0, T):
             stepper.take(min(dt, T - stepper.t), dt)
+            if guard.stop:
+                result.status = "diverged" if guard.diverged else "unresolved"
+                result.message = guard.failure
+                result.checks = {guard.check.name: guard.check.as_dict()}
+                break
             stopper = next((o for o in observers if getattr(o, "stop", False)), None)
             if stopper is not None:
                 result.message = f"stopped at T = {stepper.t:.6g} by {type(stopper).__name__}"
                 break
-        result.status = "completed"
+        if result.status == "completed" and stepper.step - step0 < MIN_STEPS:
+            check = Check("time_step", stepper.step - step0, MIN_STEPS, False,
+                          f"{stepper.step - step0} step(s) of dT = {dt:.3g} to T = {T:g} do not resolve the "
+                          f"transient: use --dt <= {T / (4 * MIN_STEPS):.3g}")
+            result.status, result.message = "unresolved", f"time_step: {check.fix}"
+            result.checks = {"time_step": check.as_dict()}
     except SolverError as err:
         result.status, result.message = "diverged", str(err)
     return stepper.finish(dt, start)

@@ -20,9 +20,10 @@ def alpha0_error(geometry, cells):
     p = Parameters(alpha=0.0, M=0.0, Gamma=1.5, V0=0.2, B=0.5)
     model = Model(get_geometry(geometry), p, cells)
     if geometry == "ball":  # the pseudo-time loop: the 3D coupled Jacobian is costly to factorise
-        assert run(model, "pseudo-time", dt=step_size(model, 4.0), tol=1e-8, T_max=300).steady
+        # found: the coarse ball may fail a resolution check (it is 'unresolved'); the error is measured
+        assert run(model, "pseudo-time", dt=step_size(model, 4.0), tol=1e-8, T_max=300).found
     else:
-        assert run(model, "newton", stability=False).steady
+        assert run(model, "newton", stability=False).found
     d = model.geometry.dim
     x = ufl.SpatialCoordinate(model.mesh)
     r = ufl.sqrt(ufl.dot(x, x))

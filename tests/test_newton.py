@@ -71,20 +71,28 @@ def test_continuation_sweep_equals_fresh_solves():
         assert np.isclose(r.peak_A, A.max(), rtol=1e-9) and np.isclose(r.centre_A, A[0], rtol=1e-7, atol=1e-9)
 
 
-def test_stability_of_a_stable_and_an_unstable_steady_state():
+def test_stability_of_the_halo_and_of_a_refined_state():
     """The halo (alpha 0.1, Gamma 2.5, V0 1) is linearly stable, its slowest
     mode decaying at about the strain relaxation rate 1; at alpha = 1,
     Gamma = 0.37, V0 = 1.55 (a grey point of the old phase diagram, where the
-    time loop never settled) Newton finds a steady state that is unstable."""
+    time loop never settled) Newton's state at 30 cells fails the strain
+    balance, and the refined one is stable."""
     model = Model(get_geometry("sphere"), Parameters(alpha=0.1, Gamma=2.5, V0=1.0), 30, comm=MPI.COMM_SELF)
     stable = run(model, "newton")
     assert stable.steady and stable.stability["stable"]
     assert stable.stability["method"] == "dense"
     assert -1.1 < stable.stability["max_real"] < -0.9
-    model.update_parameters(Parameters(alpha=1.0, Gamma=0.3728, V0=1.554))
-    unstable = run(model, "newton", pseudo_time_steps=0)
-    assert unstable.steady and unstable.residual < 1e-10
-    assert unstable.stability["stable"] is False and unstable.stability["max_real"] > 1.0
+    # at 30 cells this state fails the strain balance (11 %): the sweep refines it until its checks pass
+    from dolfinx_halo.sweep import steady_state
+
+    coarse = run(model.__class__(model.geometry, Parameters(alpha=1.0, Gamma=0.3728, V0=1.554), 30,
+                                 comm=MPI.COMM_SELF), "newton", pseudo_time_steps=0)
+    assert coarse.status == "unresolved" and "balance_e" in coarse.failed_checks and coarse.stability is None
+    unstable = steady_state(model, Parameters(alpha=1.0, Gamma=0.3728, V0=1.554))
+    assert unstable.steady and unstable.cells > 30 and unstable.residual < 1e-10
+    # refined until its checks pass, the state is linearly stable: the instability found at 30 cells
+    # (growth rate > 1) belonged to the under-resolved state
+    assert unstable.stable is True and unstable.max_growth < 0
 
 
 def test_small_systems_use_petsc_lu_and_agree_with_mumps():

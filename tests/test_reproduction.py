@@ -119,23 +119,27 @@ def test_myosin_scene_reports_every_variant(tmp_out):
         if x["steady"]:
             assert x["stable"] in (True, False)
         else:
-            assert x["reason"]
+            assert x["reason"] and x["status"] in ("not_steady", "diverged", "unresolved")
 
 
-def test_myosin_reverses_the_flow_inside_the_shell():
-    """Fig. 5A, coarse and short: at M = 10 (halo parameters) the flow inside
-    the shell turns outward within T = 30, while at M = 1 it stays inward."""
+def test_myosin_10_transient_is_stopped_by_the_step_guard():
+    """Fig. 5A, coarse and short: at M = 1 (halo parameters) the run completes
+    with inward flow. At M = 10 the density concentrates without bound within
+    T ~ 1 at 60 cells and any step (A ~ 1e5 with A < 0 next to it): the old
+    'outward flow inside the shell' of this test was read off such states.
+    The step guard stops the run as 'unresolved' (positivity) and says so."""
     from dolfinx_halo.model import Model
     from dolfinx_halo.driver import run
     from dolfinx_halo.timestepping import step_size
 
-    outward = {}
-    for M in (1.0, 10.0):
-        model = Model(SPHERE, Parameters(M=M), 60, comm=MPI.COMM_SELF)
-        run(model, "transient", dt=step_size(model, 16.0), T=30.0)
-        outward[M] = model.V.x.array.max()
-    assert outward[1.0] < 1e-8
-    assert outward[10.0] > 0.1
+    model = Model(SPHERE, Parameters(M=1.0), 60, comm=MPI.COMM_SELF)
+    result = run(model, "transient", dt=step_size(model, 1.0), T=10.0)
+    assert result.status == "completed", result.message
+    assert model.V.x.array.max() < 1e-8
+    model = Model(SPHERE, Parameters(M=10.0), 60, comm=MPI.COMM_SELF)
+    result = run(model, "transient", dt=step_size(model, 1.0), T=30.0)
+    assert result.status == "unresolved" and "positivity" in result.failed_checks, result.message
+    assert result.t_end < 5.0
 
 
 def test_phase_scene_writes_panels(tmp_out):
@@ -150,7 +154,11 @@ def test_phase_scene_writes_panels(tmp_out):
     case = dataclasses.replace(module.SCENE, cells=30)
     summary = run_phase(case, out, (0.0, 0.1), [0.5, 5.0], [0.3, 2.0], points=module.POINTS[:3],
                         log=lambda *a: None, max_steps=2000)
-    assert summary["panels"]["0"]["agree_with_exact"] == summary["panels"]["0"]["certified"] == 4
+    # Gamma 0.5, V0 2: A ~ R^-2.75 at the centre, over- and undershooting next to the core at every
+    # resolution: 'unresolved' (positivity), never coloured
+    panel = summary["panels"]["0"]
+    assert panel["agree_with_exact"] == panel["certified"] == 3 and panel["unresolved"] == 1
+    assert "Gamma=0.5,V0=2" in panel["unresolved_checks"]
     if MPI.COMM_WORLD.rank == 0:
         assert os.path.getsize(os.path.join(out, "phase.png")) > 10_000
         with open(os.path.join(out, "summary.json")) as f:

@@ -32,6 +32,9 @@ def direct(comm, size):
 #: iterative defaults for 2D/3D meshes
 ELLIPTIC = {"ksp_type": "cg", "pc_type": "hypre", "pc_hypre_type": "boomeramg", "ksp_rtol": 1e-10}
 TRANSPORT = {"ksp_type": "gmres", "pc_type": "bjacobi", "sub_pc_type": "ilu", "ksp_rtol": 1e-9}
+#: a solve with no iterations of its own (preonly: a direct solve, or what the user
+#: made of it) is accepted when |b - A x| / |b| is below this
+DIRECT_RESIDUAL = 1e-8
 
 
 class SolverError(RuntimeError):
@@ -137,9 +140,27 @@ class LinearSolver:
             self._reset()
             raise SolverError(f"KSP '{self.prefix}' did not converge (reason {reason}, "
                               f"{self.ksp.getIterationNumber()} iterations)")
+        if self.ksp.getType() == PETSc.KSP.Type.PREONLY:
+            self._check_residual(x)
         self.u.x.scatter_forward()
         self.iterations += self.ksp.getIterationNumber()
         return self.u
+
+    def _check_residual(self, x):
+        """PETSc calls any preonly solve converged: check |b - A x| / |b| (one
+        matrix product, ~5 % of a triangular solve pair)."""
+        if not hasattr(self, "_r"):
+            self._r = self.b.duplicate()
+        self.A.mult(x, self._r)
+        self._r.aypx(-1.0, self.b)
+        rnorm, bnorm = self._r.norm(), self.b.norm()
+        rel = rnorm / bnorm if bnorm > 0 else rnorm
+        if not rel <= DIRECT_RESIDUAL:  # NaN too
+            pc = self.ksp.getPC().getType()
+            self._reset()
+            raise SolverError(f"KSP '{self.prefix}' (preonly, pc {pc}): relative residual |b - A x| / |b| = "
+                              f"{rel:.3g} above {DIRECT_RESIDUAL:g}: not a solution; check the "
+                              f"-{self.prefix} options")
 
     def _reset(self):
         """Forget a failed factorisation or preconditioner, so that the next
@@ -150,6 +171,8 @@ class LinearSolver:
         self._assembled = False
 
     def destroy(self):
+        if hasattr(self, "_r"):
+            self._r.destroy()
         self.ksp.destroy()
         self.A.destroy()
         self.b.destroy()

@@ -19,6 +19,10 @@ eigenvalues of this pencil: LAPACK tgexc, info = 1.)
 
 import numpy as np
 from petsc4py import PETSc
+# imported (SlepcInitialize) on every rank at once: a first import on one rank
+# of a sweep (its own COMM_SELF Model) left SLEPc's collective clean-up on
+# PETSC_COMM_WORLD to that rank alone, which hung the run (measured: demo_phase)
+from slepc4py import SLEPc
 
 from .linear import set_default_options
 
@@ -53,8 +57,6 @@ def _dense(X):
 
 def _krylov_schur(J, M, nev, prefix):
     """The nev largest |mu| of M x = mu (-J) x (SLEPc; -J factorised by LU)."""
-    from slepc4py import SLEPc
-
     from .linear import direct
 
     comm = J.getComm()

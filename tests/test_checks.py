@@ -1,0 +1,91 @@
+"""Every answer carries its evidence (dolfinx_halo.checks): the statuses, the
+checks and their fixes, refinement, the step guard and checked direct solves,
+on the cases that used to be certified while wrong."""
+
+import json
+
+import numpy as np
+import pytest
+from mpi4py import MPI
+
+from conftest import run_cli
+from dolfinx_halo.driver import run
+from dolfinx_halo.meshes import get_geometry
+from dolfinx_halo.model import Model
+from dolfinx_halo.parameters import Parameters
+
+CORNER = ["--geometry", "sphere", "--cells", "40", "--steady", "--alpha", "0.1", "--Gamma", "10", "--V0", "0.03"]
+
+
+def summary_of(out):
+    with open(out / "summary.json") as f:
+        return json.load(f)
+
+
+@pytest.mark.serial
+def test_boundary_layer_corner_is_refined_to_the_exact_balance(tmp_path):
+    """demo_phase's corner (Gamma 10, V0 0.03: a layer of 0.003 against h = 0.025)
+    was certified with mean A 0.097 against the exact 3 V0 / Gamma = 0.009; now
+    it is refined until its checks pass, and right to 1 %."""
+    proc = run_cli("solve", *CORNER, "--out", tmp_path / "auto")
+    assert proc.returncode == 0, proc.stderr
+    s = summary_of(tmp_path / "auto")
+    assert s["status"] == "steady" and s["cells"] > 40 and s["cells_asked"] == 40
+    assert abs(s["mean_A"] / (3 * 0.03 / 10) - 1) < 0.01
+    assert all(c["ok"] for c in s["checks"].values())
+    assert s["refinements"][0]["cells"] == 40 and "layer" in s["refinements"][0]["failed_checks"]
+
+    proc = run_cli("solve", *CORNER, "--refine", "off", "--out", tmp_path / "off")
+    assert proc.returncode == 3
+    s = summary_of(tmp_path / "off")
+    assert s["status"] == "unresolved" and not s["steady"] and "layer" in s["failed_checks"]
+    assert "--cells >=" in s["checks"]["layer"]["fix"]
+    assert "UNRESOLVED" in proc.stdout and '"status": "unresolved"' in proc.stdout.splitlines()[-1]
+
+
+@pytest.mark.serial
+@pytest.mark.parametrize("args, check", [
+    (["--T", "50", "--dt", "10", "--alpha", "1", "--Gamma", "0.5", "--V0", "2"], "positivity"),  # A = +-4.7e8
+    (["--T", "20", "--dt", "10"], "time_step"),  # the halo parameters: peak 9.6 against 1.49
+])
+def test_fixed_step_garbage_is_stopped_with_a_clear_line(tmp_path, args, check):
+    proc = run_cli("solve", "--geometry", "sphere", "--cells", "40", *args, "--out", tmp_path)
+    assert proc.returncode == 3, proc.stdout
+    s = summary_of(tmp_path)
+    assert s["status"] == "unresolved" and check in s["failed_checks"]
+    assert "--dt" in s["message"] and s["t_end"] <= float(args[1])  # stopped at the first bad step, or too few
+    assert "UNRESOLVED (transient)" in proc.stdout
+
+
+@pytest.mark.serial
+def test_a_wrong_direct_solver_option_is_caught(tmp_path):
+    proc = run_cli("solve", "--geometry", "sphere", "--cells", "40", "--T", "1", "--out", tmp_path,
+                   "--", "-halo_V_pc_type", "jacobi")
+    assert proc.returncode == 3
+    assert "no solution" in proc.stderr and "halo_V_" in proc.stderr and "Traceback" not in proc.stderr
+
+
+def test_checks_of_the_halo_pass_and_name_their_values():
+    model = Model(get_geometry("sphere"), Parameters(alpha=0.1, Gamma=2.5, V0=1.0), 100, comm=MPI.COMM_SELF)
+    result = run(model, "newton", stability=False)
+    assert result.status == "steady" and result.found
+    assert {"finite", "positivity", "layer", "oscillation", "residual", "balance_A", "balance_e",
+            "centre_core"} <= set(result.checks)
+    assert result.checks["balance_A"]["value"] < 1e-3 and result.checks["residual"]["value"] < 1e-10
+    assert result.failed_checks == []
+
+
+def test_grid_oscillation_is_counted():
+    """A node-to-node swing planted into a smooth state is counted by the
+    oscillation check (and makes the state fail it)."""
+    from dolfinx_halo.checks import assess
+
+    model = Model(get_geometry("sphere"), Parameters(alpha=0.1, Gamma=2.5, V0=1.0), 40, comm=MPI.COMM_SELF)
+    run(model, "newton", stability=False)
+    by_name = {c.name: c for c in assess(model, steady=False)}
+    assert by_name["oscillation"].ok and by_name["oscillation"].value == 0
+    x = model.Q.tabulate_dof_coordinates()[:, 0]
+    swing = (x > 0.3) & (x < 0.7)
+    model.A.x.array[swing] *= 1 + 0.5 * np.where(np.round(x[swing] * 40).astype(int) % 2 == 0, 1, -1)
+    by_name = {c.name: c for c in assess(model, steady=False)}
+    assert not by_name["oscillation"].ok and by_name["oscillation"].value >= 10

@@ -1,0 +1,60 @@
+"""The stress suite (dolfinx_halo.stress): its quick run has no silent
+failure, on 1 rank and under mpirun -n 2, and its judge is not blind."""
+
+import json
+import os
+
+import numpy as np
+from mpi4py import MPI
+
+from dolfinx_halo.output import write_csv, write_json
+from dolfinx_halo.stress import judge, run_stress
+
+
+def test_quick_stress_has_no_silent_steady_failures(tmp_out):
+    """No steady state the code certifies is rejected by the judge. Time-accurate
+    runs inside the initial layer (T <= INITIAL_TIME, where the step guard does
+    not bound the change per step) can still be 'completed' while off by more
+    than TIME_ACCURACY in peak A against dT / 4 (seed 0: 1 of 40): that class
+    needs the error estimate of an adaptive integrator, and is the only one allowed."""
+    summary = run_stress(os.path.join(tmp_out, "stress"), quick=True, seed=0, log=lambda *a: None)
+    assert summary["points"] == 40
+    assert sum(summary["counts"].values()) == 40
+    others = [s for s in summary["silent"] if not (s["kind"] == "fixed" and "time step" in s["judge_reason"])]
+    assert others == [], others
+    assert summary["silent_failures"] <= 1, summary["silent"]
+    assert summary["counts"]["steady"] + summary["counts"]["completed"] >= 5  # it does judge answers
+    if MPI.COMM_WORLD.rank == 0:
+        assert os.path.exists(os.path.join(tmp_out, "stress", "stress.csv"))
+
+
+def test_the_judge_rejects_planted_failures(tmp_path):
+    """A 'steady' sphere state whose files break positivity, or the balance of
+    A, is rejected by the judge; the exact alpha = 0 profile is accepted."""
+    if MPI.COMM_WORLD.rank != 0:
+        return
+    r = np.linspace(0, 1, 201)
+    G, V0 = 5.0, 0.5  # alpha = 0: A = R^(Gamma/V0 - 3), e: linear law, e_b = 1
+    A = r ** (G / V0 - 3)
+    params = {"alpha": 0.0, "Gamma": G, "V0": V0, "M": 0.0, "B": 0.0, "nu": 1.0, "eta": 1.0, "eta_prime": -1.0,
+              "e_b": 1.0, "relaxation": "linear"}
+    # e from its exact balance: mean (1 - e) = -3 V0 e_b; a constant e = 1 + 3 V0 is enough for the judge
+    e = np.full_like(r, 1 + 3 * V0)
+
+    def folder(name, A_values):
+        path = tmp_path / name
+        path.mkdir()
+        write_csv(str(path / "profile.csv"), {"r": r, "A": A_values, "e": e, "V": -V0 * r}, MPI.COMM_SELF)
+        write_json(str(path / "summary.json"), {"status": "steady", "params": params, "radial": True,
+                                                 "dimension": 3, "cells": 200, "case": {}}, MPI.COMM_SELF)
+        return str(path)
+
+    assert judge(folder("exact", A))[0] == "ok"
+    bad = A.copy()
+    bad[100] = -0.5
+    verdict, reason = judge(folder("negative", bad))
+    assert verdict == "bad" and "positivity" in reason
+    verdict, reason = judge(folder("mass", 1.5 * A))
+    assert verdict == "bad" and "balance of A" in reason
+    with open(tmp_path / "mass" / "summary.json") as f:
+        assert json.load(f)["status"] == "steady"  # the run said steady: a silent failure, caught
