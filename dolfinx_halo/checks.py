@@ -31,9 +31,9 @@ positivity and oscillation: A and e may be singular there (alpha = 0:
 A ~ R^(Gamma/V0 - d), unbounded when Gamma < d V0; e ~ R^-k in the halo
 regime), which is the model's, not the grid's, and no refinement resolves it:
 the nodes next to the singular centre of a P1 solution over- and undershoot
-at every resolution. The balances (integrals) are unaffected. Whether the core
-has such values is reported (``centre_core``, never failing), so that the
-centre's nodal values are not taken for results.
+at every resolution. The balances (integrals) are unaffected. summary.json's
+min_A, peak_A and center_A are over all nodes, the core's included: where the
+centre is singular they are nodal values of a singular field, not results.
 
 Thresholds are module constants; each check reports its value and limit.
 """
@@ -132,9 +132,7 @@ def assess(model, steady, residual=None, residual_limit=PSEUDO_TIME_RESIDUAL):
     checks.append(Check("layer", across, LAYER_CELLS, across >= LAYER_CELLS,
                         f"the boundary layer V0 / max(1, Gamma) = {width:.3g} has {across:.2g} cells: use "
                         f"--cells >= {max(need, cells + 1)} (or --refine auto)"))
-    core_lo, core_hi = extremes(model, _masks(model)[3] == False)  # noqa: E712 (a mask)
-    checks.append(Check("centre_core", core_lo, 0.0, True))  # information: see the module docstring
-    count = grid_extrema(model)
+    count = grid_extrema(model, lo, hi)
     checks.append(Check("oscillation", count, 0, count == 0,
                         f"{count} grid-scale extrema of A (node-to-node oscillation or a peak narrower "
                         f"than the cells): use --cells {2 * cells} or more (or --refine auto)"))
@@ -175,9 +173,10 @@ def steady_residual(model):
     return float(norm / ref) if ref > 0 else float(norm)
 
 
-def grid_extrema(model):
-    """Number of grid-scale extrema of A (see the module docstring), over all ranks."""
-    i, j, owned, outside = _masks(model)
+def grid_extrema(model, lo, hi):
+    """Number of grid-scale extrema of A (see the module docstring), over all
+    ranks; (lo, hi) the range of A outside the core."""
+    i, j, owned, _ = _masks(model)
     a = model.A.x.array
     n = len(a)
     nb_max = np.full(n, -np.inf)
@@ -188,7 +187,6 @@ def grid_extrema(model):
     np.minimum.at(nb_min, i, a[j])
     np.add.at(nb_sum, i, a[j])
     np.add.at(nb_cnt, i, 1.0)
-    lo, hi = extremes(model, outside)
     span = hi - lo
     if not span > 0:
         return 0
@@ -226,13 +224,13 @@ def bc_dofs(bc):
 
 
 class StepGuard:
-    """Observer of time-accurate runs: after every step, V, A, e finite,
-    A >= -POSITIVITY max A, and the step's change int |A - A_old| at most
+    """Observer of time-accurate runs (Model.advance has checked V, A, e finite):
+    after every step, A >= -POSITIVITY max A, and the step's change int |A - A_old| at most
     STEP_CHANGE of int A (after INITIAL_STEPS). The first violation ends the run (attribute ``stop``; ``check``
     is the failed Check, ``failure`` says where and what to do)."""
 
     def __init__(self):
-        self.stop, self.failure, self.diverged, self.check = False, None, False, None
+        self.stop, self.failure, self.check = False, None, None
         self.first_step, self.t0 = 0, 0.0
 
     def start(self, model, state):
@@ -242,9 +240,6 @@ class StepGuard:
         if state.final or self.stop:
             return
         where = f"at T = {state.t:.6g} (step {state.step})"
-        if not finite(model):
-            self._fail(Check("finite", 0.0, 1.0, False, f"non-finite values {where}"), diverged=True)
-            return
         lo, hi = extremes(model)
         # the step's change int |A - A_old| against int |A| (a front crossing a node in one step at
         # Courant number 1 changes that node by the whole front: a max norm would reject every
@@ -261,6 +256,6 @@ class StepGuard:
                              f"one step changed A by {change:.2g} of int A {where}: the transient is not "
                              f"resolved in time; use --dt <= {state.dt / 4:.3g}"))
 
-    def _fail(self, check, diverged=False):
-        self.stop, self.check, self.diverged = True, check, diverged
+    def _fail(self, check):
+        self.stop, self.check = True, check
         self.failure = f"{check.name}: {check.fix}"

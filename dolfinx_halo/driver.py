@@ -114,7 +114,7 @@ def run(model, strategy, check=True, **options):
     result.found = result.status in ("steady", "completed")
     if check:
         judge(model, result, options.get("tol") if strategy == "newton" else None)
-    if strategy == "newton" and options.get("stability", True) and result.steady and (result.checks or not check):
+    if strategy == "newton" and options.get("stability", True) and result.steady:
         from .steady import linear_stability
 
         t = time.perf_counter()

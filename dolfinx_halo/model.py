@@ -159,6 +159,15 @@ class Model:
         self.velocity.solve()
         return self.V
 
+    def velocity_in_Q(self):
+        """V in the space of A (radial V, a scalar: so that profiles share A's
+        dofs); on meshes V itself."""
+        if self.V.ufl_shape != ():
+            return self.V
+        V = fem.Function(self.Q, name="V")
+        V.interpolate(self.V)
+        return V
+
     def steady_system(self):
         """The coupled steady problem (built on first use): see SteadySystem."""
         if self._steady is None:

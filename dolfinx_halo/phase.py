@@ -63,7 +63,7 @@ def run_phase(case, out, alphas, gammas, v0s, points=(), comm=None, log=print, m
                "ranks": comm.size, "points": len(results), "location_codes": CODES,
                "wall_s_total": float(columns["wall_s"].sum()), "panels": {}}
     for a in alphas:
-        summary["panels"][f"{float(a):g}"] = _panel(results, float(a), d)
+        summary["panels"][f"{float(a):g}"] = _panel(results, float(a), d, case.cells)
     marked = {}
     if points:
         extra = sweep(geometry, case.cells,
@@ -85,7 +85,7 @@ def run_phase(case, out, alphas, gammas, v0s, points=(), comm=None, log=print, m
     return summary
 
 
-def _panel(results, alpha, d):
+def _panel(results, alpha, d, cells):
     """Counts of one panel: locations, stability, and the reasons of the points with no steady state."""
     mine = [r for r in results if r.params["alpha"] == alpha]
     panel = {name: sum(r.location == name for r in mine) for name in CODES}
@@ -97,7 +97,7 @@ def _panel(results, alpha, d):
     panel["unresolved_checks"] = {f"Gamma={r.params['Gamma']:.4g},V0={r.params['V0']:.4g}":
                                   f"{', '.join(r.failed_checks)} at {r.cells} cells"
                                   for r in mine if r.location == "unresolved"}
-    panel["refined"] = sum(r.cells != results[0].cells and r.steady for r in mine)
+    panel["refined"] = sum(r.cells != cells and r.steady for r in mine)
     panel["max_cells"] = max(r.cells for r in mine)
     if alpha == 0.0:
         exact = [location_alpha0(r.params["Gamma"], r.params["V0"], d) for r in mine]

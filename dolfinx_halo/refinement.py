@@ -42,6 +42,38 @@ def next_cells(geometry, cells, base):
     return 2 * cells if 2 * cells <= base * 2 ** MAX_MESH_DOUBLINGS else None
 
 
+def refine(model, result, solve, finer=None):
+    """Double the cells while ``result`` (of ``model``) fails only resolution
+    checks: each finer Model (kept in ``finer``, cells -> Model, for reuse)
+    starts from the coarser state (:func:`transfer_state`) and is solved by
+    ``solve(fine, transferred) -> Result``. When a finer level finds nothing,
+    the coarser state stands (unresolved). Returns (result, the Model that
+    holds it, the coarser levels as [{cells, failed_checks}])."""
+    from .model import Model
+
+    finer = {} if finer is None else finer
+    solved, levels = model, []
+    while wants_refinement(result):
+        cells = next_cells(model.geometry, solved.cells, model.cells)
+        if cells is None:
+            result.message += f"; refinement stopped at the cap ({solved.cells} cells)"
+            break
+        if cells not in finer:
+            finer[cells] = Model(model.geometry, model.params, cells, model.degree, model.vdegree, model.comm)
+        fine = finer[cells]
+        fine.update_parameters(model.params)
+        moved = transfer_state(solved, fine)
+        fine.solve_velocity()
+        attempt = solve(fine, moved)
+        if not attempt.found:
+            result.message += f"; at {cells} cells no steady state was found ({attempt.status})"
+            break
+        levels.append({"cells": solved.cells, "failed_checks": result.failed_checks})
+        attempt.message = f"refined from {solved.cells} cells: {attempt.message}"
+        result, solved = attempt, fine
+    return result, solved, levels
+
+
 def transfer_state(source, target):
     """Start ``target`` (a finer Model of the same radial geometry) from the
     state of ``source``, by linear interpolation in R (collective); on meshes
@@ -50,20 +82,11 @@ def transfer_state(source, target):
         return False
     from .evaluation import radial_profile
 
-    V = _on_space_of_A(source)
-    columns = radial_profile({"A": source.A, "e": source.e, "V": V})
-    columns = source.comm.bcast(columns, root=0) if source.comm.size > 1 else columns
+    columns = radial_profile({"A": source.A, "e": source.e, "V": source.velocity_in_Q()})
+    columns = source.comm.bcast(columns, root=0)
     for u, name in ((target.A, "A"), (target.e, "e"), (target.V, "V")):
         x = u.function_space.tabulate_dof_coordinates()[:, 0]
         u.x.array[:] = np.interp(x, columns["r"], columns[name])
         u.x.scatter_forward()
     target.commit()
     return True
-
-
-def _on_space_of_A(model):
-    from dolfinx import fem
-
-    V = fem.Function(model.Q)
-    V.interpolate(model.V)
-    return V

@@ -8,7 +8,6 @@ import time
 from dataclasses import asdict, dataclass, field, replace
 
 import numpy as np
-from dolfinx import fem
 from mpi4py import MPI
 
 from .checkpoint import CheckpointWriter, latest_checkpoint, read_checkpoint
@@ -19,7 +18,7 @@ from .meshes import get_geometry
 from .model import Model
 from .output import FieldSeries, OutputSchedule, write_csv, write_json
 from .parameters import Parameters
-from .refinement import REFINE_POLICIES, next_cells, policy, transfer_state, wants_refinement
+from .refinement import REFINE_POLICIES, policy, refine, wants_refinement
 from .timestepping import step_size
 
 #: Courant numbers of the default step-size rule: time-accurate runs, and
@@ -131,41 +130,23 @@ def run_case(case, out, comm=MPI.COMM_WORLD, observers=(), log=print, initial_st
     cfl = case.cfl or (CFL_STEADY if case.steady else CFL_TRANSIENT)
     dt = case.dt or step_size(model, cfl)
     start = "current" if initial_state is not None or given else "uniform"
-    geometry = case.geometry_object()
-    refining = policy(case.refine, geometry, case.steady) == "auto"
-    summary = _advance(case, out, model, dt, 0.0, 0, False, observers, log, wall0, start, write=not refining)
-    if not refining:
-        return summary
-    steps, asked = [], case.cells  # the coarser attempts
-    while wants_refinement(summary.result):
-        cells = next_cells(geometry, case.cells, asked)
-        failed = summary.result.failed_checks
-        if cells is None:
-            summary.result.message += f"; refinement stopped at the cap ({case.cells} cells)"
-            summary["message"] = summary.result.message
-            break
-        steps.append({"cells": case.cells, "status": summary["status"], "failed_checks": failed,
-                      "solve_wall_s": summary["solve_wall_s"]})
-        log(f"refine: {', '.join(failed)} failed at {case.cells} cells; solving again at {cells}")
-        fine_case = replace(case, cells=cells)
-        fine = Model(geometry, case.params, cells, case.degree, case.vdegree, comm)
-        moved = transfer_state(model, fine)
-        fine.solve_velocity()
-        attempt = _advance(fine_case, out, fine, fine_case.dt or step_size(fine, cfl), 0.0, 0, False, observers,
-                           log, wall0, "current" if moved else "uniform", write=False, refined=moved)
-        if not attempt.result.found:  # the coarser state stands, unresolved: its files again
-            steps.pop()
-            note = f"; at {cells} cells no steady state was found ({attempt['status']})"
-            summary = _advance(case, out, model, dt, 0.0, 0, False, observers, log, wall0, "current", write=False,
-                               refined=True)
-            summary.result.message += note
-            summary["message"] = summary.result.message
-            break
-        case, model, summary, dt = fine_case, fine, attempt, attempt["dt"]
-    summary["refinements"] = steps
+    summary = _advance(case, out, model, dt, 0.0, 0, False, observers, log, wall0, start, write=False)
+    asked = case.cells
+    if policy(case.refine, model.geometry, case.steady) == "auto" and wants_refinement(summary.result):
+        def solve(fine, moved):  # Newton from the coarser state (then PTC); from the uniform one if not moved
+            return run(fine, "newton", tol=case.newton_tol, initial="current" if moved else "uniform",
+                       stability=False, **({"pseudo_time_steps": 0} if moved else {}))
+
+        result, fine, levels = refine(model, summary.result, solve)
+        if fine is not model:  # the run's files and facts from the finer state (Newton: 0 iterations)
+            log(f"refine: {asked} -> {fine.cells} cells ({', '.join(levels[0]['failed_checks'])} failed)")
+            case = replace(case, cells=fine.cells)
+            summary = _advance(case, out, fine, case.dt or step_size(fine, cfl), 0.0, 0, False, observers, log,
+                               wall0, "current", write=False, refined=True)
+            write_json(os.path.join(out, "case.json"), case.to_dict(), comm)  # resume goes on from it
+        summary.result.message = summary["message"] = result.message
+        summary["refinements"] = levels
     summary["cells_asked"] = asked
-    if steps:  # the folder's case is the one solved last (resume goes on from it)
-        write_json(os.path.join(out, "case.json"), case.to_dict(), comm)
     _write(out, summary, comm, log)
     return summary
 
@@ -220,7 +201,7 @@ def _advance(case, out, model, dt, t0, step0, append, observers, log, wall0, sta
 
 def _write(out, summary, comm, log):
     """profile.csv and summary.json of a finished run, and a line when it is not an answer."""
-    summary["wall_s"] = time.perf_counter() - summary.wall0 if summary.wall0 else summary["wall_s"]
+    summary["wall_s"] = time.perf_counter() - summary.wall0
     write_csv(os.path.join(out, "profile.csv"), summary.profile, comm)
     write_json(os.path.join(out, "summary.json"), dict(summary), comm)
     result = summary.result
@@ -251,10 +232,7 @@ def profile_columns(model, samples=201):
     dofs of A's space for radial geometries; for meshes, at ``samples`` points on
     the ray from the centre along +x, V being the component along that ray."""
     stresses = model.stress_fields()
-    V = model.V
-    if model.V.ufl_shape == ():  # a radial V: to the space of A, so all columns share the dofs
-        V = fem.Function(model.Q, name="V")
-        V.interpolate(model.V)
+    V = model.velocity_in_Q()
     return model.geometry.profile({"A": model.A, "e": model.e, "V": V, **stresses}, samples)
 
 

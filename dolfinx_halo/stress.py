@@ -35,7 +35,7 @@ import numpy as np
 from mpi4py import MPI
 
 from .checks import BALANCE, CORE_CELLS, POSITIVITY
-from .output import read_csv, write_csv, write_json
+from .output import read_csv, write_json
 from .parameters import Parameters
 from .simulation import Case, run_case
 from .solvers import SolverError
@@ -114,7 +114,7 @@ def judge(folder, rerun=True):
         r, A, e = prof["r"], prof["A"], prof["e"]
         d = s["dimension"]
     else:
-        r, A, e, area = _square_fields(folder)
+        r, A, e, area = _square_fields(folder, s)
         d = None
     if not (np.all(np.isfinite(A)) and np.all(np.isfinite(e))):
         return "bad", "non-finite values"
@@ -167,13 +167,12 @@ def _time_accuracy(folder, s):
     return "ok", ""
 
 
-def _square_fields(folder):
+def _square_fields(folder, s):
     """Distance from the centre, A, e at the nodes, and (mean A, mean of the
-    relaxation law) over the square, from fields.h5 (P1 on the mesh nodes)."""
+    relaxation law) over the square, from fields.h5 (P1 on the mesh nodes);
+    ``s`` the run's summary.json."""
     import h5py
 
-    with open(os.path.join(folder, "summary.json")) as f:
-        s = json.load(f)
     with h5py.File(os.path.join(folder, "fields.h5"), "r") as h5:
         mesh = h5["Mesh"][next(iter(h5["Mesh"]))]
         x, cells = mesh["geometry"][:], mesh["topology"][:]
@@ -208,8 +207,8 @@ def run_stress(out, points=500, seed=0, quick=False, comm=MPI.COMM_WORLD, log=pr
     rows = []
     for index, kind, case in mine:
         row = run_one(index, kind, case, out)
-        verdict, reason = ("n/a", row["status"]) if row["status"] in ("invalid", "diverged") and not \
-            os.path.exists(os.path.join(row["folder"], "summary.json")) else judge(row["folder"])
+        written = os.path.exists(os.path.join(row["folder"], "summary.json"))  # not if a solve raised
+        verdict, reason = judge(row["folder"]) if written else ("n/a", row["status"])
         row.update(judge=verdict, judge_reason=reason,
                    silent=bool(verdict == "bad" and row["status"] in ("steady", "completed")))
         rows.append(row)
@@ -225,10 +224,6 @@ def run_stress(out, points=500, seed=0, quick=False, comm=MPI.COMM_WORLD, log=pr
                "refined": sum(r["cells_used"] != r["cells"] for r in rows),
                "wall_s": time.perf_counter() - wall0}
     if comm.rank == 0:
-        names = [k for k in rows[0] if k not in ("message", "failed_checks", "judge_reason", "judge", "kind",
-                                                 "geometry", "status", "relaxation", "folder")] if rows else []
-        numeric = {k: np.array([np.nan if r[k] is None else float(r[k]) for r in rows]) for k in names}
-        write_csv(os.path.join(out, "stress_numbers.csv"), numeric, MPI.COMM_SELF)
         _write_table(os.path.join(out, "stress.csv"), rows)
     write_json(os.path.join(out, "summary.json"), summary, comm)
     log(table(summary))

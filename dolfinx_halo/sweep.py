@@ -28,7 +28,7 @@ from mpi4py import MPI
 from .driver import run
 from .evaluation import radial_profile
 from .model import Model
-from .refinement import next_cells, transfer_state, wants_refinement
+from .refinement import refine as refine_state
 from .solvers.stability import stability_facts
 from .timestepping import step_size
 
@@ -107,7 +107,10 @@ def steady_state(model, params, solver="newton", starts=(), cfl=16.0, tol=1e-6, 
     found = result.found
     solved = model
     if refine == "auto":
-        result, solved = _refine(model, params, result, {} if finer is None else finer, newton_tol, stability)
+        def solve(fine, moved):
+            return run(fine, "newton", tol=newton_tol, initial="current", stability=stability, pseudo_time_steps=0)
+
+        result, solved, _ = refine_state(model, result, solve, finer)
     r, A = _profile(solved)
     rates = result.check_rates if result.check_rates else result.rates
     i = int(np.argmax(A))
@@ -123,31 +126,6 @@ def steady_state(model, params, solver="newton", starts=(), cfl=16.0, tol=1e-6, 
                         wall_s=time.perf_counter() - wall0, how=result.message,
                         error="" if result.steady else result.message, found=found, cells=solved.cells,
                         failed_checks=tuple(result.failed_checks))
-
-
-def _refine(model, params, result, finer, tol, stability):
-    """(result, model it holds) after doubling the cells while the checks ask for it."""
-    solved = model
-    while wants_refinement(result):
-        cells = next_cells(model.geometry, solved.cells, model.cells)
-        if cells is None:
-            result.message += f"; refinement stopped at the cap ({solved.cells} cells)"
-            break
-        fine = finer.get(cells)
-        if fine is None:
-            fine = finer[cells] = Model(model.geometry, params, cells, model.degree, model.vdegree,
-                                        comm=model.comm)
-        fine.update_parameters(params)
-        transfer_state(solved, fine)
-        fine.solve_velocity()
-        coarse = solved.cells
-        attempt = run(fine, "newton", tol=tol, initial="current", stability=stability, pseudo_time_steps=0)
-        if not attempt.found:  # the coarser state stands, unresolved
-            result.message += f"; at {cells} cells no steady state was found ({attempt.status})"
-            break
-        attempt.message = f"refined from {coarse} cells: {attempt.message}"
-        result, solved = attempt, fine
-    return result, solved
 
 
 def _continue(model, params, starts, tol, stability, pseudo_time_steps=0):

@@ -106,7 +106,7 @@ def march(model, dt, T, observers=(), t0=0.0, step0=0, **_):
         while stepper.t < T - 1e-12 * max(1.0, T):
             stepper.take(min(dt, T - stepper.t), dt)
             if guard.stop:
-                result.status = "diverged" if guard.diverged else "unresolved"
+                result.status = "unresolved"
                 result.message = guard.failure
                 result.checks = {guard.check.name: guard.check.as_dict()}
                 break

@@ -69,8 +69,8 @@ def test_checks_of_the_halo_pass_and_name_their_values():
     model = Model(get_geometry("sphere"), Parameters(alpha=0.1, Gamma=2.5, V0=1.0), 100, comm=MPI.COMM_SELF)
     result = run(model, "newton", stability=False)
     assert result.status == "steady" and result.found
-    assert {"finite", "positivity", "layer", "oscillation", "residual", "balance_A", "balance_e",
-            "centre_core"} <= set(result.checks)
+    assert {"finite", "positivity", "layer", "oscillation", "residual", "balance_A", "balance_e"} <= \
+        set(result.checks)
     assert result.checks["balance_A"]["value"] < 1e-3 and result.checks["residual"]["value"] < 1e-10
     assert result.failed_checks == []
 

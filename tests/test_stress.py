@@ -1,7 +1,6 @@
 """The stress suite (dolfinx_halo.stress): its quick run has no silent
 failure, on 1 rank and under mpirun -n 2, and its judge is not blind."""
 
-import json
 import os
 
 import numpy as np
@@ -56,5 +55,3 @@ def test_the_judge_rejects_planted_failures(tmp_path):
     assert verdict == "bad" and "positivity" in reason
     verdict, reason = judge(folder("mass", 1.5 * A))
     assert verdict == "bad" and "balance of A" in reason
-    with open(tmp_path / "mass" / "summary.json") as f:
-        assert json.load(f)["status"] == "steady"  # the run said steady: a silent failure, caught
