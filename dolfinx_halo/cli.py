@@ -12,6 +12,7 @@ as SIGTERM: 143), with one line saying so.
 """
 
 import argparse
+import os
 import signal
 import sys
 import traceback
@@ -52,6 +53,28 @@ class Parser(argparse.ArgumentParser):
 
     def error(self, message):
         raise UsageError(message)
+
+
+def non_negative_int(s):
+    v = int(s)
+    if v < 0:
+        raise argparse.ArgumentTypeError(f"must be a non-negative integer, got {s}")
+    return v
+
+
+def _output_folder(path, comm):
+    """Make the output folder (rank 0), or raise UsageError naming why it cannot be made."""
+    error = None
+    if comm.rank == 0:
+        try:
+            os.makedirs(path, exist_ok=True)
+            if not os.access(path, os.W_OK):
+                error = "not writable"
+        except OSError as err:
+            error = err.strerror or str(err)
+    error = comm.bcast(error, root=0)
+    if error:
+        raise UsageError(f"cannot use --out {path}: {error}")
 
 
 def positive_int(s):
@@ -141,7 +164,7 @@ def build_parser(argv=None):
                                         "written files and counts silent failures. Writes DIR/stress.csv and "
                                         "DIR/summary.json.")
     stress.add_argument("--points", type=positive_int, default=500, help="number of cases (default 500)")
-    stress.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    stress.add_argument("--seed", type=non_negative_int, default=0, help="random seed (default 0)")
     stress.add_argument("--quick", action="store_true", help="40 cases on coarser meshes")
     stress.add_argument("--out", required=True, metavar="DIR", help="output folder")
 
@@ -204,6 +227,8 @@ def main(argv=None):
             raise UsageError("a command is required (solve, list or a demo; see --help)")
         apply_petsc_args(petsc_args)
         case = _case_from_args(args) if args.command == "solve" else None
+        if args.command in ("solve", "stress"):
+            _output_folder(args.out, comm)
     except (UsageError, ValueError) as err:
         if comm.rank == 0:
             print(f"{parser.prog}: error: {err}", file=sys.stderr)

@@ -4,7 +4,10 @@ failure, on 1 rank and under mpirun -n 2, and its judge is not blind."""
 import os
 
 import numpy as np
+import pytest
 from mpi4py import MPI
+
+from conftest import run_cli
 
 from dolfinx_halo.output import write_csv, write_json
 from dolfinx_halo.stress import judge, run_stress
@@ -55,3 +58,15 @@ def test_the_judge_rejects_planted_failures(tmp_path):
     assert verdict == "bad" and "positivity" in reason
     verdict, reason = judge(folder("mass", 1.5 * A))
     assert verdict == "bad" and "balance of A" in reason
+
+
+@pytest.mark.serial
+@pytest.mark.parametrize("args, words", [
+    (["--points", "0"], "--points: must be a positive integer"),
+    (["--seed", "-1"], "--seed: must be a non-negative integer"),
+    (["--out", "/proc/no/such/folder"], "cannot use --out /proc/no/such/folder"),
+])
+def test_stress_bad_input_is_one_line_and_exit_2(tmp_path, args, words):
+    full = ["stress", "--quick", "--out", tmp_path / "s", *args]
+    proc = run_cli(*full)
+    assert proc.returncode == 2 and words in proc.stderr and "Traceback" not in proc.stderr, proc.stderr
