@@ -36,6 +36,8 @@ from .timestepping import step_size
 LOCATIONS = ("centre", "shell", "edge")
 #: how often a failed continuation step is halved before other starts are tried
 CONTINUATION_HALVINGS = 3
+#: a refined point falls back on PTC from the uniform state only up to this many cells
+PTC_MAX_CELLS = 500
 #: how many more converged states (nearest in parameters) a failed point starts from
 MORE_NEIGHBOURS = 2
 
@@ -107,8 +109,9 @@ def steady_state(model, params, solver="newton", starts=(), cfl=16.0, tol=1e-6, 
     found = result.found
     solved = model
     if refine == "auto":
-        def solve(fine, moved):
-            return run(fine, "newton", tol=newton_tol, initial="current", stability=stability, pseudo_time_steps=0)
+        def solve(fine, moved):  # PTC as well where a PTC search is cheap (demo_phase: at 6400 cells ~3 s a point)
+            return run(fine, "newton", tol=newton_tol, initial="current", fallback=fine.cells <= PTC_MAX_CELLS,
+                       stability=stability, pseudo_time_steps=0)
 
         result, solved, _ = refine_state(model, result, solve, finer)
     r, A = _profile(solved)
