@@ -124,11 +124,9 @@ def judge(folder, rerun=True):
         return "bad", f"positivity: min A {lo:.3g}, max A {hi:.3g}"
     if s["status"] == "steady":
         tol = JUDGE_MARGIN * BALANCE
-        k = np.ones_like(e) if p["relaxation"] == "linear" else np.abs(1 - e)
         if s["radial"]:
-            w = d * r ** (d - 1)  # mean over the unit ball = int_0^1 f d R^(d-1) dR
-            mean_A = _trapezoid(A * w, r)
-            mean_relax = _trapezoid(k * (1 - e) * w, r)
+            mean_A = _mean_over_ball(r, A, d)
+            mean_relax = _mean_over_ball(r, e, d, lambda u: _relaxation(u, p["relaxation"]))
             supply_A = d * p["V0"] + p["B"]
             influx_e = d * p["V0"] * p["e_b"]
         else:
@@ -148,9 +146,24 @@ def judge(folder, rerun=True):
     return "ok", ""
 
 
-def _trapezoid(f, x):
-    """The trapezoidal rule (numpy 2 renamed trapz)."""
-    return float(np.sum(0.5 * (f[1:] + f[:-1]) * np.diff(x)))
+def _relaxation(e, law):
+    """k(e)(1 - e) of the strain law: linear 1 - e, quadratic (1 - e)|1 - e|."""
+    return (1 - e) if law == "linear" else (1 - e) * np.abs(1 - e)
+
+
+def _mean_over_ball(r, u, d, law=None):
+    """Mean over the unit ball of law(u) for the piecewise-linear profile u(r)
+    (the P1 field written to profile.csv): int_0^1 law(u) d R^(d-1) dR, by
+    3-point Gauss-Legendre in each cell (exact for u R^(d-1), d <= 3). The
+    trapezoidal rule is not: next to a singular centre (A(0) ~ 1e5) it was
+    off by 15 % where the field's own integral was right."""
+    g, wg = np.polynomial.legendre.leggauss(3)
+    a, b = r[:-1, None], r[1:, None]
+    x = 0.5 * (a + b) + 0.5 * (b - a) * g[None, :]
+    t = (x - a) / (b - a)
+    ux = u[:-1, None] * (1 - t) + u[1:, None] * t
+    fx = ux if law is None else law(ux)
+    return float(np.sum(0.5 * (b - a) * wg[None, :] * fx * d * x ** (d - 1)))
 
 
 def _time_accuracy(folder, s):
@@ -181,16 +194,14 @@ def _square_fields(folder, s):
             group = h5["Function"][name]
             last = sorted(group, key=lambda t: float(t.replace("_", ".")))[-1]
             fields[name] = group[last][:].ravel()
-    p = s["params"]
     A, e = fields["A"], fields["e"]
-    k = np.ones_like(e) if p["relaxation"] == "linear" else np.abs(1 - e)
     tri = x[cells][:, :, :2]
     areas = 0.5 * np.abs(np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0]))
     total = areas.sum()
     mean = lambda f: float(np.sum(areas * f[cells].mean(axis=1)) / total)  # noqa: E731 (P1: exact)
     L = s["case"]["extent"][0] if s["case"].get("extent") else 1.0
     r = np.linalg.norm(x[:, :2] - np.array([L / 2, L / 2]), axis=1)
-    return r, A, e, (mean(A), mean(k * (1 - e)))
+    return r, A, e, (mean(A), mean(_relaxation(e, s["params"]["relaxation"])))
 
 
 def run_stress(out, points=500, seed=0, quick=False, comm=MPI.COMM_WORLD, log=print):
