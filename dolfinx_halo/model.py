@@ -80,7 +80,7 @@ class Model:
         a_A, L_A = forms.advection_reaction(ops, u, q, self.A_old, self.V, self.dt, c.B, c.Gamma,
                                             feedback=-dA)
         # 1D (radial) systems are small and banded: direct; on meshes, GMRES + ILU
-        transport = direct(self.comm, self.num_dofs["A"]) if self.mesh.topology.dim == 1 else TRANSPORT
+        transport = direct(self.comm, self.num_dofs["A"], True) if self.mesh.topology.dim == 1 else TRANSPORT
         self.density = LinearSolver(a_A, L_A, self.bcs_A, self.A, "halo_A_", transport)
         s, k = forms.strain_relaxation(self.e_old, c.q)
         a_e, L_e = forms.advection_reaction(ops, u, q, self.e_old, self.V, self.dt, s, k, feedback=-de)
@@ -93,7 +93,7 @@ class Model:
         Small systems on one process use PETSc's own LU (see solvers.direct),
         others MUMPS; past 300k velocity dofs, CG + BoomerAMG."""
         n = self.num_dofs["V"]
-        return direct(self.comm, n) if n < 300_000 else ELLIPTIC
+        return direct(self.comm, n, self.mesh.topology.dim == 1) if n < 300_000 else ELLIPTIC
 
     def _build_functionals(self):
         ops = self.ops

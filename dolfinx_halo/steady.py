@@ -163,14 +163,14 @@ def _after_pseudo_time(model, system, atol, steps, cfl, tol, result, observers=(
     return converged, norm, words + f", then Newton, {its} iterations"
 
 
-def linear_stability(model, nev=8):
+def linear_stability(model, nev=12):
     """Growth rates of small perturbations of the model's steady state (the
     'stability' entry of summary.json; see dolfinx_halo.solvers.stability)."""
     system = model.steady_system()
     system.load()
     J = system.solver.jacobian()
     try:
-        sigma, method = growth_rates(J, system.mass_matrix(), nev=nev)
+        sigma, method = growth_rates(J, system.mass_matrix(), nev=nev, banded=model.geometry.radial)
     except Exception as err:  # SLEPc failures are reported, not fatal: the state stands
         return {"computed": False, "reason": f"eigenvalue solve failed: {err}"}
     return stability_report(sigma, method)

@@ -20,13 +20,15 @@ DIRECT = {"ksp_type": "preonly", "pc_type": "lu", "pc_factor_mat_solver_type": "
 SMALL_SYSTEM = 5000
 
 
-def direct(comm, size):
+def direct(comm, size, banded=False):
     """Direct-solve options for a system of ``size`` unknowns on ``comm``.
     MUMPS costs about 0.8 ms a call even on a 401-dof matrix; PETSc's own
     (sequential) LU made the radial time loop 4.3x faster with the same
-    answers. So: PETSc's LU for small systems on one process, MUMPS otherwise
-    (in parallel, and for the 2D/3D meshes, where it wins)."""
-    if comm.size == 1 and size <= SMALL_SYSTEM:
+    answers. So: PETSc's LU on one process for small systems and for
+    ``banded`` ones of any size (radial: 1280 cells, 5123 unknowns, the
+    eigenvalue solve 0.05 s against 0.9 s with MUMPS), MUMPS otherwise (in
+    parallel, and for the 2D/3D meshes, where it wins)."""
+    if comm.size == 1 and (banded or size <= SMALL_SYSTEM):
         return {"ksp_type": "preonly", "pc_type": "lu", "pc_factor_mat_solver_type": "petsc"}
     return dict(DIRECT)
 #: iterative defaults for 2D/3D meshes

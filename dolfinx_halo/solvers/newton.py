@@ -46,7 +46,7 @@ class NewtonSolver:
         self.dx = self.b.duplicate()
         n = Z.dofmap.index_map.size_global * Z.dofmap.index_map_bs
         defaults = {"snes_type": "newtonls", "snes_linesearch_type": "bt", "snes_max_it": 25,
-                    "snes_rtol": 0.0, "snes_stol": 0.0, **direct(comm, n), **(petsc_options or {})}
+                    "snes_rtol": 0.0, "snes_stol": 0.0, **direct(comm, n, Z.mesh.topology.dim == 1), **(petsc_options or {})}
         self.snes = PETSc.SNES().create(comm)
         self.snes.setOptionsPrefix(prefix)
         self.snes.setFunction(self._residual, self.b)
