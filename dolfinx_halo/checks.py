@@ -26,14 +26,24 @@ oscillation   grid-scale extrema of A: dofs that are strict extrema of their
               peak spread over n cells deviates by ~1/n^2 of the range), so
               this also counts halos too narrow for the mesh.
 
-The centre core (within CORE_CELLS cells of the centre) is left out of
-positivity and oscillation: A and e may be singular there (alpha = 0:
-A ~ R^(Gamma/V0 - d), unbounded when Gamma < d V0; e ~ R^-k in the halo
-regime), which is the model's, not the grid's, and no refinement resolves it:
-the nodes next to the singular centre of a P1 solution over- and undershoot
-at every resolution. The balances (integrals) are unaffected. summary.json's
-min_A, peak_A and center_A are over all nodes, the core's included: where the
-centre is singular they are nodal values of a singular field, not results.
+The centre core is left out of positivity (within POSITIVITY_CORE_CELLS
+cells of the centre) and oscillation (within CORE_CELLS): A and e may be
+singular there (alpha = 0: A ~ R^(Gamma/V0 - d), unbounded when
+Gamma < d V0; e ~ R^-k in the halo regime), which is the model's, not the
+grid's, and no refinement resolves it: the nodes next to the singular centre
+of a P1 solution over- and undershoot at every resolution, over a fixed
+number of cells. Measured (sphere, alpha = 0, Gamma 0.1, V0 1.3:
+A ~ R^-2.92): A / exact at nodes 1-5 is -25, 24, -7.3, 2.7, 0.70 at 40, 160
+and 640 cells alike, within 2.4 % from node 6 on (Gamma 0.30, V0 0.84: -1.7,
+2.4, 0.47, 1.03, 0.96; Gamma 0.1, V0 3, the grid's most singular point,
+A ~ R^-2.97: -66, 65, -22, 5.9, 0.19, 1.06, within 3.5 % from node 7). The
+artefact is self-similar, negative at nodes 1-3 only and non-monotone up to
+node 6, wider as A tends to R^-d: so positivity leaves out 4 cells and
+oscillation 7 (R < 0.175 at 40 cells); both cores shrink with h. The
+balances (integrals) are unaffected.
+summary.json's min_A, peak_A and center_A are over all nodes, the core's
+included: where the centre is singular they are nodal values of a singular
+field, not results.
 
 Thresholds are module constants; each check reports its value and limit.
 """
@@ -53,8 +63,9 @@ BALANCE = 1e-2
 LAYER_CELLS = 1.0
 #: a grid extremum deviates from its neighbours' mean by this fraction of the range of A
 OSCILLATION = 0.1
-#: the centre core left out of positivity and oscillation, in cells
-CORE_CELLS = 3.0
+#: the centre cores left out of positivity and of oscillation, in cells
+POSITIVITY_CORE_CELLS = 4.0
+CORE_CELLS = 7.0
 #: steady residual of a state found by the pseudo-time loop (its certificate is on rates)
 PSEUDO_TIME_RESIDUAL = 1e-5
 #: transient guard: one step may change A by at most this fraction (int |A - A_old| / int A),
@@ -211,8 +222,9 @@ def _dof_pairs(model):
     r = np.linalg.norm(x - model.geometry.centre_point[None, :], axis=1)
     outside = np.zeros(len(model.A.x.array), dtype=bool)
     outside[:n_owned] = True
-    outside[r < (CORE_CELLS - 0.5) / model.cells] = False
+    outside[r < (POSITIVITY_CORE_CELLS - 0.5) / model.cells] = False
     tested = outside.copy()
+    tested[r < (CORE_CELLS - 0.5) / model.cells] = False
     tested[np.concatenate([bc_dofs(bc) for bc in model.bcs_A])] = False
     return i, j, tested, outside
 

@@ -2,11 +2,13 @@
 one panel per alpha (the paper's Fig. 3), from steady states with their
 linear stability.
 
-Points are visited along a snake path through each panel (V0 up, then down,
-Gamma rising), so that each Newton solve continues from a converged
-neighbour; each panel's path is cut into contiguous runs, one per MPI rank,
-so that every rank gets an equal share of every panel (alpha = 1 is the
-costly one)."""
+The rows of each panel (one Gamma each) are dealt to the MPI ranks in turn
+(row i to rank i mod size), and each rank visits its rows along a snake path
+(V0 up, then down), so that each Newton solve continues from a converged
+neighbour. Neighbouring rows cost about the same (refinement and failures
+come in bands of Gamma/V0), so the ranks get equal shares; contiguous blocks
+of rows were measured 119 s against ~25 s on the two ranks of the full
+diagram."""
 
 import os
 from dataclasses import asdict, replace
@@ -17,7 +19,7 @@ from mpi4py import MPI
 from .exact import location_alpha0
 from .output import write_csv, write_json
 from .refinement import policy
-from .sweep import LOCATIONS, grid, snake, sweep
+from .sweep import LOCATIONS, grid, sweep
 
 CODES = {name: i for i, name in enumerate(LOCATIONS)} | {"not steady": -1, "unresolved": -2}
 
@@ -31,10 +33,8 @@ def run_phase(case, out, alphas, gammas, v0s, points=(), comm=None, log=print, m
         os.makedirs(out, exist_ok=True)
     geometry = case.geometry_object()
     d = geometry.dim
-    # each rank gets a contiguous run of every panel's snake path: equal shares of easy and hard panels
-    panel = snake(len(gammas), len(v0s))
-    bounds = np.linspace(0, len(panel), comm.size + 1).round().astype(int)
-    runs = [[k * len(panel) + i for k in range(len(alphas)) for i in panel[bounds[r]:bounds[r + 1]]]
+    size = len(gammas) * len(v0s)
+    runs = [[k * size + i for k in range(len(alphas)) for i in dealt_rows(len(gammas), len(v0s), r, comm.size)]
             for r in range(comm.size)]
     order = [i for run in runs for i in run]
     chunks, start = [], 0
@@ -109,3 +109,14 @@ def _panel(results, alpha, d, cells):
         panel["shell_Gamma_range"] = [min(r.params["Gamma"] for r in shell), max(r.params["Gamma"] for r in shell)]
         panel["shell_V0_over_Gamma_min"] = min(r.params["V0"] / r.params["Gamma"] for r in shell)
     return panel
+
+
+def dealt_rows(n_rows, n_cols, rank, size):
+    """Row-major indices of the points of an n_rows x n_cols grid that ``rank``
+    of ``size`` visits: rows rank, rank + size, ..., each crossed in the
+    direction opposite to the one before (a snake through the rank's rows)."""
+    order = []
+    for k, i in enumerate(range(rank, n_rows, size)):
+        cols = range(n_cols) if k % 2 == 0 else range(n_cols - 1, -1, -1)
+        order.extend(i * n_cols + j for j in cols)
+    return order

@@ -34,7 +34,7 @@ from dataclasses import replace
 import numpy as np
 from mpi4py import MPI
 
-from .checks import BALANCE, CORE_CELLS, POSITIVITY
+from .checks import BALANCE, POSITIVITY, POSITIVITY_CORE_CELLS
 from .output import read_csv, write_json
 from .parameters import Parameters
 from .simulation import Case, run_case
@@ -118,7 +118,7 @@ def judge(folder, rerun=True):
         d = None
     if not (np.all(np.isfinite(A)) and np.all(np.isfinite(e))):
         return "bad", "non-finite values"
-    outside = r >= (CORE_CELLS - 0.5) / s["cells"] - 1e-12  # the centre core: see dolfinx_halo.checks
+    outside = r >= (POSITIVITY_CORE_CELLS - 0.5) / s["cells"] - 1e-12  # the centre core: see dolfinx_halo.checks
     lo, hi = A[outside].min(), A[outside].max()
     if lo < -JUDGE_MARGIN * POSITIVITY * hi:
         return "bad", f"positivity: min A {lo:.3g}, max A {hi:.3g}"

@@ -5,7 +5,7 @@ Each point is solved by the run driver (:mod:`dolfinx_halo.driver`):
 
 * ``newton`` (default), with parameter continuation: a point starts from the
   converged state of the point before it (the caller orders the points so
-  that neighbours are near, e.g. :func:`snake`); if Newton fails there the
+  that neighbours are near, e.g. :func:`dolfinx_halo.phase.dealt_rows`); if Newton fails there the
   parameter step is halved (up to CONTINUATION_HALVINGS times); then it
   starts from the nearest other states this rank has converged (up to
   MORE_NEIGHBOURS of them, one halving each), and last of all PTC runs from
@@ -230,14 +230,3 @@ def grid(base, **axes):
     mesh = np.meshgrid(*[np.asarray(axes[n], dtype=float) for n in names], indexing="ij")
     return [replace(base, **{n: float(m.flat[k]) for n, m in zip(names, mesh)})
             for k in range(mesh[0].size)]
-
-
-def snake(n_slow, n_fast):
-    """Order of the points of an n_slow x n_fast grid (row-major indices) in
-    which each point neighbours the one before it: the fast index runs up,
-    then down, then up ..."""
-    order = []
-    for i in range(n_slow):
-        row = range(n_fast) if i % 2 == 0 else range(n_fast - 1, -1, -1)
-        order.extend(i * n_fast + j for j in row)
-    return order

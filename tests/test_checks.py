@@ -89,3 +89,28 @@ def test_grid_oscillation_is_counted():
     model.A.x.array[swing] *= 1 + 0.5 * np.where(np.round(x[swing] * 40).astype(int) % 2 == 0, 1, -1)
     by_name = {c.name: c for c in assess(model, steady=False)}
     assert not by_name["oscillation"].ok and by_name["oscillation"].value >= 10
+
+
+@pytest.mark.parametrize("Gamma, V0", [(0.1, 1.3), (0.1, 3.0)])
+def test_singular_centre_artefact_is_self_similar_and_inside_the_core(Gamma, V0):
+    """alpha = 0 with Gamma << 3 V0: A = R^(Gamma/V0 - 3), nearly not integrable.
+    The P1 solution over- and undershoots at the first nodes by the same
+    factors at 40 and 160 cells (the artefact is the singular centre's, a fixed
+    number of cells wide, not a want of resolution), is within 3.5 % of the exact
+    A outside the CORE_CELLS core, and the state is certified."""
+    from dolfinx_halo.checks import CORE_CELLS
+    from dolfinx_halo.evaluation import radial_profile
+
+    ratios = []
+    for cells in (40, 160):
+        model = Model(get_geometry("sphere"), Parameters(alpha=0.0, Gamma=Gamma, V0=V0), cells, comm=MPI.COMM_SELF)
+        result = run(model, "newton", stability=False)
+        assert result.status == "steady", result.message
+        columns = model.comm.bcast(radial_profile({"A": model.A}), root=0)
+        r, A = columns["r"][1:], columns["A"][1:]
+        ratio = A / r ** (Gamma / V0 - 3)
+        outside = r >= CORE_CELLS / cells - 1e-12
+        assert np.max(np.abs(ratio[outside] - 1)) < 0.035
+        assert np.any(ratio[~outside] < 0)  # the artefact is there, in the core
+        ratios.append(ratio[:5])
+    assert np.allclose(ratios[0], ratios[1], rtol=2e-3)

@@ -125,3 +125,36 @@ def test_unknown_strategy_is_a_value_error():
     model = Model(get_geometry("strip"), Parameters(), 10, comm=MPI.COMM_SELF)
     with pytest.raises(ValueError, match="unknown strategy"):
         run(model, "runge-kutta")
+
+
+def test_restricted_eigenproblem_equals_the_full_pencil():
+    """The growth rates from the (A, e) support block of (-J)^-1 M (V
+    eliminated exactly) are those of the whole pencil -J x = sigma M x, and
+    Krylov-Schur (used above DENSE_MAX) finds the same leading one."""
+    from petsc4py import PETSc
+
+    from dolfinx_halo.solvers import stability
+
+    model = Model(get_geometry("sphere"), Parameters(alpha=1.0, Gamma=2.0, V0=1.5), 60, comm=MPI.COMM_SELF)
+    assert run(model, "newton", stability=False).steady
+    system = model.steady_system()
+    system.load()
+    J, M = system.solver.jacobian(), system.mass_matrix()
+    sigma, method = stability.growth_rates(J, M)
+    assert method == "dense" and sigma.size == 2 * 60  # A and e at the 61 nodes but the boundary's
+    dense = [X.convert("dense", PETSc.Mat()).getDenseArray().copy() for X in (J.copy(), M.copy())]
+    mus = np.linalg.eigvals(np.linalg.solve(-dense[0], dense[1]))
+    full = 1.0 / mus[np.abs(mus) > 1e-10 * np.abs(mus).max()]
+    assert full.size == sigma.size
+    assert max(np.min(np.abs(full - s)) / max(1.0, abs(s)) for s in sigma) < 1e-6
+    krylov = stability._krylov_schur(J, M, 12, "halo_eps_", banded=True)
+    lead = (1.0 / krylov)[np.argmax((1.0 / krylov).real)]
+    assert abs(lead - sigma[0]) < 1e-6 * abs(sigma[0])
+
+
+def test_rows_are_dealt_to_ranks_in_turn_as_snakes():
+    from dolfinx_halo.phase import dealt_rows
+
+    assert dealt_rows(3, 2, 0, 1) == [0, 1, 3, 2, 4, 5]
+    assert dealt_rows(5, 2, 0, 2) == [0, 1, 5, 4, 8, 9] and dealt_rows(5, 2, 1, 2) == [2, 3, 7, 6]
+    assert sorted(dealt_rows(30, 30, 0, 2) + dealt_rows(30, 30, 1, 2)) == list(range(900))

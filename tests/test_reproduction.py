@@ -154,11 +154,10 @@ def test_phase_scene_writes_panels(tmp_out):
     case = dataclasses.replace(module.SCENE, cells=30)
     summary = run_phase(case, out, (0.0, 0.1), [0.5, 5.0], [0.3, 2.0], points=module.POINTS[:3],
                         log=lambda *a: None, max_steps=2000)
-    # Gamma 0.5, V0 2: A ~ R^-2.75 at the centre, over- and undershooting next to the core at every
-    # resolution: 'unresolved' (positivity), never coloured
+    # Gamma 0.5, V0 2: A ~ R^-2.75 at the centre, over- and undershooting at the first 5 nodes at
+    # every resolution (inside the 7-cell core of dolfinx_halo.checks): certified, and right
     panel = summary["panels"]["0"]
-    assert panel["agree_with_exact"] == panel["certified"] == 3 and panel["unresolved"] == 1
-    assert "Gamma=0.5,V0=2" in panel["unresolved_checks"]
+    assert panel["agree_with_exact"] == panel["certified"] == 4 and panel["unresolved"] == 0
     if MPI.COMM_WORLD.rank == 0:
         assert os.path.getsize(os.path.join(out, "phase.png")) > 10_000
         with open(os.path.join(out, "summary.json")) as f:
