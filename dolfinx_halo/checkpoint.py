@@ -11,10 +11,14 @@ complete, so a half-written file is never taken for the newest checkpoint.
 """
 
 import glob
+import json
 import os
 
 import h5py
 import numpy as np
+from mpi4py import MPI
+
+from . import __version__, signals
 
 from .output import OutputSchedule
 
@@ -51,7 +55,8 @@ def write_checkpoint(model, folder, t, step, dt):
         os.makedirs(folder, exist_ok=True)
         path = os.path.join(folder, f"ckpt_{step:08d}.h5")
         with h5py.File(path + ".tmp", "w") as h5:
-            h5.attrs.update({"t": t, "step": step, "dt": dt, "ranks": comm.size})
+            h5.attrs.update({"t": t, "step": step, "dt": dt, "ranks": comm.size, "case": json.dumps(identity(model)),
+                             "dolfinx_halo_version": __version__})
             for name, (x, values) in gathered.items():
                 h5[f"{name}/x"] = x
                 h5[f"{name}/values"] = values
@@ -59,10 +64,33 @@ def write_checkpoint(model, folder, t, step, dt):
     return comm.bcast(path, root=0)
 
 
-def latest_checkpoint(folder):
-    """Path of the newest complete checkpoint in ``folder``, or None."""
-    files = sorted(glob.glob(os.path.join(folder, "ckpt_*.h5")))
-    return files[-1] if files else None
+def identity(model):
+    """What a checkpoint must share with the case that resumes it."""
+    return {"geometry": model.geometry.name, "cells": model.cells, "degree": model.degree,
+            "vdegree": model.vdegree, "params": model.params.as_dict()}
+
+
+def latest_checkpoint(folder, warn=None):
+    """Path of the newest complete and readable checkpoint in ``folder``, or
+    None; an unreadable newer one is skipped, with ``warn(message)``."""
+    for path in sorted(glob.glob(os.path.join(folder, "ckpt_*.h5")), reverse=True):
+        try:
+            with h5py.File(path, "r") as h5:
+                float(h5.attrs["t"])
+                for name in FIELDS:
+                    h5[f"{name}/values"].shape  # noqa: B018 (opens the dataset)
+            return path
+        except (OSError, KeyError, ValueError) as err:
+            if warn is not None:
+                warn(f"checkpoint {os.path.basename(path)} is unreadable ({type(err).__name__}): using an older one")
+    return None
+
+
+def checkpoint_identity(path):
+    """The identity (see :func:`identity`) stored in a checkpoint, or None (older files)."""
+    with h5py.File(path, "r") as h5:
+        text = h5.attrs.get("case")
+    return None if text is None else json.loads(text)
 
 
 def read_fields(path, comm):
@@ -104,12 +132,22 @@ def read_checkpoint(model, path):
 
 class CheckpointWriter:
     """Observer: a checkpoint every ``interval`` time units and at the end,
-    with the step size in use (a resumed run goes on with it)."""
+    with the step size in use (a resumed run goes on with it); and, when a
+    signal has arrived on any rank (:mod:`dolfinx_halo.signals`), one more
+    after the step in progress, then :class:`~dolfinx_halo.signals.Stopped`."""
 
     def __init__(self, folder, interval=None, t0=0.0):
         self.folder = folder
         self.schedule = OutputSchedule(interval, t0)
 
+    def start(self, model, state):
+        signals.arm()
+
     def __call__(self, model, state):
-        if state.final or self.schedule.due(state.t):
-            write_checkpoint(model, self.folder, state.t, state.step, state.dt)
+        signum = model.comm.allreduce(signals.pending, op=MPI.MAX)
+        if state.final or self.schedule.due(state.t) or signum:
+            path = write_checkpoint(model, self.folder, state.t, state.step, state.dt)
+        if state.final or signum:
+            signals.disarm()
+        if signum:
+            raise signals.Stopped(signum, path)

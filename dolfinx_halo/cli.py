@@ -8,24 +8,26 @@ Exit status: 0 steady / completed (every check passed), 3 not steady,
 unresolved (a check failed), diverged, or a solver that gave no solution
 (e.g. a direct solve whose residual is wrong), 2 bad usage, 1 internal
 error, 128 + N when stopped by signal N (Ctrl-C: 130; mpirun passes it on
-as SIGTERM: 143), with one line saying so.
+as SIGTERM: 143), with one line saying so: a run that checkpoints writes a
+checkpoint after the step in progress first (dolfinx_halo.signals), and says
+how to resume it. One run per folder: dolfinx_halo.runfolder.
 """
 
 import argparse
 import os
-import signal
 import sys
 import traceback
 
 from mpi4py import MPI
 
-from . import scenes
+from . import scenes, signals
 from .compat import quiet_jit_logging
 from .meshes import GEOMETRIES
 from .parameters import RELAXATION_LAWS, Parameters
 from .simulation import CFL_STEADY, CFL_TRANSIENT, STEADY_SOLVERS, Case, resume, run_case
 from .output import json_line
 from .refinement import REFINE_POLICIES
+from .runfolder import FolderError, claim, release
 from .solvers import SolverError, apply_petsc_args
 
 #: statuses that are not an answer: exit status 3
@@ -34,18 +36,6 @@ NO_ANSWER = ("not_steady", "diverged", "unresolved")
 
 class UsageError(Exception):
     pass
-
-
-class Stopped(Exception):
-    """The run was stopped by a signal (SIGINT, SIGTERM)."""
-
-    def __init__(self, signum):
-        super().__init__(signal.Signals(signum).name)
-        self.signum = signum
-
-
-def _stop(signum, frame):
-    raise Stopped(signum)
 
 
 class Parser(argparse.ArgumentParser):
@@ -60,21 +50,6 @@ def non_negative_int(s):
     if v < 0:
         raise argparse.ArgumentTypeError(f"must be a non-negative integer, got {s}")
     return v
-
-
-def _output_folder(path, comm):
-    """Make the output folder (rank 0), or raise UsageError naming why it cannot be made."""
-    error = None
-    if comm.rank == 0:
-        try:
-            os.makedirs(path, exist_ok=True)
-            if not os.access(path, os.W_OK):
-                error = "not writable"
-        except OSError as err:
-            error = err.strerror or str(err)
-    error = comm.bcast(error, root=0)
-    if error:
-        raise UsageError(f"cannot use --out {path}: {error}")
 
 
 def positive_int(s):
@@ -149,7 +124,8 @@ def build_parser(argv=None):
     when = solve.add_mutually_exclusive_group(required=True)
     when.add_argument("--T", type=float, help="run to this time")
     when.add_argument("--steady", action="store_true", help="run until steady (see --tol, --T-max)")
-    solve.add_argument("--out", required=True, metavar="DIR", help="output folder")
+    solve.add_argument("--out", required=True, metavar="DIR", help="output folder (one run per folder)")
+    solve.add_argument("--overwrite", action="store_true", help="clear DIR first if it holds another run")
 
     res = sub.add_parser("resume", help="continue a run from its newest checkpoint",
                          description="Continue the run in DIR from DIR/checkpoints (on any number of ranks), "
@@ -167,6 +143,7 @@ def build_parser(argv=None):
     stress.add_argument("--seed", type=non_negative_int, default=0, help="random seed (default 0)")
     stress.add_argument("--quick", action="store_true", help="40 cases on coarser meshes")
     stress.add_argument("--out", required=True, metavar="DIR", help="output folder")
+    stress.add_argument("--overwrite", action="store_true", help="clear DIR first if it holds another run")
 
     sub.add_parser("list", help="list the scenes (demos)", description="List the scenes.")
     wanted = set(argv or ())
@@ -175,7 +152,9 @@ def build_parser(argv=None):
         doc = scenes.load(name).__doc__ if name in wanted else f"scene {name}"
         demo = sub.add_parser(name, help=f"scene ({name}; see list)", description=doc,
                               formatter_class=argparse.RawDescriptionHelpFormatter)
-        demo.add_argument("--out", metavar="DIR", default=None, help=f"output folder (default results/{name})")
+        demo.add_argument("--out", metavar="DIR", default=None,
+                          help=f"output folder (default results/{name}, cleared first when it is re-run)")
+        demo.add_argument("--overwrite", action="store_true", help="clear DIR first if it holds another run")
         demo.add_argument("--quick", action="store_true", help="coarse and fast")
         _add_discretisation_options(demo, required=False)
     return parser
@@ -216,8 +195,7 @@ def main(argv=None):
         i = argv.index("--")
         argv, petsc_args = argv[:i], argv[i + 1:]
     comm = MPI.COMM_WORLD
-    for signum in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(signum, _stop)
+    signals.install()
     quiet_jit_logging()
     log = print if comm.rank == 0 else (lambda *a, **k: None)
     parser = build_parser(argv)
@@ -227,12 +205,39 @@ def main(argv=None):
             raise UsageError("a command is required (solve, list or a demo; see --help)")
         apply_petsc_args(petsc_args)
         case = _case_from_args(args) if args.command == "solve" else None
-        if args.command in ("solve", "stress"):
-            _output_folder(args.out, comm)
+        if case is not None and case.geometry_object().radial and comm.size > case.cells:
+            raise UsageError(f"{case.cells} radial cells cannot be shared by {comm.size} ranks: use more --cells "
+                             f"or fewer ranks")
+        folder = _claim_folder(args, comm, log)
     except (UsageError, ValueError) as err:
         if comm.rank == 0:
             print(f"{parser.prog}: error: {err}", file=sys.stderr)
         return 2
+    try:
+        return _run(args, case, comm, log, parser)
+    finally:
+        if folder:
+            release(folder, comm)
+
+
+def _claim_folder(args, comm, log):
+    """The folder this command writes, claimed (dolfinx_halo.runfolder), or None."""
+    if args.command in ("solve", "stress"):
+        folder, overwrite = args.out, args.overwrite
+    elif args.command == "resume":
+        claim(args.dir, comm, resume=True, log=log)
+        return args.dir
+    elif args.command in scenes.names():
+        folder = args.out or os.path.join("results", args.command)
+        overwrite = args.overwrite or args.out is None  # a scene's default folder is its own
+        args.out = folder
+    else:
+        return None
+    claim(folder, comm, overwrite=overwrite, log=log)
+    return folder
+
+
+def _run(args, case, comm, log, parser):
     try:
         if args.command == "list":
             for name, module in scenes.available().items():
@@ -264,13 +269,21 @@ def main(argv=None):
         if comm.rank == 0:
             print(f"{parser.prog}: no solution: {err}", file=sys.stderr)
         return 3
-    except Stopped as stop:
+    except FolderError as err:  # found once the folder is read (resume): a usage error
+        if comm.rank == 0:
+            print(f"{parser.prog}: error: {err}", file=sys.stderr)
+        return 2
+    except signals.Stopped as stop:
         where = getattr(args, "out", None) or getattr(args, "dir", None)
         if comm.rank == 0:
-            print(f"{parser.prog}: stopped by {stop} before the run finished"
-                  + (f"; the files in {where} are incomplete" if where else ""), file=sys.stderr)
+            if stop.checkpoint:
+                print(f"{parser.prog}: stopped by {stop}; checkpoint {stop.checkpoint} written: continue "
+                      f"with `python -m dolfinx_halo resume {where}`", file=sys.stderr)
+            else:
+                print(f"{parser.prog}: stopped by {stop} before the run finished"
+                      + (f"; the files in {where} are incomplete" if where else ""), file=sys.stderr)
         sys.stderr.flush()
-        if comm.size > 1:
+        if comm.size > 1 and not stop.checkpoint:  # stopped at once, maybe on this rank alone
             comm.Abort(128 + stop.signum)
         return 128 + stop.signum
     except Exception:  # one rank failing must not leave the others waiting

@@ -110,7 +110,12 @@ def run(model, strategy, check=True, **options):
         solve = strategies()[strategy]
     except KeyError:
         raise ValueError(f"unknown strategy {strategy!r}; choose from {', '.join(strategies())}") from None
-    result = solve(model, **options)
+    try:
+        result = solve(model, **options)
+    finally:  # however the run ended, a signal now stops at once (dolfinx_halo.signals)
+        from . import signals
+
+        signals.disarm()
     result.found = result.status in ("steady", "completed")
     if check:
         judge(model, result, options.get("tol") if strategy == "newton" else None)

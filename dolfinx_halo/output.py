@@ -36,12 +36,17 @@ class OutputSchedule:
 
 class FieldSeries:
     """XDMF/HDF5 time series of A, e and V as P1 fields for ParaView
-    (interpolated to P1 when the solution spaces are of higher degree)."""
+    (interpolated to P1 when the solution spaces are of higher degree).
 
-    def __init__(self, model, path, schedule, t0=0.0, append=False, initial=True):
-        """Opens ``path`` and writes the state at t0 (unless ``initial`` is
-        False: a steady solve writes only its answer); with ``append`` (a
-        resumed run) adds to an existing series instead."""
+    Crash safety: the file is open only while a frame is written (opened in
+    append mode, closed after it: 1.6 ms a frame here), so a run killed at any
+    other moment leaves a valid series of the frames written so far; a resumed
+    run writes a new segment (:func:`series_segment`) and never reopens the
+    file of the run that was killed."""
+
+    def __init__(self, model, path, schedule, t0=0.0, initial=True):
+        """Creates ``path`` with the mesh and writes the state at t0 (unless
+        ``initial`` is False: a steady solve writes only its answer)."""
         self.model, self.path, self.schedule = model, path, schedule
         mesh = model.mesh
         shape = model.geometry.velocity_shape(mesh)
@@ -51,26 +56,40 @@ class FieldSeries:
             "e": fem.Function(self.P1, name="e"),
             "V": fem.Function(self.P1v, name="V"),
         }
-        self.file = io.XDMFFile(mesh.comm, path, "a" if append else "w")
         self.last_t = None
-        if not append:
-            self.file.write_mesh(mesh)
-            if initial:
-                self.write(t0)
+        with io.XDMFFile(mesh.comm, path, "w") as f:
+            f.write_mesh(mesh)
+        if initial:
+            self.write(t0)
 
     def write(self, t):
-        for name, target in self.out.items():
-            target.interpolate(getattr(self.model, name))
-            self.file.write_function(target, t)
+        for target in self.out.values():
+            target.interpolate(getattr(self.model, target.name))
+        with io.XDMFFile(self.model.mesh.comm, self.path, "a") as f:
+            for target in self.out.values():
+                f.write_function(target, t)
         self.last_t = t
 
     def __call__(self, model, state):
         if state.final:
             if self.last_t is None or not np.isclose(self.last_t, state.t):
                 self.write(state.t)
-            self.file.close()
         elif self.schedule.due(state.t):
             self.write(state.t)
+
+
+def series_segment(folder, comm, first=False):
+    """Path of a run's next field series: fields.xdmf for its first segment
+    (``first``), else the first free fields_partN.xdmf (N = 2, 3, ...): each
+    resumed segment gets a file of its own (ParaView opens them together)."""
+    path = None
+    if comm.rank == 0:
+        path = os.path.join(folder, "fields.xdmf")
+        n = 2
+        while not first and os.path.exists(path):
+            path = os.path.join(folder, f"fields_part{n}.xdmf")
+            n += 1
+    return comm.bcast(path, root=0)
 
 
 class FrameWriter:

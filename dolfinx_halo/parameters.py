@@ -1,12 +1,18 @@
 """The model's nondimensional parameters, and their fem.Constant counterparts."""
 
 import dataclasses
+import math
+import numbers
 from dataclasses import dataclass
 
 from dolfinx import fem
 from petsc4py import PETSc
 
 RELAXATION_LAWS = ("linear", "quadratic")
+NUMBERS = ("alpha", "Gamma", "V0", "M", "B", "nu", "eta", "eta_prime", "e_b")
+#: nondimensional parameters beyond this are outside the model's range (the rates of the
+#: problem then differ by more than 1e6 and a step falls below the rounding of T)
+MAX_MAGNITUDE = 1e6
 
 
 @dataclass
@@ -37,7 +43,14 @@ class Parameters:
     relaxation: str = "linear"
 
     def validate(self):
-        """Raise ValueError for values the model is not defined for."""
+        """Raise ValueError for values the model is not defined for (each
+        number finite and within MAX_MAGNITUDE, signs, a well-posed force balance)."""
+        for name in NUMBERS:
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, numbers.Real):
+                raise ValueError(f"{name} must be a number, got {value!r}")
+            if not math.isfinite(value) or abs(value) > MAX_MAGNITUDE:
+                raise ValueError(f"{name} must be finite and at most {MAX_MAGNITUDE:g} in size, got {value}")
         if self.relaxation not in RELAXATION_LAWS:
             raise ValueError(f"relaxation must be one of {RELAXATION_LAWS}, not {self.relaxation!r}")
         for name in ("alpha", "Gamma", "B", "nu", "e_b"):
@@ -56,7 +69,7 @@ class Parameters:
 class Constants:
     """One fem.Constant per parameter: changing a value never recompiles a form."""
 
-    names = ("alpha", "Gamma", "V0", "M", "B", "nu", "eta", "eta_prime", "e_b")
+    names = NUMBERS
 
     def __init__(self, mesh, params):
         for name in self.names:

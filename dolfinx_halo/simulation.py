@@ -2,23 +2,26 @@
 it with the driver's strategy (:mod:`dolfinx_halo.driver`), and write
 summary.json, profile.csv and the XDMF series into a folder."""
 
+import dataclasses
 import json
 import os
+import shutil
 import time
 from dataclasses import asdict, dataclass, field, replace
 
 import numpy as np
 from mpi4py import MPI
 
-from .checkpoint import CheckpointWriter, latest_checkpoint, read_checkpoint
+from .checkpoint import CheckpointWriter, checkpoint_identity, identity, latest_checkpoint, read_checkpoint
 from .compat import DOLFINX_VERSION
 from .driver import run
 from .evaluation import evaluate, global_extremum
 from .meshes import get_geometry
 from .model import Model
-from .output import FieldSeries, OutputSchedule, write_csv, write_json
+from .output import FieldSeries, OutputSchedule, series_segment, write_csv, write_json
 from .parameters import Parameters
 from .refinement import REFINE_POLICIES, policy, refine, wants_refinement
+from .runfolder import FolderError
 from .timestepping import step_size
 
 #: Courant numbers of the default step-size rule: time-accurate runs, and
@@ -28,6 +31,22 @@ CFL_TRANSIENT = 1.0
 CFL_STEADY = 4.0
 #: how a steady state is found: Newton by default, the certified pseudo-time loop on request
 STEADY_SOLVERS = ("newton", "pseudo-time")
+
+
+#: bytes per unknown of the up-front memory check (the LU fill of 2D/3D meshes included)
+BYTES_PER_UNKNOWN = 4096
+
+
+def available_memory():
+    """MemAvailable of /proc/meminfo in bytes, or None where there is none."""
+    try:
+        with open("/proc/meminfo") as f:
+            for line in f:
+                if line.startswith("MemAvailable:"):
+                    return int(line.split()[1]) * 1024
+    except OSError:
+        pass
+    return None
 
 
 @dataclass
@@ -99,7 +118,21 @@ class Case:
                 raise ValueError(f"{name} must be finite and > 0, got {value}")
         if not self.newton_tol < 1:  # relative to the uniform state: 1 would certify the start
             raise ValueError(f"newton_tol must be < 1 (it is relative to the uniform state), got {self.newton_tol}")
+        need, have = BYTES_PER_UNKNOWN * self.estimated_unknowns(), available_memory()
+        if have is not None and need > have:
+            raise ValueError(f"{self.cells} cells need about {need / 2**30:.3g} GiB ({self.estimated_unknowns():.3g} "
+                             f"unknowns), more than the {have / 2**30:.3g} GiB available: use fewer --cells")
         return self
+
+    def estimated_unknowns(self):
+        """An upper estimate of the unknowns of this case's discretisation (V, A, e),
+        for the memory check before any work."""
+        g = self.geometry_object()
+        k = self.vdegree or self.degree + 1
+        if g.radial:
+            return (k * self.cells + 1) + 2 * (self.degree * self.cells + 1)
+        span = 2.0 * self.cells  # cells across a domain of diameter at most 2
+        return g.dim * (k * span) ** g.dim + 2 * (self.degree * span) ** g.dim
 
 
 def run_case(case, out, comm=MPI.COMM_WORLD, observers=(), log=print, initial_state=None, model=None):
@@ -114,7 +147,6 @@ def run_case(case, out, comm=MPI.COMM_WORLD, observers=(), log=print, initial_st
     wall0 = time.perf_counter()
     if comm.rank == 0:
         os.makedirs(out, exist_ok=True)
-    write_json(os.path.join(out, "case.json"), case.to_dict(), comm)
     given = model is not None
     if not given:
         model = Model(case.geometry_object(), case.params, case.cells, case.degree, case.vdegree, comm)
@@ -124,6 +156,7 @@ def run_case(case, out, comm=MPI.COMM_WORLD, observers=(), log=print, initial_st
         if mine != asked:
             raise ValueError(f"the given model {mine} is not this case's discretisation {asked}")
         model.update_parameters(case.params)
+    write_json(os.path.join(out, "case.json"), case.to_dict(), comm)  # validated, and the model built
     if initial_state is not None:
         initial_state(model)
         model.solve_velocity()
@@ -141,6 +174,8 @@ def run_case(case, out, comm=MPI.COMM_WORLD, observers=(), log=print, initial_st
         if fine is not model:  # the run's files and facts from the finer state (Newton: 0 iterations)
             log(f"refine: {asked} -> {fine.cells} cells ({', '.join(levels[0]['failed_checks'])} failed)")
             case = replace(case, cells=fine.cells)
+            if comm.rank == 0:  # the coarse run's checkpoints are not this case's
+                shutil.rmtree(os.path.join(out, "checkpoints"), ignore_errors=True)
             summary = _advance(case, out, fine, case.dt or step_size(fine, cfl), 0.0, 0, False, observers, log,
                                wall0, "current", write=False, refined=True)
             write_json(os.path.join(out, "case.json"), case.to_dict(), comm)  # resume goes on from it
@@ -152,20 +187,40 @@ def run_case(case, out, comm=MPI.COMM_WORLD, observers=(), log=print, initial_st
 
 
 def resume(out, comm=MPI.COMM_WORLD, T=None, observers=(), log=print):
-    """Continue the run in ``out`` from its newest checkpoint (on any number of
-    ranks), to its own end time or to ``T``, with the step size in use when
-    the checkpoint was written; returns the new summary."""
+    """Continue the run in ``out`` from its newest readable checkpoint (on any
+    number of ranks), to its own end time or to ``T``, with the step size in
+    use when the checkpoint was written; returns the new summary. Raises
+    FolderError (a usage error) when case.json is incomplete or mistyped, the
+    checkpoint belongs to another case, ``T`` is not beyond the checkpoint, or
+    the run is finished."""
     wall0 = time.perf_counter()
-    with open(os.path.join(out, "case.json")) as f:
-        case = Case.from_dict(json.load(f))
+    case = read_case(os.path.join(out, "case.json"))
+    finished = _finished(out, comm)
     if T is not None:
         case.T, case.steady = T, False
-    case.validate()
-    path = latest_checkpoint(os.path.join(out, "checkpoints"))
+    try:
+        case.validate()
+    except ValueError as err:
+        raise FolderError(f"{out}/case.json: {err}") from None
+    warnings = []
+    path = latest_checkpoint(os.path.join(out, "checkpoints"), warnings.append) if comm.rank == 0 else None
+    path = comm.bcast(path, root=0)
+    for line in warnings:
+        log(f"resume: {line}")
     if path is None:
-        raise FileNotFoundError(f"no checkpoint in {out}/checkpoints")
+        raise FolderError(f"{out} has no readable checkpoint in {out}/checkpoints: nothing to resume from")
     model = Model(case.geometry_object(), case.params, case.cells, case.degree, case.vdegree, comm)
+    stored = comm.bcast(checkpoint_identity(path) if comm.rank == 0 else None, root=0)
+    if stored is not None and stored != identity(model):
+        differ = ", ".join(k for k in stored if stored[k] != identity(model).get(k))
+        raise FolderError(f"{path} does not belong to the case in {out}/case.json ({differ} differ): "
+                          f"the folder mixes two runs")
     t0, step0, dt = read_checkpoint(model, path)
+    if finished and (T is None or T <= finished[1]):
+        raise FolderError(f"the run in {out} is finished ({finished[0]} at T = {finished[1]:g}): nothing to "
+                          f"resume; give --T beyond {max(finished[1], t0):g} to go on")
+    if case.T is not None and not case.T > t0 * (1 + 1e-12):
+        raise FolderError(f"--T {case.T:g} is not beyond the checkpoint's T = {t0:g}")
     model.solve_velocity()
     if not dt > 0:  # a Newton checkpoint carries no step
         cfl = case.cfl or (CFL_STEADY if case.steady else CFL_TRANSIENT)
@@ -175,12 +230,67 @@ def resume(out, comm=MPI.COMM_WORLD, T=None, observers=(), log=print):
     return _advance(case, out, model, dt, t0, step0, True, observers, log, wall0, "current")
 
 
+#: the type(s) each case.json entry must have (None allowed where the Case default is None)
+CASE_TYPES = {"geometry": str, "params": dict, "extent": (list, type(None)), "cells": int, "degree": int,
+              "vdegree": (int, type(None)), "dt": (float, int, type(None)), "cfl": (float, int, type(None)),
+              "T": (float, int, type(None)), "steady": bool, "solver": (str, type(None)), "tol": (float, int),
+              "newton_tol": (float, int), "T_max": (float, int), "max_steps": (int, type(None)),
+              "output_interval": (float, int, type(None)), "checkpoint_interval": (float, int, type(None)),
+              "stability": bool, "refine": (str, type(None))}
+
+
+def read_case(path):
+    """The Case of a case.json, every key required and typed (FolderError naming the key)."""
+    try:
+        with open(path) as f:
+            data = json.load(f)
+    except (OSError, ValueError) as err:
+        raise FolderError(f"cannot read {path}: {err}") from None
+    if not isinstance(data, dict):
+        raise FolderError(f"{path}: not a case (a JSON object)")
+    for key, kind in CASE_TYPES.items():
+        if key not in data:
+            raise FolderError(f"{path}: the key '{key}' is missing")
+        value = data[key]
+        if not isinstance(value, kind) or (isinstance(value, bool) and kind is not bool):
+            raise FolderError(f"{path}: '{key}' has the wrong type ({type(value).__name__}: {value!r})")
+    unknown = set(data) - set(CASE_TYPES)
+    if unknown:
+        raise FolderError(f"{path}: unknown key(s) {', '.join(sorted(unknown))}")
+    names = [f.name for f in dataclasses.fields(Parameters)]
+    for key in names:
+        if key not in data["params"]:
+            raise FolderError(f"{path}: the key 'params.{key}' is missing")
+    unknown = set(data["params"]) - set(names)
+    if unknown:
+        raise FolderError(f"{path}: unknown key(s) params.{', params.'.join(sorted(unknown))}")
+    try:
+        return Case.from_dict(data)
+    except (TypeError, ValueError) as err:
+        raise FolderError(f"{path}: {err}") from None
+
+
+def _finished(out, comm):
+    """(status, t_end) of a run in ``out`` that finished (summary.json says
+    completed or steady), else None."""
+    facts = None
+    if comm.rank == 0:
+        try:
+            with open(os.path.join(out, "summary.json")) as f:
+                s = json.load(f)
+            if s.get("status") in ("completed", "steady"):
+                facts = (s["status"], float(s.get("t_end") or 0.0))
+        except (OSError, ValueError, KeyError):
+            facts = None
+    return comm.bcast(facts, root=0)
+
+
 def _advance(case, out, model, dt, t0, step0, append, observers, log, wall0, start, write=True, refined=False):
     strategy = case.strategy
     answer_only = strategy == "newton"  # its series holds just the answer (a resumed one writes it anew)
     interval = None if answer_only else (case.output_interval or (1.0 if case.steady else case.T / 20))
-    series = FieldSeries(model, os.path.join(out, "fields.xdmf"), OutputSchedule(interval, t0), t0,
-                         append and not answer_only, initial=not answer_only)
+    series = FieldSeries(model, series_segment(out, model.comm, first=answer_only or not append),
+                         OutputSchedule(interval, t0), t0, initial=not answer_only)
     checkpoints = CheckpointWriter(os.path.join(out, "checkpoints"), case.checkpoint_interval, t0)
     options = {"transient": {"T": case.T},
                "pseudo-time": {"tol": case.tol, "T_max": case.T_max, "max_steps": case.max_steps},

@@ -69,6 +69,9 @@ class _Stepper:
         self.t, self.step = t0, step0
 
     def take(self, h, dt_in_use=None):
+        if not self.t + h > self.t:  # the step is below the rounding of T: the loop would never end
+            raise SolverError(f"step {self.step + 1} at T = {self.t:.6g}: dT = {h:.3g} is below the rounding "
+                              f"of T (the rates of this case differ by too much; check its parameters)")
         try:
             rates = self.model.advance(h)
         except SolverError as err:

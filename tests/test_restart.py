@@ -113,11 +113,20 @@ def test_checkpoint_carries_the_step_in_use_and_resume_continues_with_it(tmp_out
 
 
 def test_a_newton_run_resumes_from_its_checkpoint(tmp_out):
-    """`resume` of a steady Newton run starts Newton from the checkpoint (already
-    converged: no PTC) and writes its answer anew."""
+    """`resume` of a finished run says it is finished; of a steady Newton run
+    killed before its summary (here: summary.json removed) it starts Newton from
+    the checkpoint (already converged: no PTC) and writes its answer anew."""
+    from dolfinx_halo.runfolder import FolderError
+
     run = os.path.join(tmp_out, "newton")
     c = Case(geometry="sphere", params=Parameters(alpha=0.1, Gamma=2.5, V0=1.0), cells=40, steady=True)
     first = run_case(c, run, log=quiet)
+    with pytest.raises(FolderError, match="is finished"):
+        resume(run, log=quiet)
+    MPI.COMM_WORLD.barrier()
+    if MPI.COMM_WORLD.rank == 0:
+        os.remove(os.path.join(run, "summary.json"))
+    MPI.COMM_WORLD.barrier()
     again = resume(run, log=quiet)
     assert first["steady"] and again["steady"] and again["solver"] == "newton"
     assert "PTC" not in again["message"] and again["newton_iterations"] <= 2

@@ -64,7 +64,7 @@ def test_the_judge_rejects_planted_failures(tmp_path):
 @pytest.mark.parametrize("args, words", [
     (["--points", "0"], "--points: must be a positive integer"),
     (["--seed", "-1"], "--seed: must be a non-negative integer"),
-    (["--out", "/proc/no/such/folder"], "cannot use --out /proc/no/such/folder"),
+    (["--out", "/proc/no/such/folder"], "cannot use /proc/no/such/folder"),
 ])
 def test_stress_bad_input_is_one_line_and_exit_2(tmp_path, args, words):
     full = ["stress", "--quick", "--out", tmp_path / "s", *args]

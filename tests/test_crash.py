@@ -1,0 +1,231 @@
+"""Crash safety (issue 10): killed runs resume to the uninterrupted answer and
+keep their frames, SIGTERM checkpoints and says how to resume, one run per
+folder, `resume` validates what it reads, and bad input is one line, exit 2,
+before any work or output."""
+
+import json
+import os
+import random
+import shutil
+import signal
+import subprocess
+import sys
+import time
+
+import h5py
+import numpy as np
+import pytest
+
+from conftest import ROOT, run_cli
+from dolfinx_halo.output import read_csv
+
+pytestmark = pytest.mark.serial  # each test spawns its own runs
+
+RUN = ["solve", "--geometry", "square", "--alpha", "0.1", "--cells", "12", "--T", "3",
+       "--checkpoint-interval", "0.25", "--output-interval", "0.25"]
+#: kill points in the default suite; HALO_KILLS=N runs N
+KILLS = int(os.environ.get("HALO_KILLS", "3"))
+
+
+def _env():
+    return dict(os.environ, OMPI_ALLOW_RUN_AS_ROOT="1", OMPI_ALLOW_RUN_AS_ROOT_CONFIRM="1",
+                OMPI_MCA_rmaps_base_oversubscribe="1")
+
+
+def _start(args, ranks=2):
+    cmd = ["mpirun", "-n", str(ranks), sys.executable, "-m", "dolfinx_halo", *map(str, args)]
+    return subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=_env(), cwd=ROOT)
+
+
+def _descendants(pid):
+    """Every process below ``pid`` (OpenMPI gives each rank its own process group)."""
+    children = {}
+    for entry in os.listdir("/proc"):
+        if entry.isdigit():
+            try:
+                with open(f"/proc/{entry}/stat") as f:
+                    ppid = int(f.read().rsplit(")", 1)[1].split()[1])
+            except (OSError, IndexError, ValueError):
+                continue
+            children.setdefault(ppid, []).append(int(entry))
+    found, todo = [], [pid]
+    while todo:
+        p = todo.pop()
+        for c in children.get(p, []):
+            found.append(c)
+            todo.append(c)
+    return found
+
+
+def _kill_all(proc):
+    """SIGKILL the run, every process by its id (ranks first, then mpirun)."""
+    for pid in [*_descendants(proc.pid), proc.pid]:
+        try:
+            os.kill(pid, signal.SIGKILL)
+        except ProcessLookupError:
+            pass
+    proc.communicate(timeout=60)
+
+
+def _wait_for_checkpoint(folder, proc, timeout=120):
+    start = time.time()
+    while time.time() - start < timeout:
+        if os.path.isdir(folder) and any(n.endswith(".h5") for n in os.listdir(folder)):
+            return
+        assert proc.poll() is None, proc.communicate()
+        time.sleep(0.02)
+    raise AssertionError("no checkpoint appeared")
+
+
+def _series_frames(path):
+    """Number of frames of A in an XDMF series whose HDF5 file is readable."""
+    with h5py.File(path[:-5] + ".h5", "r") as h5:
+        return len(h5["Function/A"])
+
+
+@pytest.fixture(scope="module")
+def reference(tmp_path_factory):
+    out = tmp_path_factory.mktemp("full") / "run"
+    start = time.time()
+    proc = run_cli(*RUN, "--out", out, ranks=2)
+    assert proc.returncode == 0, proc.stderr
+    return read_csv(out / "profile.csv"), time.time() - start
+
+
+def test_killed_runs_resume_to_the_uninterrupted_answer(tmp_path, reference):
+    """SIGKILL of every process of an `mpirun -n 2` run at random moments after
+    its first checkpoint; `resume` alternately on 1 and 2 ranks reaches the
+    uninterrupted run's final state, the killed segment's frames stay readable
+    and the resumed ones are a new segment."""
+    profile, wall = reference
+    rng = random.Random(1)
+    for k in range(KILLS):
+        out = tmp_path / f"kill{k}"
+        proc = _start([*RUN, "--out", out])
+        _wait_for_checkpoint(out / "checkpoints", proc)
+        time.sleep(rng.uniform(0.0, 0.6 * wall))
+        if proc.poll() is not None:  # finished before the kill: nothing to resume
+            continue
+        _kill_all(proc)
+        ranks = 1 + k % 2
+        resumed = run_cli("resume", out, ranks=ranks)
+        assert resumed.returncode == 0, (k, resumed.stderr)
+        assert "taking over the lock" in resumed.stdout, resumed.stdout
+        final = read_csv(out / "profile.csv")
+        for key in ("A", "e", "V"):
+            assert np.allclose(final[key], profile[key], rtol=1e-6, atol=1e-7), (k, key)
+        assert _series_frames(str(out / "fields.xdmf")) >= 1  # the killed segment's frames are readable
+        assert _series_frames(str(out / "fields_part2.xdmf")) >= 1
+        assert not os.path.exists(out / ".lock")
+
+
+def test_sigterm_writes_a_checkpoint_and_says_how_to_resume(tmp_path, reference):
+    """SIGTERM to a run: a checkpoint after the step in progress, one line
+    naming it and the resume command, exit 143; the resumed run ends where an
+    uninterrupted one does. (Under mpirun the ranks do the same; mpirun itself
+    then reports its own status.)"""
+    profile, _ = reference
+    out = tmp_path / "term"
+    cmd = [sys.executable, "-m", "dolfinx_halo", *RUN, "--out", str(out)]
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=_env(), cwd=ROOT)
+    _wait_for_checkpoint(out / "checkpoints", proc)
+    proc.send_signal(signal.SIGTERM)
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 128 + signal.SIGTERM, err
+    assert "checkpoint" in err and f"resume {out}" in err and len(err.strip().splitlines()) == 1, err
+    assert run_cli("resume", out, ranks=2).returncode == 0
+    final = read_csv(out / "profile.csv")
+    assert np.allclose(final["A"], profile["A"], rtol=1e-6, atol=1e-7)
+
+
+def _one_line_exit_2(proc):
+    assert proc.returncode == 2, (proc.returncode, proc.stderr)
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and "Traceback" not in proc.stderr, proc.stderr
+    return lines[0]
+
+
+def test_one_run_per_folder(tmp_path):
+    out = tmp_path / "run"
+    small = ["solve", "--geometry", "sphere", "--cells", "20", "--checkpoint-interval", "0.25"]
+    assert run_cli(*small, "--T", "1", "--out", out).returncode == 0
+    line = _one_line_exit_2(run_cli(*small, "--T", "0.5", "--alpha", "0.2", "--out", out))
+    assert "--overwrite" in line
+    assert json.load(open(out / "case.json"))["params"]["alpha"] == 0.1  # the old run is intact
+    assert run_cli(*small, "--T", "0.5", "--alpha", "0.2", "--overwrite", "--out", out).returncode == 0
+    for name in os.listdir(out / "checkpoints"):  # none left of the old run (T = 1)
+        with h5py.File(out / "checkpoints" / name, "r") as h5:
+            assert h5.attrs["t"] <= 0.5 + 1e-9, name
+    # a live writer's lock stops a second writer; a finished run's resume says it is finished
+    with open(out / ".lock", "w") as f:
+        f.write(f"{os.uname().nodename} {os.getpid()}\n")
+    assert "being written" in _one_line_exit_2(run_cli("resume", out, "--T", "1"))
+    os.remove(out / ".lock")
+    assert "finished" in _one_line_exit_2(run_cli("resume", out))
+
+
+def test_resume_validates_what_it_reads(tmp_path):
+    out = tmp_path / "run"
+    assert run_cli("solve", "--geometry", "sphere", "--cells", "20", "--T", "1", "--checkpoint-interval", "0.25",
+                   "--out", out).returncode == 0
+    os.remove(out / "summary.json")  # as if killed
+    case = json.load(open(out / "case.json"))
+    # --T not beyond the newest checkpoint
+    assert "not beyond" in _one_line_exit_2(run_cli("resume", out, "--T", "0.5"))
+    # a truncated newest checkpoint: the previous one is used, with a line saying so
+    newest = sorted(os.listdir(out / "checkpoints"))[-1]
+    with open(out / "checkpoints" / newest, "r+b") as f:
+        f.truncate(100)
+    proc = run_cli("resume", out, "--T", "1.5")
+    assert proc.returncode == 0 and "unreadable" in proc.stdout, proc.stdout + proc.stderr
+    # case.json: a missing key, a wrong type, a checkpoint of another case
+    for change, words in ((lambda c: c["params"].pop("Gamma"), "params.Gamma"),
+                          (lambda c: c.update(cells="20"), "'cells'"),
+                          (lambda c: c["params"].update(alpha=2.0), "mixes two runs")):
+        bad = json.loads(json.dumps(case))
+        change(bad)
+        with open(out / "case.json", "w") as f:
+            json.dump(bad, f)
+        if os.path.exists(out / "summary.json"):
+            os.remove(out / "summary.json")
+        assert words in _one_line_exit_2(run_cli("resume", out, "--T", "2")), words
+
+
+BAD = [
+    ["--alpha", "nan"], ["--alpha", "inf"], ["--Gamma", "-1"], ["--Gamma", "1e300"], ["--V0", "0"],
+    ["--V0", "inf"], ["--V0", "-2"], ["--M", "1e400"], ["--M", "nan"], ["--B", "-0.1"], ["--nu", "-1"],
+    ["--e-b", "-1"], ["--eta", "0"], ["--eta-prime", "-3"], ["--dt", "inf"], ["--dt", "0"], ["--dt", "-1"],
+    ["--cfl", "nan"], ["--cells", "0"], ["--cells", "1"], ["--cells", "x"], ["--cells", "1000000000"],
+    ["--degree", "0"], ["--relaxation", "cubic"], ["--geometry", "torus"], ["--T", "inf"], ["--T", "0"],
+    ["--T", "nan"], ["--output-interval", "0"], ["--checkpoint-interval", "-1"], ["--newton-tol", "2"],
+    ["--tol", "nan"], ["--max-steps", "0"], ["--refine", "maybe"], ["--solver", "magic"],
+]
+
+
+@pytest.mark.parametrize("change", BAD, ids=[" ".join(c) for c in BAD])
+def test_bad_input_is_one_line_exit_2_and_leaves_nothing(tmp_path, change):
+    args = {"--geometry": "sphere", "--cells": "20", "--T": "1"}
+    extra = []
+    for key, value in zip(change[::2], change[1::2]):
+        if key in args:
+            args[key] = value
+        else:
+            extra += [key, value]
+    out = tmp_path / "never"
+    argv = ["solve", *[x for kv in args.items() for x in kv], *extra, "--out", out]
+    _one_line_exit_2(run_cli(*argv))
+    assert not os.path.exists(out)
+
+
+def test_bad_places_are_one_line_exit_2(tmp_path):
+    afile = tmp_path / "file"
+    afile.write_text("x")
+    base = ["solve", "--geometry", "sphere", "--cells", "20", "--T", "1", "--out"]
+    _one_line_exit_2(run_cli(*base, afile / "sub"))
+    _one_line_exit_2(run_cli(*base, "/proc/no"))
+    _one_line_exit_2(run_cli("resume", tmp_path / "missing"))
+    # under mpirun: one line of ours (mpirun adds its own banner about the non-zero exit)
+    proc = run_cli("solve", "--geometry", "sphere", "--cells", "2", "--T", "1", "--out", tmp_path / "r3", ranks=3)
+    ours = [line for line in proc.stderr.splitlines() if line.startswith("python -m dolfinx_halo")]
+    assert proc.returncode == 2 and len(ours) == 1 and "Traceback" not in proc.stderr, proc.stderr
+    assert "3 ranks" in ours[0] and not os.path.exists(tmp_path / "r3")
