@@ -220,8 +220,11 @@ def resume(out, comm=MPI.COMM_WORLD, T=None, observers=(), log=print):
         raise FolderError(f"the run in {out} is finished ({finished[0]} at T = {finished[1]:g}): nothing to "
                           f"resume; give --T beyond {max(finished[1], t0):g} to go on")
     if case.T is not None and not case.T > t0 * (1 + 1e-12):
-        raise FolderError(f"--T {case.T:g} is not beyond the checkpoint's T = {t0:g}")
-    model.solve_velocity()
+        if T is not None or case.T < t0 * (1 - 1e-12):
+            raise FolderError(f"--T {case.T:g} is not beyond the checkpoint's T = {t0:g}")
+        log(f"resume: the run reached T = {t0:g} but was stopped before its summary: writing it")
+    # V is the checkpoint's: the state's own (recomputing it from A and e would differ from the
+    # uninterrupted run's at a checkpoint written at the end, by the lag of the coupling)
     if not dt > 0:  # a Newton checkpoint carries no step
         cfl = case.cfl or (CFL_STEADY if case.steady else CFL_TRANSIENT)
         dt = case.dt or step_size(model, cfl)

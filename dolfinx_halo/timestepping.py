@@ -117,9 +117,9 @@ def march(model, dt, T, observers=(), t0=0.0, step0=0, **_):
             if stopper is not None:
                 result.message = f"stopped at T = {stepper.t:.6g} by {type(stopper).__name__}"
                 break
-        if result.status == "completed" and stepper.step - step0 < MIN_STEPS:
-            check = Check("time_step", stepper.step - step0, MIN_STEPS, False,
-                          f"{stepper.step - step0} step(s) of dT = {dt:.3g} to T = {T:g} do not resolve the "
+        if result.status == "completed" and stepper.step < MIN_STEPS:  # the run's steps, a resumed run's too
+            check = Check("time_step", stepper.step, MIN_STEPS, False,
+                          f"{stepper.step} step(s) of dT = {dt:.3g} to T = {T:g} do not resolve the "
                           f"transient: use --dt <= {T / (4 * MIN_STEPS):.3g}")
             result.status, result.message = "unresolved", f"time_step: {check.fix}"
             result.checks = {"time_step": check.as_dict()}

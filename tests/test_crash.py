@@ -85,10 +85,14 @@ def _series_frames(path):
 
 @pytest.fixture(scope="module")
 def reference(tmp_path_factory):
+    """The uninterrupted run (2 ranks): its profile, and the time from its first
+    checkpoint to its end (the window the kills are drawn from)."""
     out = tmp_path_factory.mktemp("full") / "run"
+    proc = _start([*RUN, "--out", out])
+    _wait_for_checkpoint(out / "checkpoints", proc)
     start = time.time()
-    proc = run_cli(*RUN, "--out", out, ranks=2)
-    assert proc.returncode == 0, proc.stderr
+    _, err = proc.communicate(timeout=300)
+    assert proc.returncode == 0, err
     return read_csv(out / "profile.csv"), time.time() - start
 
 
@@ -99,24 +103,33 @@ def test_killed_runs_resume_to_the_uninterrupted_answer(tmp_path, reference):
     and the resumed ones are a new segment."""
     profile, wall = reference
     rng = random.Random(1)
+    done = 0
     for k in range(KILLS):
         out = tmp_path / f"kill{k}"
         proc = _start([*RUN, "--out", out])
         _wait_for_checkpoint(out / "checkpoints", proc)
-        time.sleep(rng.uniform(0.0, 0.6 * wall))
+        time.sleep(rng.uniform(0.0, 0.9 * wall))
         if proc.poll() is not None:  # finished before the kill: nothing to resume
+            proc.communicate()
             continue
         _kill_all(proc)
         ranks = 1 + k % 2
         resumed = run_cli("resume", out, ranks=ranks)
-        assert resumed.returncode == 0, (k, resumed.stderr)
-        assert "taking over the lock" in resumed.stdout, resumed.stdout
+        if os.path.exists(out / "summary.json") and not os.path.exists(out / "fields_part2.xdmf"):
+            # killed after its summary: the run had finished, and resume says so
+            assert resumed.returncode == 2 and "is finished" in resumed.stderr, (k, resumed.stderr)
+        else:
+            done += 1
+            assert resumed.returncode == 0, (k, resumed.stderr)
+            assert "taking over the lock" in resumed.stdout, resumed.stdout
+            assert _series_frames(str(out / "fields_part2.xdmf")) >= 1
+            assert not os.path.exists(out / ".lock")
         final = read_csv(out / "profile.csv")
         for key in ("A", "e", "V"):
             assert np.allclose(final[key], profile[key], rtol=1e-6, atol=1e-7), (k, key)
         assert _series_frames(str(out / "fields.xdmf")) >= 1  # the killed segment's frames are readable
-        assert _series_frames(str(out / "fields_part2.xdmf")) >= 1
-        assert not os.path.exists(out / ".lock")
+    print(f"{done} of {KILLS} kills resumed mid-run, every one to the uninterrupted state")
+    assert done >= 1
 
 
 def test_sigterm_writes_a_checkpoint_and_says_how_to_resume(tmp_path, reference):
