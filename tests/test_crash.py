@@ -132,19 +132,21 @@ def test_killed_runs_resume_to_the_uninterrupted_answer(tmp_path, reference):
     assert done >= 1
 
 
-def test_sigterm_writes_a_checkpoint_and_says_how_to_resume(tmp_path, reference):
-    """SIGTERM to a run: a checkpoint after the step in progress, one line
-    naming it and the resume command, exit 143; the resumed run ends where an
+@pytest.mark.parametrize("signum", [signal.SIGTERM, signal.SIGINT])
+def test_a_signal_writes_a_checkpoint_and_says_how_to_resume(tmp_path, reference, signum):
+    """SIGTERM or SIGINT (Ctrl-C) to a run: a checkpoint after the step in
+    progress, one line naming it and the resume command, exit 128 + N; the
+    resumed run ends where an
     uninterrupted one does. (Under mpirun the ranks do the same; mpirun itself
     then reports its own status.)"""
     profile, _ = reference
-    out = tmp_path / "term"
+    out = tmp_path / f"signal{int(signum)}"
     cmd = [sys.executable, "-m", "dolfinx_halo", *RUN, "--out", str(out)]
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=_env(), cwd=ROOT)
     _wait_for_checkpoint(out / "checkpoints", proc)
-    proc.send_signal(signal.SIGTERM)
+    proc.send_signal(signum)
     _, err = proc.communicate(timeout=120)
-    assert proc.returncode == 128 + signal.SIGTERM, err
+    assert proc.returncode == 128 + signum, err
     assert "checkpoint" in err and f"resume {out}" in err and len(err.strip().splitlines()) == 1, err
     assert run_cli("resume", out, ranks=2).returncode == 0
     final = read_csv(out / "profile.csv")
@@ -242,3 +244,17 @@ def test_bad_places_are_one_line_exit_2(tmp_path):
     ours = [line for line in proc.stderr.splitlines() if line.startswith("python -m dolfinx_halo")]
     assert proc.returncode == 2 and len(ours) == 1 and "Traceback" not in proc.stderr, proc.stderr
     assert "3 ranks" in ours[0] and not os.path.exists(tmp_path / "r3")
+
+
+def test_a_scene_refuses_a_given_folder_and_reuses_its_own(tmp_path):
+    """A scene given --out that holds another run refuses it (exit 2, naming
+    --overwrite); run again into its default results/NAME it clears that first."""
+    out = tmp_path / "halo"
+    assert run_cli("demo_halo", "--quick", "--out", out).returncode == 0
+    assert "--overwrite" in _one_line_exit_2(run_cli("demo_halo", "--quick", "--out", out))
+    assert run_cli("demo_halo", "--quick", "--out", out, "--overwrite").returncode == 0
+    for _ in range(2):
+        proc = run_cli("demo_halo", "--quick", cwd=tmp_path)
+        assert proc.returncode == 0, proc.stderr
+    assert os.path.isfile(tmp_path / "results" / "demo_halo" / "summary.json")
+    assert not os.path.exists(tmp_path / "results" / "demo_halo" / ".lock")
