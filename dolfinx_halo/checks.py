@@ -17,6 +17,8 @@ balance_A     (steady) Gamma int A = B |Omega| + influx of A (integrate
               defect, for any alpha, M, nu, geometry.
 balance_e     (steady) int k(e)(1 - e) + influx of e = 0 (the relaxation law
               integrated; linear law: mean e = 1 + d V0 e_b in the unit ball).
+time_error    (radial --T runs) the answer against the same run at twice the
+              step: the error of backward Euler (see TIME_ERROR).
 layer         cells across the boundary layer, width V0 / max(1, Gamma)
               (the assembled network is carried in at V0 and decays at
               Gamma, the strain relaxes at rate 1), at the boundary's h.
@@ -76,6 +78,10 @@ STEP_CHANGE = 0.05
 INITIAL_STEPS = 2
 INITIAL_TIME = 0.5
 MIN_STEPS = 4
+#: time accuracy of a radial --T run (dolfinx_halo.timestepping.time_accuracy): the answer at dT
+#: and the answer of the same run at 2 dT differ (backward Euler: about the error at dT) by at most
+#: this fraction, in int |A| and in the peak of A
+TIME_ERROR = 0.02
 
 
 @dataclass

@@ -110,6 +110,17 @@ class Model:
             "relaxation": f(forms.integral(ops, forms.strain_relaxation(self.e, self.c.q)[0] * (1.0 - self.e))),
         }
 
+    def node_weights(self):
+        """int phi_i over the domain for the dofs of A's space (the lumped mass), cached."""
+        if not hasattr(self, "_node_weights"):
+            import dolfinx.fem.petsc as fem_petsc
+
+            b = fem_petsc.assemble_vector(fem.form(forms.integral(self.ops, ufl.TestFunction(self.Q))))
+            b.ghostUpdate(addv=PETSc.InsertMode.ADD, mode=PETSc.ScatterMode.REVERSE)
+            self._node_weights = b.getArray().copy()
+            b.destroy()
+        return self._node_weights
+
     def integrate(self, name):
         """Value of a named compiled functional, summed over ranks."""
         return self.comm.allreduce(fem.assemble_scalar(self._forms[name]), op=MPI.SUM)

@@ -22,7 +22,7 @@ from .output import FieldSeries, OutputSchedule, series_segment, write_csv, writ
 from .parameters import Parameters
 from .refinement import REFINE_POLICIES, policy, refine, wants_refinement
 from .runfolder import FolderError
-from .timestepping import step_size
+from .timestepping import step_size, time_accuracy
 
 #: Courant numbers of the default step-size rule: time-accurate runs, and
 #: pseudo-time stepping to a steady state (which does not depend on dT, see
@@ -302,14 +302,25 @@ def _advance(case, out, model, dt, t0, step0, append, observers, log, wall0, sta
                           "pseudo_time_steps": 20_000 if case.max_steps is None else case.max_steps}}[strategy]
     if refined and strategy == "newton":  # a refinement starts from a solved coarse state: Newton, then PTC
         options["pseudo_time_steps"] = 0
+    start_state = model.snapshot() if strategy == "transient" and model.geometry.radial else None
     result = run(model, strategy, dt=dt, observers=[series, checkpoints, *observers], t0=t0, step0=step0,
                  **options)
+    if start_state is not None and result.status == "completed" and np.isclose(result.t_end, case.T):
+        _judge_time_accuracy(model, result, time_accuracy(model, start_state, t0, step0, case.T, dt))
     summary = summarize(model, case, result, dt)
     summary["wall_s"] = time.perf_counter() - wall0
     summary = Summary(summary, profile_columns(model), model, result, case, wall0)
     if write:
         _write(out, summary, model.comm, log)
     return summary
+
+
+def _judge_time_accuracy(model, result, check):
+    """Add the time_error check to a completed radial run (its status 'unresolved' if it fails)."""
+    result.checks["time_error"] = check.as_dict()
+    if not check.ok:
+        result.status = "unresolved"
+        result.message = (result.message + "; " if result.message else "") + f"failed checks: time_error ({check.fix})"
 
 
 def _write(out, summary, comm, log):

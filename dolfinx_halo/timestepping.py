@@ -39,8 +39,9 @@ times shorter step, up to ``retries`` times.
 import time
 
 import numpy as np
+from mpi4py import MPI
 
-from .checks import MIN_STEPS, Check, StepGuard
+from .checks import MIN_STEPS, TIME_ERROR, Check, StepGuard
 from .driver import Result, RunState, notify
 from .solvers import SolverError
 
@@ -185,3 +186,32 @@ def _certified_loop(model, stepper, dt, tol, t_stop, max_steps, step0):
 def _growing(result):
     h = np.array([max(r[1:]) for r in result.history[-200:]])
     return len(h) > 10 and h[-1] > 2 * h.min()
+
+
+def time_accuracy(model, start, t0, step0, T, dt):
+    """The 'time_error' Check of a transient run that reached T from the
+    snapshot ``start`` at t0 with steps of dt: the same run again at 2 dt (no
+    observers), its final A against the model's, relative in int |A| and in
+    the peak of A (backward Euler is first order: the difference is about the
+    error of the answer at dt). The model keeps its own final state."""
+    from .evaluation import global_extremum
+
+    final = model.snapshot()
+    peak, _ = global_extremum(model.A, "max")
+    fine = model.A.x.array.copy()
+    model.restore(start)
+    coarse = march(model, 2.0 * dt, T, t0=t0, step0=step0)
+    n = model.Q.dofmap.index_map.size_local
+    weights = model.node_weights()[:n]
+    diff = model.comm.allreduce(float(np.sum(weights * np.abs(model.A.x.array[:n] - fine[:n]))), op=MPI.SUM)
+    size = model.comm.allreduce(float(np.sum(weights * np.abs(fine[:n]))), op=MPI.SUM)
+    coarse_peak, _ = global_extremum(model.A, "max")
+    model.restore(final)
+    if coarse.status != "completed":
+        return Check("time_error", np.inf, TIME_ERROR, False,
+                     f"the same run at 2 dT = {2 * dt:.3g} is {coarse.status} ({coarse.message}): the answer at "
+                     f"dT = {dt:.3g} is not backed; use --dt <= {dt / 2:.3g}")
+    error = max(diff / max(size, 1e-300), abs(coarse_peak - peak) / max(abs(peak), 1e-300))
+    return Check("time_error", error, TIME_ERROR, bool(error <= TIME_ERROR),
+                 f"the answer changes by {100 * error:.2g} % when dT = {dt:.3g} is doubled: not resolved in "
+                 f"time; use --dt <= {0.5 * dt * TIME_ERROR / max(error, 1e-300):.3g}")

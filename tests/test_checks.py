@@ -114,3 +114,21 @@ def test_singular_centre_artefact_is_self_similar_and_inside_the_core(Gamma, V0)
         assert np.any(ratio[~outside] < 0)  # the artefact is there, in the core
         ratios.append(ratio[:5])
     assert np.allclose(ratios[0], ratios[1], rtol=2e-3)
+
+
+@pytest.mark.serial
+def test_fixed_steps_that_are_not_time_accurate_are_caught(tmp_path):
+    """The stress suite's two silent failures (fixed steps 'completed' while the
+    peak of A was 19 % off against dT / 4): the same run at 2 dT now judges the
+    answer, 'unresolved' with the step that would do; an accurate run passes."""
+    strip = ["solve", "--geometry", "strip", "--cells", "40", "--T", "1.60231299044881", "--cfl", "1.7075",
+             "--alpha=6.6395", "--Gamma=0.067753", "--V0=0.27973", "--M=5.2472", "--B=0.30889", "--nu=2.2",
+             "--e-b=3.4658"]
+    proc = run_cli(*strip, "--out", tmp_path / "strip")
+    assert proc.returncode == 3, proc.stderr
+    s = summary_of(tmp_path / "strip")
+    assert s["status"] == "unresolved" and s["failed_checks"] == ["time_error"]
+    assert s["checks"]["time_error"]["value"] > 0.05 and "--dt <=" in s["message"]
+    proc = run_cli("solve", "--geometry", "sphere", "--cells", "100", "--T", "5", "--out", tmp_path / "halo")
+    assert proc.returncode == 0, proc.stderr
+    assert summary_of(tmp_path / "halo")["checks"]["time_error"]["value"] < 1e-3
