@@ -13,18 +13,14 @@ from dolfinx_halo.output import write_csv, write_json
 from dolfinx_halo.stress import judge, run_stress
 
 
-def test_quick_stress_has_no_silent_steady_failures(tmp_out):
-    """No steady state the code certifies is rejected by the judge. Time-accurate
-    runs inside the initial layer (T <= INITIAL_TIME, where the step guard does
-    not bound the change per step) can still be 'completed' while off by more
-    than TIME_ACCURACY in peak A against dT / 4 (seed 0: 1 of 40): that class
-    needs the error estimate of an adaptive integrator, and is the only one allowed."""
+def test_quick_stress_has_no_silent_failures(tmp_out):
+    """No answer the code certifies is rejected by the judge (seed 0 had one
+    fixed-step run 'completed' while off in peak A against dT / 4 before the
+    time_error check; it is now 'unresolved')."""
     summary = run_stress(os.path.join(tmp_out, "stress"), quick=True, seed=0, log=lambda *a: None)
     assert summary["points"] == 40
     assert sum(summary["counts"].values()) == 40
-    others = [s for s in summary["silent"] if not (s["kind"] == "fixed" and "time step" in s["judge_reason"])]
-    assert others == [], others
-    assert summary["silent_failures"] <= 1, summary["silent"]
+    assert summary["silent_failures"] == 0, summary["silent"]
     assert summary["counts"]["steady"] + summary["counts"]["completed"] >= 5  # it does judge answers
     if MPI.COMM_WORLD.rank == 0:
         assert os.path.exists(os.path.join(tmp_out, "stress", "stress.csv"))
