@@ -13,7 +13,8 @@ Each point is solved by the run driver (:mod:`dolfinx_halo.driver`):
 * ``pseudo-time``: the certified time loop from the uniform state.
 
 A point with no steady state is reported with the reason, never coloured as
-a phase. Sweeps split their points across the ranks of a communicator in
+a phase. On more than one rank, a second pass retries each point no rank
+found from the nearest states any rank found. Sweeps split their points across the ranks of a communicator in
 contiguous runs of the given order (so continuation keeps its neighbours and
 the ranks get equal shares), each rank with its own Model on COMM_SELF; the
 results are gathered in the order of the points.
@@ -198,6 +199,7 @@ def sweep(geometry, cells, points, comm=MPI.COMM_WORLD, log=None, solver="newton
         chunks = [list(range(bounds[r], bounds[r + 1])) for r in range(comm.size)]
     mine = list(chunks[comm.rank])
     results = {}
+    states = {}  # point index -> state found on this rank's coarse Model (for the second pass)
     if mine:
         model = Model(geometry, points[mine[0]], cells, comm=MPI.COMM_SELF)
         wall0 = time.perf_counter()
@@ -214,13 +216,42 @@ def sweep(geometry, cells, points, comm=MPI.COMM_WORLD, log=None, solver="newton
             results[i] = steady_state(model, p, solver=solver, starts=starts, finer=finer, **options)
             if results[i].found:
                 converged.append((p, model.snapshot()))
+                states[i] = converged[-1][1]
             if log is not None and ((k + 1) % every == 0 or k + 1 == len(mine)):
                 log(f"sweep: rank {comm.rank} has done {k + 1} of its {len(mine)} points "
                     f"({time.perf_counter() - wall0:.1f} s)")
     gathered = {}
     for part in comm.allgather(results):
         gathered.update(part)
+    if solver == "newton" and comm.size > 1:
+        _second_pass(geometry, cells, points, gathered, states, comm, options)
     return [gathered[i] for i in range(len(points))]
+
+
+def _second_pass(geometry, cells, points, results, states, comm, options):
+    """Points no rank found a steady state for, again from the nearest states
+    found by any rank (a rank's own continuation path sees only its share of
+    the grid), dealt to the ranks in turn; ``results`` is updated in place."""
+    found = {}
+    for part in comm.allgather(states):
+        found.update(part)
+    missing = [i for i in range(len(points)) if not results[i].found]
+    if not missing or not found:
+        return
+    mine = missing[comm.rank::comm.size]
+    redone = {}
+    if mine:
+        model = Model(geometry, points[mine[0]], cells, comm=MPI.COMM_SELF)
+        finer = {}
+        for i in mine:
+            near = sorted(found, key=lambda j: _distance(points[j], points[i]))[:MORE_NEIGHBOURS + 1]
+            r = steady_state(model, points[i], starts=[(points[j], found[j]) for j in near], finer=finer,
+                             **options)
+            if r.found:
+                r.how = f"second pass: {r.how}"
+                redone[i] = r
+    for part in comm.allgather(redone):
+        results.update(part)
 
 
 def grid(base, **axes):

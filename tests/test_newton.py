@@ -158,3 +158,20 @@ def test_rows_are_dealt_to_ranks_in_turn_as_snakes():
     assert dealt_rows(3, 2, 0, 1) == [0, 1, 3, 2, 4, 5]
     assert dealt_rows(5, 2, 0, 2) == [0, 1, 5, 4, 8, 9] and dealt_rows(5, 2, 1, 2) == [2, 3, 7, 6]
     assert sorted(dealt_rows(30, 30, 0, 2) + dealt_rows(30, 30, 1, 2)) == list(range(900))
+
+
+def test_second_pass_retries_a_missed_point_from_a_state_found_elsewhere():
+    """A point no rank found (here: marked so) is solved again from the nearest
+    state any rank found, by continuation from it."""
+    from dataclasses import replace
+
+    from dolfinx_halo.sweep import _second_pass, steady_state
+
+    geometry = get_geometry("sphere")
+    points = [Parameters(alpha=0.1, Gamma=2.5, V0=1.0), Parameters(alpha=0.1, Gamma=2.5, V0=1.2)]
+    model = Model(geometry, points[0], 40, comm=MPI.COMM_SELF)
+    first = steady_state(model, points[0], stability=False)
+    missed = replace(first, found=False, steady=False, status="not_steady", params=points[1].as_dict())
+    results = {0: first, 1: missed}
+    _second_pass(geometry, 40, points, results, {0: model.snapshot()}, MPI.COMM_SELF, {"stability": False})
+    assert results[1].found and results[1].steady and results[1].how.startswith("second pass: continuation")
