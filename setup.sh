@@ -41,7 +41,7 @@ install_venv() {
 
 # OpenMPI refuses to run as root unless told; containers and CI run as root.
 export OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1
-export OMPI_MCA_rmaps_base_oversubscribe=1
+export OMPI_MCA_rmaps_base_oversubscribe=1 PRTE_MCA_rmaps_default_mapping_policy=:oversubscribe  # OpenMPI 4, 5
 
 case "${1:-}" in
     deps) install_deps; exit 0 ;;

@@ -15,6 +15,10 @@ from dolfinx_halo.compat import quiet_jit_logging
 
 quiet_jit_logging()
 
+#: mpirun as root, and more ranks than cores (OpenMPI 4: OMPI_MCA_rmaps_base_oversubscribe;
+#: OpenMPI 5 / PRRTE: PRTE_MCA_rmaps_default_mapping_policy)
+MPIRUN_ENV = {"OMPI_ALLOW_RUN_AS_ROOT": "1", "OMPI_ALLOW_RUN_AS_ROOT_CONFIRM": "1",
+              "OMPI_MCA_rmaps_base_oversubscribe": "1", "PRTE_MCA_rmaps_default_mapping_policy": ":oversubscribe"}
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 PARALLEL = MPI.COMM_WORLD.size > 1
 
@@ -32,8 +36,7 @@ def run_cli(*args, ranks=1, cwd=None, timeout=600):
     cmd = [sys.executable, "-m", "dolfinx_halo", *map(str, args)]
     if ranks > 1:
         cmd = ["mpirun", "-n", str(ranks), *cmd]
-    env = dict(os.environ, OMPI_ALLOW_RUN_AS_ROOT="1", OMPI_ALLOW_RUN_AS_ROOT_CONFIRM="1",
-               OMPI_MCA_rmaps_base_oversubscribe="1")
+    env = dict(os.environ, **MPIRUN_ENV)
     return subprocess.run(cmd, capture_output=True, text=True, cwd=cwd, timeout=timeout, env=env)
 
 

@@ -16,7 +16,7 @@ import h5py
 import numpy as np
 import pytest
 
-from conftest import ROOT, run_cli
+from conftest import MPIRUN_ENV, ROOT, run_cli
 from dolfinx_halo.output import read_csv
 
 pytestmark = pytest.mark.serial  # each test spawns its own runs
@@ -28,8 +28,7 @@ KILLS = int(os.environ.get("HALO_KILLS", "3"))
 
 
 def _env():
-    return dict(os.environ, OMPI_ALLOW_RUN_AS_ROOT="1", OMPI_ALLOW_RUN_AS_ROOT_CONFIRM="1",
-                OMPI_MCA_rmaps_base_oversubscribe="1")
+    return dict(os.environ, **MPIRUN_ENV)
 
 
 def _start(args, ranks=2):

@@ -127,12 +127,19 @@ def test_unknown_strategy_is_a_value_error():
         run(model, "runge-kutta")
 
 
+def _as_dense(X):
+    """A sequential PETSc AIJ matrix as a numpy array (from its CSR arrays)."""
+    indptr, indices, data = X.getValuesCSR()
+    n, m = X.getSize()
+    D = np.zeros((n, m))
+    D[np.repeat(np.arange(n), np.diff(indptr)), indices] = data
+    return D
+
+
 def test_restricted_eigenproblem_equals_the_full_pencil():
     """The growth rates from the (A, e) support block of (-J)^-1 M (V
     eliminated exactly) are those of the whole pencil -J x = sigma M x, and
     Krylov-Schur (used above DENSE_MAX) finds the same leading one."""
-    from petsc4py import PETSc
-
     from dolfinx_halo.solvers import stability
 
     model = Model(get_geometry("sphere"), Parameters(alpha=1.0, Gamma=2.0, V0=1.5), 60, comm=MPI.COMM_SELF)
@@ -142,7 +149,7 @@ def test_restricted_eigenproblem_equals_the_full_pencil():
     J, M = system.solver.jacobian(), system.mass_matrix()
     sigma, method = stability.growth_rates(J, M)
     assert method == "dense" and sigma.size == 2 * 60  # A and e at the 61 nodes but the boundary's
-    dense = [X.convert("dense", PETSc.Mat()).getDenseArray().copy() for X in (J.copy(), M.copy())]
+    dense = [_as_dense(X) for X in (J, M)]
     mus = np.linalg.eigvals(np.linalg.solve(-dense[0], dense[1]))
     full = 1.0 / mus[np.abs(mus) > 1e-10 * np.abs(mus).max()]
     assert full.size == sigma.size
