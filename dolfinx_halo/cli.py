@@ -129,7 +129,8 @@ def build_parser(argv=None):
 
     res = sub.add_parser("resume", help="continue a run from its newest checkpoint",
                          description="Continue the run in DIR from DIR/checkpoints (on any number of ranks), "
-                                     "appending to its XDMF series and rewriting its summary and profile.")
+                                     "writing a new segment of its field series (fields_partN.xdmf) and its summary and "
+                                     "profile.")
     res.add_argument("dir", metavar="DIR")
     res.add_argument("--T", type=float, default=None, help="run to this time instead of the run's own end")
 
