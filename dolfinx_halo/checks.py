@@ -19,6 +19,9 @@ balance_e     (steady) int k(e)(1 - e) + influx of e = 0 (the relaxation law
               integrated; linear law: mean e = 1 + d V0 e_b in the unit ball).
 time_error    (radial --T runs) the answer against the same run at twice the
               step: the error of backward Euler (see TIME_ERROR).
+centre_core   (information only) min A inside the positivity core against
+              max A outside: below -POSITIVITY, the nodal values next to a
+              singular centre are not results (peak_A, min_A included).
 layer         cells across the boundary layer, width V0 / max(1, Gamma)
               (the assembled network is carried in at V0 and decays at
               Gamma, the strain relaxes at rate 1), at the boundary's h.
@@ -141,6 +144,14 @@ def assess(model, steady, residual=None, residual_limit=PSEUDO_TIME_RESIDUAL):
     checks.append(Check("positivity", ratio, POSITIVITY, ratio <= POSITIVITY,
                         f"min A = {lo:.3g} against max A = {hi:.3g}: an unresolved front or layer; use "
                         f"--cells {2 * cells} or more (or --refine auto)"))
+    # information, never a failure: min A in the positivity core against max A outside it (a
+    # singular centre over- and undershoots there at every resolution; see the module docstring)
+    core = np.zeros(len(outside), dtype=bool)
+    n_owned = model.Q.dofmap.index_map.size_local
+    core[:n_owned] = ~outside[:n_owned]
+    core_lo, _ = extremes(model, core)
+    checks.append(Check("centre_core", core_lo / hi if hi > 0 and np.isfinite(core_lo) else 0.0,
+                        -POSITIVITY, True))
     p = model.params
     width = p.V0 / max(1.0, p.Gamma)
     h = model.h_boundary()

@@ -106,6 +106,8 @@ def test_singular_centre_artefact_is_self_similar_and_inside_the_core(Gamma, V0)
         model = Model(get_geometry("sphere"), Parameters(alpha=0.0, Gamma=Gamma, V0=V0), cells, comm=MPI.COMM_SELF)
         result = run(model, "newton", stability=False)
         assert result.status == "steady", result.message
+        # said, not hidden: the core's undershoot is reported (information, not a failure)
+        assert result.checks["centre_core"]["ok"] and result.checks["centre_core"]["value"] < -0.01
         columns = model.comm.bcast(radial_profile({"A": model.A}), root=0)
         r, A = columns["r"][1:], columns["A"][1:]
         ratio = A / r ** (Gamma / V0 - 3)
