@@ -146,6 +146,15 @@ def build_parser(argv=None):
     stress.add_argument("--out", required=True, metavar="DIR", help="output folder")
     stress.add_argument("--overwrite", action="store_true", help="clear DIR first if it holds another run")
 
+    bench = sub.add_parser("bench", help="run time against error of the steady solvers (closed-form cases)",
+                           description="Work-precision on the alpha = 0 closed form (strip, cylinder, sphere): "
+                                       "relative L2 error of A, solve and whole-run wall time, observed order, for "
+                                       "Newton P1 / P2 and the pseudo-time loop. Writes DIR/bench.csv, "
+                                       "DIR/summary.json (with the solve time to reach 1e-3, 1e-4, 1e-5) and "
+                                       "DIR/bench.png.")
+    bench.add_argument("--quick", action="store_true", help="20, 40, 80 cells only")
+    bench.add_argument("--out", required=True, metavar="DIR", help="output folder")
+    bench.add_argument("--overwrite", action="store_true", help="clear DIR first if it holds another run")
     sub.add_parser("list", help="list the scenes (demos)", description="List the scenes.")
     wanted = set(argv or ())
     for name in scenes.names():
@@ -223,7 +232,7 @@ def main(argv=None):
 
 def _claim_folder(args, comm, log):
     """The folder this command writes, claimed (dolfinx_halo.runfolder), or None."""
-    if args.command in ("solve", "stress"):
+    if args.command in ("solve", "stress", "bench"):
         folder, overwrite = args.out, args.overwrite
     elif args.command == "resume":
         claim(args.dir, comm, resume=True, log=log)
@@ -243,6 +252,11 @@ def _run(args, case, comm, log, parser):
         if args.command == "list":
             for name, module in scenes.available().items():
                 log(f"{name:16s} {scenes.describe(module)}")
+            return 0
+        if args.command == "bench":
+            from .bench import run_bench
+
+            run_bench(args.out, args.quick, comm=comm, log=log)
             return 0
         if args.command == "stress":
             from .stress import run_stress
