@@ -6,7 +6,10 @@ For each case, method and number of cells: the relative, volume-weighted L2
 error of A against the exact A, the wall time of the solve and of the whole
 run (model set-up included: the forms are compiled once per process, so the
 first run of a method carries the JIT cache lookup), and the observed order
-between successive resolutions. Methods: Newton with P1 or P2 transport
+between successive resolutions. Only states the driver certifies (status
+'steady': Newton's or the loop's residual and every check of
+dolfinx_halo.checks passed) are counted; any other is listed with its
+status and failed checks and left out of orders and times. Methods: Newton with P1 or P2 transport
 (`newton P1`, `newton P2`) and the pseudo-time loop (`pseudo-time P1`).
 Not yet here (issue 11): the halo against a self-converged reference, the
 merge time, time integrators. Timings are measurements, never test
@@ -57,7 +60,8 @@ def measure(geometry, method, cells, comm=MPI.COMM_SELF):
     d = model.geometry.dim
     error = relative_l2_error(model, exact.density_alpha0(model.ops.r, PARAMS.Gamma, PARAMS.V0, PARAMS.B, d))
     return {"case": f"alpha0 {geometry}", "method": label, "cells": cells, "wall_s": wall,
-            "solve_s": result.wall_s, "error": error, "status": result.status}
+            "solve_s": result.wall_s, "error": error, "status": result.status,
+            "failed_checks": result.failed_checks}
 
 
 def run_bench(out, quick=False, comm=MPI.COMM_WORLD, log=print):
@@ -71,11 +75,13 @@ def run_bench(out, quick=False, comm=MPI.COMM_WORLD, log=print):
                 previous = None
                 for cells in QUICK_CELLS if quick else CELLS:
                     row = measure(geometry, method, cells)
-                    row["order"] = (np.log2(previous / row["error"]) if previous else np.nan)
-                    previous = row["error"]
+                    backed = row["status"] == "steady"  # every check of dolfinx_halo.checks passed
+                    row["order"] = np.log2(previous / row["error"]) if previous and backed else np.nan
+                    previous = row["error"] if backed else None
                     rows.append(row)
-                    log(f"bench: {row['case']:16s} {row['method']:15s} {cells:5d} cells  error {row['error']:.3g}"
-                        f"  solve {row['solve_s']:.4f} s  whole {row['wall_s']:.3f} s")
+                    log(f"bench: {row['case']:16s} {row['method']:15s} {cells:5d} cells  "
+                        + (f"error {row['error']:.3g}  solve {row['solve_s']:.4f} s  whole {row['wall_s']:.3f} s"
+                           if backed else f"{row['status']} ({', '.join(row['failed_checks'])}): not counted"))
     rows = comm.bcast(rows, root=0)
     summary = {"params": PARAMS.as_dict(), "quick": quick, "rows": rows, "time_to_error": time_to_error(rows)}
     if comm.rank == 0:
@@ -92,22 +98,24 @@ def run_bench(out, quick=False, comm=MPI.COMM_WORLD, log=print):
 
 
 def _write_table(path, rows):
-    """bench.csv: case, method, cells, dt (empty: steady), wall_s, solve_s, error, order."""
+    """bench.csv: case, method, cells, dt (empty: steady), wall_s, solve_s, error, order, status."""
     import csv
 
     with open(path, "w", newline="") as f:
         writer = csv.writer(f)
-        writer.writerow(["case", "method", "cells", "dt", "wall_s", "solve_s", "error", "order"])
+        writer.writerow(["case", "method", "cells", "dt", "wall_s", "solve_s", "error", "order", "status"])
         for r in rows:
             writer.writerow([r["case"], r["method"], r["cells"], "", f"{r['wall_s']:.6g}", f"{r['solve_s']:.6g}",
-                             f"{r['error']:.6g}", "" if not np.isfinite(r["order"]) else f"{r['order']:.4f}"])
+                             f"{r['error']:.6g}", "" if not np.isfinite(r["order"]) else f"{r['order']:.4f}",
+                             r["status"]])
 
 
 def time_to_error(rows):
     """{'case | method': {target: solve seconds to reach it (log-log interpolation), or None}}."""
     table = {}
     for key in sorted({(r["case"], r["method"]) for r in rows}):
-        mine = sorted((r for r in rows if (r["case"], r["method"]) == key), key=lambda r: r["cells"])
+        mine = sorted((r for r in rows if (r["case"], r["method"]) == key and r["status"] == "steady"),
+                      key=lambda r: r["cells"])
         errors = np.array([r["error"] for r in mine])
         times = np.array([r["solve_s"] for r in mine])
         entry = {}

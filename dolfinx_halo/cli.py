@@ -108,6 +108,14 @@ def _add_discretisation_options(p, required=True):
                    help="time between checkpoints in DIR/checkpoints (default: at the end only)")
 
 
+def _add_output_folder(p, default=None):
+    """--out DIR (required unless a scene's ``default``, which is its own and cleared when
+    re-run) and --overwrite (dolfinx_halo.runfolder: one run per folder)."""
+    words = f"default {default}, cleared first when it is re-run" if default else "one run per folder"
+    p.add_argument("--out", required=default is None, default=None, metavar="DIR", help=f"output folder ({words})")
+    p.add_argument("--overwrite", action="store_true", help="clear DIR first if it holds another run")
+
+
 def build_parser(argv=None):
     parser = Parser(prog="python -m dolfinx_halo",
                     description="F-actin halos in droplets: a compressible, viscoelastic, assembling and "
@@ -124,8 +132,7 @@ def build_parser(argv=None):
     when = solve.add_mutually_exclusive_group(required=True)
     when.add_argument("--T", type=float, help="run to this time")
     when.add_argument("--steady", action="store_true", help="run until steady (see --tol, --T-max)")
-    solve.add_argument("--out", required=True, metavar="DIR", help="output folder (one run per folder)")
-    solve.add_argument("--overwrite", action="store_true", help="clear DIR first if it holds another run")
+    _add_output_folder(solve)
 
     res = sub.add_parser("resume", help="continue a run from its newest checkpoint",
                          description="Continue the run in DIR from DIR/checkpoints (on any number of ranks), "
@@ -143,8 +150,7 @@ def build_parser(argv=None):
     stress.add_argument("--points", type=positive_int, default=500, help="number of cases (default 500)")
     stress.add_argument("--seed", type=non_negative_int, default=0, help="random seed (default 0)")
     stress.add_argument("--quick", action="store_true", help="40 cases on coarser meshes")
-    stress.add_argument("--out", required=True, metavar="DIR", help="output folder")
-    stress.add_argument("--overwrite", action="store_true", help="clear DIR first if it holds another run")
+    _add_output_folder(stress)
 
     bench = sub.add_parser("bench", help="run time against error of the steady solvers (closed-form cases)",
                            description="Work-precision on the alpha = 0 closed form (strip, cylinder, sphere): "
@@ -153,8 +159,7 @@ def build_parser(argv=None):
                                        "DIR/summary.json (with the solve time to reach 1e-3, 1e-4, 1e-5) and "
                                        "DIR/bench.png.")
     bench.add_argument("--quick", action="store_true", help="20, 40, 80 cells only")
-    bench.add_argument("--out", required=True, metavar="DIR", help="output folder")
-    bench.add_argument("--overwrite", action="store_true", help="clear DIR first if it holds another run")
+    _add_output_folder(bench)
     sub.add_parser("list", help="list the scenes (demos)", description="List the scenes.")
     wanted = set(argv or ())
     for name in scenes.names():
@@ -162,9 +167,7 @@ def build_parser(argv=None):
         doc = scenes.load(name).__doc__ if name in wanted else f"scene {name}"
         demo = sub.add_parser(name, help=f"scene ({name}; see list)", description=doc,
                               formatter_class=argparse.RawDescriptionHelpFormatter)
-        demo.add_argument("--out", metavar="DIR", default=None,
-                          help=f"output folder (default results/{name}, cleared first when it is re-run)")
-        demo.add_argument("--overwrite", action="store_true", help="clear DIR first if it holds another run")
+        _add_output_folder(demo, default=f"results/{name}")
         demo.add_argument("--quick", action="store_true", help="coarse and fast")
         _add_discretisation_options(demo, required=False)
     return parser

@@ -2,12 +2,11 @@
 it with the driver's strategy (:mod:`dolfinx_halo.driver`), and write
 summary.json, profile.csv and the XDMF series into a folder."""
 
-import dataclasses
 import json
 import os
 import shutil
 import time
-from dataclasses import asdict, dataclass, field, replace
+from dataclasses import asdict, dataclass, field, fields, replace
 
 import numpy as np
 from mpi4py import MPI
@@ -260,7 +259,7 @@ def read_case(path):
     unknown = set(data) - set(CASE_TYPES)
     if unknown:
         raise FolderError(f"{path}: unknown key(s) {', '.join(sorted(unknown))}")
-    names = [f.name for f in dataclasses.fields(Parameters)]
+    names = [f.name for f in fields(Parameters)]
     for key in names:
         if key not in data["params"]:
             raise FolderError(f"{path}: the key 'params.{key}' is missing")

@@ -17,6 +17,7 @@ def test_quick_bench_writes_its_table_and_the_orders_hold(tmp_path):
         rows = list(csv.DictReader(f))
     assert len(rows) == 3 * 3 * 3  # geometries x methods x resolutions
     for row in rows:
+        assert row["status"] == "steady", row  # every number comes from a certified state
         assert float(row["error"]) > 0 and float(row["solve_s"]) > 0
         if row["order"]:
             low = 2.8 if row["method"].endswith("P2") else 1.9  # SUPG P1: 2; P2: 3
