@@ -7,15 +7,19 @@
    [1/2, 1] x [1/4, 3/4]; in the rest of the square, the boundary state A = 1,
    e = e_b (newly assembled, unstrained network). The meshes are the same
    crossed grids, so the copies are exact on any number of ranks.
-3. The unit square evolves time-accurately (Courant number 1) until the halos
-   have merged and MERGED_FOR more time has passed (at most to T).
+3. The unit square evolves time-accurately (adaptive second-order BDF2 of the
+   coupled system, dolfinx_halo.bdf, at rtol) until the halos have merged and
+   MERGED_FOR more time has passed (at most to T); first the same merge at
+   twice the largest step (folder error_bar/), for the merge time's error bar.
 4. The steady state of the merged halo by Newton from there (folder steady/):
    the time loop after the merge would only be a slow search for it.
 
 Merge time: along the midline y = 1/2, the two halos are four ridge crossings
 (maxima of A with a prominence above 2 % of the range of A there); the merge
-time is the first monitored time (every 0.05) at which at most two remain, the
-two sides of the single halo. Writes the run files, PNG frames A_T*.png,
+time is the first time at which at most two remain, the two sides of the
+single halo: A is sampled after every step and the time is located inside the
+step on the quadratic through the last three states. merge_time_error is
+|t - t_companion| / COMPANION_ERROR_RATIO (see there). Writes the run files, PNG frames A_T*.png,
 steady/ (the final steady state, A_steady.png) and summary.json with
 merge_time and the steady state's facts (status, peak, residual; its
 stability is demo_square's, the same state).
@@ -41,24 +45,35 @@ SCENE = Case(
     params=Parameters(alpha=0.1, Gamma=2.5, V0=1.0, M=0.0, B=0.0, nu=1.0),
     cells=64,  # per unit length: 32 across each small square; a multiple of 4
     T=20.0,  # time-accurate up to the merge (+ MERGED_FOR), at most to T
-    cfl=1.0,
+    rtol=1e-3,  # adaptive BDF2 of the coupled system (dolfinx_halo.bdf), with steps of at most dt:
+    dt=0.04,  # the merge time to ~0.03 %, with a bar of ~0.07 % (see COMPANION_ERROR_RATIO)
     output_interval=0.25,
 )
 
 QUICK = {"cells": 16}
 #: how long the time loop goes on after the merge
 MERGED_FOR = 0.5
+#: the merge time's error bar: the same merge at twice the largest step (dt), or, without one,
+#: at 8 x rtol; the error at dt is taken as |t - t_companion| / COMPANION_ERROR_RATIO. The merge
+#: time converges at first order in the largest step, not at BDF2's second (the rtol-controlled
+#: phases and the event location stay): 64 cells, rtol 1e-3: 3.43792, 3.43566, 3.43447, 3.43475
+#: at steps of at most 0.08, 0.04, 0.02, 0.01 (the last two with solves 10 x tighter), order
+#: 0.93; 16 cells: 1.91498, 1.91418, 1.91374 at 0.16, 0.08, 0.04, order 0.85. So the ratio is
+#: 2^1 - 1 = 1: the bar is the whole difference (0.0023 at 64 cells, against an error of ~0.001).
+#: Steps set by rtol alone wander more (3.4540, 3.4495, 3.4448 at 1e-3 as the solver changed).
+COMPANION_ERROR_RATIO = 1.0
 
 FRAMES = (0.0, 0.5, 1.0, 2.0, 4.0, 8.0)
-MONITOR_INTERVAL = 0.05
 
 
-def count_ridges(values, rel_prominence=0.02):
-    """Number of interior local maxima of a sampled line whose prominence is
-    above ``rel_prominence`` times the range of the values."""
+def ridge_prominences(values, rel_prominence=0.02):
+    """Prominences of the interior local maxima of a sampled line whose
+    prominence is above ``rel_prominence`` times the range of the values,
+    relative to that range."""
     v = np.asarray(values)
-    threshold = rel_prominence * (v.max() - v.min())
-    count = 0
+    span = v.max() - v.min()
+    threshold = rel_prominence * span
+    found = []
     for i in range(1, len(v) - 1):
         if not (v[i] > v[i - 1] and v[i] >= v[i + 1]):
             continue
@@ -68,40 +83,93 @@ def count_ridges(values, rel_prominence=0.02):
         higher_r = np.flatnonzero(right > v[i])
         lmin = left[: higher_l[0]].min() if higher_l.size else left.min()
         rmin = right[: higher_r[0]].min() if higher_r.size else right.min()
-        if v[i] - max(lmin, rmin) > threshold:
-            count += 1
-    return count
+        prominence = v[i] - max(lmin, rmin)
+        if prominence > threshold:
+            found.append(prominence / span)
+    return found
+
+
+def count_ridges(values, rel_prominence=0.02):
+    """Number of ridges of a sampled line (see :func:`ridge_prominences`)."""
+    return len(ridge_prominences(values, rel_prominence))
 
 
 class MergeMonitor:
-    """Observer: counts ridge crossings of A along y = 1/2 on a schedule; sets
-    ``stop`` once the halos have been merged for ``stop_after`` (if given)."""
+    """Observer: after every step, A sampled along y = 1/2 and its ridge
+    crossings counted; the merge time is located between the two steps where
+    the count first drops to two or fewer, on the quadratic in time through
+    the last three samples (the integrator's own accuracy: BDF2 is
+    second order), by bisection to MERGE_TIME_TOL. ``stop`` is set once the
+    halos have been merged for ``stop_after`` (if given)."""
 
-    def __init__(self, interval=MONITOR_INTERVAL, samples=401, stop_after=None):
+    def __init__(self, samples=401, stop_after=None):
         x = np.linspace(0.0, 1.0, samples)[1:-1]
         self.points = np.column_stack([x, np.full_like(x, 0.5), np.zeros_like(x)])
-        self.schedule = OutputSchedule(interval)
-        self.history = []  # (t, ridges)
-        self.merge_time = None
+        self.history = []  # (t, ridges) after every step
+        self.recent = []  # the last three (t, samples of A)
+        self.merge_time = self.merged_step = None
         self.evaluator = None  # made at the start, once the mesh exists
         self.stop_after, self.stop = stop_after, False
 
     def measure(self, model, t):
         A = self.evaluator({"A": model.A})["A"][:, 0]
-        ridges = count_ridges(A)
+        prominences = ridge_prominences(A)
+        ridges = len(prominences)
         self.history.append((t, ridges))
-        if self.merge_time is None and ridges <= 2 and self.history[0][1] > 2:
-            self.merge_time = t
+        self.recent = [*self.recent[-2:], (t, A)]
+        if self.merge_time is None and ridges <= 2 and self.history[0][1] > 2 and len(self.recent) > 1:
+            self.merged_step = t
+            self.merge_time = locate_merge(self.recent)
+        self._limit_step(t, min(prominences, default=0.0) - 0.02 if ridges > 2 else None)
         if self.stop_after is not None and self.merge_time is not None:
             self.stop = t >= self.merge_time + self.stop_after - 1e-9
 
+    def _limit_step(self, t, margin):
+        """max_step (heeded by dolfinx_halo.bdf): as the weakest ridge's margin
+        above the counting threshold falls, a step of MERGE_STEP_FRACTION of
+        the time it would take to vanish at its current rate, at least
+        MERGE_MIN_STEP; no limit once merged or while the margin grows."""
+        previous, self._margin = self._margin, (t, margin)
+        self.max_step = None
+        if margin is None or previous is None or previous[1] is None or not margin < previous[1]:
+            return
+        remaining = margin * (t - previous[0]) / (previous[1] - margin)
+        self.max_step = max(MERGE_STEP_FRACTION * remaining, MERGE_MIN_STEP)
+
     def start(self, model, state):
         self.evaluator = PointEvaluator(model.mesh, self.points)
+        self._margin, self.max_step = None, None
         self.measure(model, state.t)
 
     def __call__(self, model, state):
-        if self.schedule.due(state.t) or state.final:
-            self.measure(model, state.t)
+        self.measure(model, state.t)
+
+
+#: the merge time is located to this (far below any time-step error)
+MERGE_TIME_TOL = 1e-8
+#: steps as the ridges fade: this fraction of the time left until they vanish, at least the
+#: smallest step (the merge time is then located on the interpolant of a short step: with
+#: steps of 0.2 across the merge it moved by 0.5 % with the step sequence, at rtol 1e-3)
+MERGE_STEP_FRACTION, MERGE_MIN_STEP = 0.5, 0.01
+
+
+def locate_merge(recent):
+    """The time in the last step at which the interpolant of the sampled A
+    through ``recent`` (two or three (t, samples), newest last; linear with
+    two) first has at most two ridges: bisection, the step's start having
+    more than two."""
+    ts = [t for t, _ in recent]
+
+    def sampled(t):
+        weights = [np.prod([(t - ts[m]) / (ts[j] - ts[m]) for m in range(len(ts)) if m != j])
+                   for j in range(len(ts))]
+        return sum(wj * a for wj, (_, a) in zip(weights, recent))
+
+    lo, hi = ts[-2], ts[-1]
+    while hi - lo > MERGE_TIME_TOL * max(1.0, hi):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (lo, mid) if count_ridges(sampled(mid)) <= 2 else (mid, hi)
+    return hi
 
 
 def small_square_state(case, out, comm, log):
@@ -152,26 +220,47 @@ def two_halos(path, e_b):
     return initial_state
 
 
-def run(case, out, comm=MPI.COMM_WORLD, log=print):
+def merge_run(case, out, comm=MPI.COMM_WORLD, log=print, observers=(), model=None, stop_after=MERGED_FOR):
+    """One merge: the two-halo initial state of ``case`` evolved until merged
+    for ``stop_after``; returns (MergeMonitor, run_case's Summary). ``model``,
+    if given, is reused (nothing compiled again)."""
     if case.cells % 4:
         raise ValueError("demo_merge needs cells divisible by 4 (the halos sit on the grid)")
     small = small_square_state(case, out, comm, log)
-    monitor = MergeMonitor(stop_after=MERGED_FOR)
+    monitor = MergeMonitor(stop_after=stop_after)
+    summary = run_case(case, out, comm=comm, log=log, observers=[monitor, *observers],
+                       initial_state=two_halos(small, case.params.e_b), model=model)
+    return monitor, summary
+
+
+def run(case, out, comm=MPI.COMM_WORLD, log=print):
+    model, bar = None, None
+    if case.rtol is not None:  # the error bar: the same merge, first, at twice the step or 8 x rtol
+        loose = replace(case, output_interval=case.T, **({"dt": 2 * case.dt} if case.dt else {"rtol": 8 * case.rtol}))
+        companion, other = merge_run(loose, os.path.join(out, "error_bar"), comm, log, stop_after=0.0)
+        model, bar = other.model, companion.merge_time
     frames = FrameWriter(out, FRAMES, title="demo_merge: A")
-    summary = run_case(case, out, comm=comm, log=log, observers=[monitor, frames],
-                       initial_state=two_halos(small, case.params.e_b))
+    monitor, summary = merge_run(case, out, comm, log, observers=[frames], model=model)
+    error = abs(monitor.merge_time - bar) / COMPANION_ERROR_RATIO if None not in (bar, monitor.merge_time) else None
     if monitor.merge_time is None:
         log(f"demo_merge: the halos did not merge by T = {summary['t_end']:g}")
-    log(f"demo_merge: merged at T = {monitor.merge_time}; the steady state by Newton from T = "
-        f"{summary['t_end']:.4g}")
+    else:
+        words = (f" +- {error:.2g} (the time stepping's error, from the same merge at "
+                 f"{f'steps of at most {2 * case.dt:g}' if case.dt else f'rtol {8 * case.rtol:g}'}: {bar:.6g})"
+                 if error is not None else
+                 " (backward Euler at fixed dT: no error estimate; give --rtol)")
+        log(f"demo_merge: the halos merged at T = {monitor.merge_time:.6g}{words}; "
+            f"transient run {summary['status']}")
     # no eigenvalues here: the merged halo is demo_square's steady state, whose stability that
     # scene reports (at 82k unknowns they cost 4.5 s of this scene's 38 on 2 ranks)
-    steady = replace(case, T=None, steady=True, solver="newton", stability=False)
+    steady = replace(case, T=None, rtol=None, steady=True, solver="newton", stability=False)
     final = run_case(steady, os.path.join(out, "steady"), comm=comm, log=log, model=summary.model,
                      observers=[FrameWriter(os.path.join(out, "steady"), title="demo_merge: steady A",
                                             at_start=False, final_name="A_steady.png")])
-    summary.update(merge_time=monitor.merge_time, ridges_history=monitor.history,
-                   merge_rule="first time at which at most 2 ridge crossings of A remain on y = 1/2",
+    summary.update(merge_time=monitor.merge_time, merge_time_error=error, merge_time_companion=bar,
+                   merge_time_rtol=case.rtol, merge_time_max_step=case.dt, ridges_history=monitor.history,
+                   merge_rule="first time at which at most 2 ridge crossings of A remain on y = 1/2 "
+                              "(located within the step on the quadratic through the last three states)",
                    frames=[os.path.basename(p) for p in frames.paths],
                    steady_state={k: final[k] for k in ("status", "solver", "residual", "newton_iterations",
                                                         "peak_r", "peak_A", "center_A", "min_A", "message",

@@ -10,6 +10,7 @@ Where things live:
   solvers/       linear (KSP), newton (SNES + PTC), stability (SLEPc / dense)
   steady.py      the newton strategy: globalisation, fallbacks, stability
   timestepping.py  step-size rule, the transient and pseudo-time strategies
+  bdf.py         the bdf2 strategy: adaptive second-order coupled steps (--rtol)
   output.py      XDMF series, JSON/CSV, output schedules
   evaluation.py  collective gathers and point values
   simulation.py  one run: Case -> files

@@ -254,16 +254,20 @@ def bc_dofs(bc):
 
 class StepGuard:
     """Observer of time-accurate runs (Model.advance has checked V, A, e finite):
-    after every step, A >= -POSITIVITY max A, and the step's change int |A - A_old| at most
+    after every step, A >= -POSITIVITY max A (or no more negative, relative to max A, than
+    the initial state was: a copied coarse state may undershoot), and the step's change int |A - A_old| at most
     STEP_CHANGE of int A (after INITIAL_STEPS). The first violation ends the run (attribute ``stop``; ``check``
     is the failed Check, ``failure`` says where and what to do)."""
 
-    def __init__(self):
+    def __init__(self, change=True):
         self.stop, self.failure, self.check = False, None, None
-        self.first_step, self.t0 = 0, 0.0
+        self.first_step, self.t0, self.bound = 0, 0.0, POSITIVITY
+        self.change = change  # test the change per step (not under error control: dolfinx_halo.bdf)
 
     def start(self, model, state):
         self.first_step, self.t0 = state.step, state.t
+        lo, hi = extremes(model)  # an initial state below the bound (a copied, coarse state) may stay so
+        self.bound = max(POSITIVITY, -lo / hi if hi > 0 else 0.0)
 
     def __call__(self, model, state):
         if state.final or self.stop:
@@ -275,11 +279,11 @@ class StepGuard:
         # accurate run with a front)
         change = state.rates[0] * state.dt * model.volume / max(abs(model.integrate("mass")), 1e-300)
         ratio = -lo / hi if hi > 0 else np.inf
-        if ratio > POSITIVITY:
-            self._fail(Check("positivity", ratio, POSITIVITY, False,
+        if ratio > self.bound * (1 + 1e-9):
+            self._fail(Check("positivity", ratio, self.bound, False,
                              f"min A = {lo:.3g} against max A = {hi:.3g} {where}: use a smaller --dt "
                              f"(now {state.dt:.3g}) or more --cells"))
-        elif change > STEP_CHANGE and state.step - self.first_step > INITIAL_STEPS and \
+        elif self.change and change > STEP_CHANGE and state.step - self.first_step > INITIAL_STEPS and \
                 state.t - self.t0 > INITIAL_TIME:
             self._fail(Check("time_step", change, STEP_CHANGE, False,
                              f"one step changed A by {change:.2g} of int A {where}: the transient is not "

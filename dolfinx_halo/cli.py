@@ -84,6 +84,9 @@ def _add_discretisation_options(p, required=True):
     g.add_argument("--vdegree", type=positive_int, default=None,
                    help="Lagrange degree of V (default degree + 1)")
     g.add_argument("--dt", type=float, default=None, help="time step (default cfl * h / V0)")
+    g.add_argument("--rtol", type=float, default=None,
+                   help="--T runs: second-order adaptive time steps (BDF2, V coupled within the step) to this "
+                        "relative local error (e.g. 1e-3); default: backward-Euler steps of --dt")
     g.add_argument("--cfl", type=float, default=None,
                    help=f"Courant number of the default step (default {CFL_TRANSIENT:g}; {CFL_STEADY:g} with --steady)")
     g.add_argument("--solver", choices=STEADY_SOLVERS, default=None,
@@ -103,7 +106,8 @@ def _add_discretisation_options(p, required=True):
     g.add_argument("--max-steps", type=positive_int, default=None,
                    help="give up on a steady state after this many steps (default: no limit)")
     g.add_argument("--output-interval", type=float, default=None,
-                   help="time between XDMF frames (default T/20, or 1 with --steady)")
+                   help="time between XDMF frames (default T/20; a steady run writes only its answer unless "
+                        "given, for the pseudo-time search)")
     g.add_argument("--checkpoint-interval", type=float, default=None,
                    help="time between checkpoints in DIR/checkpoints (default: at the end only)")
 
@@ -152,13 +156,14 @@ def build_parser(argv=None):
     stress.add_argument("--quick", action="store_true", help="40 cases on coarser meshes")
     _add_output_folder(stress)
 
-    bench = sub.add_parser("bench", help="run time against error of the steady solvers (closed-form cases)",
-                           description="Work-precision on the alpha = 0 closed form (strip, cylinder, sphere): "
-                                       "relative L2 error of A, solve and whole-run wall time, observed order, for "
-                                       "Newton P1 / P2 and the pseudo-time loop. Writes DIR/bench.csv, "
-                                       "DIR/summary.json (with the solve time to reach 1e-3, 1e-4, 1e-5) and "
-                                       "DIR/bench.png.")
-    bench.add_argument("--quick", action="store_true", help="20, 40, 80 cells only")
+    bench = sub.add_parser("bench", help="run time against error (steady solvers, time integrators)",
+                           description="Work-precision: the alpha = 0 closed form (strip, cylinder, sphere) and the "
+                                       "sphere halo against a self-converged reference (Newton P1 / P2, pseudo-time, "
+                                       "PETSc LU / MUMPS), and demo_merge's merge time against its dT -> 0 "
+                                       "extrapolation (BDF2 over the step and rtol, backward Euler over dT) and over "
+                                       "h. Writes DIR/bench.csv, DIR/summary.json (with the time to reach 1e-3, "
+                                       "1e-4, 1e-5) and DIR/bench.png. The merge runs on every rank.")
+    bench.add_argument("--quick", action="store_true", help="20-80 cells, the merge at 16 cells only (~20 s)")
     _add_output_folder(bench)
     sub.add_parser("list", help="list the scenes (demos)", description="List the scenes.")
     wanted = set(argv or ())
@@ -177,7 +182,7 @@ def _case_from_args(args):
     params = Parameters(alpha=args.alpha, Gamma=args.Gamma, V0=args.V0, M=args.M, B=args.B, nu=args.nu,
                         eta=args.eta, eta_prime=args.eta_prime, e_b=args.e_b, relaxation=args.relaxation)
     case = Case(geometry=args.geometry, params=params, cells=args.cells, degree=args.degree or 1,
-                vdegree=args.vdegree, dt=args.dt, cfl=args.cfl, T=args.T, steady=args.steady,
+                vdegree=args.vdegree, dt=args.dt, cfl=args.cfl, T=args.T, rtol=args.rtol, steady=args.steady,
                 output_interval=args.output_interval, checkpoint_interval=args.checkpoint_interval,
                 stability=not args.no_stability, refine=args.refine)
     if args.solver is not None:
@@ -193,7 +198,7 @@ def _case_from_args(args):
 
 
 def _discretisation_overrides(args):
-    keys = ("cells", "degree", "vdegree", "dt", "cfl", "solver", "newton_tol", "tol", "T_max", "max_steps",
+    keys = ("cells", "degree", "vdegree", "dt", "rtol", "cfl", "solver", "newton_tol", "tol", "T_max", "max_steps",
             "output_interval", "checkpoint_interval", "refine")
     overrides = {k: getattr(args, k) for k in keys}
     if args.no_stability:

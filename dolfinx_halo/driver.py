@@ -2,8 +2,10 @@
 
 How to step is a strategy chosen by name; when to stop belongs to it:
 
-* ``transient``    time-accurate backward-Euler steps up to T
+* ``transient``    time-accurate backward-Euler steps of dT up to T, V lagged
                    (:func:`dolfinx_halo.timestepping.march`);
+* ``bdf2``         time-accurate, second-order, error-controlled steps of the
+                   coupled system up to T (:func:`dolfinx_halo.bdf.bdf2`);
 * ``pseudo-time``  the same steps at a large dT until the mean rates are below
                    tol, confirmed by a short check step
                    (:func:`dolfinx_halo.timestepping.pseudo_time`);
@@ -72,6 +74,7 @@ class Result:
     history: list = field(default_factory=list)
     found: bool = False
     checks: dict = field(default_factory=dict)
+    residual_limit: float | None = None  # newton at its rounding floor: the floor it attained
 
     @property
     def steady(self):
@@ -95,10 +98,11 @@ class Result:
 
 def strategies():
     """{name: function(model, **options) -> Result}."""
+    from .bdf import bdf2
     from .steady import newton
     from .timestepping import march, pseudo_time
 
-    return {"transient": march, "pseudo-time": pseudo_time, "newton": newton}
+    return {"transient": march, "bdf2": bdf2, "pseudo-time": pseudo_time, "newton": newton}
 
 
 def run(model, strategy, check=True, **options):
@@ -132,16 +136,18 @@ def judge(model, result, newton_tol=None):
     """Attach the checks of the model's state to ``result``; a found answer
     that fails one becomes 'unresolved' ('diverged' if not finite), with the
     failed checks and their fixes in the message."""
-    from .checks import PSEUDO_TIME_RESIDUAL, assess
+    from .checks import PSEUDO_TIME_RESIDUAL, Check, assess
 
     if result.status == "diverged":
         return result
     steady = result.status == "steady"
     measured = result.residual if result.strategy == "newton" and steady else None
-    checks = assess(model, steady and result.found, measured,
-                    newton_tol if newton_tol is not None else PSEUDO_TIME_RESIDUAL)
+    limit = newton_tol if newton_tol is not None else PSEUDO_TIME_RESIDUAL
+    checks = assess(model, steady and result.found, measured, max(limit, result.residual_limit or 0.0))
     result.checks = {**{c.name: c.as_dict() for c in checks}, **result.checks}  # the strategy's own come last
-    failed = [c for c in checks if not c.ok]
+    own = [Check(name, c["value"], c["limit"], c["ok"], c.get("fix", "")) for name, c in result.checks.items()
+           if name not in {c.name for c in checks} and not c["ok"]]  # the strategy's own (e.g. time_error)
+    failed = [c for c in checks if not c.ok] + (own if result.found else [])
     if failed and result.found:
         result.status = "diverged" if failed[0].name == "finite" else "unresolved"
         words = "; ".join(f"{c.name} ({c.fix})" if c.fix else c.name for c in failed)

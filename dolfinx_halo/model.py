@@ -73,6 +73,24 @@ class Model:
         a_V, L_V = forms.force_balance(ops, v, w, self.A, self.e, c)
         self.velocity = LinearSolver(a_V, L_V, self.bcs_V, self.V, "halo_V_",
                                      self._elliptic_defaults(), constant_matrix=True)
+        self._transport = None  # the time step's A and e solvers, built on first use
+
+    @property
+    def density(self):
+        """Solver of the backward-Euler SUPG step of A (built on first use: a
+        Newton run never steps in time)."""
+        if self._transport is None:
+            self._transport = self._build_transport()
+        return self._transport[0]
+
+    @property
+    def strain(self):
+        """Solver of the backward-Euler SUPG step of e (built with :attr:`density`)."""
+        self.density
+        return self._transport[1]
+
+    def _build_transport(self):
+        ops, c = self.ops, self.c
         u, q = ufl.TrialFunction(self.Q), ufl.TestFunction(self.Q)
         # the stress-compression feedback on A at the old state, on e with the new A
         dA, _ = forms.compression_response(self.A_old, self.e_old, c)
@@ -81,10 +99,10 @@ class Model:
                                             feedback=-dA)
         # 1D (radial) systems are small and banded: direct; on meshes, GMRES + ILU
         transport = direct(self.comm, self.num_dofs["A"], True) if self.mesh.topology.dim == 1 else TRANSPORT
-        self.density = LinearSolver(a_A, L_A, self.bcs_A, self.A, "halo_A_", transport)
+        density = LinearSolver(a_A, L_A, self.bcs_A, self.A, "halo_A_", transport)
         s, k = forms.strain_relaxation(self.e_old, c.q)
         a_e, L_e = forms.advection_reaction(ops, u, q, self.e_old, self.V, self.dt, s, k, feedback=-de)
-        self.strain = LinearSolver(a_e, L_e, self.bcs_e, self.e, "halo_e_", transport)
+        return density, LinearSolver(a_e, L_e, self.bcs_e, self.e, "halo_e_", transport)
 
     def _elliptic_defaults(self):
         """Matrices fixed in time are factorised once, so that each step costs
@@ -299,12 +317,34 @@ class SteadySystem:
             self.bcs.append(fem.dirichletbc(value, fem.locate_dofs_topological(Z.sub(i), tdim - 1, outer),
                                             Z.sub(i)))
         self.solver = NewtonSolver(F, self.w, self.bcs, self.mass)
+        self._F, self._stepper = F, None
         self.reference = {}  # |F| of the uniform state, per parameter set (dolfinx_halo.steady)
         # (model function, function on the collapsed subspace, its dofs in w)
         self._parts = []
         for i, u in enumerate((model.V, model.A, model.e)):
             Zi, dofs = Z.sub(i).collapse()
             self._parts.append((u, fem.Function(Zi), dofs))
+
+    def stepper(self):
+        """Newton on F(w) + shift time_derivative(w - w_prev) = 0 (options prefix
+        ``halo_ts_``): the coupled implicit time step of dolfinx_halo.bdf, built
+        on first use."""
+        if self._stepper is None:
+            from .forms.steady import time_derivative
+            from .solvers.newton import NewtonSolver
+
+            model = self.model
+
+            def inertia(w, w_prev):
+                V, A, e = ufl.split(w)
+                _, A0, e0 = ufl.split(w_prev)
+                _, q, p = ufl.TestFunctions(self.Z)
+                return time_derivative(model.ops, A - A0, e - e0, V, e, q, p, model.c)
+
+            self._stepper = NewtonSolver(self._F, self.w, self.bcs, self.mass, prefix="halo_ts_",
+                                         petsc_options={"snes_rtol": 1e-9, "snes_stol": 1e-10,
+                                                        "snes_max_it": 8, "snes_linesearch_type": "basic"}, inertia=inertia)
+        return self._stepper
 
     def load(self):
         """w <- (V, A, e) of the model."""

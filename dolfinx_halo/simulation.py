@@ -61,13 +61,14 @@ class Case:
     dt: float | None = None  # None: dT = cfl h / V0
     cfl: float | None = None  # None: CFL_STEADY when steady, else CFL_TRANSIENT
     T: float | None = None
+    rtol: float | None = None  # --T runs: adaptive BDF2 of the coupled system to this local error (dolfinx_halo.bdf)
     steady: bool = False
     solver: str | None = None  # steady runs: one of STEADY_SOLVERS; None: the geometry's default
     tol: float = 1e-6  # pseudo-time: mean rates below this
     newton_tol: float = 1e-10  # newton: |F| / |F(uniform state)| below this
     T_max: float = 200.0  # pseudo-time budget, in units of 1 / min(1, Gamma)
     max_steps: int | None = None  # a steady search also gives up after this many steps
-    output_interval: float | None = None  # None: 20 frames over T, or every 1.0 when steady
+    output_interval: float | None = None  # None: 20 frames over T; a steady run: its answer only
     checkpoint_interval: float | None = None  # None: a checkpoint at the end only
     stability: bool = True  # newton: eigenvalues of the steady state
     refine: str | None = None  # 'auto' | 'off'; None: the default of dolfinx_halo.refinement
@@ -92,7 +93,7 @@ class Case:
     def strategy(self):
         """The driver strategy of this case."""
         if not self.steady:
-            return "transient"
+            return "bdf2" if self.rtol is not None else "transient"
         return self.solver or self.geometry_object().steady_solver
 
     def validate(self):
@@ -110,6 +111,9 @@ class Case:
             raise ValueError(f"refine must be one of {', '.join(REFINE_POLICIES)}, not {self.refine!r}")
         if self.solver is not None and self.solver not in STEADY_SOLVERS:
             raise ValueError(f"solver must be one of {', '.join(STEADY_SOLVERS)}, not {self.solver!r}")
+        if self.rtol is not None and (self.steady or not (np.isfinite(self.rtol) and 0 < self.rtol < 1)):
+            raise ValueError(f"rtol is for --T runs and must be in (0, 1), got {self.rtol}"
+                             + (" with --steady" if self.steady else ""))
         for name in ("dt", "cfl", "tol", "newton_tol", "T_max", "max_steps", "output_interval",
                      "checkpoint_interval"):
             value = getattr(self, name)
@@ -235,10 +239,14 @@ def resume(out, comm=MPI.COMM_WORLD, T=None, observers=(), log=print):
 #: the type(s) each case.json entry must have (None allowed where the Case default is None)
 CASE_TYPES = {"geometry": str, "params": dict, "extent": (list, type(None)), "cells": int, "degree": int,
               "vdegree": (int, type(None)), "dt": (float, int, type(None)), "cfl": (float, int, type(None)),
-              "T": (float, int, type(None)), "steady": bool, "solver": (str, type(None)), "tol": (float, int),
+              "T": (float, int, type(None)), "rtol": (float, int, type(None)), "steady": bool, "solver": (str, type(None)), "tol": (float, int),
               "newton_tol": (float, int), "T_max": (float, int), "max_steps": (int, type(None)),
               "output_interval": (float, int, type(None)), "checkpoint_interval": (float, int, type(None)),
               "stability": bool, "refine": (str, type(None))}
+
+
+#: keys a case.json of an earlier version may lack (their Case default applies)
+CASE_OPTIONAL = {"rtol"}
 
 
 def read_case(path):
@@ -251,6 +259,8 @@ def read_case(path):
     if not isinstance(data, dict):
         raise FolderError(f"{path}: not a case (a JSON object)")
     for key, kind in CASE_TYPES.items():
+        if key in CASE_OPTIONAL and key not in data:
+            continue
         if key not in data:
             raise FolderError(f"{path}: the key '{key}' is missing")
         value = data[key]
@@ -289,12 +299,14 @@ def _finished(out, comm):
 
 def _advance(case, out, model, dt, t0, step0, append, observers, log, wall0, start, write=True, refined=False):
     strategy = case.strategy
-    answer_only = strategy == "newton"  # its series holds just the answer (a resumed one writes it anew)
-    interval = None if answer_only else (case.output_interval or (1.0 if case.steady else case.T / 20))
+    # a steady search writes only its answer unless frames of the search are asked for (a resumed
+    # one writes it anew); a transient run 20 frames over T by default
+    answer_only = case.steady and (strategy == "newton" or case.output_interval is None)
+    interval = None if answer_only else (case.output_interval or case.T / 20)
     series = FieldSeries(model, series_segment(out, model.comm, first=answer_only or not append),
                          OutputSchedule(interval, t0), t0, initial=not answer_only)
     checkpoints = CheckpointWriter(os.path.join(out, "checkpoints"), case.checkpoint_interval, t0)
-    options = {"transient": {"T": case.T},
+    options = {"transient": {"T": case.T}, "bdf2": {"T": case.T, "rtol": case.rtol},
                "pseudo-time": {"tol": case.tol, "T_max": case.T_max, "max_steps": case.max_steps},
                "newton": {"tol": case.newton_tol, "initial": start, "stability": case.stability,
                           "cfl": case.cfl,
@@ -302,6 +314,8 @@ def _advance(case, out, model, dt, t0, step0, append, observers, log, wall0, sta
     if refined and strategy == "newton":  # a refinement starts from a solved coarse state: Newton, then PTC
         options["pseudo_time_steps"] = 0
     start_state = model.snapshot() if strategy == "transient" and model.geometry.radial else None
+    if strategy == "bdf2":  # its own steps: --dt, if given, is the largest
+        dt = case.dt
     result = run(model, strategy, dt=dt, observers=[series, checkpoints, *observers], t0=t0, step0=step0,
                  **options)
     if start_state is not None and result.status == "completed" and np.isclose(result.t_end, case.T):

@@ -22,7 +22,11 @@ globalisation methods are tried in turn (Geometry.newton_globalisation):
   reaches: a sharp ridge, e.g. myosin M = 5 at the halo parameters), then
   Newton from where it ends.
 
-A state is always certified by Newton's residual, never by the rates.
+A state is always certified by Newton's residual, never by the rates. Where
+the residual stalls at its rounding floor above tol (fine radial meshes) but
+below FLOOR_TOL, the state is certified by the Newton correction being at
+rounding (NewtonSolver.solve); the residual check then takes the attained
+floor as its limit and the message says so.
 """
 
 import time
@@ -39,6 +43,8 @@ PTC_DT0 = 0.2
 #: mean rates at which a pseudo-time warm start hands over to Newton (small square of
 #: demo_merge: 1e-3 took 362 steps + 3 iterations, 8.9 s; 1e-2 212 + 5, 6.1 s; 3e-2 failed)
 WARM_TOL = 1e-2
+#: a relative residual below this that stalls is tested for the rounding floor
+FLOOR_TOL = 1e-7
 
 
 def reference_norm(model, system):
@@ -71,12 +77,13 @@ def newton(model, tol=1e-10, initial="uniform", fallback=True, observers=(), t0=
     notify(observers, model, RunState(t0, step0, 0.0), start=True)
     ref = reference_norm(model, system)
     atol = tol * ref
+    solver.floor_atol = max(FLOOR_TOL, tol) * ref
     converged, norm, how = False, np.inf, []
     cfl = cfl or model.geometry.pseudo_time_cfl
     try:
         if initial == "current":
             system.load()
-            converged, its, norm = solver.solve(atol)
+            converged, its, norm = solver.solve(atol, solver.floor_atol)
             result.iterations += its
             how.append(f"Newton from the given state, {its} iterations")
         if not converged and (fallback or initial != "current"):
@@ -104,6 +111,10 @@ def newton(model, tol=1e-10, initial="uniform", fallback=True, observers=(), t0=
         system.store()
         result.status = "steady"
         result.message = how
+        if solver.floor is not None and result.residual > tol:  # certified by the correction
+            result.residual_limit = result.residual
+            result.message += (f" (converged to rounding: residual floor {result.residual:.2g} above tol "
+                               f"{tol:g}, Newton correction {solver.floor:.1g} of |w|)")
     elif result.status != "diverged":
         finite = bool(np.isfinite(norm))
         result.status = "not_steady" if finite else "diverged"
@@ -124,11 +135,12 @@ def _ptc(model, system, atol, ref, result, observers, t0, step0, dt0, max_ptc):
     def heard(step, dt, r):
         notify(observers, model, RunState(t0, step0 + result.iterations + step, dt, residual=r / ref))
 
-    converged, steps, norm = system.solver.ptc(atol, ptc_dt0, max_steps=max_ptc, observer=heard)
+    converged, steps, norm = system.solver.ptc(atol, ptc_dt0, max_steps=max_ptc, observer=heard,
+                                               floor_atol=system.solver.floor_atol)
     result.iterations += steps
     words = f"PTC from the uniform state, {steps} steps"
     if not converged and np.isfinite(norm):
-        converged, its, norm = system.solver.solve(atol)
+        converged, its, norm = system.solver.solve(atol, system.solver.floor_atol)
         result.iterations += its
         words += f", then Newton from its best iterate, {its} iterations"
     return converged, norm, words
@@ -158,7 +170,7 @@ def _after_pseudo_time(model, system, atol, steps, cfl, tol, result, observers=(
     if pt.status == "diverged":
         return False, np.inf, words
     system.load()
-    converged, its, norm = system.solver.solve(atol)
+    converged, its, norm = system.solver.solve(atol, system.solver.floor_atol)
     result.iterations += its
     return converged, norm, words + f", then Newton, {its} iterations"
 

@@ -92,6 +92,21 @@ class _Stepper:
         return r
 
 
+def should_stop(result, guard, observers, t):
+    """After a time-accurate step: True when the StepGuard failed (the result
+    'unresolved', with its check) or an observer set ``stop`` (the message
+    says who)."""
+    if guard.stop:
+        result.status, result.message = "unresolved", guard.failure
+        result.checks = {guard.check.name: guard.check.as_dict()}
+        return True
+    stopper = next((o for o in observers if getattr(o, "stop", False)), None)
+    if stopper is not None:
+        result.message = f"stopped at T = {t:.6g} by {type(stopper).__name__}"
+        return True
+    return False
+
+
 def march(model, dt, T, observers=(), t0=0.0, step0=0, **_):
     """Steps of ``dt`` (the last one shortened) from t0 to T: status
     'completed', or 'diverged' if a solve fails, or 'unresolved' when a step
@@ -109,14 +124,7 @@ def march(model, dt, T, observers=(), t0=0.0, step0=0, **_):
         result.status = "completed"
         while stepper.t < T - 1e-12 * max(1.0, T):
             stepper.take(min(dt, T - stepper.t), dt)
-            if guard.stop:
-                result.status = "unresolved"
-                result.message = guard.failure
-                result.checks = {guard.check.name: guard.check.as_dict()}
-                break
-            stopper = next((o for o in observers if getattr(o, "stop", False)), None)
-            if stopper is not None:
-                result.message = f"stopped at T = {stepper.t:.6g} by {type(stopper).__name__}"
+            if should_stop(result, guard, observers, stepper.t):
                 break
         if result.status == "completed" and stepper.step < MIN_STEPS:  # the run's steps, a resumed run's too
             check = Check("time_step", stepper.step, MIN_STEPS, False,

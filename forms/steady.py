@@ -40,3 +40,13 @@ def steady_residual(ops, V, A, e, v, q, p, c):
 def mass(ops, A, e, q, p):
     """m(w, z) = int (A q + e p): the time-derivative form (V carries none)."""
     return (A * q + e * p) * ops.J * ops.dx
+
+
+def time_derivative(ops, dA, de, V, e, q, p, c):
+    """int dA (q + tau_A V.grad q) + de (p + tau_e V.grad p): the time
+    derivative (increments dA, de) tested with the SUPG test functions of the
+    steady residual, so that F(w) + time_derivative / dT is the consistent
+    (Petrov-Galerkin) semi-discretisation M(w) dw/dT = -F(w) of the transient
+    equations; time-accurate coupled steps (dolfinx_halo.bdf) use it."""
+    k = (1.0 - c.q) + c.q * abs(1.0 - e)
+    return (dA * supg_test(ops, V, c.Gamma, q) + de * supg_test(ops, V, k, p)) * ops.J * ops.dx

@@ -1,12 +1,37 @@
 """`bench --quick`: work-precision of the steady solvers on the alpha = 0 closed
-form. Timings are reported, never asserted; the observed orders are."""
+form and on the halo against its self-converged reference, and the merge time
+over the time step. Timings are reported, never asserted; the observed orders
+and the nested-mesh error are."""
 
 import csv
+import json
 import os
 
+import numpy as np
 import pytest
 
 from conftest import run_cli
+from dolfinx_halo.bench import nested_l2_error, richardson
+
+
+def test_nested_error_is_exact_for_fields_the_coarse_mesh_holds():
+    """A P2 field on 4 cells is a P2 field on 8: no distance; a P1 field against x^2
+    has the closed-form error of linear interpolation."""
+    x4, x8 = np.linspace(0, 1, 9), np.linspace(0, 1, 17)
+    f = lambda x: 1 + x + 3 * x ** 2  # noqa: E731
+    assert nested_l2_error((x4, f(x4)), 2, (x8, f(x8)), 2, 1) < 1e-14
+    xc = np.linspace(0, 1, 3)  # P1 on 2 cells against x^2 (exactly P2 on 4)
+    err = nested_l2_error((xc, xc ** 2), 1, (x4, x4 ** 2), 2, 1)
+    h = 0.5  # int over a cell of (interp - x^2)^2 = h^5 / 30; 2 cells; |x^2|^2 = 1/5
+    assert np.isclose(err, np.sqrt(2 * h ** 5 / 30 / 0.2))
+
+
+def test_richardson_recovers_limit_and_order():
+    values = [1.0 + 0.3 * h ** 2 for h in (0.4, 0.2, 0.1)]
+    limit, order = richardson(values, 2.0)
+    assert np.isclose(limit, 1.0) and np.isclose(order, 2.0)
+    # differences that do not shrink (demo_merge over h: 1.91, 2.68, 3.44) extrapolate to nothing
+    assert richardson([1.91, 2.68, 3.44], 2.0)[0] is None
 
 
 @pytest.mark.serial
@@ -15,12 +40,28 @@ def test_quick_bench_writes_its_table_and_the_orders_hold(tmp_path):
     assert proc.returncode == 0, proc.stderr
     with open(tmp_path / "b" / "bench.csv") as f:
         rows = list(csv.DictReader(f))
-    assert len(rows) == 3 * 3 * 3  # geometries x methods x resolutions
-    for row in rows:
+    steady = [r for r in rows if not r["case"].startswith("merge")]
+    assert len(steady) == 3 * 3 * 3 + 3 * 3  # alpha0: geometries x methods x resolutions; halo: 3 x 3
+    for row in steady:
         assert row["status"] == "steady", row  # every number comes from a certified state
         assert float(row["error"]) > 0 and float(row["solve_s"]) > 0
         if row["order"]:
             low = 2.8 if row["method"].endswith("P2") else 1.9  # SUPG P1: 2; P2: 3
             assert float(row["order"]) > low, row
+    # the factorisation changes the time, never the answer
+    halo = {(r["method"], r["cells"]): float(r["error"]) for r in steady if r["case"] == "halo sphere"}
+    for cells in ("20", "40", "80"):
+        assert np.isclose(halo[("newton P1", cells)], halo[("newton P1 mumps", cells)], rtol=1e-6)
+    summary = json.loads((tmp_path / "b" / "summary.json").read_text())
+    assert 0 < summary["halo_reference"]["error_estimate"] < 1e-8
+    merge = [r for r in rows if r["case"].startswith("merge")]
+    assert len(merge) == 6 and all(r["status"] == "completed" for r in merge)
+    bdf2 = [r for r in merge if r["method"].startswith("bdf2")]
+    euler = [r for r in merge if r["method"].startswith("backward")]
+    # backward Euler's merge time converges at first order in dT, BDF2's errors are far smaller
+    assert 0.7 < float(euler[0]["order"]) < 1.3
+    assert max(float(r["error"]) for r in bdf2) < 0.1 * min(float(r["error"]) for r in euler)
+    limits = summary["merge_time"]
+    assert abs(limits["max step"]["extrapolated"] - limits["backward Euler"]["extrapolated"]) < 0.02
     assert os.path.getsize(tmp_path / "b" / "bench.png") > 10_000
-    assert "solve time to error" in proc.stdout
+    assert "time to error" in proc.stdout

@@ -61,18 +61,34 @@ def test_steady_mode_says_when_it_did_not_get_there(tmp_path):
     summary = json.loads((tmp_path / "short" / "summary.json").read_text())
     assert summary["steady"] is False and summary["status"] == "not_steady" and np.isclose(summary["t_end"], 0.5)
     with h5py.File(tmp_path / "short" / "fields.h5") as h5:
-        assert len(h5["Function/A"].keys()) >= 2  # the time loop writes a series
+        assert len(h5["Function/A"].keys()) == 1  # a steady search writes its answer only...
+    proc = run_cli("solve", "--geometry", "strip", "--cells", "40", "--steady", "--solver", "pseudo-time",
+                   "--T-max", "0.5", "--output-interval", "0.1", "--out", tmp_path / "frames")
+    with h5py.File(tmp_path / "frames" / "fields.h5") as h5:
+        assert len(h5["Function/A"].keys()) >= 5  # ...unless frames of the search are asked for
 
 
 def test_newton_that_fails_says_so_with_status_3(tmp_path):
-    """A Newton budget too small to converge (PETSc option under halo_snes_ is
-    not it: PTC is the globalisation) ends 'not_steady', exit 3, never 'steady'."""
-    proc = run_cli("solve", "--geometry", "sphere", "--cells", "40", "--steady", "--newton-tol", "1e-300",
-                   "--out", tmp_path / "n")
+    """Where Newton finds no steady state (myosin M = 10: a fold; the pseudo-time
+    fallback cut to 10 steps) the run ends 'not_steady', exit 3, never 'steady'."""
+    proc = run_cli("solve", "--geometry", "sphere", "--cells", "40", "--steady", "--M", "10", "--alpha", "0.1",
+                   "--Gamma", "2.5", "--V0", "1", "--nu", "1", "--max-steps", "10", "--out", tmp_path / "n")
     assert proc.returncode == 3, proc.stderr
     summary = json.loads((tmp_path / "n" / "summary.json").read_text())
     assert summary["status"] == "not_steady" and summary["steady"] is False
     assert "NOT STEADY (newton)" in proc.stdout
+
+
+def test_a_tolerance_below_rounding_is_met_at_the_rounding_floor(tmp_path):
+    """--newton-tol 1e-300 cannot be reached: the state is certified by a Newton
+    correction at rounding instead, and the message says so (solvers/newton.py)."""
+    proc = run_cli("solve", "--geometry", "sphere", "--cells", "40", "--steady", "--newton-tol", "1e-300",
+                   "--out", tmp_path / "n")
+    assert proc.returncode == 0, proc.stderr
+    summary = json.loads((tmp_path / "n" / "summary.json").read_text())
+    assert summary["status"] == "steady" and 0 < summary["residual"] < 1e-12
+    assert "converged to rounding" in summary["message"]
+    assert summary["checks"]["residual"]["ok"] and summary["checks"]["residual"]["limit"] == summary["residual"]
 
 
 @pytest.mark.parametrize("args", [

@@ -112,6 +112,7 @@ def test_small_systems_use_petsc_lu_and_agree_with_mumps():
         opts[prefix + "pc_factor_mat_solver_type"] = "mumps"
     try:
         mumps = Model(get_geometry("sphere"), params, 50, comm=MPI.COMM_SELF)
+        mumps.density  # the transport solvers are built on first use, under these options
     finally:
         for prefix in ("halo_V_", "halo_A_", "halo_e_"):
             opts.delValue(prefix + "pc_factor_mat_solver_type")
@@ -182,3 +183,16 @@ def test_second_pass_retries_a_missed_point_from_a_state_found_elsewhere():
     results = {0: first, 1: missed}
     _second_pass(geometry, 40, points, results, {0: model.snapshot()}, MPI.COMM_SELF, {"stability": False})
     assert results[1].found and results[1].steady and results[1].how.startswith("second pass: continuation")
+
+
+def test_fine_radial_meshes_converge_at_their_rounding_floor():
+    """The sphere halo with P2 transport at 640 cells cannot reach |F| / |F0| = 1e-10 in
+    double precision (its floor is ~2e-10): it is certified by a Newton correction at
+    rounding, not reported 'not_steady' after 300 PTC steps."""
+    params = Parameters(alpha=0.1, Gamma=2.5, V0=1.0, nu=1.0)
+    model = Model(get_geometry("sphere"), params, 640, 2, comm=MPI.COMM_SELF)
+    result = run(model, "newton", stability=False)
+    assert result.status == "steady", result.message
+    assert result.iterations < 60  # PTC stops at the floor instead of wandering there
+    if result.residual > 1e-10:
+        assert "converged to rounding" in result.message and result.checks["residual"]["ok"]

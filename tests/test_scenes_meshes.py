@@ -40,8 +40,14 @@ def test_demo_merge_quick_under_mpirun(tmp_path):
     ridges = [n for _, n in summary["ridges_history"]]
     assert ridges[0] == 4 and ridges[-1] == 2  # two halos, then one
     assert 0.5 < summary["merge_time"] < summary["t_end"]
+    # adaptive BDF2: the merge time with its error bar, from the same merge at 8 x rtol
+    assert summary["solver"] == "bdf2" and summary["merge_time_rtol"] > 0
+    error = summary["merge_time_error"]
+    assert 0 < error < 0.01 * summary["merge_time"]
+    assert np.isclose(error, abs(summary["merge_time"] - summary["merge_time_companion"]))
+    assert "the halos merged at T = " in proc.stdout and "+-" in proc.stdout
     # the time loop stops once merged; Newton gives the steady state from there
-    assert abs(summary["t_end"] - summary["merge_time"] - 0.5) < 0.1
+    assert 0.5 <= summary["t_end"] - summary["merge_time"] < 0.8
     assert summary["steady_state"]["solver"] == "newton" and summary["steady_state"]["residual"] < 1e-10
     assert len(summary["frames"]) >= 5
     assert (tmp_path / "merge" / "fields.xdmf").exists()
@@ -50,7 +56,8 @@ def test_demo_merge_quick_under_mpirun(tmp_path):
     proc = run_cli("demo_merge", "--quick", "--out", tmp_path / "again", cwd=tmp_path)
     assert proc.returncode in (0, 3) and "from results/cache" in proc.stdout, proc.stderr
     again = json.loads((tmp_path / "again" / "summary.json").read_text())
-    assert abs(again["merge_time"] - summary["merge_time"]) < 1e-9
+    # 1 rank against 2: the adaptive steps differ with rounding, within the error bar
+    assert abs(again["merge_time"] - summary["merge_time"]) < error
 
 
 def test_demo_ball_agrees_with_the_sphere_reduction(tmp_path):

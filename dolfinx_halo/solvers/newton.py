@@ -13,6 +13,17 @@ retried at a quarter of dT.
 
 Residual norms are the 2-norm of the assembled residual vector with the
 Dirichlet rows replaced by w - g (what SNES sees).
+
+Rounding floor. On fine radial meshes (|F| sums terms of size ~ 1/h^2 weighted
+by R^(d-1)) the residual cannot fall below ~1e-10 of its initial value in
+double precision: the iterates wander at that floor (measured: sphere halo,
+P2, 640 cells: 1.8e-10 to 3.1e-10 over 300 steps; 2560 cells: 3e-9, where
+the correction stays at 5.5e-9 of |w| iteration after iteration, the noise of
+the residual through J^-1). A solve that stalls there
+is converged when the Newton correction itself is at rounding,
+|dx|_inf <= STEP_RTOL max(|w|_inf, 1): the state is then known to that
+relative accuracy whatever the residual says. Only a residual below
+``floor_atol`` is tried this way.
 """
 
 import dolfinx.fem.petsc as fem_petsc
@@ -24,21 +35,28 @@ from petsc4py import PETSc
 from ..compat import apply_lifting, petsc_vec, set_bc
 from .linear import SolverError, direct, set_default_options
 
+#: a Newton correction this small relative to |w| is at rounding (see the module docstring)
+STEP_RTOL = 1e-8
+
 
 class NewtonSolver:
     """Solve F(w; z) = 0 for the Function ``w`` with Dirichlet ``bcs``.
 
     ``mass(u)`` gives the time-derivative form m(u, z) (linear in the test
-    function), used by :meth:`ptc`. ``petsc_options`` are defaults under
+    function), used by :meth:`ptc`: the shifted residual is
+    F(w) + shift (m(w) - m(w_prev)). ``inertia(w, w_prev)``, if given,
+    replaces m(w) - m(w_prev) there (a time derivative whose test function
+    depends on w, as SUPG's does). ``petsc_options`` are defaults under
     ``prefix``; the user's options there win."""
 
-    def __init__(self, F, w, bcs, mass, prefix="halo_snes_", petsc_options=None):
+    def __init__(self, F, w, bcs, mass, prefix="halo_snes_", petsc_options=None, inertia=None):
         Z = w.function_space
         comm = Z.mesh.comm
         self.w, self.bcs, self.prefix, self.comm = w, list(bcs), prefix, comm
         self.w_prev = fem.Function(Z)
         self.shift = fem.Constant(Z.mesh, PETSc.ScalarType(0.0))  # 1/dT of a PTC step, 0: steady
-        F_t = F + self.shift * (mass(w) - mass(self.w_prev))
+        dm = inertia(w, self.w_prev) if inertia is not None else mass(w) - mass(self.w_prev)
+        F_t = F + self.shift * dm
         self.F = fem.form(F_t)
         self.J = fem.form(ufl.derivative(F_t, w))
         self.b = fem_petsc.create_vector(self.F)
@@ -58,7 +76,10 @@ class NewtonSolver:
             for key in added:
                 PETSc.Options().delValue(key)
         self.ksp = self.snes.getKSP()
+        self.tolerances = self.snes.getTolerances()  # (rtol, atol, stol, max_it): defaults + the user's
         self.iterations = 0  # Newton and PTC steps, all solves
+        self.floor = None  # |dx|/|w| when the last solve was accepted at the rounding floor
+        self._chord, self.factorisations = None, 0  # chord(): the shift of the factorised Jacobian
 
     # -- assembly (also the SNES callbacks) -------------------------------------
     def _residual(self, snes, x, b):
@@ -93,12 +114,80 @@ class NewtonSolver:
         return self.A
 
     # -- solves -------------------------------------------------------------------
-    def solve(self, atol):
-        """Newton (SNES, line search) from the current w until |F| <= atol.
-        Returns (converged, iterations, |F|); w holds the last iterate, or the
-        first if a failed solve ended worse than it started."""
+    def correction_ratio(self):
+        """|dx|_inf / max(|w|_inf, 1) of the Newton correction J dx = F at the current w."""
+        norm = self.residual_norm()  # self.b = F(w)
+        if not np.isfinite(norm):
+            return np.inf
+        J = self.jacobian()
+        self.ksp.setOperators(J)
+        try:
+            self.ksp.solve(self.b, self.dx)
+        except PETSc.Error:
+            return np.inf
+        if self.ksp.getConvergedReason() <= 0:
+            return np.inf
+        x = petsc_vec(self.w)
+        return self.dx.norm(PETSc.NormType.NORM_INFINITY) / max(x.norm(PETSc.NormType.NORM_INFINITY), 1.0)
+
+    def chord(self, shift, w_prev, small, max_it=12, contraction=0.5):
+        """Solve the shifted residual F(w) + shift (m(w) - m(w_prev)) = 0 from
+        the current w (a time step: ``w_prev`` the array its history combines
+        to) by chord iterations: the factorised Jacobian of an earlier w and
+        shift is reused as long as the corrections shrink by ``contraction``
+        an iteration, else it is assembled and factorised again at the
+        current w (once per call). ``small(dx_array, rate)`` says when a
+        correction is negligible, ``rate`` the last contraction factor (None
+        after a factorisation: the iterate's remaining error is then about
+        rate / (1 - rate) of the correction). Returns (converged, iterations); w holds the last
+        iterate. :meth:`refactor` forces a new factorisation."""
+        self.w_prev.x.array[:] = w_prev
+        self.shift.value = shift
+        x = petsc_vec(self.w)
+        refreshed, previous = False, None
+        for it in range(1, max_it + 1):
+            if self._chord is None:
+                self._jacobian(None, x, self.A, self.A)
+                self.ksp.setOperators(self.A)
+                self._chord, refreshed, previous = shift, True, None
+                self.factorisations += 1
+            self._residual(None, x, self.b)
+            try:
+                self.ksp.solve(self.b, self.dx)
+                ok = self.ksp.getConvergedReason() > 0
+            except PETSc.Error:
+                ok = False
+            if not ok:
+                return False, it
+            x.axpy(-1.0, self.dx)
+            self.w.x.scatter_forward()
+            self.iterations += 1
+            size = self.dx.norm()
+            if not np.isfinite(size):
+                return False, it
+            if small(self.dx.getArray(), None if previous is None else size / previous):
+                return True, it
+            if previous is not None and size > contraction * previous:
+                if refreshed:
+                    return False, it
+                self._chord = None  # too slow: a fresh Jacobian at the current iterate
+            previous = size
+        return False, max_it
+
+    def refactor(self):
+        """The next :meth:`chord` call assembles and factorises the Jacobian anew."""
+        self._chord = None
+
+    def solve(self, atol, floor_atol=None):
+        """Newton (SNES, line search) from the current w until |F| <= atol, or
+        until the correction is at rounding while |F| <= ``floor_atol`` (the
+        rounding floor: see the module docstring; ``self.floor`` then holds
+        |dx|/|w|, else None). Returns (converged, iterations, |F|); w holds the
+        last iterate, or the first if a failed solve ended worse than it started."""
+        self.floor = None
         self.shift.value = 0.0
-        self.snes.setTolerances(atol=atol)
+        rtol, _, _, max_it = self.tolerances
+        self.snes.setTolerances(atol=atol, rtol=rtol, max_it=max_it)
         x = petsc_vec(self.w)
         start, start_norm = self.w.x.array.copy(), self.residual_norm()
         try:
@@ -113,10 +202,15 @@ class NewtonSolver:
         converged = self.snes.getConvergedReason() > 0 and np.isfinite(norm) and norm <= atol
         if not converged and not norm < start_norm:
             self.w.x.array[:] = start
+            self.w.x.scatter_forward()
             norm = start_norm
+        if not converged and floor_atol is not None and np.isfinite(norm) and norm <= floor_atol:
+            ratio = self.correction_ratio()
+            if ratio <= STEP_RTOL:
+                converged, self.floor = True, float(ratio)
         return converged, its, norm
 
-    def ptc(self, atol, dt0, max_steps=200, dt_max=1e12, observer=None):
+    def ptc(self, atol, dt0, max_steps=200, dt_max=1e12, observer=None, floor_atol=None):
         """Pseudo-transient continuation from the current w until |F| <= atol
         (see the module docstring). ``observer(step, dt, norm)`` hears of each
         accepted step. Returns (converged, steps, |F|). Without convergence, w
@@ -125,8 +219,11 @@ class NewtonSolver:
 
         Each step assembles F once: at the start of a step w_prev = w, so the
         right-hand side F(w) + m(w - w_prev)/dT is the F(w) that judged the
-        step before."""
+        step before. Below ``floor_atol`` three steps without a halving of
+        the residual end the continuation (the rounding floor: :meth:`solve`
+        from the best iterate decides)."""
         x = petsc_vec(self.w)
+        stalled = 0
         norm = self.residual_norm()  # self.b = F(w)
         F_w = self.b.copy()
         best, best_norm = self.w.x.array.copy(), norm
@@ -154,12 +251,15 @@ class NewtonSolver:
                 continue
             self.b.copy(F_w)
             steps += 1
+            stalled = stalled + 1 if floor_atol is not None and new <= floor_atol and new > 0.5 * norm else 0
             dt = min(dt * min(norm / max(new, 1e-300), 10.0), dt_max)
             norm = new
             if norm < best_norm:
                 best[:], best_norm = self.w.x.array, norm
             if observer is not None:
                 observer(steps, dt, norm)
+            if stalled >= 3:
+                break
         F_w.destroy()
         self.shift.value = 0.0
         self.iterations += steps + rejected

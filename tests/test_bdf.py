@@ -1,0 +1,117 @@
+"""Adaptive BDF2 of the coupled system (dolfinx_halo.bdf): its formulas, its
+order and error estimate on the radial halo, and the merge-time location."""
+
+import json
+
+import numpy as np
+import pytest
+from mpi4py import MPI
+
+from conftest import run_cli
+from dolfinx_halo.bdf import _formula
+from dolfinx_halo.driver import run
+from dolfinx_halo.meshes import get_geometry
+from dolfinx_halo.model import Model
+from dolfinx_halo.parameters import Parameters
+
+HALO = Parameters(alpha=0.1, Gamma=2.5, V0=1.0, M=0.0, B=0.0, nu=1.0)
+
+
+def test_constant_step_formula_is_bdf2_with_milne_factor_two_elevenths():
+    w = [np.array([1.0]), np.array([2.0]), np.array([4.0])]
+    history = [(0.0, w[0]), (0.1, w[1]), (0.2, w[2])]
+    shift, target, predictor, factor = _formula(history, 0.3)
+    assert np.isclose(shift, 1.5 / 0.1)  # (3 w_{n+1} - 4 w_n + w_{n-1}) / (2 h)
+    assert np.allclose(target, (4 * w[2] - w[1]) / 3)
+    assert np.allclose(predictor, 3 * w[2] - 3 * w[1] + w[0])  # the quadratic through the three
+    assert np.isclose(factor, 2.0 / 11.0)
+    shift, target, predictor, factor = _formula(history[:1], 0.05)  # the first step: backward Euler
+    assert np.isclose(shift, 20.0) and np.allclose(target, w[0]) and factor == 1.0
+
+
+def test_variable_step_formula_integrates_a_quadratic_exactly():
+    """BDF2 and its predictor are exact for quadratics, at any step ratio."""
+    y = lambda t: 1.0 + 2.0 * t - 3.0 * t ** 2  # noqa: E731
+    dy = lambda t: 2.0 - 6.0 * t  # noqa: E731
+    ts = [0.0, 0.1, 0.25, 0.55]  # step ratios 1.5, 2
+    history = [(t, np.array([y(t)])) for t in ts[:3]]
+    shift, target, predictor, _ = _formula(history, ts[3])
+    # y_{n+1} solves shift (y - target) = f(t_{n+1}) when y is the exact solution
+    assert np.isclose(shift * (y(ts[3]) - target[0]), dy(ts[3]))
+    assert np.isclose(predictor[0], y(ts[3]))
+
+
+@pytest.fixture(scope="module")
+def halo_runs():
+    """The sphere halo from the uniform state to T = 1 at several rtol (one process)."""
+    model = Model(get_geometry("sphere"), HALO, 60, comm=MPI.COMM_SELF)
+    start = model.snapshot()
+    runs = {}
+    for rtol in (1e-2, 1e-3, 1e-4, 1e-6):
+        model.restore(start)
+        result = run(model, "bdf2", T=1.0, rtol=rtol)
+        runs[rtol] = (result, model.A.x.array.copy())
+    return model, runs
+
+
+def test_bdf2_is_second_order_and_its_error_estimate_bounds_the_error(halo_runs):
+    model, runs = halo_runs
+    weights = model.node_weights()
+    reference = runs[1e-6][1]
+    errors, steps = {}, {}
+    for rtol in (1e-2, 1e-3, 1e-4):
+        result, A = runs[rtol]
+        assert result.status == "completed", result.message
+        assert result.checks["time_error"]["ok"]
+        errors[rtol] = np.sum(weights * np.abs(A - reference)) / np.sum(weights * np.abs(reference))
+        steps[rtol] = result.steps
+        assert result.time_error >= errors[rtol]  # the summed local estimates bound the error
+    order = np.log(errors[1e-2] / errors[1e-4]) / np.log(steps[1e-4] / steps[1e-2])
+    assert order > 1.7, (errors, steps)  # second order in the number of steps
+    assert errors[1e-2] > errors[1e-3] > errors[1e-4]
+
+
+def test_bdf2_and_backward_euler_converge_to_the_same_transient(halo_runs):
+    model, runs = halo_runs
+    reference = runs[1e-6][1]
+    weights = model.node_weights()
+    model.set_initial_state()
+    distance = []
+    for dt in (0.01, 0.005):
+        model.set_initial_state()
+        assert run(model, "transient", T=1.0, dt=dt).status == "completed"
+        distance.append(np.sum(weights * np.abs(model.A.x.array - reference)) / np.sum(weights * reference))
+    assert 1.7 < distance[0] / distance[1] < 2.3  # backward Euler's first-order error, to BDF2's limit
+
+
+def test_merge_time_is_located_inside_the_step_where_the_ridges_vanish():
+    import dolfinx_halo.demos.demo_merge as merge
+
+    x = np.linspace(0.0, 1.0, 399)
+    bumps = lambda c: sum(np.exp(-((x - x0) / 0.06) ** 2) for x0 in (0.5 - c, 0.5 + c))  # noqa: E731
+    # two halos: four ridge crossings; the inner two fade linearly in time
+    line = lambda t: bumps(0.3) + (1.0 - t / 1.2) * bumps(0.1)  # noqa: E731
+    ts = [0.0, 0.4, 0.9, 1.2]
+    counts = [merge.count_ridges(line(t)) for t in ts]
+    assert counts[0] > 2 and counts[-1] <= 2
+    k = next(i for i, c in enumerate(counts) if c <= 2)
+    recent = [(t, line(t)) for t in ts[max(0, k - 2):k + 1]]
+    tm = merge.locate_merge(recent)
+    assert ts[k - 1] < tm <= ts[k]
+    assert merge.count_ridges(line(tm)) <= 2 < merge.count_ridges(line(tm - 1e-6))
+
+
+@pytest.mark.serial
+def test_solve_with_rtol_runs_bdf2_and_reports_its_time_error(tmp_path):
+    proc = run_cli("solve", "--geometry", "sphere", "--cells", "40", "--T", "1", "--rtol", "1e-3",
+                   "--alpha", "0.1", "--Gamma", "2.5", "--V0", "1", "--nu", "1", "--out", tmp_path / "r")
+    assert proc.returncode == 0, proc.stderr
+    summary = json.loads((tmp_path / "r" / "summary.json").read_text())
+    assert summary["solver"] == "bdf2" and summary["status"] == "completed"
+    assert summary["checks"]["time_error"]["ok"] and summary["checks"]["time_error"]["value"] > 0
+    for bad in (["--rtol", "2"], ["--rtol", "1e-3", "--steady"]):
+        args = ["solve", "--geometry", "sphere", "--cells", "20", *bad, "--out", tmp_path / "bad"]
+        if "--steady" not in bad:
+            args += ["--T", "1"]
+        proc = run_cli(*args)
+        assert proc.returncode == 2 and "rtol" in proc.stderr, proc.stderr
