@@ -32,6 +32,7 @@ import os
 import time
 
 import numpy as np
+import ufl
 from dolfinx import fem
 from mpi4py import MPI
 
@@ -49,6 +50,10 @@ GEOMETRIES = ("strip", "cylinder", "sphere")
 #: (label, strategy, degree of A and e)
 METHODS = (("newton P1", "newton", 1), ("newton P2", "newton", 2), ("pseudo-time P1", "pseudo-time", 1))
 CELLS, QUICK_CELLS = (20, 40, 80, 160, 320, 640), (20, 40, 80)
+#: the closed form on the gmsh meshes: (geometry, method, cells = 1/h, quick cells); the ball by
+#: the pseudo-time loop (its default: a factorisation of the 3D coupled Jacobian is costly)
+MESH_CASES = (("disk", ("newton P1", "newton", 1), (8, 16, 32), (8, 16)),
+              ("ball", ("pseudo-time P1", "pseudo-time", 1), (8, 12), ()))
 TARGETS = (1e-3, 1e-4, 1e-5)
 #: the halo case, its methods (label, degree, factorisation) and its reference
 HALO = Parameters(alpha=0.1, Gamma=2.5, V0=1.0, M=0.0, B=0.0, nu=1.0)
@@ -78,11 +83,14 @@ def measure(geometry, method, cells, comm=MPI.COMM_SELF):
     label, strategy, degree = method
     start = time.perf_counter()
     model = Model(get_geometry(geometry), PARAMS, cells, degree, comm=comm)
-    options = {"stability": False} if strategy == "newton" else {"dt": step_size(model, 16.0), "tol": 1e-10}
+    radial = model.geometry.radial
+    options = ({"stability": False} if strategy == "newton" else
+               {"dt": step_size(model, 16.0 if radial else 4.0), "tol": 1e-10 if radial else 1e-8, "T_max": 300})
     result = run(model, strategy, **options)
     wall = time.perf_counter() - start
     d = model.geometry.dim
-    error = relative_l2_error(model, exact.density_alpha0(model.ops.r, PARAMS.Gamma, PARAMS.V0, PARAMS.B, d))
+    r = model.ops.r if radial else ufl.sqrt(ufl.dot(model.ops.x, model.ops.x))
+    error = relative_l2_error(model, exact.density_alpha0(r, PARAMS.Gamma, PARAMS.V0, PARAMS.B, d))
     return {"case": f"alpha0 {geometry}", "method": label, "cells": cells, "wall_s": wall,
             "solve_s": result.wall_s, "error": error, "status": result.status,
             "failed_checks": result.failed_checks}
@@ -245,18 +253,20 @@ def run_bench(out, quick=False, comm=MPI.COMM_WORLD, log=print):
     ``out``; returns the summary. The merge runs on every rank of ``comm``."""
     rows, reference = [], None
     if comm.rank == 0:
-        for geometry in GEOMETRIES:
-            for method in METHODS:
-                previous = None
-                for cells in QUICK_CELLS if quick else CELLS:
-                    row = measure(geometry, method, cells)
-                    backed = row["status"] == "steady"  # every check of dolfinx_halo.checks passed
-                    row["order"] = np.log2(previous / row["error"]) if previous and backed else np.nan
-                    previous = row["error"] if backed else None
-                    rows.append(row)
-                    log(f"bench: {row['case']:16s} {row['method']:15s} {cells:5d} cells  "
-                        + (f"error {row['error']:.3g}  solve {row['solve_s']:.4f} s  whole {row['wall_s']:.3f} s"
-                           if backed else f"{row['status']} ({', '.join(row['failed_checks'])}): not counted"))
+        series = [(g, m, QUICK_CELLS if quick else CELLS) for g in GEOMETRIES for m in METHODS]
+        series += [(g, m, few if quick else many) for g, m, many, few in MESH_CASES]
+        for geometry, method, resolutions in series:
+            previous = None
+            for cells in resolutions:
+                row = measure(geometry, method, cells)
+                backed = row["status"] == "steady"  # every check of dolfinx_halo.checks passed
+                row["order"] = (np.log(previous[0] / row["error"]) / np.log(cells / previous[1])
+                                if previous and backed else np.nan)
+                previous = (row["error"], cells) if backed else None
+                rows.append(row)
+                log(f"bench: {row['case']:16s} {row['method']:15s} {cells:5d} cells  "
+                    + (f"error {row['error']:.3g}  solve {row['solve_s']:.4f} s  whole {row['wall_s']:.3f} s"
+                       if backed else f"{row['status']} ({', '.join(row['failed_checks'])}): not counted"))
         halo, reference = halo_rows(quick, log)
         rows += halo
     rows, reference = comm.bcast((rows, reference), root=0)
@@ -328,7 +338,8 @@ def _plot(rows, path):
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    cases = [f"alpha0 {g}" for g in GEOMETRIES] + ["halo sphere"] + sorted(
+    cases = [f"alpha0 {g}" for g in GEOMETRIES] + sorted({r["case"] for r in rows if r["case"] in
+                                                          ("alpha0 disk", "alpha0 ball")}) + ["halo sphere"] + sorted(
         {r["case"] for r in rows if r["case"].startswith("merge")})
     fig, axes = plt.subplots(1, len(cases), figsize=(4 * len(cases), 3.5), constrained_layout=True)
     for ax, case in zip(axes, cases):

@@ -167,6 +167,9 @@ def build_parser(argv=None):
     _add_output_folder(bench)
     sub.add_parser("list", help="list the scenes (demos)", description="List the scenes.")
     wanted = set(argv or ())
+    commands = {"solve", "resume", "stress", "bench", "list"}
+    if argv and argv[0] in commands and not wanted & {"-h", "--help"}:
+        return parser  # a command that is not a scene: no scene parsers to build (15 ms)
     for name in scenes.names():
         # only the scene asked for is imported, for its description
         doc = scenes.load(name).__doc__ if name in wanted else f"scene {name}"

@@ -114,19 +114,21 @@ class Model:
         return direct(self.comm, n, self.mesh.topology.dim == 1) if n < 300_000 else ELLIPTIC
 
     def _build_functionals(self):
+        """The named functionals (UFL), each compiled on its first :meth:`integrate`
+        (a Newton run never asks for the rates)."""
         ops = self.ops
-        f = fem.form
-        self._forms = {
-            "volume": f(forms.integral(ops, fem.Constant(self.mesh, PETSc.ScalarType(1.0)))),
-            "mass": f(forms.integral(ops, self.A)),
-            "strain_integral": f(forms.integral(ops, self.e)),
-            "rate_A": f(forms.rate_l1(ops, self.A, self.A_old, self.dt)),
-            "rate_e": f(forms.rate_l1(ops, self.e, self.e_old, self.dt)),
-            "influx_A": f(forms.boundary_influx(ops, self.V, self.A_boundary)),
-            "influx_e": f(forms.boundary_influx(ops, self.V, self.c.e_b)),
+        self._functionals = {
+            "volume": forms.integral(ops, fem.Constant(self.mesh, PETSc.ScalarType(1.0))),
+            "mass": forms.integral(ops, self.A),
+            "strain_integral": forms.integral(ops, self.e),
+            "rate_A": forms.rate_l1(ops, self.A, self.A_old, self.dt),
+            "rate_e": forms.rate_l1(ops, self.e, self.e_old, self.dt),
+            "influx_A": forms.boundary_influx(ops, self.V, self.A_boundary),
+            "influx_e": forms.boundary_influx(ops, self.V, self.c.e_b),
             # the relaxation law k(e)(1 - e) integrated (dolfinx_halo.checks: the strain balance)
-            "relaxation": f(forms.integral(ops, forms.strain_relaxation(self.e, self.c.q)[0] * (1.0 - self.e))),
+            "relaxation": forms.integral(ops, forms.strain_relaxation(self.e, self.c.q)[0] * (1.0 - self.e)),
         }
+        self._forms = {}
 
     def node_weights(self):
         """int phi_i over the domain for the dofs of A's space (the lumped mass), cached."""
@@ -141,6 +143,8 @@ class Model:
 
     def integrate(self, name):
         """Value of a named compiled functional, summed over ranks."""
+        if name not in self._forms:  # collective, as integrate is
+            self._forms[name] = fem.form(self._functionals[name])
         return self.comm.allreduce(fem.assemble_scalar(self._forms[name]), op=MPI.SUM)
 
     # -- state ----------------------------------------------------------------
