@@ -18,11 +18,16 @@ PACKAGES=(python3-dolfinx python3-petsc4py python3-mpi4py python3-ufl python3-ba
           # do not oversubscribe the cores with BLAS threads
           libopenblas0-serial)
 
+# what the test suite adds: ParaView's pvbatch under a virtual X server, for the test that
+# renders a run folder with paraview/render_run.py (skipped where they are missing)
+TEST_PACKAGES=(paraview xvfb)
+
 as_root() { if [ "$(id -u)" = 0 ]; then "$@"; else sudo "$@"; fi; }
 
 install_deps() {
-    local missing=()
-    for p in "${PACKAGES[@]}"; do
+    local missing=() wanted=("${PACKAGES[@]}")
+    [ "${1:-}" = test ] && wanted+=("${TEST_PACKAGES[@]}")
+    for p in "${wanted[@]}"; do
         dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
     done
     if [ ${#missing[@]} -gt 0 ]; then
@@ -45,7 +50,7 @@ export OMPI_MCA_rmaps_base_oversubscribe=1 PRTE_MCA_rmaps_default_mapping_policy
 
 case "${1:-}" in
     deps) install_deps; exit 0 ;;
-    ""|demo|test) install_deps; install_venv ;;
+    ""|demo|test) install_deps "${1:-}"; install_venv ;;
     *) echo "usage: ./setup.sh [demo|test|deps]" >&2; exit 2 ;;
 esac
 

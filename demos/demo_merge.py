@@ -270,3 +270,16 @@ def run(case, out, comm=MPI.COMM_WORLD, log=print):
     if not final["steady"]:  # the merge time stands; the final state is reported for what it is (exit 3)
         log(f"demo_merge: the steady state after the merge is {final['status']}: {final['message']}")
     return summary
+
+
+def in_words(summary):
+    """The closing sentence: the merge time with its error bar, and the state after it."""
+    if summary.get("merge_time") is None:
+        return f"the halos did not merge by T = {summary.get('t_end', float('nan')):g}"
+    error = summary.get("merge_time_error")
+    bar = f" +- {error:.2g} (time stepping; not converged in h, see README)" if error is not None else ""
+    final = summary.get("steady_state") or {}
+    state = (f"the merged halo is steady (peak A = {final['peak_A']:.3g} at r = {final['peak_r']:.3f}, Newton "
+             f"residual {final['residual']:.1g})" if final.get("status") == "steady"
+             else f"the state after the merge is {final.get('status')}")
+    return f"the halos merged at T = {summary['merge_time']:.6g}{bar}; {state}"

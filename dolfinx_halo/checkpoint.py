@@ -8,6 +8,18 @@ dolfinx), and each rank looks its dofs up by coordinates.
 
 A checkpoint is written to ``NAME.h5.tmp`` and renamed to ``NAME.h5`` only when
 complete, so a half-written file is never taken for the newest checkpoint.
+
+Layout (readable with h5py, or any HDF5 tool, without this package):
+
+    attrs   t, step, dt, ranks, dolfinx_halo_version, dolfinx_version, units,
+            case (JSON: geometry, cells, degree, vdegree, params)
+    A/x, A/values, e/x, e/values, V/x, V/values
+            dof coordinates (n, 3) and values (n, 1; V: n x components),
+            sorted by coordinates; attrs element ('Lagrange'), degree
+    mesh/geometry (vertices, 3), mesh/topology (cells, vertices per cell)
+            the mesh, vertices numbered by sorted coordinates; attrs
+            cell_type ('interval', 'triangle', 'tetrahedron'), radial (the
+            interval is R in [0, 1] of a strip, disk or ball)
 """
 
 import glob
@@ -39,9 +51,32 @@ def _owned(u):
     return V.tabulate_dof_coordinates()[:n], u.x.array[: n * bs].reshape(n, bs)
 
 
+def _gathered_mesh(model):
+    """(vertices, cells) of the whole mesh on rank 0 (None elsewhere): the
+    owned cells' vertex coordinates gathered, vertices numbered by sorted
+    coordinates."""
+    from .compat import cell_geometry_dofs
+
+    mesh = model.mesh
+    n = mesh.topology.index_map(mesh.topology.dim).size_local
+    corners = mesh.geometry.x[cell_geometry_dofs(mesh)[:n]]  # (cells, nodes, 3)
+    parts = model.comm.gather(corners, root=0)
+    if model.comm.rank != 0:
+        return None, None
+    corners = np.concatenate(parts)
+    flat = corners.reshape(-1, 3)
+    keys = _keys(flat)
+    unique, first, inverse = np.unique(keys, return_index=True, return_inverse=True)
+    return flat[first], inverse.reshape(corners.shape[:2]).astype(np.int64)
+
+
 def write_checkpoint(model, folder, t, step, dt):
     """Write the model state at (t, step) as folder/ckpt_STEP.h5 (collective)."""
+    from .compat import DOLFINX_VERSION
+    from .output import UNITS
+
     comm = model.comm
+    vertices, cells = _gathered_mesh(model)
     gathered = {}
     for name in FIELDS:
         x, values = _owned(getattr(model, name))
@@ -56,10 +91,17 @@ def write_checkpoint(model, folder, t, step, dt):
         path = os.path.join(folder, f"ckpt_{step:08d}.h5")
         with h5py.File(path + ".tmp", "w") as h5:
             h5.attrs.update({"t": t, "step": step, "dt": dt, "ranks": comm.size, "case": json.dumps(identity(model)),
-                             "dolfinx_halo_version": __version__})
+                             "dolfinx_halo_version": __version__, "dolfinx_version": DOLFINX_VERSION,
+                             "units": UNITS})
             for name, (x, values) in gathered.items():
                 h5[f"{name}/x"] = x
                 h5[f"{name}/values"] = values
+                h5[name].attrs.update({"element": "Lagrange",
+                                       "degree": model.vdegree if name == "V" else model.degree})
+            h5["mesh/geometry"] = vertices
+            h5["mesh/topology"] = cells
+            h5["mesh"].attrs.update({"cell_type": {1: "interval", 2: "triangle", 3: "tetrahedron"}[
+                model.mesh.topology.dim], "radial": bool(model.geometry.radial)})
         os.replace(path + ".tmp", path)
     return comm.bcast(path, root=0)
 

@@ -20,8 +20,8 @@ import traceback
 
 from mpi4py import MPI
 
-from . import scenes, signals
-from .compat import quiet_jit_logging
+from . import __version__, progress, scenes, signals
+from .compat import DOLFINX_VERSION, quiet_jit_logging
 from .meshes import GEOMETRIES
 from .parameters import RELAXATION_LAWS, Parameters
 from .simulation import CFL_STEADY, CFL_TRANSIENT, STEADY_SOLVERS, Case, resume, run_case
@@ -59,27 +59,31 @@ def positive_int(s):
     return v
 
 
+#: model options of `solve`: (Parameters field, option, help); their default is Parameters'
+MODEL_OPTIONS = (("alpha", "--alpha", "elastic / viscous stress"),
+                 ("Gamma", "--Gamma", "disassembly / strain relaxation rate"),
+                 ("V0", "--V0", "polymerisation speed at the boundary, > 0"),
+                 ("M", "--M", "myosin contractility"),
+                 ("B", "--B", "bulk assembly rate"),
+                 ("nu", "--nu", "elastic modulus exponent, G ~ A^nu"),
+                 ("eta", "--eta", "shear viscosity / (2 eta + eta')"),
+                 ("eta_prime", "--eta-prime", "second viscosity / (2 eta + eta') (-1: the paper's 2D eta' = -eta)"),
+                 ("e_b", "--e-b", "strain of new network at the boundary"))
+
+
 def _add_model_options(p):
-    g = p.add_argument_group("model parameters (nondimensional)")
+    g = p.add_argument_group("model parameters (nondimensional; default: --config's, else the value shown)")
     d = Parameters()
-    g.add_argument("--alpha", type=float, default=d.alpha, help=f"elastic / viscous stress (default {d.alpha})")
-    g.add_argument("--Gamma", type=float, default=d.Gamma, help=f"disassembly / strain relaxation rate (default {d.Gamma})")
-    g.add_argument("--V0", type=float, default=d.V0, help=f"polymerisation speed at the boundary, > 0 (default {d.V0})")
-    g.add_argument("--M", type=float, default=d.M, help=f"myosin contractility (default {d.M})")
-    g.add_argument("--B", type=float, default=d.B, help=f"bulk assembly rate (default {d.B})")
-    g.add_argument("--nu", type=float, default=d.nu, help=f"elastic modulus exponent, G ~ A^nu (default {d.nu})")
-    g.add_argument("--eta", type=float, default=d.eta, help="shear viscosity / (2 eta + eta') (default 1)")
-    g.add_argument("--eta-prime", type=float, default=d.eta_prime,
-                   help="second viscosity / (2 eta + eta') (default -1: the paper's 2D choice eta' = -eta)")
-    g.add_argument("--e-b", type=float, default=d.e_b, help="strain of new network at the boundary (default 1)")
-    g.add_argument("--relaxation", choices=RELAXATION_LAWS, default=d.relaxation,
+    for name, option, words in MODEL_OPTIONS:
+        g.add_argument(option, type=float, default=None, help=f"{words} (default {getattr(d, name)})")
+    g.add_argument("--relaxation", choices=RELAXATION_LAWS, default=None,
                    help="strain relaxation law: linear (1-e) or quadratic (1-e)|1-e| (default linear)")
 
 
 def _add_discretisation_options(p, required=True):
     g = p.add_argument_group("discretisation and time stepping")
-    g.add_argument("--cells", type=positive_int, required=required, default=None,
-                   help="cells across the unit radius")
+    g.add_argument("--cells", type=positive_int, default=None,
+                   help="cells across the unit radius" + ("" if required else " (a scene: its own)"))
     g.add_argument("--degree", type=positive_int, default=None, help="Lagrange degree of A and e (default 1)")
     g.add_argument("--vdegree", type=positive_int, default=None,
                    help="Lagrange degree of V (default degree + 1)")
@@ -112,28 +116,39 @@ def _add_discretisation_options(p, required=True):
                    help="time between checkpoints in DIR/checkpoints (default: at the end only)")
 
 
+def _add_verbosity(p):
+    p.add_argument("-q", "--quiet", action="store_true", help="no progress lines and no closing sentence")
+    p.add_argument("-v", "--verbose", action="store_true", help="a progress line after every step")
+
+
 def _add_output_folder(p, default=None):
     """--out DIR (required unless a scene's ``default``, which is its own and cleared when
     re-run) and --overwrite (dolfinx_halo.runfolder: one run per folder)."""
     words = f"default {default}, cleared first when it is re-run" if default else "one run per folder"
     p.add_argument("--out", required=default is None, default=None, metavar="DIR", help=f"output folder ({words})")
     p.add_argument("--overwrite", action="store_true", help="clear DIR first if it holds another run")
+    _add_verbosity(p)
 
 
 def build_parser(argv=None):
     parser = Parser(prog="python -m dolfinx_halo",
                     description="F-actin halos in droplets: a compressible, viscoelastic, assembling and "
                                 "disassembling network (FEniCSx). PETSc options go after '--'.")
+    parser.add_argument("--version", action="version",
+                        version=f"dolfinx_halo {__version__} (dolfinx {DOLFINX_VERSION})")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=Parser)
 
     solve = sub.add_parser("solve", help="run one case and write summary.json, profile.csv, fields.xdmf",
                            description="Run one case. Writes DIR/summary.json, DIR/profile.csv (radial "
                                        "geometries) and DIR/fields.xdmf (+ .h5) with A, e, V over time.")
-    solve.add_argument("--geometry", choices=list(GEOMETRIES), required=True,
+    solve.add_argument("--config", metavar="FILE", default=None,
+                       help="read the case from FILE (TOML, or the case.json a run wrote); options given "
+                            "here override it")
+    solve.add_argument("--geometry", choices=list(GEOMETRIES), default=None,
                        help="; ".join(f"{g.name}: {g.description}" for g in GEOMETRIES.values()))
     _add_model_options(solve)
-    _add_discretisation_options(solve)
-    when = solve.add_mutually_exclusive_group(required=True)
+    _add_discretisation_options(solve, required=False)
+    when = solve.add_mutually_exclusive_group()
     when.add_argument("--T", type=float, help="run to this time")
     when.add_argument("--steady", action="store_true", help="run until steady (see --tol, --T-max)")
     _add_output_folder(solve)
@@ -144,6 +159,7 @@ def build_parser(argv=None):
                                      "profile.")
     res.add_argument("dir", metavar="DIR")
     res.add_argument("--T", type=float, default=None, help="run to this time instead of the run's own end")
+    _add_verbosity(res)
 
     stress = sub.add_parser("stress", help="the numerical stability stress suite (random cases, judged)",
                             description="Random cases from the documented parameter box (steady radial, "
@@ -177,36 +193,73 @@ def build_parser(argv=None):
                               formatter_class=argparse.RawDescriptionHelpFormatter)
         _add_output_folder(demo, default=f"results/{name}")
         demo.add_argument("--quick", action="store_true", help="coarse and fast")
+        demo.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
+                          help="a model parameter of the scene (alpha, Gamma, V0, M, B, nu, eta, eta_prime, e_b, "
+                               "relaxation); repeat for more. A scene that varies a parameter keeps its own values")
         _add_discretisation_options(demo, required=False)
     return parser
 
 
+#: Case fields that `solve` options set directly (option dest == field)
+CASE_OPTIONS = ("cells", "degree", "vdegree", "dt", "rtol", "cfl", "solver", "newton_tol", "tol", "T_max",
+                "max_steps", "output_interval", "checkpoint_interval", "refine")
+
+
 def _case_from_args(args):
-    params = Parameters(alpha=args.alpha, Gamma=args.Gamma, V0=args.V0, M=args.M, B=args.B, nu=args.nu,
-                        eta=args.eta, eta_prime=args.eta_prime, e_b=args.e_b, relaxation=args.relaxation)
-    case = Case(geometry=args.geometry, params=params, cells=args.cells, degree=args.degree or 1,
-                vdegree=args.vdegree, dt=args.dt, cfl=args.cfl, T=args.T, rtol=args.rtol, steady=args.steady,
-                output_interval=args.output_interval, checkpoint_interval=args.checkpoint_interval,
-                stability=not args.no_stability, refine=args.refine)
-    if args.solver is not None:
-        case.solver = args.solver
-    if args.newton_tol is not None:
-        case.newton_tol = args.newton_tol
-    if args.tol is not None:
-        case.tol = args.tol
-    if args.T_max is not None:
-        case.T_max = args.T_max
-    case.max_steps = args.max_steps
+    """The Case of `solve`: --config's (or the defaults), then every option given."""
+    from dataclasses import replace
+
+    from .simulation import case_from_file
+
+    case = case_from_file(args.config) if args.config else Case(geometry=None)
+    changes = {name: getattr(args, name) for name, *_ in MODEL_OPTIONS if getattr(args, name) is not None}
+    if args.relaxation is not None:
+        changes["relaxation"] = args.relaxation
+    case = replace(case, params=replace(case.params, **changes))
+    for name in CASE_OPTIONS:
+        if getattr(args, name) is not None:
+            setattr(case, name, getattr(args, name))
+    if args.geometry is not None:
+        case.geometry = args.geometry
+    if args.no_stability:
+        case.stability = False
+    if args.T is not None:
+        case.T, case.steady = args.T, False
+    elif args.steady:
+        case.T, case.steady = None, True
+    if case.geometry is None:
+        raise UsageError("--geometry is required (or a --config that names one)")
+    if case.T is None and not case.steady:
+        raise UsageError("one of --T or --steady is required (or a --config that gives one)")
     return case.validate()
 
 
 def _discretisation_overrides(args):
-    keys = ("cells", "degree", "vdegree", "dt", "rtol", "cfl", "solver", "newton_tol", "tol", "T_max", "max_steps",
-            "output_interval", "checkpoint_interval", "refine")
-    overrides = {k: getattr(args, k) for k in keys}
+    overrides = {k: getattr(args, k) for k in CASE_OPTIONS}
     if args.no_stability:
         overrides["stability"] = False
     return overrides
+
+
+def _parameter_settings(pairs):
+    """{name: value} of --set NAME=VALUE (UsageError for an unknown name or a bad value)."""
+    from dataclasses import fields
+
+    names = {f.name: f.type for f in fields(Parameters)}
+    settings = {}
+    for pair in pairs:
+        name, sep, value = pair.partition("=")
+        name = name.strip().replace("-", "_")
+        if not sep or name not in names:
+            raise UsageError(f"--set {pair}: give NAME=VALUE with NAME one of {', '.join(names)}")
+        if name == "relaxation":
+            settings[name] = value.strip()
+            continue
+        try:
+            settings[name] = float(value)
+        except ValueError:
+            raise UsageError(f"--set {pair}: {value!r} is not a number") from None
+    return settings
 
 
 def main(argv=None):
@@ -225,7 +278,13 @@ def main(argv=None):
         if args.command is None:
             raise UsageError("a command is required (solve, list or a demo; see --help)")
         apply_petsc_args(petsc_args)
+        quiet, verbose = getattr(args, "quiet", False), getattr(args, "verbose", False)
+        progress.configure(0 if quiet else (2 if verbose else 1))
         case = _case_from_args(args) if args.command == "solve" else None
+        settings = _parameter_settings(args.set) if hasattr(args, "set") else {}
+        if args.command in scenes.names():
+            scenes.scene_case(scenes.load(args.command), args.quick, params=settings,
+                              **_discretisation_overrides(args))  # validated before the folder is claimed
         if case is not None and case.geometry_object().radial and comm.size > case.cells:
             raise UsageError(f"{case.cells} radial cells cannot be shared by {comm.size} ranks: use more --cells "
                              f"or fewer ranks")
@@ -280,7 +339,7 @@ def _run(args, case, comm, log, parser):
             summary = resume(args.dir, comm=comm, T=args.T, log=log)
         else:
             summary = scenes.run_scene(args.command, args.out, quick=args.quick, comm=comm, log=log,
-                                       **_discretisation_overrides(args))
+                                       params=_parameter_settings(args.set), **_discretisation_overrides(args))
         summary = summary or {}
         facts = {k: summary[k] for k in ("geometry", "cells", "ranks", "solver", "status", "failed_checks",
                                          "steps", "newton_iterations", "t_end", "steady", "residual", "peak_r",
@@ -290,6 +349,12 @@ def _run(args, case, comm, log, parser):
             facts["stable"], facts["max_growth_rate"] = stab["stable"], stab["max_real"]
         if facts:
             log(json_line(facts))
+        if progress.verbosity() > 0:
+            folder = getattr(args, "out", None) or getattr(args, "dir", None)
+            words = (scenes.in_words(args.command, summary, folder) if args.command in scenes.names()
+                     else progress.in_words(summary, folder))
+            if words:
+                log(words)
         return 3 if summary.get("status") in NO_ANSWER else 0
     except SolverError as err:  # collective: every rank's solve failed alike
         if comm.rank == 0:

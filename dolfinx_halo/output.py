@@ -36,7 +36,11 @@ class OutputSchedule:
 
 class FieldSeries:
     """XDMF/HDF5 time series of A, e and V as P1 fields for ParaView
-    (interpolated to P1 when the solution spaces are of higher degree).
+    (interpolated to P1 when the solution spaces are of higher degree):
+    dolfinx's fields.xdmf (one block per field) and, after every frame, the
+    index :func:`paraview_index` (paraview.xdmf: one dataset per time with
+    every field on the mesh, in double precision, R named on radial runs)
+    over the same fields.h5.
 
     Crash safety: the file is open only while a frame is written (opened in
     append mode, closed after it: 1.6 ms a frame here), so a run killed at any
@@ -68,6 +72,8 @@ class FieldSeries:
         with io.XDMFFile(self.model.mesh.comm, self.path, "a") as f:
             for target in self.out.values():
                 f.write_function(target, t)
+        if self.model.comm.rank == 0:
+            paraview_index(self.path, radial=self.model.geometry.radial)
         self.last_t = t
 
     def __call__(self, model, state):
@@ -76,6 +82,70 @@ class FieldSeries:
                 self.write(state.t)
         elif self.schedule.due(state.t):
             self.write(state.t)
+
+
+#: what the numbers of a run are (ParaView shows it as the dataset's field data)
+UNITS = ("nondimensional: lengths in droplet radii, times in 1 / lambda (strain relaxation times), "
+         "A in units of the boundary density, V in radii x lambda")
+
+
+def paraview_index(path, radial=False):
+    """Write PATH's ParaView index (fields.xdmf -> paraview.xdmf,
+    fields_partN.xdmf -> paraview_partN.xdmf) from the XDMF dolfinx wrote:
+    one temporal collection whose grids hold A, e and V (and R, the radial
+    coordinate, on a radial run) on the one mesh, every float marked double
+    precision, no XInclude (ParaView's readers then give one dataset per time:
+    PlotOverLine, Calculator and Glyph work on it). Returns the index's path."""
+    import copy
+    import xml.etree.ElementTree as ET
+
+    root = ET.parse(path).getroot()
+    domain = root.find("Domain")
+    mesh = next(g for g in domain.findall("Grid") if g.get("GridType") == "Uniform")
+    topology, geometry = mesh.find("Topology"), mesh.find("Geometry")
+    frames = {}  # time string -> [Attribute]
+    for collection in domain.findall("Grid"):
+        if collection.get("GridType") != "Collection":
+            continue
+        for grid in collection.findall("Grid"):
+            frames.setdefault(grid.find("Time").get("Value"), []).append(grid.find("Attribute"))
+    out = ET.Element("Xdmf", Version="3.0")
+    out_domain = ET.SubElement(out, "Domain")
+    series = ET.SubElement(out_domain, "Grid", Name="fields", GridType="Collection", CollectionType="Temporal")
+    ET.SubElement(series, "Information", Name="units", Value=UNITS)
+    for time_value, attributes in sorted(frames.items(), key=lambda kv: float(kv[0])):
+        grid = ET.SubElement(series, "Grid", Name=f"T={time_value}", GridType="Uniform")
+        ET.SubElement(grid, "Time", Value=time_value)
+        grid.append(copy.deepcopy(topology))
+        grid.append(copy.deepcopy(geometry))
+        for attribute in attributes:
+            grid.append(copy.deepcopy(attribute))
+        if radial:
+            grid.append(_radial_coordinate(geometry))
+    for item in out.iter("DataItem"):
+        if item.get("NumberType", "Float") == "Float" and item.get("Format") == "HDF":
+            item.set("NumberType", "Float")
+            item.set("Precision", "8")
+    folder, name = os.path.split(path)
+    target = os.path.join(folder, name.replace("fields", "paraview", 1))
+    ET.indent(out)
+    ET.ElementTree(out).write(target + ".tmp", xml_declaration=True, encoding="utf-8")
+    os.replace(target + ".tmp", target)
+    return target
+
+
+def _radial_coordinate(geometry):
+    """Attribute R: the first column of the (interval) mesh's geometry, by a hyperslab."""
+    import copy
+    import xml.etree.ElementTree as ET
+
+    data = geometry.find("DataItem")
+    n, columns = (int(v) for v in data.get("Dimensions").split())
+    attribute = ET.Element("Attribute", Name="R", AttributeType="Scalar", Center="Node")
+    slab = ET.SubElement(attribute, "DataItem", ItemType="HyperSlab", Dimensions=f"{n} 1", Type="HyperSlab")
+    ET.SubElement(slab, "DataItem", Dimensions="3 2", Format="XML").text = f"0 0 1 1 {n} 1"
+    slab.append(copy.deepcopy(data))
+    return attribute
 
 
 def series_segment(folder, comm, first=False):

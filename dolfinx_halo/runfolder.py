@@ -14,7 +14,7 @@ import shutil
 import socket
 
 #: the files (and folder) whose presence means the folder holds a run
-RUN_FILES = ("case.json", "summary.json", "checkpoints", "fields.xdmf", "table.json", "phase.csv", "bench.csv")
+RUN_FILES = ("case.json", "summary.json", "checkpoints", "fields.xdmf", "paraview.xdmf", "table.json", "phase.csv", "bench.csv")
 LOCK = ".lock"
 
 

@@ -34,17 +34,34 @@ def describe(module):
     return line.split(":", 1)[-1].strip()
 
 
-def scene_case(module, quick=False, **overrides):
-    """The scene's Case, with the QUICK overrides and then ``overrides`` applied."""
+def scene_case(module, quick=False, params=None, **overrides):
+    """The scene's Case, with the QUICK overrides, then ``overrides`` (Case
+    fields) and ``params`` (Parameters fields, --set) applied."""
     changes = dict(getattr(module, "QUICK", {})) if quick else {}
     changes.update({k: v for k, v in overrides.items() if v is not None})
-    return dataclasses.replace(module.SCENE, **changes).validate()
+    case = dataclasses.replace(module.SCENE, **changes)
+    if params:
+        case = dataclasses.replace(case, params=dataclasses.replace(case.params, **params))
+    return case.validate()
 
 
-def run_scene(name, out=None, quick=False, comm=MPI.COMM_WORLD, log=print, **overrides):
+def in_words(name, summary, folder):
+    """The closing sentence of scene ``name``: the scene's own ``in_words(summary)``
+    if it has one, else that of a single run, else where its results are."""
+    module = load(name)
+    if hasattr(module, "in_words"):
+        return f"{name}: {module.in_words(summary)} - {folder}"
+    if summary and "peak_A" in summary and "status" in summary:
+        from .progress import in_words as run_in_words
+
+        return f"{name}: {run_in_words(summary, folder)}"
+    return f"{name}: finished - its figures, tables and summary.json are in {folder}"
+
+
+def run_scene(name, out=None, quick=False, comm=MPI.COMM_WORLD, log=print, params=None, **overrides):
     """Run scene ``name`` into ``out`` (default results/NAME); returns its summary."""
     module = load(name)
-    case = scene_case(module, quick, **overrides)
+    case = scene_case(module, quick, params=params, **overrides)
     out = out or os.path.join("results", name)
     if hasattr(module, "run"):
         extra = {"quick": quick} if "quick" in inspect.signature(module.run).parameters else {}

@@ -19,6 +19,8 @@ from .meshes import get_geometry
 from .model import Model
 from .output import FieldSeries, OutputSchedule, series_segment, write_csv, write_json
 from .parameters import Parameters
+from .progress import Progress
+from .progress import verbosity as progress_verbosity
 from .refinement import REFINE_POLICIES, policy, refine, wants_refinement
 from .runfolder import FolderError
 from .timestepping import step_size, time_accuracy
@@ -249,37 +251,63 @@ CASE_TYPES = {"geometry": str, "params": dict, "extent": (list, type(None)), "ce
 CASE_OPTIONAL = {"rtol"}
 
 
-def read_case(path):
-    """The Case of a case.json, every key required and typed (FolderError naming the key)."""
+def _case_data(path, error, required=(), all_params=False):
+    """The keys of a case file (TOML if ``*.toml``, else JSON), checked: known,
+    typed as CASE_TYPES, ``required`` present, ``params`` known Parameters
+    fields (all of them with ``all_params``); ``error(message)`` is raised."""
     try:
-        with open(path) as f:
-            data = json.load(f)
+        if str(path).endswith(".toml"):
+            import tomllib
+
+            with open(path, "rb") as f:
+                data = tomllib.load(f)
+        else:
+            with open(path) as f:
+                data = json.load(f)
     except (OSError, ValueError) as err:
-        raise FolderError(f"cannot read {path}: {err}") from None
+        raise error(f"cannot read {path}: {err}") from None
     if not isinstance(data, dict):
-        raise FolderError(f"{path}: not a case (a JSON object)")
-    for key, kind in CASE_TYPES.items():
-        if key in CASE_OPTIONAL and key not in data:
-            continue
+        raise error(f"{path}: not a case (a table of keys)")
+    for key in required:
         if key not in data:
-            raise FolderError(f"{path}: the key '{key}' is missing")
-        value = data[key]
-        if not isinstance(value, kind) or (isinstance(value, bool) and kind is not bool):
-            raise FolderError(f"{path}: '{key}' has the wrong type ({type(value).__name__}: {value!r})")
+            raise error(f"{path}: the key '{key}' is missing")
     unknown = set(data) - set(CASE_TYPES)
     if unknown:
-        raise FolderError(f"{path}: unknown key(s) {', '.join(sorted(unknown))}")
+        raise error(f"{path}: unknown key(s) {', '.join(sorted(unknown))} (known: {', '.join(CASE_TYPES)})")
+    for key, value in data.items():
+        kind = CASE_TYPES[key]
+        if not isinstance(value, kind) or (isinstance(value, bool) and kind is not bool):
+            raise error(f"{path}: '{key}' has the wrong type ({type(value).__name__}: {value!r})")
     names = [f.name for f in fields(Parameters)]
-    for key in names:
-        if key not in data["params"]:
-            raise FolderError(f"{path}: the key 'params.{key}' is missing")
-    unknown = set(data["params"]) - set(names)
+    params = data.get("params", {})
+    for key in names if all_params else ():
+        if key not in params:
+            raise error(f"{path}: the key 'params.{key}' is missing")
+    unknown = set(params) - set(names)
     if unknown:
-        raise FolderError(f"{path}: unknown key(s) params.{', params.'.join(sorted(unknown))}")
+        raise error(f"{path}: unknown key(s) params.{', params.'.join(sorted(unknown))} (known: {', '.join(names)})")
+    return data
+
+
+def read_case(path):
+    """The Case of a run's case.json, every key required and typed (FolderError naming the key)."""
+    data = _case_data(path, FolderError, [k for k in CASE_TYPES if k not in CASE_OPTIONAL], all_params=True)
     try:
         return Case.from_dict(data)
     except (TypeError, ValueError) as err:
         raise FolderError(f"{path}: {err}") from None
+
+
+def case_from_file(path):
+    """The Case of a file: TOML (``*.toml``) or JSON (e.g. the case.json a run
+    wrote), with the keys of case.json, any but 'geometry' left out (the Case
+    default applies) and ``params`` a table of Parameters fields. ValueError
+    (naming the key) for an unknown key or a wrong type."""
+    data = dict(_case_data(path, ValueError, ["geometry"]))
+    params = dict(data.pop("params", {}))
+    if data.get("extent") is not None:
+        data["extent"] = tuple(data["extent"])
+    return Case(params=Parameters(**params), **data)
 
 
 def _finished(out, comm):
@@ -316,8 +344,9 @@ def _advance(case, out, model, dt, t0, step0, append, observers, log, wall0, sta
     start_state = model.snapshot() if strategy == "transient" and model.geometry.radial else None
     if strategy == "bdf2":  # its own steps: --dt, if given, is the largest
         dt = case.dt
-    result = run(model, strategy, dt=dt, observers=[series, checkpoints, *observers], t0=t0, step0=step0,
-                 **options)
+    said = [Progress(model.comm, strategy, case.T)] if progress_verbosity() > 0 else []
+    result = run(model, strategy, dt=dt, observers=[series, checkpoints, *observers, *said], t0=t0,
+                 step0=step0, **options)
     if start_state is not None and result.status == "completed" and np.isclose(result.t_end, case.T):
         _judge_time_accuracy(model, result, time_accuracy(model, start_state, t0, step0, case.T, dt))
     summary = summarize(model, case, result, dt)

@@ -40,7 +40,8 @@ def test_boundary_layer_corner_is_refined_to_the_exact_balance(tmp_path):
     s = summary_of(tmp_path / "off")
     assert s["status"] == "unresolved" and not s["steady"] and "layer" in s["failed_checks"]
     assert "--cells >=" in s["checks"]["layer"]["fix"]
-    assert "UNRESOLVED" in proc.stdout and '"status": "unresolved"' in proc.stdout.splitlines()[-1]
+    assert "UNRESOLVED" in proc.stdout and '"status": "unresolved"' in proc.stdout.splitlines()[-2]  # JSON
+    assert proc.stdout.splitlines()[-1].startswith("no answer: unresolved (failed checks: ")  # in words
 
 
 @pytest.mark.serial
