@@ -115,3 +115,21 @@ def test_solve_with_rtol_runs_bdf2_and_reports_its_time_error(tmp_path):
             args += ["--T", "1"]
         proc = run_cli(*args)
         assert proc.returncode == 2 and "rtol" in proc.stderr, proc.stderr
+
+
+@pytest.mark.serial
+def test_a_resumed_bdf2_run_agrees_with_the_uninterrupted_one_to_its_tolerance(tmp_path):
+    """resume restarts BDF2's history (a short backward-Euler step): not bit-identical,
+    but within the run's own accuracy."""
+    import csv
+
+    common = ["--geometry", "sphere", "--cells", "60", "--rtol", "1e-4", "-q"]
+    assert run_cli("solve", *common, "--T", "1", "--checkpoint-interval", "0.25",
+                   "--out", tmp_path / "a").returncode == 0
+    proc = run_cli("resume", tmp_path / "a", "--T", "2", "-q")
+    assert proc.returncode == 0, proc.stderr
+    assert run_cli("solve", *common, "--T", "2", "--out", tmp_path / "b").returncode == 0
+    rows = [list(csv.DictReader(open(tmp_path / f / "profile.csv"))) for f in ("a", "b")]
+    A = [np.array([float(r["A"]) for r in part]) for part in rows]
+    assert json.loads((tmp_path / "a" / "summary.json").read_text())["solver"] == "bdf2"
+    assert np.max(np.abs(A[0] - A[1])) < 1e-3 * np.max(A[1])
