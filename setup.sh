@@ -20,7 +20,7 @@ PACKAGES=(python3-dolfinx python3-petsc4py python3-mpi4py python3-ufl python3-ba
 
 # what the test suite adds: ParaView's pvbatch under a virtual X server, for the test that
 # renders a run folder with paraview/render_run.py (skipped where they are missing)
-TEST_PACKAGES=(paraview xvfb)
+TEST_PACKAGES=(paraview python3-paraview xvfb)
 
 as_root() { if [ "$(id -u)" = 0 ]; then "$@"; else sudo "$@"; fi; }
 

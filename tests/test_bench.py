@@ -59,10 +59,13 @@ def test_quick_bench_writes_its_table_and_the_orders_hold(tmp_path):
     assert len(merge) == 6 and all(r["status"] == "completed" for r in merge)
     bdf2 = [r for r in merge if r["method"].startswith("bdf2")]
     euler = [r for r in merge if r["method"].startswith("backward")]
-    # backward Euler's merge time converges at first order in dT, BDF2's errors are far smaller
+    # backward Euler's merge time converges at first order in dT; BDF2's moves 10x less over its
+    # steps (at 16 cells its differences are too small and irregular for a limit of their own:
+    # Debian 12 gives one, Debian 13 none) and lies closer to Euler's limit than Euler's best run
     assert 0.7 < float(euler[0]["order"]) < 1.3
-    assert max(float(r["error"]) for r in bdf2) < 0.1 * min(float(r["error"]) for r in euler)
-    limits = summary["merge_time"]
-    assert abs(limits["max step"]["extrapolated"] - limits["backward Euler"]["extrapolated"]) < 0.02
+    spread = lambda rs: max(float(r["value"]) for r in rs) - min(float(r["value"]) for r in rs)  # noqa: E731
+    assert spread(bdf2) < 0.1 * spread(euler)
+    limit = summary["merge_time"]["backward Euler"]["extrapolated"]
+    assert all(abs(float(r["value"]) - limit) < abs(float(euler[-1]["value"]) - limit) for r in bdf2)
     assert os.path.getsize(tmp_path / "b" / "bench.png") > 10_000
     assert "time to error" in proc.stdout
