@@ -84,7 +84,7 @@ class Progress:
             done = state.t - self.t0
             if self.T and done > 0:
                 eta = (now - self.start_wall) * (self.T - state.t) / done
-                parts.append(f"ETA {eta:.0f} s")
+                parts.append(f"ETA {eta:.0f} s to T = {self.T:g}")
         parts.append(f"{now - self.start_wall:.0f} s")
         return "  ".join(parts)
 
