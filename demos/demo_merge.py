@@ -174,6 +174,8 @@ def locate_merge(recent):
 
 def small_square_state(case, out, comm, log):
     """Checkpoint file of the steady halo in the square of edge 1/2 (cached)."""
+    if case.cells % 4:
+        raise ValueError("demo_merge needs cells divisible by 4 (the halos sit on the grid)")
     small = Case(geometry="square", extent=(0.5, 0.5), params=case.params, cells=case.cells,
                  degree=case.degree, vdegree=case.vdegree, steady=True, solver="newton", stability=False)
     key = hashlib.sha1(json.dumps(small.to_dict(), sort_keys=True).encode()).hexdigest()[:16]
@@ -220,13 +222,13 @@ def two_halos(path, e_b):
     return initial_state
 
 
-def merge_run(case, out, comm=MPI.COMM_WORLD, log=print, observers=(), model=None, stop_after=MERGED_FOR):
+def merge_run(case, out, comm=MPI.COMM_WORLD, log=print, observers=(), model=None, stop_after=MERGED_FOR,
+              small=None):
     """One merge: the two-halo initial state of ``case`` evolved until merged
     for ``stop_after``; returns (MergeMonitor, run_case's Summary). ``model``,
-    if given, is reused (nothing compiled again)."""
-    if case.cells % 4:
-        raise ValueError("demo_merge needs cells divisible by 4 (the halos sit on the grid)")
-    small = small_square_state(case, out, comm, log)
+    if given, is reused (nothing compiled again); ``small``, the small square's
+    checkpoint, if already known."""
+    small = small or small_square_state(case, out, comm, log)
     monitor = MergeMonitor(stop_after=stop_after)
     summary = run_case(case, out, comm=comm, log=log, observers=[monitor, *observers],
                        initial_state=two_halos(small, case.params.e_b), model=model)
@@ -234,21 +236,35 @@ def merge_run(case, out, comm=MPI.COMM_WORLD, log=print, observers=(), model=Non
 
 
 def run(case, out, comm=MPI.COMM_WORLD, log=print):
+    small = small_square_state(case, out, comm, log)
     model, bar = None, None
     if case.rtol is not None:  # the error bar: the same merge, first, at twice the step or 8 x rtol
         loose = replace(case, output_interval=case.T, **({"dt": 2 * case.dt} if case.dt else {"rtol": 8 * case.rtol}))
-        companion, other = merge_run(loose, os.path.join(out, "error_bar"), comm, log, stop_after=0.0)
+        companion, other = merge_run(loose, os.path.join(out, "error_bar"), comm, log, stop_after=0.0, small=small)
         model, bar = other.model, companion.merge_time
     frames = FrameWriter(out, FRAMES, title="demo_merge: A")
-    monitor, summary = merge_run(case, out, comm, log, observers=[frames], model=model)
-    error = abs(monitor.merge_time - bar) / COMPANION_ERROR_RATIO if None not in (bar, monitor.merge_time) else None
+    monitor, summary = merge_run(case, out, comm, log, observers=[frames], model=model, small=small)
+    # the merge time is an answer only when its run passed every check (time_error included), and
+    # its error bar only when the companion run did too
+    backed = summary["status"] == "completed"
+    bar_backed = case.rtol is not None and other["status"] == "completed"
+    error = (abs(monitor.merge_time - bar) / COMPANION_ERROR_RATIO
+             if bar_backed and None not in (bar, monitor.merge_time) else None)
+    if not backed:
+        log(f"demo_merge: the merge run is {summary['status']} ({', '.join(summary['failed_checks'])}): its "
+            f"merge time {monitor.merge_time} is not backed")
+    elif case.rtol is not None and not bar_backed:
+        log(f"demo_merge: the error-bar run is {other['status']} ({', '.join(other['failed_checks'])}): "
+            f"no error bar")
     if monitor.merge_time is None:
         log(f"demo_merge: the halos did not merge by T = {summary['t_end']:g}")
     else:
-        words = (f" +- {error:.2g} (the time stepping's error, from the same merge at "
-                 f"{f'steps of at most {2 * case.dt:g}' if case.dt else f'rtol {8 * case.rtol:g}'}: {bar:.6g})"
-                 if error is not None else
-                 " (backward Euler at fixed dT: no error estimate; give --rtol)")
+        if error is not None:
+            words = (f" +- {error:.2g} (the time stepping's error, from the same merge at "
+                     f"{f'steps of at most {2 * case.dt:g}' if case.dt else f'rtol {8 * case.rtol:g}'}: {bar:.6g})")
+        else:
+            words = (" (backward Euler at fixed dT: no error estimate; give --rtol)" if case.rtol is None
+                     else " (no error bar: the error-bar run is not backed)")
         log(f"demo_merge: the halos merged at T = {monitor.merge_time:.6g}{words}; "
             f"transient run {summary['status']}")
     # no eigenvalues here: the merged halo is demo_square's steady state, whose stability that
@@ -258,6 +274,7 @@ def run(case, out, comm=MPI.COMM_WORLD, log=print):
                      observers=[FrameWriter(os.path.join(out, "steady"), title="demo_merge: steady A",
                                             at_start=False, final_name="A_steady.png")])
     summary.update(merge_time=monitor.merge_time, merge_time_error=error, merge_time_companion=bar,
+                   merge_status=summary["status"], merge_failed_checks=summary["failed_checks"],
                    merge_time_rtol=case.rtol, merge_time_max_step=case.dt, ridges_history=monitor.history,
                    merge_rule="first time at which at most 2 ridge crossings of A remain on y = 1/2 "
                               "(located within the step on the quadratic through the last three states)",
@@ -265,7 +282,7 @@ def run(case, out, comm=MPI.COMM_WORLD, log=print):
                    steady_state={k: final[k] for k in ("status", "solver", "residual", "newton_iterations",
                                                         "peak_r", "peak_A", "center_A", "min_A", "message",
                                                         "solve_wall_s", "failed_checks")},
-                   status=final["status"], steady=final["steady"])
+                   status=final["status"] if backed else summary["status"], steady=final["steady"] and backed)
     write_json(os.path.join(out, "summary.json"), summary, comm)
     if not final["steady"]:  # the merge time stands; the final state is reported for what it is (exit 3)
         log(f"demo_merge: the steady state after the merge is {final['status']}: {final['message']}")
@@ -276,6 +293,10 @@ def in_words(summary):
     """The closing sentence: the merge time with its error bar, and the state after it."""
     if summary.get("merge_time") is None:
         return f"the halos did not merge by T = {summary.get('t_end', float('nan')):g}"
+    if summary.get("merge_status") != "completed":
+        return (f"the merge run is {summary.get('merge_status')} (failed checks: "
+                f"{', '.join(summary.get('merge_failed_checks') or [])}): its merge time "
+                f"{summary['merge_time']:.6g} is not backed")
     error = summary.get("merge_time_error")
     bar = f" +- {error:.2g} (time stepping; not converged in h, see README)" if error is not None else ""
     final = summary.get("steady_state") or {}

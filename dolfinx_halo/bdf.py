@@ -33,16 +33,15 @@ is integrable in it), and the next step is h min(2, max(0.2, 0.9 err^(-1/3)))
 whose Newton solve fails is retried at h / 4.
 
 The answer's time error is estimated by the sum of the accepted local errors
-of A (relative, int |LTE_A| / int |A|): a bound that ignores the damping of
-earlier errors. It is the 'time_error' check (dolfinx_halo.checks.TIME_ERROR)
+of A (relative, int |LTE_A| / int |A|; the first, backward-Euler step's as
+h0^2 |w''| / 2 from the second difference of the first three states): a bound
+that ignores the damping of earlier errors. It is the 'time_error' check (dolfinx_halo.checks.TIME_ERROR)
 of the run.
 """
 
 import time
 
 import numpy as np
-import ufl
-from dolfinx import fem
 from mpi4py import MPI
 
 from .checks import TIME_ERROR, Check, StepGuard
@@ -71,19 +70,14 @@ class _Fields:
     lumped volume weights (int phi_i), for the L1 norms of the error estimate."""
 
     def __init__(self, system):
-        import dolfinx.fem.petsc as fem_petsc
-        from petsc4py import PETSc
+        from .model import lumped_weights
 
         self.comm = system.model.comm
         self.parts = []
         for i in (1, 2):
             Zi, dofs = system.Z.sub(i).collapse()
             n = Zi.dofmap.index_map.size_local
-            b = fem_petsc.assemble_vector(fem.form(ufl.TestFunction(Zi) * system.model.ops.J
-                                                   * system.model.ops.dx))
-            b.ghostUpdate(addv=PETSc.InsertMode.ADD, mode=PETSc.ScatterMode.REVERSE)
-            self.parts.append((np.asarray(dofs)[:n], b.getArray().copy()))
-            b.destroy()
+            self.parts.append((np.asarray(dofs)[:n], lumped_weights(system.model.ops, Zi)))
         self.volume = self.comm.allreduce(float(np.sum(self.parts[0][1])), op=MPI.SUM)
 
     def l1(self, array):
@@ -143,7 +137,13 @@ def bdf2(model, T, rtol=1e-3, dt=None, observers=(), t0=0.0, step0=0, **_):
                 rejected += 1
                 h *= max(RATIO_MIN, SAFETY * err ** (-1.0 / 3.0))
                 continue
-            estimate += float(fields.l1(lte)[0] / max(size[0], 1e-300))
+            if len(history) > 1:  # backward Euler's first step: its error is estimated after the next
+                estimate += float(fields.l1(lte)[0] / max(size[0], 1e-300))
+            if len(history) == 2:  # the first step's error, h0^2 |w''| / 2, from the three states now known
+                (t_a, w_a), (t_b, w_b) = history
+                h0 = t_b - t_a
+                curvature = (w - w_b) / h - (w_b - w_a) / h0
+                estimate += float(fields.l1(curvature)[0] * h0 ** 2 / (h0 + h) / max(size[0], 1e-300))
             rates = tuple(fields.l1(w - history[-1][1]) / (h * fields.volume))
             history = [*history[-2:], (t + h, w.copy())]
             t, step = t + h, step + 1
@@ -162,7 +162,6 @@ def bdf2(model, T, rtol=1e-3, dt=None, observers=(), t0=0.0, step0=0, **_):
             "time_error", estimate, TIME_ERROR, bool(estimate <= TIME_ERROR),
             f"the summed local error estimates of A reach {100 * estimate:.2g} %: use --rtol "
             f"<= {rtol * TIME_ERROR / max(estimate, 1e-300):.2g}").as_dict()
-        result.time_error = estimate
     result.t_end, result.steps, result.dt = t, step, h
     result.wall_s = time.perf_counter() - start
     result.message = (result.message + "; " if result.message else "") + \

@@ -38,6 +38,7 @@ from mpi4py import MPI
 
 from . import exact
 from .driver import run
+from .evaluation import radial_profile
 from .meshes import get_geometry
 from .model import Model
 from .output import write_json
@@ -113,11 +114,10 @@ def radial_state(geometry, params, cells, degree, factorisation=None, comm=MPI.C
     finally:
         for key in keys:
             PETSc.Options().delValue(key)
-    x = model.Q.tabulate_dof_coordinates()[:, 0]
-    order = np.argsort(x)
+    profile = radial_profile({"A": model.A})  # sorted by R (one process)
     facts = {"cells": cells, "wall_s": wall, "solve_s": result.wall_s, "status": result.status,
              "failed_checks": result.failed_checks}
-    return facts, x[order], model.A.x.array[order].copy()
+    return facts, profile["r"], profile["A"]
 
 
 def nested_l2_error(coarse, degree, fine, fine_degree, d):
@@ -151,8 +151,11 @@ def halo_rows(quick, log):
     """The halo case: every method and resolution against the reference, and the
     reference's own error (Richardson from half its cells, P2: order 3)."""
     cells_ref = QUICK_REFERENCE_CELLS if quick else REFERENCE_CELLS
-    _, *fine = radial_state("sphere", HALO, cells_ref, 2)
-    _, *half = radial_state("sphere", HALO, cells_ref // 2, 2)
+    (facts, *fine), (half_facts, *half) = (radial_state("sphere", HALO, n, 2) for n in (cells_ref, cells_ref // 2))
+    for f in (facts, half_facts):  # a reference is a certified state, or there is no bench of this case
+        if f["status"] != "steady":
+            raise RuntimeError(f"bench: the halo reference at {f['cells']} cells is {f['status']} "
+                               f"({', '.join(f['failed_checks'])}): no reference to measure against")
     ref_error = nested_l2_error(half, 2, fine, 2, 3) / (2 ** 3 - 1)
     rows = []
     for label, degree, factorisation in HALO_METHODS:
@@ -195,8 +198,7 @@ def merge_rows(out, quick, comm, log):
         row = {"case": f"merge {case.cells}" if series != "h" else "merge h", "method": label,
                "cells": case.cells, "dt": dt, "wall_s": time.perf_counter() - start,
                "solve_s": summary["solve_wall_s"], "value": monitor.merge_time, "series": series,
-               "status": "completed" if summary.result.found else summary["status"],
-               "failed_checks": summary["failed_checks"]}
+               "status": summary["status"], "failed_checks": summary["failed_checks"]}
         log(f"bench: {row['case']:9s} {label:30s} merge time {monitor.merge_time}  ({row['wall_s']:.1f} s, "
             f"{summary['status']})")
         rows.append(row)
@@ -216,7 +218,8 @@ def merge_rows(out, quick, comm, log):
     limits = {}
     for name in dict.fromkeys(r["series"] for r in rows):
         mine = [r for r in rows if r["series"] == name]
-        limit, order = richardson([r["value"] for r in mine], 8.0 if name == "rtol" else 2.0)
+        backed = [r["value"] if r["status"] == "completed" else None for r in mine]  # every check passed
+        limit, order = richardson(backed, 8.0 if name == "rtol" else 2.0)
         limits[name] = {"extrapolated": limit, "observed_order": order, "values": [r["value"] for r in mine],
                         "refinement": {"rtol": "rtol / 8", "h": "h / 2"}.get(name, "dT / 2")}
         for r in mine:
@@ -232,9 +235,10 @@ MIN_ORDER = 0.5
 def richardson(values, ratio):
     """(limit, observed order) of a sequence refined by ``ratio`` each time
     (the three last values: order p = log(d1 / d2) / log(ratio)); the limit is
-    None when the differences do not shrink at order MIN_ORDER or more."""
-    v = [x for x in values if x is not None]
-    if len(v) < 3:
+    None when one of them is None (not backed by its checks) or the
+    differences do not shrink at order MIN_ORDER or more."""
+    v = list(values[-3:])
+    if len(v) < 3 or any(x is None for x in v):
         return None, None
     d1, d2 = v[-2] - v[-3], v[-1] - v[-2]
     if d2 == 0:

@@ -133,12 +133,7 @@ class Model:
     def node_weights(self):
         """int phi_i over the domain for the dofs of A's space (the lumped mass), cached."""
         if not hasattr(self, "_node_weights"):
-            import dolfinx.fem.petsc as fem_petsc
-
-            b = fem_petsc.assemble_vector(fem.form(forms.integral(self.ops, ufl.TestFunction(self.Q))))
-            b.ghostUpdate(addv=PETSc.InsertMode.ADD, mode=PETSc.ScatterMode.REVERSE)
-            self._node_weights = b.getArray().copy()
-            b.destroy()
+            self._node_weights = lumped_weights(self.ops, self.Q)
         return self._node_weights
 
     def integrate(self, name):
@@ -330,9 +325,9 @@ class SteadySystem:
             self._parts.append((u, fem.Function(Zi), dofs))
 
     def stepper(self):
-        """Newton on F(w) + shift time_derivative(w - w_prev) = 0 (options prefix
-        ``halo_ts_``): the coupled implicit time step of dolfinx_halo.bdf, built
-        on first use."""
+        """The solver of F(w) + shift time_derivative(w - w_prev) = 0 (options
+        prefix ``halo_ts_``; dolfinx_halo.bdf uses its chord iterations and its
+        KSP only), built on first use."""
         if self._stepper is None:
             from .forms.steady import time_derivative
             from .solvers.newton import NewtonSolver
@@ -346,8 +341,7 @@ class SteadySystem:
                 return time_derivative(model.ops, A - A0, e - e0, V, e, q, p, model.c)
 
             self._stepper = NewtonSolver(self._F, self.w, self.bcs, self.mass, prefix="halo_ts_",
-                                         petsc_options={"snes_rtol": 1e-9, "snes_stol": 1e-10,
-                                                        "snes_max_it": 8, "snes_linesearch_type": "basic"}, inertia=inertia)
+                                         inertia=inertia)
         return self._stepper
 
     def load(self):
@@ -374,6 +368,18 @@ class SteadySystem:
             self._M = fem_petsc.assemble_matrix(form, bcs=self.bcs, diagonal=0.0)
             self._M.assemble()
         return self._M
+
+
+def lumped_weights(ops, space):
+    """int phi_i over the domain (the volume element included) for the owned
+    dofs of a scalar ``space``: the lumped mass, the weights of volume L1 norms."""
+    import dolfinx.fem.petsc as fem_petsc
+
+    b = fem_petsc.assemble_vector(fem.form(forms.integral(ops, ufl.TestFunction(space))))
+    b.ghostUpdate(addv=PETSc.InsertMode.ADD, mode=PETSc.ScatterMode.REVERSE)
+    weights = b.getArray().copy()
+    b.destroy()
+    return weights
 
 
 def velocity_bcs(geometry, space, V_b, outer_facets, collapsed=None):

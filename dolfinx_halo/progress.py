@@ -94,16 +94,16 @@ def in_words(summary, folder):
     status = summary.get("status")
     where = f"{'R' if summary.get('radial') else 'r'} = {summary.get('peak_r', float('nan')):.3f}"
     peak = f"peak A = {summary.get('peak_A', float('nan')):.4g} at {where}"
-    files = f"{folder}: open paraview.xdmf in ParaView" if folder else ""
+    files = f" - {folder}: open paraview.xdmf in ParaView" if folder else ""
     if status == "steady":
         stab = summary.get("stability") or {}
         stable = ("linearly stable" if stab.get("stable") else "linearly UNSTABLE") if stab.get("computed") else ""
         what = ", ".join(x for x in (f"residual {summary.get('residual', float('nan')):.1g}", stable) if x)
-        return f"steady state ({summary.get('solver')}): {peak} ({what}) - {files}"
+        return f"steady state ({summary.get('solver')}): {peak} ({what}){files}"
     if status == "completed":
         error = (summary.get("checks") or {}).get("time_error", {}).get("value")
         bound = f", time error estimate {error:.2g}" if error is not None else ""
-        return f"completed at T = {summary.get('t_end', float('nan')):.6g} ({summary.get('solver')}): {peak}{bound} - {files}"
+        return f"completed at T = {summary.get('t_end', float('nan')):.6g} ({summary.get('solver')}): {peak}{bound}{files}"
     failed = ", ".join(summary.get("failed_checks") or [])
     return (f"no answer: {str(status).replace('_', ' ')}" + (f" (failed checks: {failed})" if failed else "")
-            + f"; the state is kept for inspection - {files}")
+            + f"; the state is kept for inspection{files}")

@@ -241,7 +241,8 @@ def resume(out, comm=MPI.COMM_WORLD, T=None, observers=(), log=print):
 #: the type(s) each case.json entry must have (None allowed where the Case default is None)
 CASE_TYPES = {"geometry": str, "params": dict, "extent": (list, type(None)), "cells": int, "degree": int,
               "vdegree": (int, type(None)), "dt": (float, int, type(None)), "cfl": (float, int, type(None)),
-              "T": (float, int, type(None)), "rtol": (float, int, type(None)), "steady": bool, "solver": (str, type(None)), "tol": (float, int),
+              "T": (float, int, type(None)), "rtol": (float, int, type(None)), "steady": bool,
+              "solver": (str, type(None)), "tol": (float, int),
               "newton_tol": (float, int), "T_max": (float, int), "max_steps": (int, type(None)),
               "output_interval": (float, int, type(None)), "checkpoint_interval": (float, int, type(None)),
               "stability": bool, "refine": (str, type(None))}

@@ -76,24 +76,23 @@ def newton(model, tol=1e-10, initial="uniform", fallback=True, observers=(), t0=
     result = Result("newton", t_end=t0, steps=0)  # counts time steps (pseudo-time) until the end
     notify(observers, model, RunState(t0, step0, 0.0), start=True)
     ref = reference_norm(model, system)
-    atol = tol * ref
-    solver.floor_atol = max(FLOOR_TOL, tol) * ref
+    tols = tol * ref, max(FLOOR_TOL, tol) * ref  # (|F| target, the floor below which a stall is tested)
     converged, norm, how = False, np.inf, []
     cfl = cfl or model.geometry.pseudo_time_cfl
     try:
         if initial == "current":
             system.load()
-            converged, its, norm = solver.solve(atol, solver.floor_atol)
+            converged, its, norm = solver.solve(*tols)
             result.iterations += its
             how.append(f"Newton from the given state, {its} iterations")
         if not converged and (fallback or initial != "current"):
             for method in globalisation or model.geometry.newton_globalisation:
                 if method == "ptc":
-                    converged, norm, words = _ptc(model, system, atol, ref, result, observers, t0, step0,
+                    converged, norm, words = _ptc(model, system, tols, ref, result, observers, t0, step0,
                                                   dt0, max_ptc)
                 elif pseudo_time_steps:
                     first = method == (globalisation or model.geometry.newton_globalisation)[0]
-                    converged, norm, words = _after_pseudo_time(model, system, atol, pseudo_time_steps, cfl,
+                    converged, norm, words = _after_pseudo_time(model, system, tols, pseudo_time_steps, cfl,
                                                                 WARM_TOL if first else 1e-6, result,
                                                                 [_StepsOnly(o) for o in observers])
                 else:
@@ -126,7 +125,7 @@ def newton(model, tol=1e-10, initial="uniform", fallback=True, observers=(), t0=
     return result
 
 
-def _ptc(model, system, atol, ref, result, observers, t0, step0, dt0, max_ptc):
+def _ptc(model, system, tols, ref, result, observers, t0, step0, dt0, max_ptc):
     """PTC from the uniform state, then Newton from its best iterate."""
     model.set_initial_state()
     system.load()
@@ -135,12 +134,12 @@ def _ptc(model, system, atol, ref, result, observers, t0, step0, dt0, max_ptc):
     def heard(step, dt, r):
         notify(observers, model, RunState(t0, step0 + result.iterations + step, dt, residual=r / ref))
 
-    converged, steps, norm = system.solver.ptc(atol, ptc_dt0, max_steps=max_ptc, observer=heard,
-                                               floor_atol=system.solver.floor_atol)
+    converged, steps, norm = system.solver.ptc(tols[0], ptc_dt0, max_steps=max_ptc, observer=heard,
+                                               floor_atol=tols[1])
     result.iterations += steps
     words = f"PTC from the uniform state, {steps} steps"
     if not converged and np.isfinite(norm):
-        converged, its, norm = system.solver.solve(atol, system.solver.floor_atol)
+        converged, its, norm = system.solver.solve(*tols)
         result.iterations += its
         words += f", then Newton from its best iterate, {its} iterations"
     return converged, norm, words
@@ -158,7 +157,7 @@ class _StepsOnly:
             self.observer(model, state)
 
 
-def _after_pseudo_time(model, system, atol, steps, cfl, tol, result, observers=()):
+def _after_pseudo_time(model, system, tols, steps, cfl, tol, result, observers=()):
     """Pseudo-time steps from the uniform state until the mean rates are below
     ``tol`` (certified; or ``steps`` steps), then Newton from where they end.
     ``observers`` hear the time steps (monitors of the time loop's dynamics)."""
@@ -170,7 +169,7 @@ def _after_pseudo_time(model, system, atol, steps, cfl, tol, result, observers=(
     if pt.status == "diverged":
         return False, np.inf, words
     system.load()
-    converged, its, norm = system.solver.solve(atol, system.solver.floor_atol)
+    converged, its, norm = system.solver.solve(*tols)
     result.iterations += its
     return converged, norm, words + f", then Newton, {its} iterations"
 

@@ -21,7 +21,7 @@ eigenvalues sigma of  -J(w*) x = sigma M x.
 
 from .force_balance import force_balance
 from .transport import steady_residual as transport_residual
-from .transport import supg_test
+from .transport import strain_relaxation, supg_test
 
 
 def steady_residual(ops, V, A, e, v, q, p, c):
@@ -29,7 +29,7 @@ def steady_residual(ops, V, A, e, v, q, p, c):
     parts of the unknown, v, q, p of the test function, c the constants
     (alpha, Gamma, V0, M, B, nu, eta, eta_prime, q: the strain law)."""
     a, L = force_balance(ops, V, v, A, e, c)
-    k = (1.0 - c.q) + c.q * abs(1.0 - e)  # strain relaxation: source = rate = k
+    _, k = strain_relaxation(e, c.q)  # source = rate = k
     R_A = transport_residual(ops, A, V, c.B, c.Gamma)
     R_e = transport_residual(ops, e, V, k, k)
     return (a - L
@@ -48,5 +48,5 @@ def time_derivative(ops, dA, de, V, e, q, p, c):
     steady residual, so that F(w) + time_derivative / dT is the consistent
     (Petrov-Galerkin) semi-discretisation M(w) dw/dT = -F(w) of the transient
     equations; time-accurate coupled steps (dolfinx_halo.bdf) use it."""
-    k = (1.0 - c.q) + c.q * abs(1.0 - e)
+    _, k = strain_relaxation(e, c.q)
     return (dA * supg_test(ops, V, c.Gamma, q) + de * supg_test(ops, V, k, p)) * ops.J * ops.dx

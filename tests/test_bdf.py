@@ -65,7 +65,7 @@ def test_bdf2_is_second_order_and_its_error_estimate_bounds_the_error(halo_runs)
         assert result.checks["time_error"]["ok"]
         errors[rtol] = np.sum(weights * np.abs(A - reference)) / np.sum(weights * np.abs(reference))
         steps[rtol] = result.steps
-        assert result.time_error >= errors[rtol]  # the summed local estimates bound the error
+        assert result.checks["time_error"]["value"] >= errors[rtol]  # the summed local estimates bound the error
     order = np.log(errors[1e-2] / errors[1e-4]) / np.log(steps[1e-4] / steps[1e-2])
     assert order > 1.7, (errors, steps)  # second order in the number of steps
     assert errors[1e-2] > errors[1e-3] > errors[1e-4]

@@ -30,8 +30,10 @@ def test_richardson_recovers_limit_and_order():
     values = [1.0 + 0.3 * h ** 2 for h in (0.4, 0.2, 0.1)]
     limit, order = richardson(values, 2.0)
     assert np.isclose(limit, 1.0) and np.isclose(order, 2.0)
-    # differences that do not shrink (demo_merge over h: 1.91, 2.68, 3.44) extrapolate to nothing
+    # differences that do not shrink (demo_merge over h: 1.91, 2.68, 3.44) extrapolate to nothing,
+    # nor does a series with a member its checks do not back
     assert richardson([1.91, 2.68, 3.44], 2.0)[0] is None
+    assert richardson(values[:2] + [None], 2.0) == (None, None)
 
 
 @pytest.mark.serial

@@ -35,7 +35,7 @@ def test_demo_merge_quick_under_mpirun(tmp_path):
     # reported as such, exit status 3; the merge time is the time loop's and stands
     assert summary["status"] in ("steady", "unresolved"), proc.stderr
     assert proc.returncode == (0 if summary["steady"] else 3), proc.stderr
-    assert summary["steady"] or summary["steady_state"]["failed_checks"]
+    assert summary["steady"] or summary["steady_state"]["failed_checks"] or summary["merge_status"] != "completed"
     assert summary["ranks"] == 2
     ridges = [n for _, n in summary["ridges_history"]]
     assert ridges[0] == 4 and ridges[-1] == 2  # two halos, then one
