@@ -67,6 +67,30 @@ def quiet_jit_logging():
         root.addFilter(keep)
 
 
+def settle_coordinate_element(mesh):
+    """Give ``mesh`` the coordinate element FFCx would give it, now.
+
+    FFCx 0.5 (dolfinx 0.5) replaces a mesh's coordinate element by its
+    'equispaced' variant when it first compiles a form on that mesh (a JIT
+    cache miss; ffcx/analysis.py), which changes the repr, and so the hash,
+    of every UFL Argument on the mesh made afterwards: a form that combines a
+    TestFunction made before such a compile with one made after fails with
+    "Found different Arguments with same number and part". Which compile
+    misses the cache depends on the cache and the rank, so demo_merge failed
+    on 2 ranks from a cold cache. Settled at creation, nothing changes later.
+    dolfinx 0.9's coordinate elements (basix) carry their variant: untouched."""
+    import ufl
+
+    domain = mesh.ufl_domain()
+    element = domain.ufl_coordinate_element()
+    sub = getattr(element, "_sub_element", None)
+    if isinstance(element, ufl.VectorElement) and sub is not None and sub.variant() is None:
+        equispaced = ufl.FiniteElement(sub.family(), sub.cell(), sub.degree(), quad_scheme=sub.quadrature_scheme(),
+                                       variant="equispaced")
+        domain._ufl_coordinate_element = ufl.VectorElement(equispaced, dim=element.value_shape()[0])
+    return mesh
+
+
 def gmsh_model_to_mesh(model, comm, rank, gdim):
     """dolfinx mesh from a gmsh model built on ``rank``."""
     from dolfinx.io import gmshio

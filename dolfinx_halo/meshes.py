@@ -36,13 +36,17 @@ class Geometry:
     def create_mesh(self, comm, cells):
         """Mesh with ``cells`` cells across the unit length (the radius for
         radial and ball geometries, the edge of the unit square for boxes)."""
+        from .compat import settle_coordinate_element
+
         if self.shape == "interval":
-            return dmesh.create_interval(comm, int(cells), [0.0, 1.0])
-        if self.shape == "box":
+            mesh = dmesh.create_interval(comm, int(cells), [0.0, 1.0])
+        elif self.shape == "box":
             n = [max(1, round(cells * L)) for L in self.extent]
-            return dmesh.create_rectangle(comm, [[0.0, 0.0], list(self.extent)], n,
+            mesh = dmesh.create_rectangle(comm, [[0.0, 0.0], list(self.extent)], n,
                                           dmesh.CellType.triangle, diagonal=dmesh.DiagonalType.crossed)
-        return ball_mesh(comm, self.dim, 1.0 / cells)
+        else:
+            mesh = ball_mesh(comm, self.dim, 1.0 / cells)
+        return settle_coordinate_element(mesh)
 
     def operators(self, mesh, degree):
         """The forms' operators (grad, div, volume element) on ``mesh``, with a

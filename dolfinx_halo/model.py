@@ -304,7 +304,7 @@ class SteadySystem:
         self.Z = Z = mixed_space(mesh, [(model.vdegree, vshape), (model.degree, None), (model.degree, None)])
         self.w = fem.Function(Z)
         V, A, e = ufl.split(self.w)
-        v, q, p = ufl.TestFunctions(Z)
+        self.tests = v, q, p = ufl.TestFunctions(Z)  # every form of this system tests with these
         F = steady_residual(model.ops, V, A, e, v, q, p, model.c)
         self.mass = lambda u: mass(model.ops, ufl.split(u)[1], ufl.split(u)[2], q, p)
         Z0, _ = Z.sub(0).collapse()
@@ -337,7 +337,7 @@ class SteadySystem:
             def inertia(w, w_prev):
                 V, A, e = ufl.split(w)
                 _, A0, e0 = ufl.split(w_prev)
-                _, q, p = ufl.TestFunctions(self.Z)
+                _, q, p = self.tests
                 return time_derivative(model.ops, A - A0, e - e0, V, e, q, p, model.c)
 
             self._stepper = NewtonSolver(self._F, self.w, self.bcs, self.mass, prefix="halo_ts_",

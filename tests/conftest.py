@@ -31,12 +31,13 @@ def pytest_collection_modifyitems(config, items):
                 item.add_marker(skip)
 
 
-def run_cli(*args, ranks=1, cwd=None, timeout=600):
-    """Run ``python -m dolfinx_halo ARGS`` (under mpirun when ranks > 1)."""
+def run_cli(*args, ranks=1, cwd=None, timeout=600, env=None):
+    """Run ``python -m dolfinx_halo ARGS`` (under mpirun when ranks > 1), with
+    the environment variables ``env`` added."""
     cmd = [sys.executable, "-m", "dolfinx_halo", *map(str, args)]
     if ranks > 1:
         cmd = ["mpirun", "-n", str(ranks), *cmd]
-    env = dict(os.environ, **MPIRUN_ENV)
+    env = dict(os.environ, **MPIRUN_ENV, **(env or {}))
     return subprocess.run(cmd, capture_output=True, text=True, cwd=cwd, timeout=timeout, env=env)
 
 

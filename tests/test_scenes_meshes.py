@@ -60,6 +60,20 @@ def test_demo_merge_quick_under_mpirun(tmp_path):
     assert abs(again["merge_time"] - summary["merge_time"]) < error
 
 
+def test_demo_merge_from_a_cold_jit_cache_on_two_ranks(tmp_path):
+    """A new user's first run: an empty FFCx cache and no small square cached. dolfinx
+    0.5's FFCx changed the mesh's coordinate element at the first compile on it, so the
+    BDF2 stepper's TestFunctions (made after) differed from the steady residual's (made
+    before): UFL's 'Found different Arguments' on 2 ranks, 3 times out of 3 (see
+    dolfinx_halo.compat.settle_coordinate_element)."""
+    proc = run_cli("demo_merge", "--quick", "--out", tmp_path / "merge", ranks=2, cwd=tmp_path,
+                   env={"XDG_CACHE_HOME": str(tmp_path / "jit")})
+    assert "Found different Arguments" not in proc.stderr + proc.stdout
+    assert proc.returncode in (0, 3), proc.stderr[-3000:]
+    assert any((tmp_path / "jit" / "fenics").iterdir())  # it did compile into its own cache
+    assert "the halos merged at T = " in proc.stdout
+
+
 def test_demo_ball_agrees_with_the_sphere_reduction(tmp_path):
     out = tmp_path / "ball"
     proc = run_cli("demo_ball", "--quick", "--out", out)
