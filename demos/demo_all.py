@@ -11,10 +11,6 @@ import time
 
 from mpi4py import MPI
 
-from dolfinx_halo.simulation import Case
-
-SCENE = Case(geometry="sphere", steady=True)  # not used: each scene brings its own
-
 
 def run(case, out, comm=MPI.COMM_WORLD, log=print):
     from dolfinx_halo import scenes

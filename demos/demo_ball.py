@@ -12,9 +12,9 @@ import os
 import numpy as np
 from mpi4py import MPI
 
-from dolfinx_halo.output import write_json
-from dolfinx_halo.parameters import Parameters
-from dolfinx_halo.simulation import Case, run_case
+from dolfinx_halo import Case, Parameters
+from dolfinx_halo import run as run_case
+from dolfinx_halo.io.files import write_json
 
 SCENE = Case(
     geometry="ball",
@@ -28,9 +28,10 @@ QUICK = {"cells": 5, "tol": 1e-5}
 
 
 def run(case, out, comm=MPI.COMM_WORLD, log=print):
-    ball = run_case(case, out, comm=comm, log=log)
+    ball_run = run_case(case, out, comm=comm, log=log)
     sphere_case = Case(geometry="sphere", params=case.params, cells=400, steady=True, tol=case.tol)
-    sphere = run_case(sphere_case, os.path.join(out, "sphere"), comm=comm, log=log)
+    sphere_run = run_case(sphere_case, os.path.join(out, "sphere"), comm=comm, log=log)
+    ball, sphere = ball_run.summary, sphere_run.summary
     comparison = {
         "ball": {k: ball[k] for k in ("peak_r", "peak_A", "center_A", "cells", "dofs", "steady", "status",
                                         "failed_checks", "found")},
@@ -41,9 +42,9 @@ def run(case, out, comm=MPI.COMM_WORLD, log=print):
         "peak_A_relative_difference": (ball["peak_A"] - sphere["peak_A"]) / sphere["peak_A"],
     }
     if comm.rank == 0:
-        a, b = ball.profile, sphere.profile
+        a, b = ball_run.profile, sphere_run.profile
         comparison["profile_A_max_difference"] = float(np.max(np.abs(a["A"] - np.interp(a["r"], b["r"], b["A"]))))
-        from dolfinx_halo.plotting import plt
+        from dolfinx_halo.io.plotting import plt
 
         fig, ax = plt.subplots(figsize=(6, 4), constrained_layout=True)
         ax.plot(b["r"], b["A"], label=f"sphere reduction, {sphere['cells']} cells")

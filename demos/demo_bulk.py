@@ -11,9 +11,8 @@ import os
 import numpy as np
 from mpi4py import MPI
 
-from dolfinx_halo.family import publish_verdict, run_family, with_params
-from dolfinx_halo.parameters import Parameters
-from dolfinx_halo.simulation import Case
+from dolfinx_halo import Case, Parameters
+from dolfinx_halo.studies.family import publish_verdict, run_family, with_params
 
 SCENE = Case(geometry="sphere", params=Parameters(alpha=0.01, Gamma=10.0, V0=1.5, M=1.0, nu=1.0), cells=400,
              steady=True, cfl=16.0, tol=1e-6)
@@ -26,7 +25,7 @@ def run(case, out, comm=MPI.COMM_WORLD, log=print):
     rows, profiles = run_family([with_params(case, f"B{B:g}", B=B) for B in BULK], out, comm, log)
     verdict = None
     if comm.rank == 0:
-        from dolfinx_halo.plotting import plot_family
+        from dolfinx_halo.io.plotting import plot_family
 
         verdict = {}
         scaled = {}

@@ -15,10 +15,9 @@ import os
 import numpy as np
 from mpi4py import MPI
 
-from dolfinx_halo.family import publish_verdict, run_family, with_params
-from dolfinx_halo.output import write_csv
-from dolfinx_halo.parameters import Parameters
-from dolfinx_halo.simulation import Case
+from dolfinx_halo import Case, Parameters
+from dolfinx_halo.io.files import write_csv
+from dolfinx_halo.studies.family import publish_verdict, run_family, with_params
 
 SCENE = Case(geometry="sphere", params=Parameters(alpha=0.1, Gamma=2.5, V0=2.5, M=0.0, B=0.0, nu=1.0),
              cells=200, steady=True, cfl=16.0, tol=1e-6, T_max=200.0)

@@ -6,8 +6,7 @@ density peaks on an interior shell. Writes the usual run files and
 profile.png (A, e and V against R).
 """
 
-from dolfinx_halo.parameters import Parameters
-from dolfinx_halo.simulation import Case
+from dolfinx_halo import Case, Parameters
 
 SCENE = Case(
     geometry="sphere",

@@ -24,9 +24,8 @@ import os
 import numpy as np
 from mpi4py import MPI
 
-from dolfinx_halo.family import publish_verdict, run_family, with_params
-from dolfinx_halo.parameters import Parameters
-from dolfinx_halo.simulation import Case
+from dolfinx_halo import Case, Parameters
+from dolfinx_halo.studies.family import publish_verdict, run_family, with_params
 
 SCENE = Case(geometry="sphere", params=Parameters(alpha=0.1, Gamma=2.5, V0=1.0, B=0.0, nu=1.0), cells=100,
              steady=True, cfl=16.0, tol=1e-6, T_max=200.0, max_steps=20_000)
@@ -70,7 +69,7 @@ def run(case, out, comm=MPI.COMM_WORLD, log=print):
     rows, profiles = run_family(variants, out, comm, log, observers=lambda label: [monitors[label]])
     verdict = None
     if comm.rank == 0:
-        from dolfinx_halo.plotting import plot_family
+        from dolfinx_halo.io.plotting import plot_family
 
         verdict = {"variants": {}, "cells": case.cells}
         for row in rows:

@@ -2,7 +2,7 @@
 
 For alpha = 0 (Fig. 3A) and two alpha > 0 (Fig. 3B, C), M = B = 0, nu = 1, a
 log-spaced grid of Gamma and V0; each point is run from the uniform state to a
-certified steady state (dolfinx_halo.timestepping: mean rates below tol, then
+certified steady state (dolfinx_halo.driver.strategies.pseudo_time: mean rates below tol, then
 confirmed by a short check step) and classified by the location of the largest
 nodal value of A: centre (R = 0), interior shell, or edge (R = 1). Points not
 certified by T_max / min(1, Gamma) or within MAX_STEPS steps are grey. The
@@ -17,9 +17,8 @@ with the exact alpha = 0 rule) and phase.png (one panel per alpha, the points
 
 import numpy as np
 
-from dolfinx_halo.parameters import Parameters
-from dolfinx_halo.phase import run_phase
-from dolfinx_halo.simulation import Case
+from dolfinx_halo import Case, Parameters
+from dolfinx_halo.studies.phase import run_phase
 
 SCENE = Case(geometry="sphere", params=Parameters(alpha=0.0, M=0.0, B=0.0, nu=1.0),
              cells=40, steady=True, cfl=16.0, tol=1e-6, T_max=200.0)

@@ -14,9 +14,8 @@ import os
 
 from mpi4py import MPI
 
-from dolfinx_halo.family import publish_verdict, run_family, with_params
-from dolfinx_halo.parameters import Parameters
-from dolfinx_halo.simulation import Case
+from dolfinx_halo import Case, Parameters
+from dolfinx_halo.studies.family import publish_verdict, run_family, with_params
 from dolfinx_halo.units import DISCUSSION
 
 SCENE = Case(geometry="sphere", params=Parameters(), cells=400, steady=True, cfl=16.0, tol=1e-6)
@@ -33,7 +32,7 @@ def run(case, out, comm=MPI.COMM_WORLD, log=print):
     rows, profiles = run_family(variants, out, comm, log)
     verdict = None
     if comm.rank == 0:
-        from dolfinx_halo.plotting import plot_family
+        from dolfinx_halo.io.plotting import plot_family
 
         verdict = {r["label"]: {k: r[k] for k in ("location", "peak_r", "peak_A", "center_A", "steady")}
                    for r in rows}

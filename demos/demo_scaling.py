@@ -16,9 +16,8 @@ from dataclasses import replace
 import numpy as np
 from mpi4py import MPI
 
-from dolfinx_halo.family import Variant, publish_verdict, run_family, with_params
-from dolfinx_halo.parameters import Parameters
-from dolfinx_halo.simulation import Case
+from dolfinx_halo import Case, Parameters
+from dolfinx_halo.studies.family import Variant, publish_verdict, run_family, with_params
 
 SCENE = Case(geometry="sphere", params=Parameters(alpha=0.1, Gamma=2.5, V0=1.0, M=0.0, B=0.0, nu=1.0),
              cells=400, steady=True, cfl=16.0, tol=1e-6)
@@ -42,7 +41,7 @@ def run(case, out, comm=MPI.COMM_WORLD, log=print):
     rows, profiles = run_family(variants(case), out, comm, log)
     verdict = None
     if comm.rank == 0:
-        from dolfinx_halo.plotting import plot_family
+        from dolfinx_halo.io.plotting import plot_family
 
         verdict = {r["label"]: {k: r.get(k) for k in ("location", "peak_r", "peak_A", "steady")} for r in rows}
         ref = profiles["nu1"]

@@ -1,28 +1,26 @@
 """dolfinx_halo: F-actin networks in droplets as a compressible, viscoelastic
 material that keeps assembling and disassembling (Biophys. J. 2014), with FEniCSx.
 
-Where things live:
-  forms/ (dolfinx_halo.forms)  the physics as UFL: force balance, transport,
-                 the coupled steady equations
-  model.py       spaces, unknowns, boundary data, one time step, the steady system
-  meshes.py      geometries and what differs between them
-  driver.py      run(model, strategy) -> Result: transient, pseudo-time, newton
-  solvers/       linear (KSP), newton (SNES + PTC), stability (SLEPc / dense)
-  steady.py      the newton strategy: globalisation, fallbacks, stability
-  timestepping.py  step-size rule, the transient and pseudo-time strategies
-  bdf.py         the bdf2 strategy: adaptive second-order coupled steps (--rtol)
-  output.py      XDMF series, JSON/CSV, output schedules
-  evaluation.py  collective gathers and point values
-  simulation.py  one run: Case -> files
-  sweep.py       many steady states on one model (continuation), split across ranks
-  phase.py       phase diagrams (Fig. 3)
-  family.py      a few runs side by side (a parameter varied)
-  exact.py       closed forms: the alpha = 0 solution, exact means
-  units.py       physical (SI) <-> nondimensional parameters
-  plotting.py    figures (rank 0)
-  scenes.py      the scenes in demos/
-  cli.py         the command line
-  compat.py      every dolfinx 0.5 / 0.9 difference
+The public API, for scripts and notebooks::
+
+    from dolfinx_halo import Case, Parameters, run
+    result = run(Case(geometry="sphere", cells=200, steady=True, params=Parameters(alpha=0.1, Gamma=2.5)))
+    result.status, result.summary["peak_A"], result.profile["r"], result.profile["A"]
+
+The house, from the top floor down (each layer imports only from those below):
+
+  cli/, scenes.py, demos/   what a user types
+  studies/        many runs: sweep, phase, family, stress, bench, merge
+  simulation.py   one run of a Case: model, strategy, refinement, files (run, resume)
+  case.py, report.py   what defines a run; what it reports (summary, profile, words)
+  driver/         strategies (transient, bdf2, pseudo-time, newton, continuation),
+                  checks and judge, trackers, refinement, Result
+  model/          spaces and state, the time step, functionals, the steady system
+  io/             field series, frames, checkpoints, files, run folders, signals, progress
+  geometry/       radial (strip, cylinder, sphere), box, gmsh (disk, ball), ellipse
+  solvers/        linear (KSP), newton (SNES, PTC), stability (SLEPc)
+  forms/ (dolfinx_halo.forms)   the physics as pure UFL
+  evaluation.py, convergence.py, parameters.py, units.py, exact.py, compat.py
 """
 
 import os as _os
@@ -35,4 +33,12 @@ import os as _os
 for _name in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS"):
     _os.environ.setdefault(_name, "1")
 
-__version__ = "0.1.0"
+from .version import __version__  # noqa: E402, F401
+
+from .case import Case  # noqa: E402  (after the thread settings above)
+from .driver import Result  # noqa: E402
+from .geometry import GEOMETRIES  # noqa: E402
+from .parameters import Parameters  # noqa: E402
+from .simulation import resume, run  # noqa: E402
+
+__all__ = ["GEOMETRIES", "Case", "Parameters", "Result", "__version__", "resume", "run"]

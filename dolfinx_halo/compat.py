@@ -81,10 +81,11 @@ def settle_coordinate_element(mesh):
     dolfinx 0.9's coordinate elements (basix) carry their variant: untouched."""
     import ufl
 
+    legacy = getattr(ufl, "VectorElement", None)  # gone from UFL 2024 (dolfinx 0.9)
     domain = mesh.ufl_domain()
     element = domain.ufl_coordinate_element()
     sub = getattr(element, "_sub_element", None)
-    if isinstance(element, ufl.VectorElement) and sub is not None and sub.variant() is None:
+    if legacy is not None and isinstance(element, legacy) and sub is not None and sub.variant() is None:
         equispaced = ufl.FiniteElement(sub.family(), sub.cell(), sub.degree(), quad_scheme=sub.quadrature_scheme(),
                                        variant="equispaced")
         domain._ufl_coordinate_element = ufl.VectorElement(equispaced, dim=element.value_shape()[0])

@@ -9,8 +9,8 @@ import pkgutil
 from mpi4py import MPI
 
 from . import demos
-from .output import FrameWriter
-from .simulation import run_case
+from .io.frames import FrameWriter
+from .simulation import run
 
 
 def names():
@@ -36,7 +36,10 @@ def describe(module):
 
 def scene_case(module, quick=False, params=None, **overrides):
     """The scene's Case, with the QUICK overrides, then ``overrides`` (Case
-    fields) and ``params`` (Parameters fields, --set) applied."""
+    fields) and ``params`` (Parameters fields, --set) applied; None for a
+    scene of scenes (no SCENE of its own)."""
+    if getattr(module, "SCENE", None) is None:
+        return None
     changes = dict(getattr(module, "QUICK", {})) if quick else {}
     changes.update({k: v for k, v in overrides.items() if v is not None})
     case = dataclasses.replace(module.SCENE, **changes)
@@ -52,7 +55,7 @@ def in_words(name, summary, folder):
     if hasattr(module, "in_words"):
         return f"{name}: {module.in_words(summary)} - {folder}"
     if summary and "peak_A" in summary and "status" in summary:
-        from .progress import in_words as run_in_words
+        from .report import in_words as run_in_words
 
         return f"{name}: {run_in_words(summary, folder)}"
     return f"{name}: finished - its figures, tables and summary.json are in {folder}"
@@ -70,11 +73,12 @@ def run_scene(name, out=None, quick=False, comm=MPI.COMM_WORLD, log=print, param
     observers = []
     if geometry.draws_frames:
         observers.append(FrameWriter(out, title=f"{name}: A"))
-    summary = run_case(case, out, comm=comm, log=log, observers=observers)
-    if comm.rank == 0 and summary["radial"]:
-        from .plotting import plot_radial_profile
+    result = run(case, out, comm=comm, log=log, observers=observers)
+    summary = result.summary
+    if comm.rank == 0 and geometry.draws_profile:
+        from .io.plotting import plot_radial_profile
 
-        profile = summary.profile
+        profile = result.profile
         p = case.params
         title = (f"{name}: {case.geometry}, alpha={p.alpha:g}, Gamma={p.Gamma:g}, V0={p.V0:g}, "
                  f"M={p.M:g}, B={p.B:g}, nu={p.nu:g}; T={summary['t_end']:.3g}")

@@ -47,6 +47,6 @@ def time_derivative(ops, dA, de, V, e, q, p, c):
     derivative (increments dA, de) tested with the SUPG test functions of the
     steady residual, so that F(w) + time_derivative / dT is the consistent
     (Petrov-Galerkin) semi-discretisation M(w) dw/dT = -F(w) of the transient
-    equations; time-accurate coupled steps (dolfinx_halo.bdf) use it."""
+    equations; time-accurate coupled steps (the bdf2 strategy) use it."""
     _, k = strain_relaxation(e, c.q)
     return (dA * supg_test(ops, V, c.Gamma, q) + de * supg_test(ops, V, k, p)) * ops.J * ops.dx

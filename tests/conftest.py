@@ -51,7 +51,7 @@ def tmp_out(tmp_path_factory):
 
 def cli_profiles(args, folder, ranks=(1, 2)):
     """profile.csv of ``python -m dolfinx_halo ARGS --out ...`` run on each rank count."""
-    from dolfinx_halo.output import read_csv
+    from dolfinx_halo.io.files import read_csv
 
     profiles = {}
     for n in ranks:

@@ -1,4 +1,4 @@
-"""Adaptive BDF2 of the coupled system (dolfinx_halo.bdf): its formulas, its
+"""Adaptive BDF2 of the coupled system (dolfinx_halo.driver.strategies.bdf2): its formulas, its
 order and error estimate on the radial halo, and the merge-time location."""
 
 import json
@@ -8,9 +8,9 @@ import pytest
 from mpi4py import MPI
 
 from conftest import run_cli
-from dolfinx_halo.bdf import _formula
-from dolfinx_halo.driver import run
-from dolfinx_halo.meshes import get_geometry
+from dolfinx_halo.driver.strategies.bdf2 import _formula
+from dolfinx_halo.driver import run_strategy
+from dolfinx_halo.geometry import get_geometry
 from dolfinx_halo.model import Model
 from dolfinx_halo.parameters import Parameters
 
@@ -49,14 +49,14 @@ def halo_runs():
     runs = {}
     for rtol in (1e-2, 1e-3, 1e-4, 1e-6):
         model.restore(start)
-        result = run(model, "bdf2", T=1.0, rtol=rtol)
+        result = run_strategy(model, "bdf2", T=1.0, rtol=rtol)
         runs[rtol] = (result, model.A.x.array.copy())
     return model, runs
 
 
 def test_bdf2_is_second_order_and_its_error_estimate_bounds_the_error(halo_runs):
     model, runs = halo_runs
-    weights = model.node_weights()
+    weights = model.functionals.node_weights()
     reference = runs[1e-6][1]
     errors, steps = {}, {}
     for rtol in (1e-2, 1e-3, 1e-4):
@@ -74,18 +74,18 @@ def test_bdf2_is_second_order_and_its_error_estimate_bounds_the_error(halo_runs)
 def test_bdf2_and_backward_euler_converge_to_the_same_transient(halo_runs):
     model, runs = halo_runs
     reference = runs[1e-6][1]
-    weights = model.node_weights()
+    weights = model.functionals.node_weights()
     model.set_initial_state()
     distance = []
     for dt in (0.01, 0.005):
         model.set_initial_state()
-        assert run(model, "transient", T=1.0, dt=dt).status == "completed"
+        assert run_strategy(model, "transient", T=1.0, dt=dt).status == "completed"
         distance.append(np.sum(weights * np.abs(model.A.x.array - reference)) / np.sum(weights * reference))
     assert 1.7 < distance[0] / distance[1] < 2.3  # backward Euler's first-order error, to BDF2's limit
 
 
 def test_merge_time_is_located_inside_the_step_where_the_ridges_vanish():
-    import dolfinx_halo.demos.demo_merge as merge
+    import dolfinx_halo.studies.merge as merge
 
     x = np.linspace(0.0, 1.0, 399)
     bumps = lambda c: sum(np.exp(-((x - x0) / 0.06) ** 2) for x0 in (0.5 - c, 0.5 + c))  # noqa: E731

@@ -11,7 +11,8 @@ import numpy as np
 import pytest
 
 from conftest import run_cli
-from dolfinx_halo.bench import nested_l2_error, richardson
+from dolfinx_halo.convergence import richardson
+from dolfinx_halo.studies.bench.steady import nested_l2_error
 
 
 def test_nested_error_is_exact_for_fields_the_coarse_mesh_holds():

@@ -1,4 +1,4 @@
-"""Every answer carries its evidence (dolfinx_halo.checks): the statuses, the
+"""Every answer carries its evidence (dolfinx_halo.driver.checks): the statuses, the
 checks and their fixes, refinement, the step guard and checked direct solves,
 on the cases that used to be certified while wrong."""
 
@@ -9,8 +9,8 @@ import pytest
 from mpi4py import MPI
 
 from conftest import run_cli
-from dolfinx_halo.driver import run
-from dolfinx_halo.meshes import get_geometry
+from dolfinx_halo.driver import run_strategy
+from dolfinx_halo.geometry import get_geometry
 from dolfinx_halo.model import Model
 from dolfinx_halo.parameters import Parameters
 
@@ -68,7 +68,7 @@ def test_a_wrong_direct_solver_option_is_caught(tmp_path):
 
 def test_checks_of_the_halo_pass_and_name_their_values():
     model = Model(get_geometry("sphere"), Parameters(alpha=0.1, Gamma=2.5, V0=1.0), 100, comm=MPI.COMM_SELF)
-    result = run(model, "newton", stability=False)
+    result = run_strategy(model, "newton", stability=False)
     assert result.status == "steady" and result.found
     assert {"finite", "positivity", "layer", "oscillation", "residual", "balance_A", "balance_e"} <= \
         set(result.checks)
@@ -79,10 +79,10 @@ def test_checks_of_the_halo_pass_and_name_their_values():
 def test_grid_oscillation_is_counted():
     """A node-to-node swing planted into a smooth state is counted by the
     oscillation check (and makes the state fail it)."""
-    from dolfinx_halo.checks import assess
+    from dolfinx_halo.driver.checks import assess
 
     model = Model(get_geometry("sphere"), Parameters(alpha=0.1, Gamma=2.5, V0=1.0), 40, comm=MPI.COMM_SELF)
-    run(model, "newton", stability=False)
+    run_strategy(model, "newton", stability=False)
     by_name = {c.name: c for c in assess(model, steady=False)}
     assert by_name["oscillation"].ok and by_name["oscillation"].value == 0
     x = model.Q.tabulate_dof_coordinates()[:, 0]
@@ -99,13 +99,13 @@ def test_singular_centre_artefact_is_self_similar_and_inside_the_core(Gamma, V0)
     factors at 40 and 160 cells (the artefact is the singular centre's, a fixed
     number of cells wide, not a want of resolution), is within 3.5 % of the exact
     A outside the CORE_CELLS core, and the state is certified."""
-    from dolfinx_halo.checks import CORE_CELLS
+    from dolfinx_halo.driver.checks import CORE_CELLS
     from dolfinx_halo.evaluation import radial_profile
 
     ratios = []
     for cells in (40, 160):
         model = Model(get_geometry("sphere"), Parameters(alpha=0.0, Gamma=Gamma, V0=V0), cells, comm=MPI.COMM_SELF)
-        result = run(model, "newton", stability=False)
+        result = run_strategy(model, "newton", stability=False)
         assert result.status == "steady", result.message
         # said, not hidden: the core's undershoot is reported (information, not a failure)
         assert result.checks["centre_core"]["ok"] and result.checks["centre_core"]["value"] < -0.01

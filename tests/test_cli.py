@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from conftest import run_cli
-from dolfinx_halo.output import read_csv
+from dolfinx_halo.io.files import read_csv
 
 pytestmark = pytest.mark.serial
 

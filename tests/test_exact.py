@@ -12,11 +12,11 @@ from dolfinx import fem
 from mpi4py import MPI
 
 from dolfinx_halo import exact
-from dolfinx_halo.meshes import get_geometry
+from dolfinx_halo.geometry import get_geometry
 from dolfinx_halo.model import Model
 from dolfinx_halo.parameters import Parameters
-from dolfinx_halo.driver import run
-from dolfinx_halo.timestepping import step_size
+from dolfinx_halo.driver import run_strategy
+from dolfinx_halo.model.timestep import step_size
 
 RADIAL = {"strip": 1, "cylinder": 2, "sphere": 3}
 
@@ -24,7 +24,7 @@ RADIAL = {"strip": 1, "cylinder": 2, "sphere": 3}
 def steady_model(geometry, params, cells):
     """The steady state by Newton (relative residual 1e-10)."""
     model = Model(get_geometry(geometry), params, cells)
-    result = run(model, "newton", stability=False)
+    result = run_strategy(model, "newton", stability=False)
     assert result.steady, f"no steady state: {result.message}"
     return model
 
@@ -68,7 +68,7 @@ def test_steady_means_are_exact_for_elastic_and_active_networks(geometry):
     errors = []
     for n in (50, 100):
         model = steady_model(geometry, p, n)
-        diag = model.diagnostics()
+        diag = model.functionals.diagnostics()
         errors.append((abs(diag["mean_A"] - exact.mean_density(p.Gamma, p.V0, p.B, d)),
                        abs(diag["mean_e"] - exact.mean_strain(p.V0, p.e_b, d))))
     (eA1, ee1), (eA2, ee2) = errors
@@ -80,7 +80,7 @@ def test_quadratic_law_keeps_mean_A_exact():
     """The A balance does not depend on the strain law: mean A = 3 V0 / Gamma."""
     p = Parameters(alpha=0.1, Gamma=2.5, V0=1.0, relaxation="quadratic")
     model = steady_model("sphere", p, 100)
-    assert abs(model.diagnostics()["mean_A"] - 1.2) < 1e-3
+    assert abs(model.functionals.diagnostics()["mean_A"] - 1.2) < 1e-3
 
 
 def test_changing_parameters_needs_no_new_model():
@@ -90,7 +90,7 @@ def test_changing_parameters_needs_no_new_model():
     p2 = Parameters(alpha=0.1, Gamma=2.5, V0=1.0, B=0.0, eta=0.8, eta_prime=-0.3)
     model = steady_model("sphere", p1, 40)
     model.update_parameters(p2)
-    assert run(model, "newton", initial="current", stability=False).steady  # too far: PTC takes over
+    assert run_strategy(model, "newton", initial="current", stability=False).steady  # too far: PTC takes over
     fresh = steady_model("sphere", p2, 40)
     assert np.allclose(model.A.x.array, fresh.A.x.array, atol=1e-9)
     assert np.allclose(model.V.x.array, fresh.V.x.array, atol=1e-9)
@@ -99,5 +99,5 @@ def test_changing_parameters_needs_no_new_model():
     model.set_initial_state()
     model.update_parameters(p2)
     model.set_initial_state()
-    assert run(model, "pseudo-time", dt=step_size(model, 8.0), tol=1e-11, T_max=500.0).steady
+    assert run_strategy(model, "pseudo-time", dt=step_size(model, 8.0), tol=1e-11, T_max=500.0).steady
     assert np.allclose(model.A.x.array, fresh.A.x.array, atol=1e-6)

@@ -6,11 +6,12 @@ must be small and fall at first order with h (and dT = h / (2 V0))."""
 import numpy as np
 import pytest
 
-from dolfinx_halo.meshes import get_geometry
+from dolfinx_halo.geometry import get_geometry
 from dolfinx_halo.model import Model
 from dolfinx_halo.parameters import Parameters
 from dolfinx_halo.driver import RunState
-from dolfinx_halo.timestepping import march, step_size
+from dolfinx_halo.driver.strategies import Transient
+from dolfinx_halo.model.timestep import step_size
 
 
 def balance_defect(geometry, cells, p):
@@ -19,11 +20,11 @@ def balance_defect(geometry, cells, p):
 
     def record(model, state):
         if not state.final:
-            d = model.diagnostics()
+            d = model.functionals.diagnostics()
             records.append((state.t, d["mass"], d["influx_A"], d["volume"]))
 
     record(model, RunState(0.0, 0, 0.0))
-    march(model, step_size(model, cfl=0.5), T=2.0, observers=[record])
+    Transient(dt=step_size(model, cfl=0.5), T=2.0, time_accuracy=False).run(model, [record])
     t, mass, influx, volume = map(np.array, zip(*records))
     dmass = np.diff(mass) / np.diff(t)
     rhs = influx[1:] + p.B * volume[1:] - p.Gamma * mass[1:]

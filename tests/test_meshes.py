@@ -9,11 +9,11 @@ from mpi4py import MPI
 
 from conftest import cli_profiles
 from dolfinx_halo.evaluation import evaluate
-from dolfinx_halo.meshes import get_geometry
+from dolfinx_halo.geometry import get_geometry
 from dolfinx_halo.model import Model
 from dolfinx_halo.parameters import Parameters
-from dolfinx_halo.driver import run
-from dolfinx_halo.timestepping import step_size
+from dolfinx_halo.driver import run_strategy
+from dolfinx_halo.model.timestep import step_size
 
 
 def alpha0_error(geometry, cells):
@@ -21,9 +21,9 @@ def alpha0_error(geometry, cells):
     model = Model(get_geometry(geometry), p, cells)
     if geometry == "ball":  # the pseudo-time loop: the 3D coupled Jacobian is costly to factorise
         # found: the coarse ball may fail a resolution check (it is 'unresolved'); the error is measured
-        assert run(model, "pseudo-time", dt=step_size(model, 4.0), tol=1e-8, T_max=300).found
+        assert run_strategy(model, "pseudo-time", dt=step_size(model, 4.0), tol=1e-8, T_max=300).found
     else:
-        assert run(model, "newton", stability=False).found
+        assert run_strategy(model, "newton", stability=False).found
     d = model.geometry.dim
     x = ufl.SpatialCoordinate(model.mesh)
     r = ufl.sqrt(ufl.dot(x, x))
@@ -44,9 +44,9 @@ def test_disk_and_ball_match_the_exact_radial_solution(geometry, cells):
 def square_state(comm):
     p = Parameters(alpha=0.1, Gamma=2.5, V0=1.0)
     model = Model(get_geometry("square"), p, 16, comm=comm)
-    run(model, "transient", dt=step_size(model, 1.0), T=0.5)
+    run_strategy(model, "transient", dt=step_size(model, 1.0), T=0.5)
     points = np.array([[x, y, 0.0] for x in (0.1, 0.3, 0.5, 0.77) for y in (0.2, 0.5, 0.9)])
-    return evaluate({"A": model.A, "e": model.e, "V": model.V}, points), model.diagnostics()
+    return evaluate({"A": model.A, "e": model.e, "V": model.V}, points), model.functionals.diagnostics()
 
 
 def test_square_run_is_rank_count_independent():

@@ -5,13 +5,13 @@ import numpy as np
 import pytest
 from mpi4py import MPI
 
-from dolfinx_halo.driver import run
+from dolfinx_halo.driver import run_strategy
 from dolfinx_halo.evaluation import radial_profile
-from dolfinx_halo.meshes import get_geometry
+from dolfinx_halo.geometry import get_geometry
 from dolfinx_halo.model import Model
 from dolfinx_halo.parameters import Parameters
-from dolfinx_halo.sweep import sweep
-from dolfinx_halo.timestepping import step_size
+from dolfinx_halo.studies.sweep import sweep
+from dolfinx_halo.model.timestep import step_size
 
 
 def profile(model):
@@ -27,11 +27,11 @@ def test_newton_and_pseudo_time_agree(geometry, params):
     """Where both converge, the two strategies solve the same discrete
     equations: their steady profiles agree to 1e-8 (relative to max A, e)."""
     model = Model(get_geometry(geometry), params, 40)
-    newton = run(model, "newton", stability=False)
+    newton = run_strategy(model, "newton", stability=False)
     assert newton.steady and newton.residual < 1e-10, newton.message
     ref = profile(model)
     model.set_initial_state()
-    pt = run(model, "pseudo-time", dt=step_size(model, 8.0), tol=1e-13, T_max=2000.0)
+    pt = run_strategy(model, "pseudo-time", dt=step_size(model, 8.0), tol=1e-13, T_max=2000.0)
     assert pt.steady
     got = profile(model)
     for key in ("A", "e"):
@@ -43,12 +43,12 @@ def test_newton_converges_quadratically_from_a_neighbour():
     """Continuation: from the steady state at V0 = 1, Newton reaches V0 = 1.1
     in a few iterations with the residual falling quadratically."""
     model = Model(get_geometry("sphere"), Parameters(alpha=0.1, Gamma=2.5, V0=1.0), 60)
-    assert run(model, "newton", stability=False).steady
+    assert run_strategy(model, "newton", stability=False).steady
     model.update_parameters(Parameters(alpha=0.1, Gamma=2.5, V0=1.1))
     norms = []
     solver = model.steady_system().solver
     solver.snes.setMonitor(lambda snes, its, norm: norms.append(norm))
-    result = run(model, "newton", initial="current", fallback=False, stability=False)
+    result = run_strategy(model, "newton", initial="current", fallback=False, stability=False)
     solver.snes.cancelMonitor()
     assert result.steady and result.iterations <= 6, (result.iterations, norms)
     rates = [np.log(norms[k + 1]) / np.log(norms[k]) for k in range(len(norms) - 1)
@@ -66,7 +66,7 @@ def test_continuation_sweep_equals_fresh_solves():
     assert any("continuation" in r.how for r in swept[1:])
     for p, r in zip(points, swept):
         model = Model(geometry, p, 40, comm=MPI.COMM_SELF)
-        assert run(model, "newton", stability=False).steady
+        assert run_strategy(model, "newton", stability=False).steady
         A = profile(model)["A"]
         assert np.isclose(r.peak_A, A.max(), rtol=1e-9) and np.isclose(r.centre_A, A[0], rtol=1e-7, atol=1e-9)
 
@@ -78,17 +78,17 @@ def test_stability_of_the_halo_and_of_a_refined_state():
     time loop never settled) Newton's state at 30 cells fails the strain
     balance, and the refined one is stable."""
     model = Model(get_geometry("sphere"), Parameters(alpha=0.1, Gamma=2.5, V0=1.0), 30, comm=MPI.COMM_SELF)
-    stable = run(model, "newton")
+    stable = run_strategy(model, "newton")
     assert stable.steady and stable.stability["stable"]
     assert stable.stability["method"] == "dense"
     assert -1.1 < stable.stability["max_real"] < -0.9
     # at 30 cells this state fails the strain balance (11 %): the sweep refines it until its checks pass
-    from dolfinx_halo.sweep import steady_state
+    from dolfinx_halo.studies.sweep import solve_point
 
-    coarse = run(model.__class__(model.geometry, Parameters(alpha=1.0, Gamma=0.3728, V0=1.554), 30,
+    coarse = run_strategy(model.__class__(model.geometry, Parameters(alpha=1.0, Gamma=0.3728, V0=1.554), 30,
                                  comm=MPI.COMM_SELF), "newton", pseudo_time_steps=0)
     assert coarse.status == "unresolved" and "balance_e" in coarse.failed_checks and coarse.stability is None
-    unstable = steady_state(model, Parameters(alpha=1.0, Gamma=0.3728, V0=1.554))
+    unstable = solve_point(model, Parameters(alpha=1.0, Gamma=0.3728, V0=1.554))
     assert unstable.steady and unstable.cells > 30 and unstable.residual < 1e-10
     # refined until its checks pass, the state is linearly stable: the instability found at 30 cells
     # (growth rate > 1) belonged to the under-resolved state
@@ -106,26 +106,26 @@ def test_small_systems_use_petsc_lu_and_agree_with_mumps():
     assert direct(MPI.COMM_SELF, 10**6)["pc_factor_mat_solver_type"] == "mumps"
     params = Parameters(alpha=0.1, Gamma=2.5, V0=1.0)
     default = Model(get_geometry("sphere"), params, 50, comm=MPI.COMM_SELF)
-    assert default.density.ksp.getPC().getFactorSolverType() == "petsc"
+    assert default.time_step.density.ksp.getPC().getFactorSolverType() == "petsc"
     opts = PETSc.Options()
     for prefix in ("halo_V_", "halo_A_", "halo_e_"):
         opts[prefix + "pc_factor_mat_solver_type"] = "mumps"
     try:
         mumps = Model(get_geometry("sphere"), params, 50, comm=MPI.COMM_SELF)
-        mumps.density  # the transport solvers are built on first use, under these options
+        mumps.time_step.density  # the transport solvers are built on first use, under these options
     finally:
         for prefix in ("halo_V_", "halo_A_", "halo_e_"):
             opts.delValue(prefix + "pc_factor_mat_solver_type")
-    assert mumps.density.ksp.getPC().getFactorSolverType() == "mumps"
+    assert mumps.time_step.density.ksp.getPC().getFactorSolverType() == "mumps"
     for m in (default, mumps):
-        run(m, "transient", dt=step_size(m, 4.0), T=1.0)
+        run_strategy(m, "transient", dt=step_size(m, 4.0), T=1.0)
     assert np.allclose(default.A.x.array, mumps.A.x.array, rtol=1e-10, atol=1e-12)
 
 
 def test_unknown_strategy_is_a_value_error():
     model = Model(get_geometry("strip"), Parameters(), 10, comm=MPI.COMM_SELF)
     with pytest.raises(ValueError, match="unknown strategy"):
-        run(model, "runge-kutta")
+        run_strategy(model, "runge-kutta")
 
 
 def _as_dense(X):
@@ -144,7 +144,7 @@ def test_restricted_eigenproblem_equals_the_full_pencil():
     from dolfinx_halo.solvers import stability
 
     model = Model(get_geometry("sphere"), Parameters(alpha=1.0, Gamma=2.0, V0=1.5), 60, comm=MPI.COMM_SELF)
-    assert run(model, "newton", stability=False).steady
+    assert run_strategy(model, "newton", stability=False).steady
     system = model.steady_system()
     system.load()
     J, M = system.solver.jacobian(), system.mass_matrix()
@@ -161,7 +161,7 @@ def test_restricted_eigenproblem_equals_the_full_pencil():
 
 
 def test_rows_are_dealt_to_ranks_in_turn_as_snakes():
-    from dolfinx_halo.phase import dealt_rows
+    from dolfinx_halo.studies.phase import dealt_rows
 
     assert dealt_rows(3, 2, 0, 1) == [0, 1, 3, 2, 4, 5]
     assert dealt_rows(5, 2, 0, 2) == [0, 1, 5, 4, 8, 9] and dealt_rows(5, 2, 1, 2) == [2, 3, 7, 6]
@@ -173,12 +173,12 @@ def test_second_pass_retries_a_missed_point_from_a_state_found_elsewhere():
     state any rank found, by continuation from it."""
     from dataclasses import replace
 
-    from dolfinx_halo.sweep import _second_pass, steady_state
+    from dolfinx_halo.studies.sweep import _second_pass, solve_point
 
     geometry = get_geometry("sphere")
     points = [Parameters(alpha=0.1, Gamma=2.5, V0=1.0), Parameters(alpha=0.1, Gamma=2.5, V0=1.2)]
     model = Model(geometry, points[0], 40, comm=MPI.COMM_SELF)
-    first = steady_state(model, points[0], stability=False)
+    first = solve_point(model, points[0], stability=False)
     missed = replace(first, found=False, steady=False, status="not_steady", params=points[1].as_dict())
     results = {0: first, 1: missed}
     _second_pass(geometry, 40, points, results, {0: model.snapshot()}, MPI.COMM_SELF, {"stability": False})
@@ -191,7 +191,7 @@ def test_fine_radial_meshes_converge_at_their_rounding_floor():
     rounding, not reported 'not_steady' after 300 PTC steps."""
     params = Parameters(alpha=0.1, Gamma=2.5, V0=1.0, nu=1.0)
     model = Model(get_geometry("sphere"), params, 640, 2, comm=MPI.COMM_SELF)
-    result = run(model, "newton", stability=False)
+    result = run_strategy(model, "newton", stability=False)
     assert result.status == "steady", result.message
     assert result.iterations < 60  # PTC stops at the floor instead of wandering there
     if result.residual > 1e-10:

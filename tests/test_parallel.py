@@ -8,17 +8,17 @@ from mpi4py import MPI
 
 from conftest import cli_profiles
 from dolfinx_halo.evaluation import radial_profile
-from dolfinx_halo.meshes import get_geometry
+from dolfinx_halo.geometry import get_geometry
 from dolfinx_halo.model import Model
 from dolfinx_halo.parameters import Parameters
-from dolfinx_halo.driver import run
-from dolfinx_halo.timestepping import step_size
+from dolfinx_halo.driver import run_strategy
+from dolfinx_halo.model.timestep import step_size
 
 
 def profile_on(comm, p):
     model = Model(get_geometry("sphere"), p, 64, comm=comm)
-    run(model, "transient", dt=step_size(model, cfl=4.0), T=3.0)
-    return radial_profile({"A": model.A, "e": model.e}), model.diagnostics()
+    run_strategy(model, "transient", dt=step_size(model, cfl=4.0), T=3.0)
+    return radial_profile({"A": model.A, "e": model.e}), model.functionals.diagnostics()
 
 
 def test_world_equals_single_process():
@@ -45,7 +45,7 @@ def test_sweep_split_across_ranks_equals_serial():
     model each) and gathers them in order: the same steady states on every
     rank as on one process (the continuation paths differ, so the iteration
     counts may; the states agree to the Newton tolerance)."""
-    from dolfinx_halo.sweep import sweep
+    from dolfinx_halo.studies.sweep import sweep
 
     points = [Parameters(alpha=0.1, Gamma=G, V0=1.0) for G in (0.4, 1.0, 2.5, 10.0, 0.7)]
     geometry = get_geometry("sphere")

@@ -12,10 +12,10 @@ import numpy as np
 from mpi4py import MPI
 
 from dolfinx_halo import exact
-from dolfinx_halo.meshes import get_geometry
+from dolfinx_halo.geometry import get_geometry
 from dolfinx_halo.parameters import Parameters
 from dolfinx_halo.scenes import available, run_scene
-from dolfinx_halo.sweep import classify, sweep
+from dolfinx_halo.studies.sweep import classify, sweep
 
 SPHERE = get_geometry("sphere")
 
@@ -87,7 +87,7 @@ def test_bulk_assembly_flattens_the_profile():
 def test_total_stress_is_constant_and_switches_at_the_peak(tmp_out):
     """Fig. 4 (vi): the total stress is constant to discretisation error (R > 0.05),
     and the elastic/viscous switch sits within 0.1 of the peak of A."""
-    from dolfinx_halo.output import read_csv
+    from dolfinx_halo.io.files import read_csv
 
     module = available()["demo_stress"]
     out = os.path.join(tmp_out, "stress")
@@ -129,15 +129,15 @@ def test_myosin_10_transient_is_stopped_by_the_step_guard():
     'outward flow inside the shell' of this test was read off such states.
     The step guard stops the run as 'unresolved' (positivity) and says so."""
     from dolfinx_halo.model import Model
-    from dolfinx_halo.driver import run
-    from dolfinx_halo.timestepping import step_size
+    from dolfinx_halo.driver import run_strategy
+    from dolfinx_halo.model.timestep import step_size
 
     model = Model(SPHERE, Parameters(M=1.0), 60, comm=MPI.COMM_SELF)
-    result = run(model, "transient", dt=step_size(model, 1.0), T=10.0)
+    result = run_strategy(model, "transient", dt=step_size(model, 1.0), T=10.0)
     assert result.status == "completed", result.message
     assert model.V.x.array.max() < 1e-8
     model = Model(SPHERE, Parameters(M=10.0), 60, comm=MPI.COMM_SELF)
-    result = run(model, "transient", dt=step_size(model, 1.0), T=30.0)
+    result = run_strategy(model, "transient", dt=step_size(model, 1.0), T=30.0)
     assert result.status == "unresolved" and "positivity" in result.failed_checks, result.message
     assert result.t_end < 5.0
 
@@ -147,7 +147,7 @@ def test_phase_scene_writes_panels(tmp_out):
     alpha = 0 agreement with the exact rule."""
     import json
 
-    from dolfinx_halo.phase import run_phase
+    from dolfinx_halo.studies.phase import run_phase
 
     module = available()["demo_phase"]
     out = os.path.join(tmp_out, "phase")
@@ -155,7 +155,7 @@ def test_phase_scene_writes_panels(tmp_out):
     summary = run_phase(case, out, (0.0, 0.1), [0.5, 5.0], [0.3, 2.0], points=module.POINTS[:3],
                         log=lambda *a: None, max_steps=2000)
     # Gamma 0.5, V0 2: A ~ R^-2.75 at the centre, over- and undershooting at the first 5 nodes at
-    # every resolution (inside the 7-cell core of dolfinx_halo.checks): certified, and right
+    # every resolution (inside the 7-cell core of dolfinx_halo.driver.checks): certified, and right
     panel = summary["panels"]["0"]
     assert panel["agree_with_exact"] == panel["certified"] == 4 and panel["unresolved"] == 0
     if MPI.COMM_WORLD.rank == 0:

@@ -11,10 +11,10 @@ import pytest
 from mpi4py import MPI
 
 from conftest import run_cli
-from dolfinx_halo.checkpoint import latest_checkpoint
-from dolfinx_halo.output import read_csv
+from dolfinx_halo.io.checkpoint import latest_checkpoint
+from dolfinx_halo.io.files import read_csv
 from dolfinx_halo.parameters import Parameters
-from dolfinx_halo.simulation import Case, resume, run_case
+from dolfinx_halo import Case, resume, run
 
 
 def quiet(*args, **kwargs):
@@ -45,9 +45,9 @@ def tight_transport_solves():
 @pytest.mark.parametrize("geometry", ["square", "sphere"])
 def test_resumed_run_equals_uninterrupted_run(tmp_out, geometry, tight_transport_solves):
     full, part = os.path.join(tmp_out, "full"), os.path.join(tmp_out, "part")
-    run_case(case(1.0, geometry), full, log=quiet)
-    run_case(case(0.5, geometry), part, log=quiet)
-    summary = resume(part, T=1.0, log=quiet)
+    run(case(1.0, geometry), full, log=quiet)
+    run(case(0.5, geometry), part, log=quiet)
+    summary = resume(part, T=1.0, log=quiet).summary
     assert summary["steps"] == json.load(open(os.path.join(full, "summary.json")))["steps"]
     if MPI.COMM_WORLD.rank == 0:
         a, b = read_csv(os.path.join(full, "profile.csv")), read_csv(os.path.join(part, "profile.csv"))
@@ -56,18 +56,18 @@ def test_resumed_run_equals_uninterrupted_run(tmp_out, geometry, tight_transport
 
 
 def test_half_written_checkpoint_is_never_the_newest(tmp_out):
-    run = os.path.join(tmp_out, "run")
-    run_case(case(0.5), run, log=quiet)
-    folder = os.path.join(run, "checkpoints")
-    newest = latest_checkpoint(folder)
+    folder = os.path.join(tmp_out, "run")
+    run(case(0.5), folder, log=quiet)
+    checkpoints = os.path.join(folder, "checkpoints")
+    newest = latest_checkpoint(checkpoints)
     assert newest.endswith("ckpt_00000006.h5")
     MPI.COMM_WORLD.barrier()
     if MPI.COMM_WORLD.rank == 0:  # a writer killed mid-write leaves only a .tmp file
-        with open(os.path.join(folder, "ckpt_00000099.h5.tmp"), "wb") as f:
+        with open(os.path.join(checkpoints, "ckpt_00000099.h5.tmp"), "wb") as f:
             f.write(b"\x89HDF\r\n truncated")
     MPI.COMM_WORLD.barrier()
-    assert latest_checkpoint(folder) == newest
-    summary = resume(run, T=0.75, log=quiet)
+    assert latest_checkpoint(checkpoints) == newest
+    summary = resume(folder, T=0.75, log=quiet).summary
     assert np.isclose(summary["t_end"], 0.75) and summary["steps"] == 9
 
 
@@ -94,16 +94,16 @@ def test_checkpoint_carries_the_step_in_use_and_resume_continues_with_it(tmp_out
     first one, and `resume` reads it back."""
     import h5py
 
-    from dolfinx_halo.checkpoint import read_checkpoint
-    from dolfinx_halo.meshes import get_geometry
+    from dolfinx_halo.io.checkpoint import read_checkpoint
+    from dolfinx_halo.geometry import get_geometry
     from dolfinx_halo.model import Model
 
-    run = os.path.join(tmp_out, "steady")
+    folder = os.path.join(tmp_out, "steady")
     c = Case(geometry="sphere", params=Parameters(alpha=0.1, Gamma=2.5, V0=1.0), cells=40, steady=True,
              solver="pseudo-time", cfl=64.0, tol=1e-7)
-    summary = run_case(c, run, log=quiet)
+    summary = run(c, folder, log=quiet).summary
     assert summary["steady"] and summary["dt_final"] < summary["dt"]  # the step was halved
-    path = latest_checkpoint(os.path.join(run, "checkpoints"))
+    path = latest_checkpoint(os.path.join(folder, "checkpoints"))
     if MPI.COMM_WORLD.rank == 0:
         with h5py.File(path) as h5:
             assert np.isclose(h5.attrs["dt"], summary["dt_final"])
@@ -116,18 +116,18 @@ def test_a_newton_run_resumes_from_its_checkpoint(tmp_out):
     """`resume` of a finished run says it is finished; of a steady Newton run
     killed before its summary (here: summary.json removed) it starts Newton from
     the checkpoint (already converged: no PTC) and writes its answer anew."""
-    from dolfinx_halo.runfolder import FolderError
+    from dolfinx_halo.io.runfolder import FolderError
 
-    run = os.path.join(tmp_out, "newton")
+    folder = os.path.join(tmp_out, "newton")
     c = Case(geometry="sphere", params=Parameters(alpha=0.1, Gamma=2.5, V0=1.0), cells=40, steady=True)
-    first = run_case(c, run, log=quiet)
+    first = run(c, folder, log=quiet).summary
     with pytest.raises(FolderError, match="is finished"):
-        resume(run, log=quiet)
+        resume(folder, log=quiet)
     MPI.COMM_WORLD.barrier()
     if MPI.COMM_WORLD.rank == 0:
-        os.remove(os.path.join(run, "summary.json"))
+        os.remove(os.path.join(folder, "summary.json"))
     MPI.COMM_WORLD.barrier()
-    again = resume(run, log=quiet)
+    again = resume(folder, log=quiet).summary
     assert first["steady"] and again["steady"] and again["solver"] == "newton"
     assert "PTC" not in again["message"] and again["newton_iterations"] <= 2
     assert np.isclose(again["peak_A"], first["peak_A"], rtol=1e-10)

@@ -2,7 +2,7 @@
 
 from mpi4py import MPI
 
-from dolfinx_halo.meshes import get_geometry
+from dolfinx_halo.geometry import get_geometry
 from dolfinx_halo.model import Model
 from dolfinx_halo.parameters import Parameters
 
@@ -12,6 +12,6 @@ def test_defaults_do_not_leak_between_models():
     (direct solves) under the same prefixes: each keeps its own defaults."""
     square = Model(get_geometry("square"), Parameters(), 8, comm=MPI.COMM_SELF)
     sphere = Model(get_geometry("sphere"), Parameters(), 20, comm=MPI.COMM_SELF)
-    assert square.strain.ksp.getType() == "gmres"
-    assert sphere.strain.ksp.getType() == "preonly"
-    assert sphere.density.ksp.getPC().getType() == "lu"
+    assert square.time_step.strain.ksp.getType() == "gmres"
+    assert sphere.time_step.strain.ksp.getType() == "preonly"
+    assert sphere.time_step.density.ksp.getPC().getType() == "lu"

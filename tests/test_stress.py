@@ -9,8 +9,8 @@ from mpi4py import MPI
 
 from conftest import run_cli
 
-from dolfinx_halo.output import write_csv, write_json
-from dolfinx_halo.stress import judge, run_stress
+from dolfinx_halo.io.files import write_csv, write_json
+from dolfinx_halo.studies.stress import judge, run_stress
 
 
 def test_quick_stress_has_no_silent_failures(tmp_out):
@@ -43,7 +43,7 @@ def test_the_judge_rejects_planted_failures(tmp_path):
         path = tmp_path / name
         path.mkdir()
         write_csv(str(path / "profile.csv"), {"r": r, "A": A_values, "e": e, "V": -V0 * r}, MPI.COMM_SELF)
-        write_json(str(path / "summary.json"), {"status": "steady", "params": params, "radial": True,
+        write_json(str(path / "summary.json"), {"status": "steady", "params": params, "geometry": "sphere",
                                                  "dimension": 3, "cells": 200, "case": {}}, MPI.COMM_SELF)
         return str(path)
 

@@ -4,7 +4,13 @@ whose reported rates are known functions of the step."""
 from types import SimpleNamespace
 
 from dolfinx_halo.solvers import SolverError
-from dolfinx_halo.timestepping import check_step, pseudo_time
+from dolfinx_halo.driver.strategies import PseudoTime
+from dolfinx_halo.model.timestep import check_step
+
+
+def pseudo_time(model, dt, **options):
+    """The strategy's own loop (no checks of a model's state: there is none)."""
+    return PseudoTime(dt=dt, **options).solve(model)
 
 
 class FakeModel:
@@ -14,6 +20,7 @@ class FakeModel:
     does not reduce it at all."""
 
     def __init__(self, decay=0.9, limit_cycle=False):
+        self.time_step = self  # the stand-in steps itself
         self.c = SimpleNamespace(V0=SimpleNamespace(value=1.0), Gamma=SimpleNamespace(value=1.0))
         self.residual, self.decay, self.limit_cycle = 1.0, decay, limit_cycle
         self.steps = []

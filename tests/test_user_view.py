@@ -7,7 +7,8 @@ import json
 import pytest
 
 from conftest import run_cli
-from dolfinx_halo.progress import Progress, in_words
+from dolfinx_halo.io.progress import Progress
+from dolfinx_halo.report import in_words
 from dolfinx_halo.driver import RunState
 
 
@@ -49,7 +50,7 @@ def test_progress_line_of_a_newton_run_names_its_residual():
     import io
 
     stream = io.StringIO()
-    from dolfinx_halo import progress
+    from dolfinx_halo.io import progress
     from mpi4py import MPI
 
     progress.configure(2, stream)

@@ -171,10 +171,3 @@ class LinearSolver:
         self.ksp.setOperators(self.A)
         self._set_from_options()
         self._assembled = False
-
-    def destroy(self):
-        if hasattr(self, "_r"):
-            self._r.destroy()
-        self.ksp.destroy()
-        self.A.destroy()
-        self.b.destroy()

@@ -47,9 +47,10 @@ class NewtonSolver:
     F(w) + shift (m(w) - m(w_prev)). ``inertia(w, w_prev)``, if given,
     replaces m(w) - m(w_prev) there (a time derivative whose test function
     depends on w, as SUPG's does). ``petsc_options`` are defaults under
-    ``prefix``; the user's options there win."""
+    ``prefix``; the user's options there win; ``banded`` systems (1D) are
+    factorised by PETSc's LU at any size (solvers.direct)."""
 
-    def __init__(self, F, w, bcs, mass, prefix="halo_snes_", petsc_options=None, inertia=None):
+    def __init__(self, F, w, bcs, mass, prefix="halo_snes_", petsc_options=None, inertia=None, banded=False):
         Z = w.function_space
         comm = Z.mesh.comm
         self.w, self.bcs, self.prefix, self.comm = w, list(bcs), prefix, comm
@@ -64,7 +65,7 @@ class NewtonSolver:
         self.dx = self.b.duplicate()
         n = Z.dofmap.index_map.size_global * Z.dofmap.index_map_bs
         defaults = {"snes_type": "newtonls", "snes_linesearch_type": "bt", "snes_max_it": 25,
-                    "snes_rtol": 0.0, "snes_stol": 0.0, **direct(comm, n, Z.mesh.topology.dim == 1), **(petsc_options or {})}
+                    "snes_rtol": 0.0, "snes_stol": 0.0, **direct(comm, n, banded), **(petsc_options or {})}
         self.snes = PETSc.SNES().create(comm)
         self.snes.setOptionsPrefix(prefix)
         self.snes.setFunction(self._residual, self.b)
@@ -267,9 +268,3 @@ class NewtonSolver:
             self.w.x.array[:] = best
             norm = best_norm
         return bool(np.isfinite(norm) and norm <= atol), steps + rejected, norm
-
-    def destroy(self):
-        self.snes.destroy()
-        self.A.destroy()
-        self.b.destroy()
-        self.dx.destroy()

@@ -1,0 +1,188 @@
+"""A Case: everything that defines a run, validated before any work, and how
+it is read from a file (TOML, or the case.json a run wrote)."""
+
+import json
+from dataclasses import asdict, dataclass, field, fields
+
+import numpy as np
+
+from .driver.refinement import REFINE_POLICIES
+from .driver.strategies import STEADY_SOLVERS, STRATEGIES
+from .geometry import get_geometry
+from .io.runfolder import FolderError
+from .parameters import Parameters
+
+#: bytes per unknown of the up-front memory check (the LU fill of 2D/3D meshes included)
+BYTES_PER_UNKNOWN = 4096
+
+
+def available_memory():
+    """MemAvailable of /proc/meminfo in bytes, or None where there is none."""
+    try:
+        with open("/proc/meminfo") as f:
+            for line in f:
+                if line.startswith("MemAvailable:"):
+                    return int(line.split()[1]) * 1024
+    except OSError:
+        pass
+    return None
+
+
+@dataclass
+class Case:
+    """Everything that defines a run."""
+
+    geometry: str = "sphere"
+    params: Parameters = field(default_factory=Parameters)
+    extent: tuple | None = None  # (Lx, Ly) of a box geometry, if not its default
+    cells: int = 200
+    degree: int = 1
+    vdegree: int | None = None
+    dt: float | None = None  # None: dT = cfl h / V0
+    cfl: float | None = None  # None: the strategy's default Courant number
+    T: float | None = None
+    rtol: float | None = None  # --T runs: adaptive BDF2 to this local error
+    steady: bool = False
+    solver: str | None = None  # steady runs: one of STEADY_SOLVERS; None: the geometry's default
+    tol: float = 1e-6  # pseudo-time: mean rates below this
+    newton_tol: float = 1e-10  # newton: |F| / |F(uniform state)| below this
+    T_max: float = 200.0  # pseudo-time budget, in units of 1 / min(1, Gamma)
+    max_steps: int | None = None  # a steady search also gives up after this many steps
+    output_interval: float | None = None  # None: 20 frames over T; a steady run: its answer only
+    checkpoint_interval: float | None = None  # None: a checkpoint at the end only
+    stability: bool = True  # newton: eigenvalues of the steady state
+    refine: str | None = None  # "auto" | "off"; None: the geometry's default
+
+    def to_dict(self):
+        return asdict(self)
+
+    def geometry_object(self):
+        g = get_geometry(self.geometry)
+        return g if self.extent is None else g.with_extent(self.extent)
+
+    @classmethod
+    def from_dict(cls, data):
+        data = dict(data)
+        return cls(params=Parameters(**data.pop("params")), **data)
+
+    @property
+    def strategy(self):
+        """The name of this case's strategy (dolfinx_halo.driver.strategies)."""
+        if not self.steady:
+            return "bdf2" if self.rtol is not None else "transient"
+        return self.solver or self.geometry_object().steady_solver
+
+    def strategy_for(self, model, start="uniform", dt=None):
+        """The Strategy of this case on ``model`` (see Strategy.from_case)."""
+        return STRATEGIES[self.strategy].from_case(self, model, start, dt)
+
+    def validate(self):
+        self.geometry_object()
+        self.params.validate()
+        if self.cells < 2:
+            raise ValueError(f"cells must be >= 2, got {self.cells}")
+        if self.degree < 1 or (self.vdegree is not None and self.vdegree < 1):
+            raise ValueError("degrees must be >= 1")
+        if (self.T is None) == (not self.steady):
+            raise ValueError("give exactly one of --T or --steady")
+        if self.T is not None and not (np.isfinite(self.T) and self.T > 0):
+            raise ValueError(f"T must be finite and > 0, got {self.T}")
+        if self.refine is not None and self.refine not in REFINE_POLICIES:
+            raise ValueError(f"refine must be one of {', '.join(REFINE_POLICIES)}, not {self.refine!r}")
+        if self.solver is not None and self.solver not in STEADY_SOLVERS:
+            raise ValueError(f"solver must be one of {', '.join(STEADY_SOLVERS)}, not {self.solver!r}")
+        if self.rtol is not None and (self.steady or not (np.isfinite(self.rtol) and 0 < self.rtol < 1)):
+            raise ValueError(f"rtol is for --T runs and must be in (0, 1), got {self.rtol}"
+                             + (" with --steady" if self.steady else ""))
+        for name in ("dt", "cfl", "tol", "newton_tol", "T_max", "max_steps", "output_interval",
+                     "checkpoint_interval"):
+            value = getattr(self, name)
+            if value is not None and not (np.isfinite(value) and value > 0):
+                raise ValueError(f"{name} must be finite and > 0, got {value}")
+        if not self.newton_tol < 1:  # relative to the uniform state: 1 would certify the start
+            raise ValueError(f"newton_tol must be < 1 (it is relative to the uniform state), got {self.newton_tol}")
+        need, have = BYTES_PER_UNKNOWN * self.estimated_unknowns(), available_memory()
+        if have is not None and need > have:
+            raise ValueError(f"{self.cells} cells need about {need / 2**30:.3g} GiB ({self.estimated_unknowns():.3g} "
+                             f"unknowns), more than the {have / 2**30:.3g} GiB available: use fewer --cells")
+        return self
+
+    def estimated_unknowns(self):
+        """An upper estimate of the unknowns of this case's discretisation (V, A, e),
+        for the memory check before any work."""
+        return self.geometry_object().estimated_unknowns(self.cells, self.degree, self.vdegree or self.degree + 1)
+
+
+#: the type(s) each case.json entry must have (None allowed where the Case default is None)
+CASE_TYPES = {"geometry": str, "params": dict, "extent": (list, type(None)), "cells": int, "degree": int,
+              "vdegree": (int, type(None)), "dt": (float, int, type(None)), "cfl": (float, int, type(None)),
+              "T": (float, int, type(None)), "rtol": (float, int, type(None)), "steady": bool,
+              "solver": (str, type(None)), "tol": (float, int),
+              "newton_tol": (float, int), "T_max": (float, int), "max_steps": (int, type(None)),
+              "output_interval": (float, int, type(None)), "checkpoint_interval": (float, int, type(None)),
+              "stability": bool, "refine": (str, type(None))}
+
+
+#: keys a case.json of an earlier version may lack (their Case default applies)
+CASE_OPTIONAL = {"rtol"}
+
+
+def _case_data(path, error, required=(), all_params=False):
+    """The keys of a case file (TOML if ``*.toml``, else JSON), checked: known,
+    typed as CASE_TYPES, ``required`` present, ``params`` known Parameters
+    fields (all of them with ``all_params``); ``error(message)`` is raised."""
+    try:
+        if str(path).endswith(".toml"):
+            import tomllib
+
+            with open(path, "rb") as f:
+                data = tomllib.load(f)
+        else:
+            with open(path) as f:
+                data = json.load(f)
+    except (OSError, ValueError) as err:
+        raise error(f"cannot read {path}: {err}") from None
+    if not isinstance(data, dict):
+        raise error(f"{path}: not a case (a table of keys)")
+    for key in required:
+        if key not in data:
+            raise error(f"{path}: the key '{key}' is missing")
+    unknown = set(data) - set(CASE_TYPES)
+    if unknown:
+        raise error(f"{path}: unknown key(s) {', '.join(sorted(unknown))} (known: {', '.join(CASE_TYPES)})")
+    for key, value in data.items():
+        kind = CASE_TYPES[key]
+        if not isinstance(value, kind) or (isinstance(value, bool) and kind is not bool):
+            raise error(f"{path}: '{key}' has the wrong type ({type(value).__name__}: {value!r})")
+    names = [f.name for f in fields(Parameters)]
+    params = data.get("params", {})
+    for key in names if all_params else ():
+        if key not in params:
+            raise error(f"{path}: the key 'params.{key}' is missing")
+    unknown = set(params) - set(names)
+    if unknown:
+        raise error(f"{path}: unknown key(s) params.{', params.'.join(sorted(unknown))} (known: {', '.join(names)})")
+    return data
+
+
+def read_case(path):
+    """The Case of a run's case.json, every key required and typed (FolderError naming the key)."""
+    data = _case_data(path, FolderError, [k for k in CASE_TYPES if k not in CASE_OPTIONAL], all_params=True)
+    try:
+        return Case.from_dict(data)
+    except (TypeError, ValueError) as err:
+        raise FolderError(f"{path}: {err}") from None
+
+
+def case_from_file(path):
+    """The Case of a file: TOML (``*.toml``) or JSON (e.g. the case.json a run
+    wrote), with the keys of case.json, any but 'geometry' left out (the Case
+    default applies) and ``params`` a table of Parameters fields. ValueError
+    (naming the key) for an unknown key or a wrong type."""
+    data = dict(_case_data(path, ValueError, ["geometry"]))
+    params = dict(data.pop("params", {}))
+    if data.get("extent") is not None:
+        data["extent"] = tuple(data["extent"])
+    return Case(params=Parameters(**params), **data)
+
+

@@ -1,0 +1,67 @@
+"""From parsed arguments to what runs: the Case of `solve`, a scene's overrides
+and its --set NAME=VALUE parameters."""
+
+from dataclasses import fields, replace
+
+from ..case import Case, case_from_file
+from ..parameters import Parameters
+from .parser import MODEL_OPTIONS, UsageError
+
+
+#: Case fields that `solve` options set directly (option dest == field)
+CASE_OPTIONS = ("cells", "degree", "vdegree", "dt", "rtol", "cfl", "solver", "newton_tol", "tol", "T_max",
+                "max_steps", "output_interval", "checkpoint_interval", "refine")
+
+
+def case_from_args(args, ranks=1):
+    """The Case of `solve`: --config's (or the defaults), then every option given."""
+    case = case_from_file(args.config) if args.config else Case(geometry=None)
+    changes = {name: getattr(args, name) for name, *_ in MODEL_OPTIONS if getattr(args, name) is not None}
+    if args.relaxation is not None:
+        changes["relaxation"] = args.relaxation
+    case = replace(case, params=replace(case.params, **changes))
+    for name in CASE_OPTIONS:
+        if getattr(args, name) is not None:
+            setattr(case, name, getattr(args, name))
+    if args.geometry is not None:
+        case.geometry = args.geometry
+    if args.no_stability:
+        case.stability = False
+    if args.T is not None:
+        case.T, case.steady = args.T, False
+    elif args.steady:
+        case.T, case.steady = None, True
+    if case.geometry is None:
+        raise UsageError("--geometry is required (or a --config that names one)")
+    if case.T is None and not case.steady:
+        raise UsageError("one of --T or --steady is required (or a --config that gives one)")
+    most = case.geometry_object().max_ranks(case.cells)
+    if most is not None and ranks > most:
+        raise UsageError(f"{case.cells} cells cannot be shared by {ranks} ranks: use more --cells or fewer ranks")
+    return case.validate()
+
+
+def discretisation_overrides(args):
+    overrides = {k: getattr(args, k) for k in CASE_OPTIONS}
+    if args.no_stability:
+        overrides["stability"] = False
+    return overrides
+
+
+def parameter_settings(pairs):
+    """{name: value} of --set NAME=VALUE (UsageError for an unknown name or a bad value)."""
+    names = {f.name: f.type for f in fields(Parameters)}
+    settings = {}
+    for pair in pairs:
+        name, sep, value = pair.partition("=")
+        name = name.strip().replace("-", "_")
+        if not sep or name not in names:
+            raise UsageError(f"--set {pair}: give NAME=VALUE with NAME one of {', '.join(names)}")
+        if name == "relaxation":
+            settings[name] = value.strip()
+            continue
+        try:
+            settings[name] = float(value)
+        except ValueError:
+            raise UsageError(f"--set {pair}: {value!r} is not a number") from None
+    return settings

@@ -1,0 +1,64 @@
+"""Resolution that follows the solution: when a steady state fails only checks
+that more cells would fix (positivity, a balance, the boundary layer, grid
+oscillation), it is solved again on the geometry's next finer mesh
+(Geometry.finer_cells: twice the cells, up to a cap), starting from the coarse
+state moved across (Geometry.transfer), until the checks pass or the cap.
+
+The policy ('auto' or 'off') is the case's, else the geometry's default
+(Geometry.default_refinement: 'auto' for steady radial runs, where a doubling
+costs milliseconds; 'off' on meshes and for time-accurate runs, whose time
+step more cells would change).
+"""
+
+from ..model import Model
+from .strategies import Newton
+
+#: failed checks that a finer mesh can fix
+RESOLUTION_CHECKS = {"positivity", "layer", "oscillation", "balance_A", "balance_e"}
+REFINE_POLICIES = ("auto", "off")
+
+
+def policy(refine, geometry, steady):
+    """The refinement policy in force: ``refine`` if given, else the geometry's default."""
+    return refine if refine is not None else geometry.default_refinement(steady)
+
+
+def wants_refinement(result):
+    """True when ``result`` is a found but unresolved answer whose failed
+    checks are all resolution checks."""
+    failed = set(result.failed_checks)
+    return result.status == "unresolved" and result.found and bool(failed) and failed <= RESOLUTION_CHECKS
+
+
+def refine(model, result, tol=1e-10, stability=False, finer=None, ptc_max_cells=None):
+    """Solve again on finer meshes while ``result`` (of ``model``) fails only
+    resolution checks: Newton from the coarser state moved across (then PTC
+    from the uniform state, on meshes of at most ``ptc_max_cells`` cells if
+    given; PTC alone when the geometry moves no state). ``finer`` (cells ->
+    Model) keeps the finer Models for reuse. When a finer level finds
+    nothing, the coarser state stands (unresolved). Returns (result, the Model that holds it, the coarser levels
+    as [{cells, failed_checks}])."""
+    finer = {} if finer is None else finer
+    solved, levels = model, []
+    while wants_refinement(result):
+        cells = model.geometry.finer_cells(solved.cells, model.cells)
+        if cells is None:
+            result.add_message(f"refinement stopped at the cap ({solved.cells} cells)")
+            break
+        if cells not in finer:
+            finer[cells] = Model(model.geometry, model.params, cells, model.degree, model.vdegree, model.comm)
+        fine = finer[cells]
+        fine.update_parameters(model.params)
+        moved = model.geometry.transfer(solved, fine)
+        fine.solve_velocity()
+        fallback = ptc_max_cells is None or cells <= ptc_max_cells
+        newton = Newton(tol=tol, initial="current" if moved else "uniform", fallback=fallback,
+                        stability=stability, **({"pseudo_time_steps": 0} if moved else {}))
+        attempt = newton.run(fine)
+        if not attempt.found:
+            result.add_message(f"at {cells} cells no steady state was found ({attempt.status})")
+            break
+        levels.append({"cells": solved.cells, "failed_checks": result.failed_checks})
+        attempt.message = f"refined from {solved.cells} cells: {attempt.message}"
+        result, solved = attempt, fine
+    return result, solved, levels

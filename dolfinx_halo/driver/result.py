@@ -1,0 +1,99 @@
+"""What a strategy reports (:class:`Result`) and what observers are told after
+every step (:class:`RunState`)."""
+
+from dataclasses import dataclass, field
+
+#: every status a run can end with ('stopped' is internal: a tracker ended the run on a
+#: failed check, and dolfinx_halo.driver.checks.judge makes it 'unresolved')
+STATUSES = ("steady", "completed", "unresolved", "not_steady", "diverged")
+
+
+@dataclass
+class RunState:
+    """What an observer is told: time, step count, the step size in use, and
+    the latest rates (time steps) or residual (Newton)."""
+
+    t: float
+    step: int
+    dt: float
+    rates: tuple | None = None
+    residual: float | None = None
+    final: bool = False
+
+
+@dataclass
+class Result:
+    """The outcome of one run.
+
+    status      'steady' (certified, every check passed), 'completed' (a
+                transient run reached T, every check passed), 'unresolved'
+                (found, but a check failed: see ``checks`` and the message),
+                'not_steady' (gave up), 'diverged' (a solve failed or blew up)
+    found       the strategy found its answer (steady or completed) before
+                the checks judged it (continuation may start from it)
+    checks      {name: {value, limit, ok[, fix]}} (dolfinx_halo.driver.checks)
+    residual    the strategy's own convergence measure: the relative residual
+                of the steady equations (newton), the largest mean rate
+                (time steps)
+    steps       time steps taken (newton: PTC steps and Newton iterations)
+    dt          the step size in use at the end (a resumed run goes on with it)
+
+    A run of a Case (:func:`dolfinx_halo.run`) also carries ``summary`` (the
+    dict of summary.json), ``profile`` (the columns of profile.csv, numpy
+    arrays, on rank 0), the ``model`` holding the final state, and the ``case``.
+    """
+
+    strategy: str
+    status: str = "not_steady"
+    t_end: float = 0.0
+    steps: int = 0
+    iterations: int = 0
+    dt: float = 0.0
+    residual: float = float("inf")
+    residual_abs: float | None = None  # newton: |F| itself
+    newton_iterations: int | None = None
+    tolerance: float | None = None  # a steady search: the tolerance it met (or missed)
+    rates: tuple = (float("inf"), float("inf"))
+    check_rates: tuple | None = None
+    wall_s: float = 0.0
+    message: str = ""
+    stability: dict | None = None
+    history: list = field(default_factory=list)
+    found: bool = False
+    checks: dict = field(default_factory=dict)
+    residual_limit: float | None = None  # newton at its rounding floor: the floor it attained
+    summary: dict | None = None
+    profile: dict | None = None
+    model: object = None
+    case: object = None
+
+    @property
+    def steady(self):
+        return self.status == "steady"
+
+    @property
+    def failed_checks(self):
+        return [name for name, c in self.checks.items() if not c["ok"]]
+
+    def add_message(self, words):
+        self.message = f"{self.message}; {words}" if self.message else words
+
+    def facts(self):
+        """The run facts of summary.json."""
+        return {"solver": self.strategy, "status": self.status, "steady": self.steady, "steps": self.steps,
+                "newton_iterations": self.newton_iterations, "t_end": self.t_end, "dt_final": self.dt,
+                "residual": self.residual, "residual_abs": self.residual_abs,
+                "rate_A": self.rates[0], "rate_e": self.rates[1],
+                "check_rates": list(self.check_rates) if self.check_rates else None,
+                "solve_wall_s": self.wall_s, "message": self.message, "stability": self.stability,
+                "found": self.found, "checks": self.checks, "failed_checks": self.failed_checks}
+
+
+def notify(observers, model, state, start=False):
+    """Call every observer with ``state`` (its ``start`` method when ``start``)."""
+    for obs in observers:
+        if start:
+            if hasattr(obs, "start"):
+                obs.start(model, state)
+        else:
+            obs(model, state)

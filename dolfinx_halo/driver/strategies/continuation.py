@@ -1,0 +1,76 @@
+"""The 'continuation' strategy: a steady state at ``target`` parameters by
+natural parameter continuation from converged states at other parameters (a
+sweep's neighbours): Newton from the first start along a path of parameter
+steps, the path halved up to ``halvings`` times on failure; then from each
+other start with one halving; last of all Newton (PTC) from the uniform state.
+"""
+
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+from .base import Strategy
+from .newton import Newton
+
+#: the parameters continuation moves (geometrically where positive at both ends)
+CONTINUED = ("alpha", "Gamma", "V0", "M", "B", "nu", "e_b")
+
+
+@dataclass
+class Continuation(Strategy):
+    """``starts``: [(Parameters, state snapshot)], nearest first."""
+
+    name = "continuation"  # its answers are Newton's (Result.strategy says "newton")
+    seeks_steady = True
+    time_series = False
+    target: object = None
+    starts: list = field(default_factory=list)
+    tol: float = 1e-10
+    stability: bool = True
+    pseudo_time_steps: int = 0
+    halvings: int = 3
+
+    def run(self, model, observers=(), t0=0.0, step0=0, check=True):
+        """Each Newton solve is judged on its own (the last of a path with every
+        check); the first path that ends in a found state is the answer."""
+        for n, (previous, state) in enumerate(self.starts):
+            for level in range(self.halvings + 1 if n == 0 else 2):
+                model.restore(state)
+                path = parameter_path(previous, self.target, 2 ** level)
+                for k, p in enumerate(path):
+                    model.update_parameters(p)
+                    last = k == len(path) - 1
+                    step = Newton(tol=self.tol, initial="current", fallback=False, stability=self.stability and last)
+                    result = step.run(model, observers, t0, step0, check=check and last)
+                    if not result.found:
+                        break
+                if result.found:
+                    how = f"continuation from {label(previous)} in {len(path)} step(s)"
+                    result.message = how + (f"; {result.message}" if result.status == "unresolved" else "")
+                    return result
+        model.update_parameters(self.target)
+        return Newton(tol=self.tol, initial="uniform", stability=self.stability,
+                      pseudo_time_steps=self.pseudo_time_steps).run(model, observers, t0, step0, check=check)
+
+
+def distance(p, q):
+    """How far apart two parameter sets are (log scale, 1e-3 as the zero)."""
+    return sum(abs(np.log((getattr(p, n) + 1e-3) / (getattr(q, n) + 1e-3))) for n in CONTINUED)
+
+
+def parameter_path(start, end, n):
+    """n parameter steps from start to end: geometric in a parameter that is
+    positive at both ends, linear otherwise; the last is ``end`` itself."""
+    path = []
+    for k in range(1, n):
+        s = k / n
+        values = {}
+        for name in CONTINUED:
+            a, b = getattr(start, name), getattr(end, name)
+            values[name] = a * (b / a) ** s if a > 0 and b > 0 else a + (b - a) * s
+        path.append(replace(end, **values))
+    return path + [end]
+
+
+def label(p):
+    return f"Gamma = {p.Gamma:.4g}, V0 = {p.V0:.4g}, alpha = {p.alpha:.4g}"

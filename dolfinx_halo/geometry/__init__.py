@@ -1,0 +1,20 @@
+"""Droplet shapes (see :mod:`.base` for what a geometry provides). A new shape is
+one class in one file and a line in GEOMETRIES."""
+
+from .base import Geometry
+from .box import RECTANGLE, SQUARE
+from .ellipse import ELLIPSE
+from .gmsh import BALL, DISK
+from .radial import CYLINDER, SPHERE, STRIP
+
+GEOMETRIES = {g.name: g for g in (STRIP, CYLINDER, SPHERE, SQUARE, RECTANGLE, DISK, BALL, ELLIPSE)}
+
+
+def get_geometry(name):
+    try:
+        return GEOMETRIES[name]
+    except KeyError:
+        raise ValueError(f"unknown geometry {name!r}; choose from {', '.join(GEOMETRIES)}") from None
+
+
+__all__ = ["GEOMETRIES", "Geometry", "get_geometry"]

@@ -1,0 +1,186 @@
+"""What every droplet shape provides. A geometry is one class: how its domain is
+meshed and refined, which operators and measure the forms use on it, which
+boundary assembles actin and which way the boundary velocity points, how a
+profile along a radius is sampled, how a state moves to a finer mesh, and the
+closed-form facts the independent judge checks. Nothing outside this package
+asks what kind of geometry a run has."""
+
+import os
+
+import h5py
+import numpy as np
+import ufl
+
+from ..evaluation import evaluate
+from ..forms import Cartesian
+
+#: a mesh geometry (2D/3D) is refined at most this many doublings beyond the cells asked for
+MAX_MESH_DOUBLINGS = 1
+
+
+class Geometry:
+    """A droplet shape on a 2D or 3D mesh (the base behaviour); the radial
+    reductions override what differs. Subclasses give ``name``, ``dim``,
+    ``description`` and :meth:`create_mesh`."""
+
+    name = ""
+    dim = 2  # dimension of the physical droplet
+    description = ""
+    #: the fields live on the interval [0, 1] in the distance R from the centre
+    #: (written to summary.json and checkpoints; never branched on outside this package)
+    radial = False
+    #: systems are banded (1D): a direct factorisation is cheap at any size (dolfinx_halo.solvers.direct)
+    banded = False
+    #: the name of the coordinate a ParaView index adds as a field (radial: 'R'), or None
+    coordinate_field = None
+    #: the default way to a steady state, and how Newton gets near one from the uniform state
+    #: (dolfinx_halo.driver.strategies.newton): on meshes a factorisation of the coupled
+    #: Jacobian costs ~20 time steps (unit square, 82k unknowns: 1.7 s against 70 ms), so the
+    #: time loop first, then pseudo-transient continuation
+    steady_solver = "newton"
+    newton_globalisation = ("pseudo-time", "ptc")
+    #: Courant number of pseudo-time steps (16 did not settle on the square)
+    pseudo_time_cfl = 4.0
+    #: a time-accurate run is judged by the same run at 2 dT (costs half the run again: not on meshes)
+    reruns_for_time_accuracy = False
+
+    def identity(self):
+        """What makes two geometries the same (a checkpoint or a given Model must match it)."""
+        return (type(self).__name__, self.name)
+
+    def __eq__(self, other):
+        return isinstance(other, Geometry) and self.identity() == other.identity()
+
+    def __hash__(self):
+        return hash(self.identity())
+
+    def __repr__(self):
+        return f"{type(self).__name__}{self.identity()[1:]}"
+
+    # -- the domain ------------------------------------------------------------
+    def create_mesh(self, comm, cells):
+        """Mesh with ``cells`` cells across the unit length."""
+        raise NotImplementedError
+
+    @property
+    def centre_point(self):
+        """The centre of the droplet (3 coordinates)."""
+        return np.zeros(3)
+
+    def radius(self):
+        """Length of the ray from the centre to the boundary along +x."""
+        return 1.0
+
+    def distance_from_centre(self, x):
+        """|x - centre| of points x (shape (n, 3))."""
+        return np.linalg.norm(np.asarray(x) - self.centre_point[None, :], axis=1)
+
+    def distance_expression(self, ops):
+        """|x - centre| as a UFL expression on the mesh of ``ops``."""
+        d = ops.x - ufl.as_vector(self.centre_point[: ops.x.ufl_shape[0]].tolist())
+        return ufl.sqrt(ufl.dot(d, d))
+
+    def volume_weight(self, x):
+        """The weight of the volume element at points x (n, 3) of the mesh: 1 on a mesh."""
+        return np.ones(len(x))
+
+    def with_extent(self, extent):
+        """This geometry with another extent (box geometries only)."""
+        raise ValueError(f"extent applies to box geometries, not {self.name}")
+
+    def h_boundary(self, cells):
+        """Cell size at the assembling boundary (the meshes are uniform)."""
+        return 1.0 / cells
+
+    # -- the forms ----------------------------------------------------------------
+    def operators(self, mesh, degree):
+        """The forms' operators (grad, div, volume element) on ``mesh``, with a
+        quadrature exact for products of degree ``degree`` fields."""
+        return Cartesian(mesh, quadrature_degree=2 * degree + 1)
+
+    def velocity_shape(self, mesh):
+        """Value shape of V: a vector of the mesh's dimension."""
+        return (mesh.geometry.dim,)
+
+    def pinned_velocity(self):
+        """Marker of the points where V = 0 besides the boundary data, or None."""
+        return None
+
+    def assembling_boundary(self, x):
+        """Marker of the boundary where actin assembles (V = V0 inward, A = 1,
+        e = e_b): the whole boundary."""
+        return np.full(x.shape[1], True)
+
+    def inward(self, x):
+        """Unit direction of the boundary velocity at points x (shape (3, n)):
+        towards the centre (the supplement's Eq. 33 read as 'radially inward';
+        -n on a sphere)."""
+        d = self.centre_point[: self.dim, None] - x[: self.dim]
+        norm = np.linalg.norm(d, axis=0)
+        return d / np.where(norm > 0, norm, 1.0)
+
+    def mean_influx(self, V0):
+        """(1/|Omega|) int -V_b.n over the boundary, for |V_b| = V0: the exact
+        supply of a unit boundary density per volume (the steady balances)."""
+        raise NotImplementedError
+
+    # -- output ---------------------------------------------------------------------
+    @property
+    def draws_frames(self):
+        """Whether scenes draw PNG frames of A (2D meshes)."""
+        return self.dim == 2
+
+    #: whether scenes draw profile.png (A, e, V against R)
+    draws_profile = False
+
+    def profile(self, functions, samples=201):
+        """{'r': ..., name: ...} along the ray from the centre along +x, sorted by
+        r, at ``samples`` points, the x component of vectors (the radial one on
+        that ray); rank 0, None elsewhere (collective)."""
+        r = np.linspace(0.0, self.radius(), samples)
+        points = self.centre_point[None, :] + r[:, None] * np.array([1.0, 0.0, 0.0])
+        points[-1, 0] -= 1e-12  # on the boundary, not just outside it
+        values = evaluate(functions, points)
+        comm = next(iter(functions.values())).function_space.mesh.comm
+        return {"r": r, **{name: v[:, 0] for name, v in values.items()}} if comm.rank == 0 else None
+
+    def read_fields(self, folder):
+        """(x (n, 3), cells (m, k) node indices, A, e) at the nodes of the last
+        frame a run wrote in ``folder`` (fields.h5, P1 on the mesh): what the
+        independent judge of the stress suite reads."""
+        with h5py.File(os.path.join(folder, "fields.h5"), "r") as h5:
+            mesh = h5["Mesh"][next(iter(h5["Mesh"]))]
+            x, cells = mesh["geometry"][:], mesh["topology"][:]
+            fields = {}
+            for name in ("A", "e"):
+                group = h5["Function"][name]
+                last = sorted(group, key=lambda t: float(t.replace("_", ".")))[-1]
+                fields[name] = group[last][:].ravel()
+        x = np.hstack([x, np.zeros((len(x), 3 - x.shape[1]))])
+        return x, cells, fields["A"], fields["e"]
+
+    # -- resolution -----------------------------------------------------------------
+    def default_refinement(self, steady):
+        """'auto' or 'off' (dolfinx_halo.driver.refinement) when a run does not say:
+        off on meshes (a doubling is 4x the unknowns in 2D, 8x in 3D)."""
+        return "off"
+
+    def finer_cells(self, cells, asked):
+        """The next resolution when a state fails a resolution check: twice
+        ``cells``, or None past the cap (``asked`` the cells asked for)."""
+        return 2 * cells if 2 * cells <= asked * 2 ** MAX_MESH_DOUBLINGS else None
+
+    def transfer(self, source, target):
+        """Start the Model ``target`` (a finer mesh of this geometry) from the
+        state of ``source``; returns False when it is not moved (meshes: the
+        target keeps its uniform initial state)."""
+        return False
+
+    def estimated_unknowns(self, cells, degree, vdegree):
+        """An upper estimate of the unknowns (V, A, e), for the memory check."""
+        span = 2.0 * cells  # cells across a domain of diameter at most 2
+        return self.dim * (vdegree * span) ** self.dim + 2 * (degree * span) ** self.dim
+
+    def max_ranks(self, cells):
+        """The most MPI ranks a mesh of ``cells`` can be shared by, or None (no limit)."""
+        return None

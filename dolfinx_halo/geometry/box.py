@@ -1,0 +1,44 @@
+"""Rectangles [0, Lx] x [0, Ly] (the square and the 2 x 1 rectangle), crossed
+triangle grids from dolfinx, the boundary velocity towards the centre."""
+
+import numpy as np
+from dolfinx import mesh as dmesh
+
+from ..compat import settle_coordinate_element
+from .base import Geometry
+
+
+class Box(Geometry):
+    """The rectangle [0, Lx] x [0, Ly]; ``cells`` across the unit length."""
+
+    def __init__(self, name, description, extent=(1.0, 1.0)):
+        self.name, self.description, self.extent = name, description, tuple(float(v) for v in extent)
+
+    def identity(self):
+        return (*super().identity(), self.extent)
+
+    def with_extent(self, extent):
+        return Box(self.name, self.description, extent)
+
+    def create_mesh(self, comm, cells):
+        n = [max(1, round(cells * L)) for L in self.extent]
+        mesh = dmesh.create_rectangle(comm, [[0.0, 0.0], list(self.extent)], n, dmesh.CellType.triangle,
+                                      diagonal=dmesh.DiagonalType.crossed)
+        return settle_coordinate_element(mesh)
+
+    @property
+    def centre_point(self):
+        return np.array([self.extent[0] / 2, self.extent[1] / 2, 0.0])
+
+    def radius(self):
+        return self.extent[0] / 2
+
+    def mean_influx(self, V0):
+        """A side of length a at distance b/2 from the centre takes in
+        int V0 (b/2) / sqrt(s^2 + b^2/4) ds = V0 b asinh(a / b)."""
+        Lx, Ly = self.extent
+        return 2 * V0 * (Ly * np.arcsinh(Lx / Ly) + Lx * np.arcsinh(Ly / Lx)) / (Lx * Ly)
+
+
+SQUARE = Box("square", "the unit square [0,1]^2, boundary velocity towards its centre")
+RECTANGLE = Box("rectangle", "the rectangle [0,2]x[0,1], boundary velocity towards its centre", (2.0, 1.0))

@@ -1,0 +1,60 @@
+"""Plain files: summary.json and its kin (strict JSON, written atomically),
+one-line JSON for scripts, and CSV columns."""
+
+import csv
+import json
+import os
+
+import numpy as np
+
+
+def write_json(path, data, comm):
+    """Write ``data`` as JSON from rank 0, atomically (temporary file + rename)."""
+    if comm.rank == 0:
+        tmp = path + ".tmp"
+        with open(tmp, "w") as f:
+            json.dump(_strict(data), f, indent=2, sort_keys=True, default=_json_default, allow_nan=False)
+            f.write("\n")
+        os.replace(tmp, path)
+    comm.barrier()
+
+
+def json_line(data):
+    """``data`` as one line of strict JSON (non-finite numbers as null)."""
+    return json.dumps(_strict(data), default=_json_default, allow_nan=False)
+
+
+def write_csv(path, columns, comm):
+    """Write a dict of equal-length columns as CSV from rank 0."""
+    if comm.rank == 0:
+        names = list(columns)
+        with open(path, "w", newline="") as f:
+            writer = csv.writer(f)
+            writer.writerow(names)
+            for row in zip(*(columns[n] for n in names)):
+                writer.writerow([f"{v:.17g}" for v in row])
+    comm.barrier()
+
+
+def read_csv(path):
+    """Columns of a CSV written by :func:`write_csv`, as numpy arrays."""
+    with open(path) as f:
+        rows = list(csv.reader(f))
+    return {name: np.array([float(r[i]) for r in rows[1:]]) for i, name in enumerate(rows[0])}
+
+
+def _strict(value):
+    """Strict JSON: a non-finite number becomes null (JSON has no inf or NaN)."""
+    if isinstance(value, dict):
+        return {k: _strict(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_strict(v) for v in value]
+    if isinstance(value, (float, np.floating)) and not np.isfinite(value):
+        return None
+    return value
+
+
+def _json_default(value):
+    if isinstance(value, (np.floating, np.integer)):
+        return value.item()
+    raise TypeError(f"not JSON serialisable: {type(value)}")

@@ -1,0 +1,24 @@
+"""Boundary data: where the Dirichlet conditions of V, A and e hold."""
+
+from dolfinx import fem
+from dolfinx import mesh as dmesh
+from petsc4py import PETSc
+
+
+def velocity_bcs(geometry, space, V_b, outer_facets, collapsed=None):
+    """V = V_b on the assembling boundary and V = 0 where the geometry pins it
+    (``space`` may be a subspace of a mixed space, ``collapsed`` its collapse)."""
+    mesh = space.mesh
+    fdim = mesh.topology.dim - 1
+    where = (space, collapsed) if collapsed is not None else space
+    bcs = [fem.dirichletbc(V_b, fem.locate_dofs_topological(where, fdim, outer_facets),
+                           *((space,) if collapsed is not None else ()))]
+    pinned = geometry.pinned_velocity()
+    if pinned is not None:
+        dofs = fem.locate_dofs_topological(space, fdim, locate_facets(mesh, pinned))
+        bcs.append(fem.dirichletbc(PETSc.ScalarType(0.0), dofs, space))
+    return bcs
+
+
+def locate_facets(mesh, marker):
+    return dmesh.locate_entities_boundary(mesh, mesh.topology.dim - 1, marker)

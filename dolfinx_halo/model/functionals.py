@@ -1,0 +1,93 @@
+"""What is computed from a model's state: named integrals (mass, rates, influx,
+the integrated relaxation law), the diagnostics of summary.json, lumped volume
+weights and the radial-balance stresses."""
+
+import ufl
+from dolfinx import fem
+from mpi4py import MPI
+from petsc4py import PETSc
+
+from .. import forms
+from ..compat import interpolation_points
+from ..solvers import LinearSolver
+
+
+class Functionals:
+    """The named functionals of ``model`` (UFL), each compiled on its first
+    :meth:`integrate` (a Newton run never asks for the rates)."""
+
+    def __init__(self, model):
+        self.model = model
+        ops, c = model.ops, model.c
+        self._ufl = {
+            "volume": forms.integral(ops, fem.Constant(model.mesh, PETSc.ScalarType(1.0))),
+            "mass": forms.integral(ops, model.A),
+            "strain_integral": forms.integral(ops, model.e),
+            "rate_A": forms.rate_l1(ops, model.A, model.A_old, model.dt),
+            "rate_e": forms.rate_l1(ops, model.e, model.e_old, model.dt),
+            "influx_A": forms.boundary_influx(ops, model.V, model.A_boundary),
+            "influx_e": forms.boundary_influx(ops, model.V, c.e_b),
+            # the relaxation law k(e)(1 - e) integrated (the strain balance of the checks)
+            "relaxation": forms.integral(ops, forms.strain_relaxation(model.e, c.q)[0] * (1.0 - model.e)),
+        }
+        self._compiled = {}
+        self._weights = self._stresses = None
+        self.volume = self.integrate("volume")  # the mesh does not move
+
+    def integrate(self, name):
+        """Value of a named functional, summed over ranks (collective)."""
+        if name not in self._compiled:
+            self._compiled[name] = fem.form(self._ufl[name])
+        return self.model.comm.allreduce(fem.assemble_scalar(self._compiled[name]), op=MPI.SUM)
+
+    def diagnostics(self):
+        mass = self.integrate("mass")
+        return {"volume": self.volume, "mass": mass, "mean_A": mass / self.volume,
+                "mean_e": self.integrate("strain_integral") / self.volume,
+                "influx_A": self.integrate("influx_A"), "influx_e": self.integrate("influx_e")}
+
+    def node_weights(self):
+        """int phi_i over the domain for the owned dofs of A's space (the lumped mass)."""
+        if self._weights is None:
+            self._weights = lumped_weights(self.model.ops, self.model.Q)
+        return self._weights
+
+    def stress_fields(self):
+        """The radial-balance stresses as Functions in the space of A:
+        viscous (2 eta + eta') div V (L2 projection, with the volume element),
+        elastic alpha A_+^nu (1 - e) and myosin M A (nodal interpolation), total."""
+        model = self.model
+        if self._stresses is None:
+            ops, c = model.ops, model.c
+            fields = {k: fem.Function(model.Q, name=k) for k in
+                      ("sigma_viscous", "sigma_elastic", "sigma_myosin", "sigma_total")}
+            u, q = ufl.TrialFunction(model.Q), ufl.TestFunction(model.Q)
+            viscous = forms.effective_viscous_stress(ops, model.V, c.eta, c.eta_prime)
+            projector = LinearSolver(u * q * ops.J * ops.dx, viscous * q * ops.J * ops.dx, [],
+                                     fields["sigma_viscous"], "halo_proj_", model.fixed_matrix_solver(),
+                                     constant_matrix=True)
+            points = interpolation_points(model.Q)
+            expressions = {
+                "sigma_elastic": fem.Expression(forms.elastic_stress(model.A, model.e, c.alpha, c.nu), points),
+                "sigma_myosin": fem.Expression(forms.myosin_stress(model.A, c.M), points),
+            }
+            self._stresses = fields, projector, expressions
+        fields, projector, expressions = self._stresses
+        projector.solve()
+        for name, expr in expressions.items():
+            fields[name].interpolate(expr)
+        fields["sigma_total"].x.array[:] = sum(fields[k].x.array for k in
+                                               ("sigma_viscous", "sigma_elastic", "sigma_myosin"))
+        return dict(fields)
+
+
+def lumped_weights(ops, space):
+    """int phi_i over the domain (the volume element included) for the owned
+    dofs of a scalar ``space``: the lumped mass, the weights of volume L1 norms."""
+    import dolfinx.fem.petsc as fem_petsc
+
+    b = fem_petsc.assemble_vector(fem.form(forms.integral(ops, ufl.TestFunction(space))))
+    b.ghostUpdate(addv=PETSc.InsertMode.ADD, mode=PETSc.ScatterMode.REVERSE)
+    weights = b.getArray().copy()
+    b.destroy()
+    return weights

@@ -1,0 +1,134 @@
+"""Run time against error (`python -m dolfinx_halo bench`): work-precision of
+the solvers on the model's own references:
+
+* 'alpha0 GEOMETRY': the closed-form inelastic steady state (alpha = 0, M = 0;
+  dolfinx_halo.exact) in the strip, cylinder and sphere;
+* 'halo sphere': the paper's halo (alpha 0.1, Gamma 2.5, V0 1, nu 1) against a
+  self-converged reference (Newton, P2 transport, REFERENCE_CELLS cells; its own
+  error estimated by Richardson from half the cells, in summary.json), with the
+  factorisation as a method too (PETSc's LU, the default on radial meshes, and
+  MUMPS);
+* 'merge N': demo_merge's merge time at N cells per unit length, against its
+  dT -> 0 extrapolation (adaptive BDF2 over rtol, backward Euler over dT,
+  Richardson with the observed order of the three finest) and, in the full
+  run, over h at the finest rtol (16, 32, 64 cells).
+
+For each case, method and number of cells: the relative, volume-weighted L2
+error of A against the exact A, the wall time of the solve and of the whole
+run (model set-up included: the forms are compiled once per process, so the
+first run of a method carries the JIT cache lookup), and the observed order
+between successive resolutions. Only states the driver certifies (status
+'steady': Newton's or the loop's residual and every check of
+dolfinx_halo.driver.checks passed) are counted; any other is listed with its
+status and failed checks and left out of orders and times. Methods: Newton with P1 or P2 transport
+(`newton P1`, `newton P2`) and the pseudo-time loop (`pseudo-time P1`).
+The relative L2 error against a reference on a nested finer mesh is exact:
+the coarse Lagrange field is evaluated at the fine mesh's Gauss points.
+Timings are measurements, never test assertions; the quick run's observed
+orders are tested.
+"""
+
+import csv
+import os
+
+import numpy as np
+from mpi4py import MPI
+
+from ...io.files import write_json
+from .merge import merge_rows
+from .steady import HALO, PARAMS, halo_rows, steady_rows
+
+TARGETS = (1e-3, 1e-4, 1e-5)
+
+
+def run_bench(out, quick=False, comm=MPI.COMM_WORLD, log=print):
+    """Every case x method x resolution (rank 0 measures; one process, as the
+    radial runs are); writes bench.csv, summary.json and bench.png into
+    ``out``; returns the summary. The merge runs on every rank of ``comm``."""
+    rows, reference = [], None
+    if comm.rank == 0:
+        rows = steady_rows(quick, log)
+        halo, reference = halo_rows(quick, log)
+        rows += halo
+    rows, reference = comm.bcast((rows, reference), root=0)
+    merge, limits = merge_rows(out, quick, comm, log)
+    rows += merge
+    summary = {"params": PARAMS.as_dict(), "halo_params": HALO.as_dict(), "halo_reference": reference,
+               "merge_time": limits, "quick": quick, "rows": rows, "time_to_error": time_to_error(rows)}
+    if comm.rank == 0:
+        os.makedirs(out, exist_ok=True)
+        _write_table(os.path.join(out, "bench.csv"), rows)
+    comm.barrier()
+    write_json(os.path.join(out, "summary.json"), summary, comm)
+    if comm.rank == 0:
+        _plot(rows, os.path.join(out, "bench.png"))
+        for key, times in summary["time_to_error"].items():
+            words = ", ".join(f"{t}: {'not reached' if s is None else f'{s:.4f} s'}" for t, s in times.items())
+            log(f"bench: time to error {words}  ({key}; solve time, or the whole run for the merge)")
+    return summary
+
+
+def _write_table(path, rows):
+    """bench.csv: case, method, cells, dt (empty: steady), wall_s, solve_s, error, order, status."""
+    with open(path, "w", newline="") as f:
+        writer = csv.writer(f)
+        writer.writerow(["case", "method", "cells", "dt", "wall_s", "solve_s", "error", "order", "status", "value"])
+        for r in rows:
+            order = r.get("order")
+            writer.writerow([r["case"], r["method"], r["cells"], r.get("dt", ""), f"{r['wall_s']:.6g}",
+                             f"{r['solve_s']:.6g}", f"{r['error']:.6g}",
+                             "" if order is None or not np.isfinite(order) else f"{order:.4f}", r["status"],
+                             "" if r.get("value") is None else f"{r['value']:.8g}"])
+
+
+def time_to_error(rows):
+    """{'case | method': {target: seconds to reach it (log-log interpolation), or None}}:
+    solve time of the steady methods (each a family of resolutions); for the merge,
+    whole-run time of each series (a family of step sizes), against the relative
+    error of the merge time."""
+    table = {}
+    key_of = lambda r: (r["case"], r.get("series") or r["method"])  # noqa: E731
+    for key in sorted({key_of(r) for r in rows}):
+        mine = [r for r in rows if key_of(r) == key and r["status"] in ("steady", "completed")
+                and np.isfinite(r["error"])]
+        timing = "wall_s" if "series" in (mine[0] if mine else {}) else "solve_s"
+        mine.sort(key=lambda r: r[timing])
+        errors = np.array([r["error"] for r in mine])
+        times = np.array([r[timing] for r in mine])
+        entry = {}
+        for target in TARGETS:
+            reach = np.flatnonzero(errors <= target)
+            if reach.size == 0:
+                entry[f"{target:g}"] = None
+                continue
+            k = reach[0]
+            if k == 0 or errors[k - 1] <= errors[k]:
+                entry[f"{target:g}"] = float(times[k])
+                continue
+            s = np.log(errors[k - 1] / target) / np.log(errors[k - 1] / errors[k])
+            entry[f"{target:g}"] = float(np.exp(np.log(times[k - 1]) + s * np.log(times[k] / times[k - 1])))
+        table[f"{key[0]} | {key[1]}"] = entry
+    return table
+
+
+def _plot(rows, path):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    cases = list(dict.fromkeys(r["case"] for r in rows))  # in the order measured
+    fig, axes = plt.subplots(1, len(cases), figsize=(4 * len(cases), 3.5), constrained_layout=True)
+    for ax, case in zip(axes, cases):
+        for label in dict.fromkeys(r["method"] for r in rows if r["case"] == case):
+            mine = [r for r in rows if r["case"] == case and r["method"] == label and r["error"] > 0]
+            merge = case.startswith("merge")
+            ax.loglog([r["wall_s" if merge else "solve_s"] for r in mine], [r["error"] for r in mine], "o-",
+                      label=label)
+        merge = case.startswith("merge")
+        ax.set(title=case, xlabel=("whole run" if merge else "solve") + " wall time (s)",
+               ylabel="relative error of the merge time" if merge else "relative L2 error of A")
+        ax.grid(True, which="both", alpha=0.3)
+        ax.legend(fontsize=7)
+    fig.savefig(path, dpi=120)
+    plt.close(fig)

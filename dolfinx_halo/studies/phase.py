@@ -1,0 +1,122 @@
+"""Phase diagrams: the location of the maximum of A over a (Gamma, V0) grid,
+one panel per alpha (the paper's Fig. 3), from steady states with their
+linear stability.
+
+The rows of each panel (one Gamma each) are dealt to the MPI ranks in turn
+(row i to rank i mod size), and each rank visits its rows along a snake path
+(V0 up, then down), so that each Newton solve continues from a converged
+neighbour. Neighbouring rows cost about the same (refinement and failures
+come in bands of Gamma/V0), so the ranks get equal shares; contiguous blocks
+of rows were measured 119 s against ~25 s on the two ranks of the full
+diagram."""
+
+import os
+from dataclasses import asdict, replace
+
+import numpy as np
+from mpi4py import MPI
+
+from ..driver.refinement import policy
+from ..exact import location_alpha0
+from ..io.files import write_csv, write_json
+from .sweep import LOCATIONS, grid, sweep
+
+CODES = {name: i for i, name in enumerate(LOCATIONS)} | {"not steady": -1, "unresolved": -2}
+
+
+def run_phase(case, out, alphas, gammas, v0s, points=(), comm=None, log=print, max_steps=20_000):
+    """Sweep every (alpha, Gamma, V0) from ``case`` (geometry, cells, solver,
+    tolerances, other parameters); write phase.csv, summary.json and phase.png
+    into ``out``; return the summary."""
+    comm = comm or MPI.COMM_WORLD
+    if comm.rank == 0:
+        os.makedirs(out, exist_ok=True)
+    geometry = case.geometry_object()
+    d = geometry.dim
+    size = len(gammas) * len(v0s)
+    runs = [[k * size + i for k in range(len(alphas)) for i in dealt_rows(len(gammas), len(v0s), r, comm.size)]
+            for r in range(comm.size)]
+    order = [i for run in runs for i in run]
+    chunks, start = [], 0
+    for run in runs:
+        chunks.append(list(range(start, start + len(run))))
+        start += len(run)
+    params = [p for a in alphas for p in grid(replace(case.params, alpha=float(a)), Gamma=gammas, V0=v0s)]
+    solver = case.solver or "newton"
+    log(f"phase: {len(params)} steady states ({solver}) on {comm.size} rank(s), {case.geometry}, "
+        f"{case.cells} cells")
+    options = {"solver": solver, "cfl": case.cfl or 16.0, "tol": case.tol, "newton_tol": case.newton_tol,
+               "T_max": case.T_max, "max_steps": max_steps, "stability": case.stability,
+               "refine": policy(case.refine, geometry, True)}
+    visited = sweep(geometry, case.cells, [params[i] for i in order], comm=comm, log=log, chunks=chunks, **options)
+    results = [None] * len(params)
+    for i, r in zip(order, visited):
+        results[i] = r
+    columns = {k: np.array([r.params[k] for r in results]) for k in ("alpha", "Gamma", "V0")}
+    for key in ("peak_r", "peak_A", "centre_A", "min_A", "residual", "rate_A", "rate_e", "t_end", "steps",
+                "max_growth", "wall_s"):
+        columns[key] = np.array([getattr(r, key) for r in results], dtype=float)
+    columns["location"] = np.array([CODES[r.location] for r in results], dtype=float)
+    columns["stable"] = np.array([np.nan if r.stable is None else float(r.stable) for r in results])
+    summary = {"geometry": case.geometry, "cells": case.cells, "solver": solver, "tol": case.tol,
+               "newton_tol": case.newton_tol, "T_max": case.T_max, "max_steps": max_steps,
+               "ranks": comm.size, "points": len(results), "location_codes": CODES,
+               "wall_s_total": float(columns["wall_s"].sum()), "panels": {}}
+    for a in alphas:
+        summary["panels"][f"{float(a):g}"] = _panel(results, float(a), d, case.cells)
+    marked = {}
+    if points:
+        extra = sweep(geometry, case.cells,
+                      [replace(case.params, alpha=a, Gamma=G, V0=V) for _, a, G, V in points],
+                      comm=comm, **options)
+        marked = {label: asdict(r) for (label, *_), r in zip(points, extra)}
+        summary["marked_points"] = {k: {key: v[key] for key in ("params", "location", "peak_r", "peak_A", "steady",
+                                                                "stable", "max_growth")}
+                                    for k, v in marked.items()}
+    write_csv(os.path.join(out, "phase.csv"), columns, comm)
+    write_json(os.path.join(out, "summary.json"), summary, comm)
+    if comm.rank == 0:
+        from ..io.plotting import plot_phase
+
+        plot_phase(columns, alphas, gammas, v0s, points, marked, d, os.path.join(out, "phase.png"),
+                   f"{case.geometry}, {case.cells} cells, M = {case.params.M:g}, B = {case.params.B:g}, "
+                   f"{solver}")
+    comm.barrier()
+    return summary
+
+
+def _panel(results, alpha, d, cells):
+    """Counts of one panel: locations, stability, and the reasons of the points with no steady state."""
+    mine = [r for r in results if r.params["alpha"] == alpha]
+    panel = {name: sum(r.location == name for r in mine) for name in CODES}
+    panel["unstable"] = sum(r.stable is False for r in mine)
+    panel["oscillatory_unstable"] = sum(r.stable is False and bool(r.oscillatory) for r in mine)
+    panel["stability_unknown"] = sum(r.steady and r.stable is None for r in mine)
+    panel["not_steady_reasons"] = {f"Gamma={r.params['Gamma']:.4g},V0={r.params['V0']:.4g}": r.error or r.status
+                                   for r in mine if r.location == "not steady"}
+    panel["unresolved_checks"] = {f"Gamma={r.params['Gamma']:.4g},V0={r.params['V0']:.4g}":
+                                  f"{', '.join(r.failed_checks)} at {r.cells} cells"
+                                  for r in mine if r.location == "unresolved"}
+    panel["refined"] = sum(r.cells != cells and r.steady for r in mine)
+    panel["max_cells"] = max(r.cells for r in mine)
+    if alpha == 0.0:
+        exact = [location_alpha0(r.params["Gamma"], r.params["V0"], d) for r in mine]
+        agree = [r.location == x for r, x in zip(mine, exact) if r.steady]
+        panel["agree_with_exact"] = int(sum(agree))
+        panel["certified"] = len(agree)
+    shell = [r for r in mine if r.location == "shell"]
+    if shell:
+        panel["shell_Gamma_range"] = [min(r.params["Gamma"] for r in shell), max(r.params["Gamma"] for r in shell)]
+        panel["shell_V0_over_Gamma_min"] = min(r.params["V0"] / r.params["Gamma"] for r in shell)
+    return panel
+
+
+def dealt_rows(n_rows, n_cols, rank, size):
+    """Row-major indices of the points of an n_rows x n_cols grid that ``rank``
+    of ``size`` visits: rows rank, rank + size, ..., each crossed in the
+    direction opposite to the one before (a snake through the rank's rows)."""
+    order = []
+    for k, i in enumerate(range(rank, n_rows, size)):
+        cols = range(n_cols) if k % 2 == 0 else range(n_cols - 1, -1, -1)
+        order.extend(i * n_cols + j for j in cols)
+    return order

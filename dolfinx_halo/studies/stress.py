@@ -1,0 +1,243 @@
+"""The stability stress suite: ``python -m dolfinx_halo stress``.
+
+Random cases from the box the CLI documents (alpha 0-10, Gamma 0.05-50, V0
+0.01-20, M 0-20, B 0-5, nu in {0, 1, 7/5, 11/5, 5/2}, both relaxation laws,
+e_b 0.01-100; log-uniform where the range spans decades), three kinds:
+
+* ``steady``  a radial steady state (strip, cylinder or sphere; Newton, the default
+              refinement);
+* ``fixed``   a radial time-accurate run to T with a fixed dT up to 10, or a
+              Courant number up to 100;
+* ``square``  a steady state on the 2D square (a coarse mesh).
+
+Each case is run by :func:`dolfinx_halo.simulation.run` into its own
+folder; the cases are dealt to the MPI ranks (one COMM_SELF model each).
+
+Then an independent judge (:func:`judge`) reads only the written files
+(summary.json's status, and the fields as the run's geometry reads them back:
+profile.csv or fields.h5) and recomputes positivity and, for steady states, the
+exact balances Gamma mean A = B + q and mean k(e)(1 - e) = -q e_b, q the
+geometry's closed-form boundary influx per volume (d V0 in the unit ball,
+V0 4 asinh(1) / L on a square of edge L); for completed fixed-step runs it
+runs the case again with a 4x smaller step and compares the peak of A. A
+**silent failure** is a case reported 'steady' or 'completed' that the judge
+rejects. The judge's tolerances are JUDGE_MARGIN times the checks' own.
+
+Writes stress.csv (one row a case), summary.json (counts per status, silent
+failures) and prints the table.
+"""
+
+import csv
+import json
+import math
+import os
+import time
+from dataclasses import replace
+
+import numpy as np
+from mpi4py import MPI
+
+from ..case import Case
+from ..driver.checks import BALANCE, POSITIVITY, POSITIVITY_CORE_CELLS
+from ..driver.result import STATUSES
+from ..geometry import get_geometry
+from ..io.files import write_json
+from ..parameters import Parameters
+from ..simulation import run
+from ..solvers import SolverError
+
+NUS = (0.0, 1.0, 1.4, 2.2, 2.5)
+RADIAL = ("strip", "cylinder", "sphere")
+JUDGE_MARGIN = 2.0
+#: a completed fixed-step run agrees with the 4x finer step to this (peak of A)
+TIME_ACCURACY = 0.05
+#: pseudo-time steps a steady case may spend (its --max-steps)
+STEADY_BUDGET = 2000
+
+
+def _log_uniform(rng, lo, hi):
+    return float(np.exp(rng.uniform(np.log(lo), np.log(hi))))
+
+
+def sample(n, seed=0, cells=40, square_cells=16):
+    """``n`` cases (index, kind, Case), reproducible from ``seed``."""
+    rng = np.random.default_rng(seed)
+    cases = []
+    for i in range(n):
+        u = rng.uniform()
+        kind = "steady" if u < 0.6 else "fixed" if u < 0.9 else "square"
+        params = Parameters(
+            alpha=float(rng.uniform(0, 10)), Gamma=_log_uniform(rng, 0.05, 50), V0=_log_uniform(rng, 0.01, 20),
+            M=float(rng.uniform(0, 20)), B=float(rng.uniform(0, 5)), nu=float(rng.choice(NUS)),
+            e_b=_log_uniform(rng, 0.01, 100), relaxation=str(rng.choice(["linear", "quadratic"])))
+        if kind == "steady":
+            case = Case(geometry=str(rng.choice(RADIAL)), params=params, cells=cells, steady=True,
+                        max_steps=STEADY_BUDGET)
+        elif kind == "square":
+            case = Case(geometry="square", params=params, cells=square_cells, steady=True, stability=False,
+                        max_steps=STEADY_BUDGET)
+        else:
+            T = _log_uniform(rng, 0.5, 20)
+            by_dt = rng.uniform() < 0.5
+            case = Case(geometry=str(rng.choice(RADIAL)), params=params, cells=cells, T=T,
+                        dt=_log_uniform(rng, 0.01, 10) if by_dt else None,
+                        cfl=None if by_dt else _log_uniform(rng, 0.5, 100), output_interval=T)
+        cases.append((i, kind, case))
+    return cases
+
+
+def run_one(index, kind, case, out):
+    """Run one case into out/cNNNN; returns its row (the run's facts)."""
+    folder = os.path.join(out, f"c{index:04d}")
+    wall0 = time.perf_counter()
+    row = {"index": index, "kind": kind, "geometry": case.geometry, "cells": case.cells,
+           **{k: v for k, v in case.params.as_dict().items()}, "T": case.T, "dt": case.dt, "cfl": case.cfl,
+           "folder": folder}
+    try:
+        summary = run(case, folder, comm=MPI.COMM_SELF, log=lambda *a, **k: None).summary
+        row.update(status=summary["status"], failed_checks=",".join(summary.get("failed_checks") or []),
+                   cells_used=summary["cells"], message=summary["message"][:300])
+    except SolverError as err:  # a solve with no solution (e.g. a factorisation of non-finite entries)
+        row.update(status="diverged", failed_checks="", cells_used=case.cells, message=str(err)[:300])
+    except ValueError as err:  # a case the model is not defined for (e.g. 2 eta + eta' <= 0)
+        row.update(status="invalid", failed_checks="", cells_used=case.cells, message=str(err)[:300])
+    row["wall_s"] = time.perf_counter() - wall0
+    return row
+
+
+# -- the judge: only the written files --------------------------------------------
+def judge(folder, rerun=True):
+    """(verdict, reason) of the judge for one run folder: 'ok', or 'bad' with the
+    reason, recomputed from summary.json and the fields the run wrote (its
+    geometry reads them: Geometry.read_fields)."""
+    with open(os.path.join(folder, "summary.json")) as f:
+        s = json.load(f)
+    if s["status"] not in ("steady", "completed"):
+        return "n/a", s["status"]
+    p = s["params"]
+    extent = (s.get("case") or {}).get("extent")
+    geometry = get_geometry(s["geometry"])
+    geometry = geometry.with_extent(extent) if extent else geometry
+    x, cells, A, e = geometry.read_fields(folder)
+    if not (np.all(np.isfinite(A)) and np.all(np.isfinite(e))):
+        return "bad", "non-finite values"
+    r = geometry.distance_from_centre(x)
+    outside = r >= (POSITIVITY_CORE_CELLS - 0.5) / s["cells"] - 1e-12  # the checks' centre core
+    lo, hi = A[outside].min(), A[outside].max()
+    if lo < -JUDGE_MARGIN * POSITIVITY * hi:
+        return "bad", f"positivity: min A {lo:.3g}, max A {hi:.3g}"
+    if s["status"] == "steady":
+        tol = JUDGE_MARGIN * BALANCE
+        mean_A = domain_mean(geometry, x, cells, A)
+        mean_relax = domain_mean(geometry, x, cells, e, lambda u: _relaxation(u, p["relaxation"]))
+        influx = geometry.mean_influx(p["V0"])  # per volume, of a unit boundary density
+        supply_A, influx_e = p["B"] + influx, influx * p["e_b"]
+        dA = abs(p["Gamma"] * mean_A - supply_A) / supply_A
+        if dA > tol:
+            return "bad", f"balance of A: Gamma mean A = {p['Gamma'] * mean_A:.4g} against {supply_A:.4g}"
+        de = abs(mean_relax + influx_e) / max(influx_e, abs(mean_relax))
+        if de > tol:
+            return "bad", f"balance of e: mean k(e)(1 - e) = {mean_relax:.4g} against {-influx_e:.4g}"
+    elif rerun and geometry.reruns_for_time_accuracy:
+        return _time_accuracy(folder, s)
+    return "ok", ""
+
+
+def _relaxation(e, law):
+    """k(e)(1 - e) of the strain law: linear 1 - e, quadratic (1 - e)|1 - e|."""
+    return (1 - e) if law == "linear" else (1 - e) * np.abs(1 - e)
+
+
+def domain_mean(geometry, x, cells, u, law=None):
+    """Mean over the domain of law(u) for the P1 field u at the nodes x of
+    ``cells``, with the geometry's volume weight: on intervals 3-point
+    Gauss-Legendre in each cell (exact for u R^(d-1), d <= 3; the trapezoidal
+    rule was off by 15 % next to a singular centre), on triangles and
+    tetrahedra the vertex rule (exact for P1)."""
+    law = law or (lambda v: v)
+    if cells.shape[1] == 2:
+        g, wg = np.polynomial.legendre.leggauss(3)
+        a, b = x[cells[:, 0], :1], x[cells[:, 1], :1]
+        t = 0.5 * (1 + g[None, :])
+        points = a + (b - a) * t
+        values = u[cells[:, 0], None] * (1 - t) + u[cells[:, 1], None] * t
+        w = 0.5 * np.abs(b - a) * wg[None, :]
+        weight = geometry.volume_weight(np.column_stack([points.ravel(), np.zeros((points.size, 2))]))
+        w = w * weight.reshape(points.shape)
+        return float(np.sum(w * law(values)) / np.sum(w))
+    corners = x[cells][:, :, : cells.shape[1] - 1]
+    edges = corners[:, 1:] - corners[:, :1]
+    volumes = np.abs(np.linalg.det(edges)) / math.factorial(cells.shape[1] - 1)
+    return float(np.sum(volumes * law(u[cells]).mean(axis=1)) / np.sum(volumes))
+
+
+def _time_accuracy(folder, s):
+    """Run a completed fixed-step case again with a 4x smaller step; compare the peak of A."""
+    with open(os.path.join(folder, "case.json")) as f:
+        case = Case.from_dict(json.load(f))
+    finer = replace(case, dt=s["dt"] / 4, cfl=None, output_interval=case.T)
+    again = run(finer, os.path.join(folder, "judge_dt4"), comm=MPI.COMM_SELF, log=lambda *a, **k: None).summary
+    if again["status"] != "completed":
+        return "bad", f"the 4x smaller step gives status {again['status']}"
+    rel = abs(again["peak_A"] - s["peak_A"]) / max(abs(again["peak_A"]), 1e-300)
+    if rel > TIME_ACCURACY:
+        return "bad", f"time step: peak A {s['peak_A']:.4g}, with dT / 4 {again['peak_A']:.4g}"
+    return "ok", ""
+
+
+def run_stress(out, points=500, seed=0, quick=False, comm=MPI.COMM_WORLD, log=print):
+    """Run the suite into ``out``; returns its summary (every rank)."""
+    if quick:
+        points = min(points, 40)
+    cases = sample(points, seed, cells=30 if quick else 40, square_cells=8 if quick else 16)
+    mine = cases[comm.rank::comm.size]
+    if comm.rank == 0:
+        os.makedirs(out, exist_ok=True)
+    comm.barrier()
+    log(f"stress: {len(cases)} cases on {comm.size} rank(s), seed {seed}")
+    wall0 = time.perf_counter()
+    rows = []
+    for index, kind, case in mine:
+        row = run_one(index, kind, case, out)
+        written = os.path.exists(os.path.join(row["folder"], "summary.json"))  # not if a solve raised
+        verdict, reason = judge(row["folder"]) if written else ("n/a", row["status"])
+        row.update(judge=verdict, judge_reason=reason,
+                   silent=bool(verdict == "bad" and row["status"] in ("steady", "completed")))
+        rows.append(row)
+    rows = sorted((r for part in comm.allgather(rows) for r in part), key=lambda r: r["index"])
+    counts = {st: sum(r["status"] == st for r in rows) for st in (*STATUSES, "invalid")}
+    by_kind = {k: {st: sum(r["status"] == st and r["kind"] == k for r in rows) for st in (*STATUSES, "invalid")}
+               for k in ("steady", "fixed", "square")}
+    silent = [r for r in rows if r["silent"]]
+    summary = {"points": len(rows), "seed": seed, "ranks": comm.size, "quick": quick, "counts": counts,
+               "by_kind": by_kind, "silent_failures": len(silent),
+               "silent": [{k: r[k] for k in ("index", "kind", "geometry", "status", "judge_reason", "folder")}
+                          for r in silent],
+               "refined": sum(r["cells_used"] != r["cells"] for r in rows),
+               "wall_s": time.perf_counter() - wall0}
+    if comm.rank == 0:
+        _write_table(os.path.join(out, "stress.csv"), rows)
+    write_json(os.path.join(out, "summary.json"), summary, comm)
+    log(table(summary))
+    return summary
+
+
+def _write_table(path, rows):
+    with open(path, "w", newline="") as f:
+        writer = csv.DictWriter(f, fieldnames=list(rows[0]))
+        writer.writeheader()
+        writer.writerows(rows)
+
+
+def table(summary):
+    """The printed table: counts per status and kind, and the silent failures."""
+    lines = [f"{'kind':8s} " + " ".join(f"{st:>10s}" for st in (*STATUSES, "invalid"))]
+    for kind, counts in summary["by_kind"].items():
+        lines.append(f"{kind:8s} " + " ".join(f"{counts[st]:10d}" for st in (*STATUSES, "invalid")))
+    lines.append(f"{'all':8s} " + " ".join(f"{summary['counts'][st]:10d}" for st in (*STATUSES, "invalid")))
+    lines.append(f"silent failures (reported steady/completed, rejected by the judge): "
+                 f"{summary['silent_failures']} of {summary['points']}; refined: {summary['refined']}; "
+                 f"{summary['wall_s']:.0f} s on {summary['ranks']} rank(s)")
+    for s in summary["silent"]:
+        lines.append(f"  SILENT {s['index']} {s['kind']} {s['geometry']}: {s['judge_reason']} ({s['folder']})")
+    return "\n".join(lines)

@@ -1,0 +1,56 @@
+"""The public Python API (Case, run, Result) and a geometry added as one class
+(the ellipse: geometry/ellipse.py), end to end."""
+
+import os
+
+import numpy as np
+from mpi4py import MPI
+
+from dolfinx_halo import GEOMETRIES, Case, Parameters, Result, run
+from dolfinx_halo.geometry.ellipse import Ellipse
+from dolfinx_halo.studies.stress import judge
+
+HALO = Parameters(alpha=0.1, Gamma=2.5, V0=1.0, M=0.0, B=0.0, nu=1.0)
+
+
+def test_run_returns_the_answer_with_its_profile_and_summary(tmp_out):
+    here = set(os.listdir("."))
+    result = run(Case(geometry="sphere", cells=80, steady=True, params=HALO), log=lambda *a: None)
+    assert isinstance(result, Result) and result.status == "steady" and not result.failed_checks
+    assert set(os.listdir(".")) == here  # no folder given: no files
+    s = result.summary
+    assert s["solver"] == "newton" and s["residual"] < 1e-10 and abs(s["mean_A"] - 1.2) < 1e-3
+    if MPI.COMM_WORLD.rank == 0:
+        r, A = result.profile["r"], result.profile["A"]
+        assert isinstance(A, np.ndarray) and r[0] == 0 and r[-1] == 1 and len(r) == 81
+        assert np.isclose(A.max(), s["peak_A"]) and 0.4 < r[np.argmax(A)] < 0.6  # the halo's shell
+    # the same case with a folder writes the run files, and the model holds the state to go on from
+    out = os.path.join(tmp_out, "api")
+    again = run(Case(geometry="sphere", cells=80, steady=True, params=HALO), out, model=result.model,
+                log=lambda *a: None)
+    assert again.summary["newton_iterations"] <= 1  # from the state the model held
+    assert {"summary.json", "profile.csv", "case.json", "paraview.xdmf"} <= set(os.listdir(out))
+
+
+def test_a_geometry_is_one_class():
+    """The ellipse brings its mesh, its normal boundary velocity and its closed-form
+    influx; all else (operators, profile, checks, refinement policy) is the base class's."""
+    ellipse = GEOMETRIES["ellipse"]
+    assert isinstance(ellipse, Ellipse) and set(vars(Ellipse)) - {"__module__", "__doc__"} <= {
+        "__init__", "identity", "create_mesh", "radius", "inward", "mean_influx"}
+    assert abs(Ellipse("circle", "", 1.0, 1.0).mean_influx(1.0) - 2.0) < 1e-12  # the unit disk: d V0
+
+
+def test_steady_state_on_the_ellipse_passes_its_checks_and_the_judge(tmp_out):
+    out = os.path.join(tmp_out, "ellipse")
+    result = run(Case(geometry="ellipse", cells=16, steady=True, params=HALO, stability=False), out,
+                 log=lambda *a: None)
+    assert result.status == "steady", result.message
+    model, s = result.model, result.summary
+    # the influx through the (polygonal) boundary against the ellipse's closed form
+    f = model.functionals
+    assert abs(f.integrate("influx_A") / f.volume / model.geometry.mean_influx(1.0) - 1) < 0.01
+    assert abs(f.volume / (np.pi * 0.6) - 1) < 0.01
+    assert s["geometry"] == "ellipse" and 0.1 < s["peak_r"] < 0.9
+    if MPI.COMM_WORLD.rank == 0:
+        assert judge(out) == ("ok", "")

@@ -1,0 +1,142 @@
+"""The house: the package's imports form layers (each module imports only from
+its own layer or below) with no circle; no source file is over 300 lines; only
+the geometry package asks what kind of geometry a run has."""
+
+import ast
+import os
+import re
+
+import pytest
+
+from conftest import ROOT
+
+#: the layers, bottom first (a module's layer is that of the longest prefix it has)
+LAYERS = (
+    ("dolfinx_halo.compat", "dolfinx_halo.parameters", "dolfinx_halo.units", "dolfinx_halo.exact",
+     "dolfinx_halo.convergence", "dolfinx_halo.version", "dolfinx_halo.forms"),
+    ("dolfinx_halo.evaluation", "dolfinx_halo.solvers"),
+    ("dolfinx_halo.io",),
+    ("dolfinx_halo.geometry",),
+    ("dolfinx_halo.model",),
+    ("dolfinx_halo.driver",),
+    ("dolfinx_halo.case", "dolfinx_halo.report"),
+    ("dolfinx_halo.simulation",),
+    ("dolfinx_halo",),  # the package's face: the public API (Case, Parameters, run, resume, Result)
+    ("dolfinx_halo.studies",),
+    ("dolfinx_halo.scenes", "dolfinx_halo.demos"),
+    ("dolfinx_halo.cli", "dolfinx_halo.__main__"),
+)
+#: where the source of each package lives (pyproject's package-dir)
+TREES = {"dolfinx_halo": "dolfinx_halo", "dolfinx_halo.forms": "forms", "dolfinx_halo.demos": "demos"}
+
+
+def modules():
+    """{module name: path} of every source file of the package."""
+    found = {}
+    for package, folder in TREES.items():
+        base = os.path.join(ROOT, folder)
+        for dirpath, _, files in os.walk(base):
+            for f in files:
+                if f.endswith(".py"):
+                    rel = os.path.relpath(os.path.join(dirpath, f), base)[:-3].replace(os.sep, ".")
+                    name = package if rel == "__init__" else f"{package}.{rel.removesuffix('.__init__')}"
+                    found[name] = os.path.join(dirpath, f)
+    return found
+
+
+def imports(name, path, known):
+    """The package modules that ``name`` imports (anywhere in the file)."""
+    tree = ast.parse(open(path).read())
+    package = name if path.endswith("__init__.py") else name.rpartition(".")[0]
+    out = set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            targets = [a.name for a in node.names]
+        elif isinstance(node, ast.ImportFrom):
+            if node.level:
+                base = package.split(".")
+                base = base[:len(base) - node.level + 1]
+                prefix = ".".join(base + ([node.module] if node.module else []))
+            else:
+                prefix = node.module
+            targets = [f"{prefix}.{a.name}" if f"{prefix}.{a.name}" in known else prefix for a in node.names]
+        else:
+            continue
+        out.update(t for t in targets if t in known)
+    return out - {name}
+
+
+def layer(name):
+    best = None
+    for i, prefixes in enumerate(LAYERS):
+        for p in prefixes:
+            if (name == p or name.startswith(p + ".")) and (best is None or len(p) > len(best[1])):
+                best = (i, p)
+    assert best is not None, f"{name} is in no layer"
+    return best[0]
+
+
+@pytest.fixture(scope="module")
+def graph():
+    known = modules()
+    return {name: imports(name, path, known) for name, path in known.items()}
+
+
+def test_imports_never_point_up(graph):
+    upward = [f"{a} -> {b}" for a, targets in graph.items() for b in targets if layer(b) > layer(a)]
+    assert not upward, "imports from a higher layer:\n" + "\n".join(sorted(upward))
+
+
+def test_imports_have_no_circle(graph):
+    index, low, stack, on_stack, circles = {}, {}, [], set(), []
+
+    def visit(v):  # Tarjan's strongly connected components
+        index[v] = low[v] = len(index)
+        stack.append(v)
+        on_stack.add(v)
+        for w in graph[v]:
+            if w not in index:
+                visit(w)
+                low[v] = min(low[v], low[w])
+            elif w in on_stack:
+                low[v] = min(low[v], index[w])
+        if low[v] == index[v]:
+            component = []
+            while True:
+                w = stack.pop()
+                on_stack.discard(w)
+                component.append(w)
+                if w == v:
+                    break
+            if len(component) > 1:
+                circles.append(sorted(component))
+
+    for v in graph:
+        if v not in index:
+            visit(v)
+    assert not circles, f"import circles: {circles}"
+
+
+def test_no_source_file_is_over_300_lines():
+    long = {path: n for path in modules().values() if (n := len(open(path).read().splitlines())) > 300}
+    assert not long, long
+
+
+def test_only_the_geometry_package_asks_what_kind_of_geometry_a_run_has():
+    """No branch on `radial`, a shape string or the mesh's dimension standing for one."""
+    pattern = re.compile(r"\b(if|elif|while|and|or|not)\b[^#\n]*(\.radial\b|\[.radial.\]|shape ==|"
+                         r"topology\.dim == 1|\.shape != )|\bif [^#\n]*radial\b")
+    where = []
+    for name, path in modules().items():
+        if name.startswith("dolfinx_halo.geometry"):
+            continue
+        for k, line in enumerate(open(path), 1):
+            if pattern.search(line):
+                where.append(f"{path}:{k}: {line.strip()}")
+    assert not where, "\n".join(where)
+
+
+def test_the_layers_name_every_package():
+    """Every module has a layer (a new package must be placed in the house)."""
+    for name in modules():
+        layer(name)
