@@ -92,6 +92,23 @@ def settle_coordinate_element(mesh):
     return mesh
 
 
+def refine_cells(mesh, cells):
+    """``mesh`` with the given (local) cells refined (Plaza: their edges split,
+    neighbours closed conformingly), redistributed, its coordinate element settled."""
+    import inspect
+
+    from dolfinx import mesh as dmesh
+
+    tdim = mesh.topology.dim
+    mesh.topology.create_entities(1)
+    mesh.topology.create_connectivity(tdim, 1)
+    first = next(iter(inspect.signature(dmesh.compute_incident_entities).parameters))
+    where = mesh.topology if first == "topology" else mesh  # 0.9 takes the topology, 0.5 the mesh
+    edges = dmesh.compute_incident_entities(where, cells.astype("int32"), tdim, 1)
+    refined = dmesh.refine(mesh, edges)
+    return settle_coordinate_element(refined[0] if isinstance(refined, tuple) else refined)  # 0.9: a tuple
+
+
 def gmsh_model_to_mesh(model, comm, rank, gdim):
     """dolfinx mesh from a gmsh model built on ``rank``."""
     from dolfinx.io import gmshio

@@ -70,6 +70,46 @@ def gather_triangles(u, root=0):
     return np.concatenate(xs), np.concatenate(vs)
 
 
+def triangle_interpolator(vertices, triangles, values):
+    """The P1 field of ``values`` at ``vertices`` (n, 2+) on ``triangles`` (m, 3), as a
+    function of points (k, 2+) -> values; any conforming triangulation (matplotlib's
+    trapezoid-map search). A point just outside (rounding on the boundary) takes the
+    value of the nearest vertex. Serial: call it with the whole mesh."""
+    from matplotlib.tri import LinearTriInterpolator, Triangulation
+
+    f = LinearTriInterpolator(Triangulation(vertices[:, 0], vertices[:, 1], triangles), values)
+
+    def at(points):
+        got = np.ma.filled(f(points[:, 0], points[:, 1]).astype(float), np.nan)
+        lost = np.flatnonzero(~np.isfinite(got))
+        for i in lost:
+            got[i] = values[np.argmin(np.linalg.norm(vertices[:, :2] - points[i, :2], axis=1))]
+        return got
+
+    return at
+
+
+def gathered_p1(u):
+    """(vertices, triangles, values) of the whole P1 Function ``u`` on a triangle mesh,
+    on every rank (vertices merged by coordinates)."""
+    coords, values = gather_triangles(u, root=0)
+    comm = u.function_space.mesh.comm
+    if comm.rank == 0:
+        flat, vals = coords.reshape(-1, 2), values.reshape(-1)
+        keys = np.round(flat * 1e9).astype(np.int64)
+        _, first, inverse = np.unique(keys, axis=0, return_index=True, return_inverse=True)
+        data = (flat[first], inverse.reshape(-1, 3), vals[first])
+    return comm.bcast(data if comm.rank == 0 else None, root=0)
+
+
+def transfer_p1(source, target):
+    """target <- the P1 Function ``source`` (2D, another mesh of the same domain) at
+    target's dofs (collective): exact for nested meshes."""
+    vertices, triangles, values = gathered_p1(source)
+    target.x.array[:] = triangle_interpolator(vertices, triangles, values)(target.function_space.tabulate_dof_coordinates())
+    target.x.scatter_forward()
+
+
 class PointEvaluator:
     """Collective evaluation at fixed ``points`` ((n, 3) array, the same on every
     rank) of Functions on ``mesh``. The cell search is done once, here, so a
@@ -115,4 +155,5 @@ def evaluate(functions, points):
     return PointEvaluator(mesh, points)(functions)
 
 
-__all__ = ["gather_dofs", "gather_triangles", "radial_profile", "global_extremum", "evaluate", "PointEvaluator"]
+__all__ = ["gather_dofs", "gather_triangles", "gathered_p1", "radial_profile", "global_extremum", "evaluate",
+           "transfer_p1", "triangle_interpolator", "PointEvaluator"]

@@ -27,7 +27,7 @@ from .model import Model
 from .report import failure_line, profile_columns, summarize
 
 
-def run(case, out=None, comm=MPI.COMM_WORLD, observers=(), log=print, initial_state=None, model=None):
+def run(case, out=None, comm=MPI.COMM_WORLD, observers=(), log=print, initial_state=None, model=None, mesh=None):
     """Run ``case``; with ``out``, write its files there. Returns the Result
     with ``summary`` (summary.json's dict), ``profile`` (the profile columns,
     rank 0), ``model`` (holding the final state) and ``case`` (the case as
@@ -35,14 +35,15 @@ def run(case, out=None, comm=MPI.COMM_WORLD, observers=(), log=print, initial_st
     replaces the uniform initial state (a steady search then starts from it);
     ``model``, a Model of this case's discretisation, goes on from the state it
     holds (the end of an earlier run), at the case's parameters: nothing is
-    built or compiled again."""
+    built or compiled again; ``mesh``, a mesh of the case's geometry to use
+    instead of its own (a locally refined one)."""
     case.validate()
     wall0 = time.perf_counter()
     if out is not None and comm.rank == 0:
         os.makedirs(out, exist_ok=True)
     given = model is not None
     if not given:
-        model = Model(case.geometry_object(), case.params, case.cells, case.degree, case.vdegree, comm)
+        model = Model(case.geometry_object(), case.params, case.cells, case.degree, case.vdegree, comm, mesh=mesh)
     else:
         mine = (model.geometry, model.cells, model.degree, model.vdegree)
         asked = (case.geometry_object(), case.cells, case.degree, case.vdegree or case.degree + 1)

@@ -36,8 +36,9 @@ def test_a_geometry_is_one_class():
     """The ellipse brings its mesh, its normal boundary velocity and its closed-form
     influx; all else (operators, profile, checks, refinement policy) is the base class's."""
     ellipse = GEOMETRIES["ellipse"]
-    assert isinstance(ellipse, Ellipse) and set(vars(Ellipse)) - {"__module__", "__doc__"} <= {
-        "__init__", "identity", "create_mesh", "radius", "inward", "mean_influx"}
+    own = {name for name, value in vars(Ellipse).items() if callable(value)}
+    assert isinstance(ellipse, Ellipse) and own <= {"__init__", "identity", "create_mesh", "radius", "inward",
+                                                    "mean_influx"}
     assert abs(Ellipse("circle", "", 1.0, 1.0).mean_influx(1.0) - 2.0) < 1e-12  # the unit disk: d V0
 
 

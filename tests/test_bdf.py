@@ -1,5 +1,5 @@
 """Adaptive BDF2 of the coupled system (dolfinx_halo.driver.strategies.bdf2): its formulas, its
-order and error estimate on the radial halo, and the merge-time location."""
+order and error estimate on the radial halo, and the location of the merge events."""
 
 import json
 
@@ -84,21 +84,28 @@ def test_bdf2_and_backward_euler_converge_to_the_same_transient(halo_runs):
     assert 1.7 < distance[0] / distance[1] < 2.3  # backward Euler's first-order error, to BDF2's limit
 
 
-def test_merge_time_is_located_inside_the_step_where_the_ridges_vanish():
-    import dolfinx_halo.studies.merge as merge
+def test_merge_events_are_located_inside_the_step_where_they_happen():
+    """The ridge count and the centre event on a line whose inner ridges fade linearly in
+    time, and the relaxation time of a field decaying to its limit: each located on the
+    quadratic through the last three states, inside the step, to its tolerance."""
+    from dolfinx_halo.studies.merge import observables as obs
 
     x = np.linspace(0.0, 1.0, 399)
     bumps = lambda c: sum(np.exp(-((x - x0) / 0.06) ** 2) for x0 in (0.5 - c, 0.5 + c))  # noqa: E731
-    # two halos: four ridge crossings; the inner two fade linearly in time
-    line = lambda t: bumps(0.3) + (1.0 - t / 1.2) * bumps(0.1)  # noqa: E731
+    line = lambda t: bumps(0.3) + (1.0 - t / 1.2) * bumps(0.1)  # noqa: E731 (two halos, four ridges)
     ts = [0.0, 0.4, 0.9, 1.2]
-    counts = [merge.count_ridges(line(t)) for t in ts]
-    assert counts[0] > 2 and counts[-1] <= 2
-    k = next(i for i, c in enumerate(counts) if c <= 2)
-    recent = [(t, line(t)) for t in ts[max(0, k - 2):k + 1]]
-    tm = merge.locate_merge(recent)
-    assert ts[k - 1] < tm <= ts[k]
-    assert merge.count_ridges(line(tm)) <= 2 < merge.count_ridges(line(tm - 1e-6))
+    tm = obs.ridge_merge_time(ts, [line(t) for t in ts])
+    assert 0.9 < tm <= 1.2
+    assert obs.ridges(line(tm)) <= 2 < obs.ridges(line(tm - 1e-6))
+    # the centre value of a ridge decaying like exp(-t) against a constant maximum: exact on a quadratic
+    centre = lambda t: np.array([1.0, 0.5 * (1.0 - t / 2.0), 1.0])  # noqa: E731
+    ts = [0.0, 0.5, 1.0, 1.5, 1.9]
+    te = obs.centre_event(ts, [centre(t) for t in ts], 1, level=0.05)
+    assert np.isclose(te, 1.8, atol=1e-8)  # 0.5 (1 - t / 2) = 0.05
+    # the relaxation time of a state 1 + 2 exp(-t) toward 1 (linear in A: L1 of a constant field)
+    states = [np.full(3, 1.0 + 2.0 * np.exp(-t)) for t in ts]
+    tr = obs.relaxation_time(ts, states, np.ones(3), lambda a: float(np.sum(np.abs(a))), level=0.5)
+    assert abs(tr - np.log(4.0)) < 0.01  # 2 exp(-t) = 0.5; the quadratic through three states
 
 
 @pytest.mark.serial

@@ -31,7 +31,7 @@ def test_richardson_recovers_limit_and_order():
     values = [1.0 + 0.3 * h ** 2 for h in (0.4, 0.2, 0.1)]
     limit, order = richardson(values, 2.0)
     assert np.isclose(limit, 1.0) and np.isclose(order, 2.0)
-    # differences that do not shrink (demo_merge over h: 1.91, 2.68, 3.44) extrapolate to nothing,
+    # differences that do not shrink (the ridge count over h: 1.91, 2.68, 3.44) extrapolate to nothing,
     # nor does a series with a member its checks do not back
     assert richardson([1.91, 2.68, 3.44], 2.0)[0] is None
     assert richardson(values[:2] + [None], 2.0) == (None, None)
@@ -59,16 +59,18 @@ def test_quick_bench_writes_its_table_and_the_orders_hold(tmp_path):
     summary = json.loads((tmp_path / "b" / "summary.json").read_text())
     assert 0 < summary["halo_reference"]["error_estimate"] < 1e-8
     merge = [r for r in rows if r["case"].startswith("merge")]
-    assert len(merge) == 6 and all(r["status"] == "completed" for r in merge)
-    bdf2 = [r for r in merge if r["method"].startswith("bdf2")]
-    euler = [r for r in merge if r["method"].startswith("backward")]
-    # backward Euler's merge time converges at first order in dT; BDF2's moves 10x less over its
-    # steps (at 16 cells its differences are too small and irregular for a limit of their own:
-    # Debian 12 gives one, Debian 13 none) and lies closer to Euler's limit than Euler's best run
-    assert 0.7 < float(euler[0]["order"]) < 1.3
+    assert len(merge) == 9 and all(r["status"] == "completed" for r in merge)
+    limits = summary["merge_time"]
+    # the merge time converges in h at an observed order of at least 1, to a limit
+    assert limits["h"]["observed_order"] > 1 and limits["h"]["extrapolated"] is not None
+    # backward Euler's merge time converges at first order in dT; BDF2's moves less over its whole
+    # range of rtol (64x) than Euler's over dT (4x), and lies closer to Euler's limit than Euler's best
+    assert 0.7 < limits["backward Euler"]["observed_order"] < 1.3
+    bdf2 = [r for r in merge if r["case"] == "merge rtol"]
+    euler = [r for r in merge if r["case"] == "merge backward Euler"]
     spread = lambda rs: max(float(r["value"]) for r in rs) - min(float(r["value"]) for r in rs)  # noqa: E731
-    assert spread(bdf2) < 0.1 * spread(euler)
-    limit = summary["merge_time"]["backward Euler"]["extrapolated"]
-    assert all(abs(float(r["value"]) - limit) < abs(float(euler[-1]["value"]) - limit) for r in bdf2)
+    assert spread(bdf2) < spread(euler)
+    limit = limits["backward Euler"]["extrapolated"]
+    assert abs(float(bdf2[-1]["value"]) - limit) < abs(float(euler[-1]["value"]) - limit)
     assert os.path.getsize(tmp_path / "b" / "bench.png") > 10_000
     assert "time to error" in proc.stdout

@@ -130,6 +130,10 @@ def test_demo_halo_quick_writes_profile_png(tmp_path):
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and png.stat().st_size > 10_000
     summary = json.loads((tmp_path / "demo" / "summary.json").read_text())
     assert summary["steady"] and 0.4 < summary["peak_r"] < 0.65
+    # a scene on another geometry (demo_merge --geometry square: the whole square)
+    proc = run_cli("demo_halo", "--quick", "--geometry", "cylinder", "--out", tmp_path / "cyl")
+    assert proc.returncode == 0, proc.stderr
+    assert json.loads((tmp_path / "cyl" / "summary.json").read_text())["geometry"] == "cylinder"
 
 
 def test_the_parser_imports_no_scene_it_does_not_run():

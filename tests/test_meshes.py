@@ -63,3 +63,23 @@ def test_square_solve_under_mpirun_matches_serial(tmp_path):
     profiles = cli_profiles(args, tmp_path)
     for key in ("A", "e", "V"):
         assert np.allclose(profiles[1][key], profiles[2][key], rtol=1e-7, atol=1e-8), key
+
+
+def test_compiling_a_form_changes_no_argument_made_before(tmp_path):
+    """The root of demo_merge's cold-cache crash: dolfinx 0.5's FFCx replaced a mesh's
+    coordinate element at the first compile on it (a cache miss), so an Argument made
+    before hashed differently from one made after. Meshes are settled at creation."""
+    import inspect
+
+    from dolfinx_halo.compat import function_space
+
+    for name in ("sphere", "square", "quarter_square"):
+        mesh = get_geometry(name).create_mesh(MPI.COMM_SELF, 4)
+        V = function_space(mesh, 1)
+        before = ufl.TestFunction(V)
+        jit = "jit_options" if "jit_options" in inspect.signature(fem.form).parameters else "jit_params"
+        fem.form(before * ufl.dx(domain=mesh, metadata={"quadrature_degree": 7}),
+                 **{jit: {"cache_dir": str(tmp_path / name)}})  # a cold cache: a compile
+        after = ufl.TestFunction(V)
+        assert hash(before) == hash(after) and repr(before) == repr(after)
+        fem.form((before + after) * ufl.dx(domain=mesh))  # one argument, not two

@@ -29,35 +29,56 @@ def test_demo_square_has_a_closed_ridge(tmp_path):
 
 
 def test_demo_merge_quick_under_mpirun(tmp_path):
-    proc = run_cli("demo_merge", "--quick", "--out", tmp_path / "merge", ranks=2, cwd=tmp_path)
+    xdg = {"XDG_CACHE_HOME": str(tmp_path / "xdg")}
+    proc = run_cli("demo_merge", "--quick", "--out", tmp_path / "merge", ranks=2, cwd=tmp_path, env=xdg)
+    assert proc.returncode == 0, proc.stderr
     summary = json.loads((tmp_path / "merge" / "summary.json").read_text())
-    # at --quick (16 cells) the merged steady state is found but fails the oscillation check:
-    # reported as such, exit status 3; the merge time is the time loop's and stands
-    assert summary["status"] in ("steady", "unresolved"), proc.stderr
-    assert proc.returncode == (0 if summary["steady"] else 3), proc.stderr
-    assert summary["steady"] or summary["steady_state"]["failed_checks"] or summary["merge_status"] != "completed"
-    assert summary["ranks"] == 2
-    ridges = [n for _, n in summary["ridges_history"]]
-    assert ridges[0] == 4 and ridges[-1] == 2  # two halos, then one
-    assert 0.5 < summary["merge_time"] < summary["t_end"]
-    # adaptive BDF2: the merge time with its error bar, from the same merge at 8 x rtol
-    assert summary["solver"] == "bdf2" and summary["merge_time_rtol"] > 0
-    error = summary["merge_time_error"]
-    assert 0 < error < 0.01 * summary["merge_time"]
-    assert np.isclose(error, abs(summary["merge_time"] - summary["merge_time_companion"]))
-    assert "the halos merged at T = " in proc.stdout and "+-" in proc.stdout
-    # the time loop stops once merged; Newton gives the steady state from there
-    assert 0.5 <= summary["t_end"] - summary["merge_time"] < 0.8
-    assert summary["steady_state"]["solver"] == "newton" and summary["steady_state"]["residual"] < 1e-10
-    assert len(summary["frames"]) >= 5
+    assert summary["status"] == "completed" and summary["geometry"] == "quarter_square"
+    # the relaxation time over three resolutions: converged in h, its bar space + time, at most 1 %
+    runs = {r["name"]: r for r in summary["merge_time_runs"]}
+    assert [runs[f"relax_{n}"]["cells"] for n in (16, 32, 64)] == [16, 32, 64]
+    assert all(r["status"] == "completed" for r in runs.values())
+    assert summary["merge_time_order"] > 1
+    t, bar = summary["merge_time"], summary["merge_time_error"]
+    assert 0.9 < t < 1.0 and np.isclose(bar, summary["merge_time_error_space"] + summary["merge_time_error_time"])
+    assert 0 < bar < 0.01 * t
+    assert abs(runs["relax_64"]["value"] - t) <= bar  # the finest run lies within the bar
+    # the paper's plain ridge count on these uniform meshes moves with h (reported, not an answer)
+    counts = summary["ridge_count_merge_times"]
+    assert counts["relax_16"] < counts["relax_32"] < counts["relax_64"]
+    assert "the halos merged (A within 5 % of the merged halo) at T = " in proc.stdout and "+-" in proc.stdout
+    assert summary["steady_state"]["status"] == "steady" and summary["steady_state"]["residual"] < 1e-10
+    # frames of the whole square (the quarter unfolded), the merged steady state in steady/
+    assert len(summary["frames"]) >= 6 and (tmp_path / "merge" / "steady" / "A_steady.png").exists()
     assert (tmp_path / "merge" / "fields.xdmf").exists()
-    # the small-square state is cached, keyed by its parameters: a second run reuses it
-    assert len(list((tmp_path / "results" / "cache").glob("small_square_*.h5"))) == 1
-    proc = run_cli("demo_merge", "--quick", "--out", tmp_path / "again", cwd=tmp_path)
-    assert proc.returncode in (0, 3) and "from results/cache" in proc.stdout, proc.stderr
+    # the small-square states are cached in the user cache, keyed by their cases: a second run reuses
+    # them, and DOLFINX_HALO_CACHE=off computes them again and stores nothing
+    cached = sorted((tmp_path / "xdg" / "dolfinx_halo").glob("small_square_*.h5"))
+    assert len(cached) == 3 and not (tmp_path / "results").exists()
+    proc = run_cli("demo_merge", "--quick", "--out", tmp_path / "again", cwd=tmp_path, env=xdg)
+    assert proc.returncode == 0 and "computing" not in proc.stdout, proc.stderr
     again = json.loads((tmp_path / "again" / "summary.json").read_text())
-    # 1 rank against 2: the adaptive steps differ with rounding, within the error bar
-    assert abs(again["merge_time"] - summary["merge_time"]) < error
+    assert abs(again["merge_time"] - t) < 1e-6  # 1 rank against 2: the same answer
+    off = run_cli("demo_merge", "--quick", "--out", tmp_path / "off", cwd=tmp_path, ranks=2,
+                  env={"DOLFINX_HALO_CACHE": "off"})
+    assert off.returncode == 0 and "computing the steady halo" in off.stdout, off.stderr
+    assert sorted((tmp_path / "xdg" / "dolfinx_halo").glob("small_square_*.h5")) == cached
+
+
+def test_the_quarter_square_gives_the_whole_square_s_merge(tmp_path):
+    """Mirror symmetry: the relaxation time on the quarter equals the whole square's (16 cells)."""
+    from dataclasses import replace
+
+    from dolfinx_halo.studies.merge import MERGE_CASE
+    from dolfinx_halo.studies.merge.run import merge_run
+
+    times = {}
+    for geometry in ("quarter_square", "square"):
+        case = replace(MERGE_CASE, geometry=geometry, cells=16, T=4.0, output_interval=4.0)
+        m = merge_run(case, str(tmp_path / geometry), log=lambda *a: None)
+        assert m.status == "completed" and m.steady_status == "steady"
+        times[geometry] = m.relaxation_time
+    assert abs(times["quarter_square"] - times["square"]) < 1e-4 * times["square"], times
 
 
 def test_demo_merge_from_a_cold_jit_cache_on_two_ranks(tmp_path):
@@ -71,7 +92,7 @@ def test_demo_merge_from_a_cold_jit_cache_on_two_ranks(tmp_path):
     assert "Found different Arguments" not in proc.stderr + proc.stdout
     assert proc.returncode in (0, 3), proc.stderr[-3000:]
     assert any((tmp_path / "jit" / "fenics").iterdir())  # it did compile into its own cache
-    assert "the halos merged at T = " in proc.stdout
+    assert "the halos merged (" in proc.stdout
 
 
 def test_demo_ball_agrees_with_the_sphere_reduction(tmp_path):

@@ -42,7 +42,9 @@ def case_from_args(args, ranks=1):
 
 
 def discretisation_overrides(args):
+    """The Case fields a scene's options change (None: the scene's own)."""
     overrides = {k: getattr(args, k) for k in CASE_OPTIONS}
+    overrides["geometry"] = getattr(args, "geometry", None)
     if args.no_stability:
         overrides["stability"] = False
     return overrides

@@ -176,5 +176,8 @@ def build_parser(argv=None):
         demo.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
                           help="a model parameter of the scene (alpha, Gamma, V0, M, B, nu, eta, eta_prime, e_b, "
                                "relaxation); repeat for more. A scene that varies a parameter keeps its own values")
+        demo.add_argument("--geometry", choices=list(GEOMETRIES), default=None,
+                          help="run the scene on another geometry (e.g. demo_merge --geometry square: the whole "
+                               "square instead of its symmetric quarter)")
         _add_discretisation_options(demo, required=False)
     return parser

@@ -1,8 +1,15 @@
-"""Resolution that follows the solution: when a steady state fails only checks
-that more cells would fix (positivity, a balance, the boundary layer, grid
-oscillation), it is solved again on the geometry's next finer mesh
-(Geometry.finer_cells: twice the cells, up to a cap), starting from the coarse
-state moved across (Geometry.transfer), until the checks pass or the cap.
+"""Resolution that follows the solution.
+
+* :func:`refine`: when a steady state fails only checks that more cells would
+  fix (positivity, a balance, the boundary layer, grid oscillation), it is
+  solved again on the geometry's next finer mesh (Geometry.finer_cells: twice
+  the cells, up to a cap), starting from the coarse state moved across
+  (Geometry.transfer), until the checks pass or the cap.
+* :func:`graded`: local refinement chosen by an indicator, level by level: the
+  cells where A varies by more than a fraction of its size (an unresolved zero
+  of A: near one A ~ r, and a cell of size h at distance r varies by ~h/r)
+  are refined, the state moved to the new mesh and solved there again, so the
+  mesh grades toward the zero (h ~ r) one level deeper each time.
 
 The policy ('auto' or 'off') is the case's, else the geometry's default
 (Geometry.default_refinement: 'auto' for steady radial runs, where a doubling
@@ -10,6 +17,10 @@ costs milliseconds; 'off' on meshes and for time-accurate runs, whose time
 step more cells would change).
 """
 
+import numpy as np
+from mpi4py import MPI
+
+from ..compat import cell_dofs, refine_cells
 from ..model import Model
 from .strategies import Newton
 
@@ -62,3 +73,31 @@ def refine(model, result, tol=1e-10, stability=False, finer=None, ptc_max_cells=
         attempt.message = f"refined from {solved.cells} cells: {attempt.message}"
         result, solved = attempt, fine
     return result, solved, levels
+
+
+def relative_variation(model):
+    """Per owned cell: (max A - min A) / max |A| over its dofs."""
+    n = model.mesh.topology.index_map(model.mesh.topology.dim).size_local
+    a = model.A.x.array[cell_dofs(model.Q)[:n]]
+    return (a.max(axis=1) - a.min(axis=1)) / np.maximum(np.abs(a).max(axis=1), 1e-300)
+
+
+def graded(model, levels, theta, solve):
+    """Models on meshes graded toward the unresolved zeros of A: level k + 1 is
+    level k's mesh with the cells whose relative variation of A exceeds
+    ``theta`` refined, the state moved across and ``solve(model)`` run on it.
+    Returns the Models of levels 0 (``model``) to ``levels``."""
+    out = [model]
+    for _ in range(levels):
+        coarse = out[-1]
+        marked = np.flatnonzero(relative_variation(coarse) > theta)
+        if coarse.comm.allreduce(marked.size, op=MPI.SUM) == 0:
+            break
+        mesh = refine_cells(coarse.mesh, marked)
+        fine = Model(coarse.geometry, coarse.params, coarse.cells, coarse.degree, coarse.vdegree, coarse.comm,
+                     mesh=mesh)
+        coarse.geometry.transfer(coarse, fine)
+        fine.solve_velocity()
+        solve(fine)
+        out.append(fine)
+    return out

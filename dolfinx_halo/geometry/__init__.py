@@ -5,9 +5,10 @@ from .base import Geometry
 from .box import RECTANGLE, SQUARE
 from .ellipse import ELLIPSE
 from .gmsh import BALL, DISK
+from .quarter import QUARTER_SQUARE
 from .radial import CYLINDER, SPHERE, STRIP
 
-GEOMETRIES = {g.name: g for g in (STRIP, CYLINDER, SPHERE, SQUARE, RECTANGLE, DISK, BALL, ELLIPSE)}
+GEOMETRIES = {g.name: g for g in (STRIP, CYLINDER, SPHERE, SQUARE, RECTANGLE, QUARTER_SQUARE, DISK, BALL, ELLIPSE)}
 
 
 def get_geometry(name):

@@ -11,7 +11,7 @@ import h5py
 import numpy as np
 import ufl
 
-from ..evaluation import evaluate
+from ..evaluation import evaluate, transfer_p1
 from ..forms import Cartesian
 
 #: a mesh geometry (2D/3D) is refined at most this many doublings beyond the cells asked for
@@ -106,6 +106,11 @@ class Geometry:
         """Marker of the points where V = 0 besides the boundary data, or None."""
         return None
 
+    def symmetry_conditions(self):
+        """((component i, marker), ...): V_i = 0 on the boundary the marker finds
+        (a mirror line of a reduced domain); none by default."""
+        return ()
+
     def assembling_boundary(self, x):
         """Marker of the boundary where actin assembles (V = V0 inward, A = 1,
         e = e_b): the whole boundary."""
@@ -132,6 +137,11 @@ class Geometry:
 
     #: whether scenes draw profile.png (A, e, V against R)
     draws_profile = False
+
+    def unfold(self, coords):
+        """Copies of the (n, 3, 2) triangle coordinates of a picture that tile the
+        whole droplet from the part computed (the part itself, here)."""
+        return [coords]
 
     def profile(self, functions, samples=201):
         """{'r': ..., name: ...} along the ray from the centre along +x, sorted by
@@ -171,10 +181,16 @@ class Geometry:
         return 2 * cells if 2 * cells <= asked * 2 ** MAX_MESH_DOUBLINGS else None
 
     def transfer(self, source, target):
-        """Start the Model ``target`` (a finer mesh of this geometry) from the
-        state of ``source``; returns False when it is not moved (meshes: the
+        """Start the Model ``target`` (another mesh of this geometry) from the
+        state of ``source``: A and e interpolated (P1 on triangles; the caller
+        solves for V); returns False when it is not moved (tetrahedra: the
         target keeps its uniform initial state)."""
-        return False
+        if source.mesh.topology.dim != 2 or source.degree != 1 or target.degree != 1:
+            return False
+        transfer_p1(source.A, target.A)
+        transfer_p1(source.e, target.e)
+        target.commit()
+        return True
 
     def estimated_unknowns(self, cells, degree, vdegree):
         """An upper estimate of the unknowns (V, A, e), for the memory check."""

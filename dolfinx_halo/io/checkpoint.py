@@ -132,11 +132,13 @@ def checkpoint_identity(path):
 
 
 def read_fields(path, comm):
-    """{name: (coordinates, values)} and the attributes of a checkpoint, on every rank."""
+    """{name: (coordinates, values)}, the attributes and 'mesh': (vertices,
+    cells) of a checkpoint, on every rank."""
     data = None
     if comm.rank == 0:
         with h5py.File(path, "r") as h5:
-            data = {"attrs": {k: h5.attrs[k].item() for k in ("t", "step", "dt")}}
+            data = {"attrs": {k: h5.attrs[k].item() for k in ("t", "step", "dt")},
+                    "mesh": (h5["mesh/geometry"][...], h5["mesh/topology"][...])}
             for name in FIELDS:
                 data[name] = (h5[f"{name}/x"][...], h5[f"{name}/values"][...])
     return comm.bcast(data, root=0)

@@ -2,6 +2,8 @@
 
 import os
 
+import numpy as np
+
 
 class FrameWriter:
     """PNG images of A on a 2D mesh at the given times, at the start (unless
@@ -23,7 +25,9 @@ class FrameWriter:
         from ..evaluation import gather_triangles
 
         coords, values = gather_triangles(model.A)
-        if model.comm.rank == 0:
+        if model.comm.rank == 0:  # the whole droplet, where the model computes a part of it
+            parts = model.geometry.unfold(coords)
+            coords, values = np.concatenate(parts), np.concatenate([values] * len(parts))
             path = os.path.join(self.folder, name or f"A_T{t:08.3f}.png")
             if path in self.paths:  # a steady solve ends at the time it started
                 path = os.path.join(self.folder, "A_steady.png")

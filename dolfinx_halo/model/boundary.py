@@ -17,6 +17,9 @@ def velocity_bcs(geometry, space, V_b, outer_facets, collapsed=None):
     if pinned is not None:
         dofs = fem.locate_dofs_topological(space, fdim, locate_facets(mesh, pinned))
         bcs.append(fem.dirichletbc(PETSc.ScalarType(0.0), dofs, space))
+    for i, marker in geometry.symmetry_conditions():  # V_i = 0 on a mirror line
+        dofs = fem.locate_dofs_topological(space.sub(i), fdim, locate_facets(mesh, marker))
+        bcs.append(fem.dirichletbc(PETSc.ScalarType(0.0), dofs, space.sub(i)))
     return bcs
 
 

@@ -25,17 +25,20 @@ from .timestep import TimeStep
 class Model:
     """Unknowns V (velocity), A (F-actin density), e (strain measure) on ``geometry``.
 
+    cells    cells across the unit length of the geometry's mesh
     degree   Lagrange degree of A and e (default 1)
     vdegree  Lagrange degree of V (default degree + 1, so that div V, which drives
              compression in the transport equations, lies in the space of A and e)
+    mesh     a mesh of the geometry to use instead of its own at ``cells`` (a
+             locally refined one, dolfinx_halo.driver.refinement)
     """
 
-    def __init__(self, geometry, params, cells, degree=1, vdegree=None, comm=MPI.COMM_WORLD):
+    def __init__(self, geometry, params, cells, degree=1, vdegree=None, comm=MPI.COMM_WORLD, mesh=None):
         self.geometry, self.cells, self.comm = geometry, int(cells), comm
         self.params = Parameters(**params.as_dict()).validate()
         self.degree = int(degree)
         self.vdegree = int(vdegree) if vdegree is not None else self.degree + 1
-        self.mesh = mesh = geometry.create_mesh(comm, cells)
+        self.mesh = mesh = geometry.create_mesh(comm, cells) if mesh is None else mesh
         tdim = mesh.topology.dim
         self.ops = geometry.operators(mesh, max(self.degree, self.vdegree))
         self.c = Constants(mesh, self.params)

@@ -8,10 +8,11 @@ the solvers on the model's own references:
   error estimated by Richardson from half the cells, in summary.json), with the
   factorisation as a method too (PETSc's LU, the default on radial meshes, and
   MUMPS);
-* 'merge N': demo_merge's merge time at N cells per unit length, against its
-  dT -> 0 extrapolation (adaptive BDF2 over rtol, backward Euler over dT,
-  Richardson with the observed order of the three finest) and, in the full
-  run, over h at the finest rtol (16, 32, 64 cells).
+* 'merge h', 'merge rtol', 'merge backward Euler': demo_merge's merge time
+  (the relaxation time on the quarter square, dolfinx_halo.studies.merge) over
+  h (the scene's three resolutions), over BDF2's rtol and over backward
+  Euler's dT, each against its own Richardson extrapolation (the observed
+  order of the three).
 
 For each case, method and number of cells: the relative, volume-weighted L2
 error of A against the exact A, the wall time of the solve and of the whole

@@ -1,0 +1,226 @@
+"""The merge of two halos (the paper's Fig. 6; the scene demo_merge), measured so
+that its answer is the model's and not the mesh's.
+
+Two copies of the steady halo of a square of edge 1/2 side by side in the unit
+square merge into one. The merge is measured two ways (definitions:
+:mod:`.observables`), each on a family of three resolutions whose Richardson
+extrapolation gives the value and the space part of its error bar:
+
+* merge_time, the relaxation time (the first T at which A is within 5 % of the
+  merged steady state in L1), on uniform meshes of cells, 2 cells and 4 cells;
+  the time part of its bar from the middle one again at RTOL_FACTOR x rtol;
+* ridge_merge_time, the centre event (the middle ridge between the two halos'
+  zero-density centres falling below 2 % of the largest A on the line), on
+  meshes graded toward the centre by :func:`dolfinx_halo.driver.refinement.graded`
+  (the cells where the merged state varies by more than THETA of itself refined,
+  level after level): CENTRE_LEVELS consecutive levels ending at the level
+  whose smallest cell is near CENTRE_H_MIN. On uniform meshes this event, and
+  the paper's plain ridge count (which falls when the two zeros come within a
+  cell of each other), move like ln(1/h): README, "The merge time".
+
+The runs of the families are independent: they are dealt to groups of MPI
+ranks, the longest first. The finest relaxation run writes the scene's own
+files (fields, frames, steady/).
+"""
+
+import os
+from dataclasses import replace
+
+import numpy as np
+from mpi4py import MPI
+
+from ...case import Case
+from ...convergence import richardson
+from ...driver.refinement import graded
+from ...driver.strategies import Newton
+from ...io import progress
+from ...io.files import write_json
+from ...io.frames import FrameWriter
+from ...model import Model
+from ...parameters import Parameters
+from ...solvers import SolverError
+from .observables import CENTRE_LEVEL, RELAX_LEVEL
+from .run import merge_run, small_square_state
+
+MERGE_CASE = Case(
+    geometry="quarter_square",  # the merge is mirror-symmetric: a quarter of the work (--geometry square: all of it)
+    params=Parameters(alpha=0.1, Gamma=2.5, V0=1.0, M=0.0, B=0.0, nu=1.0),
+    cells=32,  # the coarsest of the families: cells per unit length, a multiple of 4
+    T=6.0,  # past the relaxation time, so that Newton from the end finds the merged state
+    rtol=1e-4,  # adaptive BDF2 of the coupled system
+    output_interval=0.25,
+)
+QUICK_MERGE = {"cells": 16}
+#: the relaxation family: cells times these; its time bar: the middle one at rtol times RTOL_FACTOR
+RESOLUTIONS, RTOL_FACTOR = (1, 2, 4), 10.0
+#: the centre-event family: the indicator's threshold, the levels, the smallest cell of the finest,
+#: the largest step (the event is a value at one point, which the L1 error control does not see:
+#: without a cap the event moved by 0.2 % with rtol), the end (the event is near T = 6) and how long
+#: a run goes on after its event; its time bar: the finest level again at rtol times RTOL_FACTOR
+THETA, CENTRE_LEVELS, CENTRE_H_MIN, CENTRE_STEP, CENTRE_T, CENTRE_AFTER = 0.25, 3, 1.0 / 16384, 0.04, 9.0, 0.1
+FRAMES = (0.0, 0.5, 1.0, 2.0, 4.0, 6.0)
+
+
+def family(case):
+    """The runs of the scene: (name, kind, case, relative cost), the costliest first."""
+    jobs = [(f"relax_{case.cells * k}", "relax", replace(case, cells=case.cells * k), k ** 2 * k)
+            for k in RESOLUTIONS]
+    middle = RESOLUTIONS[len(RESOLUTIONS) // 2]
+    jobs.append(("time_bar", "relax", replace(case, cells=case.cells * middle, rtol=case.rtol * RTOL_FACTOR),
+                 0.6 * middle ** 3))
+    jobs.append(("centre", "centre", replace(case, dt=CENTRE_STEP, T=CENTRE_T, output_interval=CENTRE_T),
+                 10.0 * (CENTRE_LEVELS + 1)))
+    return sorted(jobs, key=lambda j: -j[3])
+
+
+def deal(jobs, comm):
+    """(my group's communicator, my jobs): the ranks split into min(size, jobs)
+    groups (the first groups one rank larger), the jobs dealt to them longest
+    first, each to the group with the least work so far (per rank)."""
+    groups = min(comm.size, len(jobs))
+    sizes = [comm.size // groups + (g < comm.size % groups) for g in range(groups)]
+    mine = np.searchsorted(np.cumsum(sizes), comm.rank, side="right")
+    load, dealt = [0.0] * groups, [[] for _ in range(groups)]
+    for job in jobs:
+        g = min(range(groups), key=lambda i: (load[i] + job[3]) / sizes[i])
+        load[g] += job[3]
+        dealt[g].append(job)
+    return comm.Split(int(mine), comm.rank), dealt[mine], int(mine)
+
+
+def _relax(name, case, out, comm, log, finest):
+    """One relaxation run (the finest writes the scene's files: fields, frames, steady/)."""
+    folder = out if finest else os.path.join(out, "runs", name)
+    frames = [FrameWriter(folder, FRAMES, title="demo_merge: A")] if finest else []
+    steady_frames = [FrameWriter(os.path.join(folder, "steady"), title="demo_merge: merged steady A",
+                                 at_start=False, final_name="A_steady.png")] if finest else []
+    m = merge_run(case, folder, comm, log, observers=frames, steady_observers=steady_frames)
+    return {"name": name, "cells": case.cells, "rtol": case.rtol, "value": m.relaxation_time,
+            "ridge_count": m.ridge_merge_time, "status": m.status, "steady_status": m.steady_status,
+            "wall_s": m.transient.summary["wall_s"], "unknowns": m.unknowns,
+            "summary": m.transient.summary if finest else None,
+            "steady": m.steady.summary if finest else None}
+
+
+def _centre(case, out, comm, log):
+    """The centre-event family on meshes graded toward the centre by the merged state."""
+    base = Model(case.geometry_object(), case.params, case.cells, case.degree, case.vdegree, comm)
+    Newton(stability=False).run(base)  # the merged halo is the steady state of the domain
+    levels = int(np.ceil(np.log2((1.0 / case.cells) / CENTRE_H_MIN)))
+    models = graded(base, levels, THETA, lambda m: Newton(initial="current", stability=False).run(m))
+    rows = []
+    runs = [(level, case) for level in range(len(models) - CENTRE_LEVELS, len(models))]
+    runs.append((len(models) - 1, replace(case, rtol=case.rtol * RTOL_FACTOR)))  # the time bar
+    for level, run_case in runs:
+        name = f"centre_level{level}" + ("" if run_case is case else "_time_bar")
+        m = merge_run(run_case, os.path.join(out, "runs", name), comm, log, mesh=models[level].mesh,
+                      stop_after=CENTRE_AFTER)
+        rows.append({"name": name, "level": level, "rtol": run_case.rtol, "h_min": m.h_min, "value": m.centre_event,
+                     "ridge_count": m.ridge_merge_time, "status": m.status, "unknowns": m.unknowns,
+                     "wall_s": m.transient.summary["wall_s"]})
+    return rows
+
+
+def merge_scene(case, out, comm=MPI.COMM_WORLD, log=print):
+    """demo_merge: both families, their extrapolations and error bars, summary.json."""
+    jobs = family(case)
+    finest = f"relax_{case.cells * max(RESOLUTIONS)}"
+    for cells in sorted({j[2].cells for j in jobs}):  # every initial state once, on all ranks (then cached)
+        small_square_state(replace(case, cells=cells), out, comm, log)
+    group, mine, _ = deal(jobs, comm)
+    said = progress.verbosity()
+    if comm.rank != 0:  # one rank's progress lines only
+        progress.configure(0)
+    rows = []
+    for name, kind, job_case, _ in mine:
+        try:  # a failed run is reported, and the other groups are not left waiting for this one
+            if kind == "relax":
+                rows.append(_relax(name, job_case, out, group, log, name == finest))
+            else:
+                rows += _centre(job_case, out, group, log)
+        except (SolverError, RuntimeError, ValueError) as err:
+            rows.append({"name": name, "cells": job_case.cells, "rtol": job_case.rtol, "level": -1, "value": None,
+                         "ridge_count": None, "status": "diverged", "error": str(err)[:300], "wall_s": None,
+                         "unknowns": None, "summary": None, "steady": None})
+    progress.configure(said)
+    rows = [r for part in comm.allgather(rows if group.rank == 0 else []) for r in part]
+    group.Free()
+    summary = summarize_families(case, rows)
+    summary["ranks"] = comm.size
+    summary["frames"] = sorted(f for f in os.listdir(out) if f.endswith(".png")) if comm.rank == 0 else None
+    write_json(os.path.join(out, "summary.json"), summary, comm)
+    log(f"demo_merge: {in_words(summary)}")
+    return summary
+
+
+def _extrapolate(values, ratio=2.0):
+    limit, order = richardson(values, ratio)
+    finest = values[-1] if values else None
+    return limit, order, (abs(limit - finest) if limit is not None and finest is not None else None)
+
+
+def summarize_families(case, rows):
+    """summary.json: the finest relaxation run's summary with both families, their
+    limits, observed orders and error bars (space, time, total)."""
+    relax = sorted((r for r in rows if r["name"].startswith("relax")), key=lambda r: r["cells"])
+    bar_run = next(r for r in rows if r["name"] == "time_bar")
+    centre = sorted((r for r in rows if r["name"].startswith("centre")), key=lambda r: r["level"])
+    backed = [r["value"] if r["status"] == "completed" else None for r in relax]
+    limit, order, space = _extrapolate(backed)
+    same = next(r for r in relax if r["cells"] == bar_run["cells"])
+    time_bar = (abs(bar_run["value"] - same["value"]) if None not in (bar_run["value"], same["value"])
+                and bar_run["status"] == "completed" else None)
+    c_bar_run = next((r for r in centre if r["name"].endswith("_time_bar")), None)
+    centre = [r for r in centre if r is not c_bar_run]
+    c_backed = [r["value"] if r["status"] == "completed" else None for r in centre]
+    c_limit, c_order, c_space = _extrapolate(c_backed)
+    if c_space is not None:  # its levels refine the centre only: the last level's change counts too
+        c_space += abs(c_backed[-1] - c_backed[-2])
+    c_time = (abs(c_bar_run["value"] - centre[-1]["value"]) if c_bar_run and centre and None not in
+              (c_bar_run["value"], centre[-1]["value"]) and c_bar_run["status"] == "completed" else None)
+    c_total = c_space + c_time if None not in (c_space, c_time) else None
+    summary = dict(relax[-1]["summary"] or {})
+    steady = relax[-1]["steady"] or {}
+    total = space + time_bar if None not in (space, time_bar) else None
+    summary.update(
+        merge_time=limit, merge_time_error=total, merge_time_error_space=space, merge_time_error_time=time_bar,
+        merge_time_order=order, merge_time_rule=f"relaxation: the first T at which ||A(T) - A_inf||_1 < "
+        f"{RELAX_LEVEL:g} ||A_inf||_1, A_inf the merged steady state on the same mesh; Richardson over "
+        f"{', '.join(str(r['cells']) for r in relax)} cells",
+        merge_time_runs=[{k: r[k] for k in ("name", "cells", "rtol", "value", "status", "wall_s", "unknowns")}
+                         for r in [*relax, bar_run]],
+        ridge_merge_time=c_limit, ridge_merge_time_error=c_total, ridge_merge_time_error_space=c_space,
+        ridge_merge_time_error_time=c_time, ridge_merge_time_order=c_order,
+        ridge_merge_time_rule=f"the middle ridge: the first T at which A at the centre < {CENTRE_LEVEL:g} max A on "
+        f"the line y = 1/2, on meshes graded toward the centre (levels "
+        f"{', '.join(str(r['level']) for r in centre)}); Richardson over the levels, the space bar the "
+        f"extrapolation's step plus the last level's change",
+        ridge_merge_time_runs=[*centre, *([c_bar_run] if c_bar_run else [])],
+        ridge_count_merge_times={r["name"]: r["ridge_count"] for r in [*relax, *centre]},
+        merge_status="completed" if limit is not None and total is not None else "unresolved",
+        steady_state={k: steady.get(k) for k in ("status", "solver", "residual", "newton_iterations", "peak_r",
+                                                 "peak_A", "center_A", "min_A", "message", "solve_wall_s",
+                                                 "failed_checks")})
+    # an answer when the merge time is backed and the merged state found (exit status 0)
+    answer = summary["merge_status"] == "completed" and steady.get("status") == "steady"
+    summary["status"], summary["steady"] = ("completed" if answer else "unresolved"), bool(steady.get("steady"))
+    return summary
+
+
+def in_words(summary):
+    """The scene's answer in one line."""
+    t, bar = summary.get("merge_time"), summary.get("merge_time_error")
+    if t is None or bar is None:
+        runs = ", ".join(f"{r['cells']}: {r['value']} ({r['status']})" for r in summary.get("merge_time_runs", []))
+        return f"the merge time is not backed (no converged limit over the resolutions: {runs})"
+    words = (f"the halos merged (A within {100 * RELAX_LEVEL:g} % of the merged halo) at T = {t:.4f} +- {bar:.2g} "
+             f"(space {summary['merge_time_error_space']:.1g}, time {summary['merge_time_error_time']:.1g}; "
+             f"order {summary['merge_time_order']:.2g} in h)")
+    c, cbar = summary.get("ridge_merge_time"), summary.get("ridge_merge_time_error")
+    if c is not None and cbar is not None:
+        words += f"; their middle ridge vanished at T = {c:.3f} +- {cbar:.2g}"
+    final = summary.get("steady_state") or {}
+    if final.get("status") == "steady":
+        words += (f"; the merged halo is steady (peak A = {final['peak_A']:.3g} at r = {final['peak_r']:.3f}, Newton "
+                  f"residual {final['residual']:.1g})")
+    return words
