@@ -20,8 +20,10 @@ import numpy as np
 from dolfinx_halo import Case, Parameters
 from dolfinx_halo.studies.phase import run_phase
 
+#: the uniform mesh: the phase diagram classifies where the maximum lies, and the graded mesh
+#: (the steady default) took 161 s for it on 2 ranks against 28 s (docs/numerics.md, "Singular centres")
 SCENE = Case(geometry="sphere", params=Parameters(alpha=0.0, M=0.0, B=0.0, nu=1.0),
-             cells=40, steady=True, cfl=16.0, tol=1e-6, T_max=200.0)
+             cells=40, mesh="uniform", steady=True, cfl=16.0, tol=1e-6, T_max=200.0)
 
 ALPHAS = (0.0, 0.1, 1.0)
 GAMMA = np.geomspace(0.1, 10.0, 30)

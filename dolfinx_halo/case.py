@@ -35,6 +35,7 @@ class Case:
     geometry: str = "sphere"
     params: Parameters = field(default_factory=Parameters)
     extent: tuple | None = None  # (Lx, Ly) of a box geometry, if not its default
+    mesh: str | None = None  # 'uniform' | 'graded' (radial); None: the geometry's default for the case
     cells: int = 200
     degree: int = 1
     vdegree: int | None = None
@@ -52,13 +53,15 @@ class Case:
     checkpoint_interval: float | None = None  # None: a checkpoint at the end only
     stability: bool = True  # newton: eigenvalues of the steady state
     refine: str | None = None  # "auto" | "off"; None: the geometry's default
+    diagnose: bool = True  # a run without an answer is probed for why (dolfinx_halo.driver.probe)
 
     def to_dict(self):
         return asdict(self)
 
     def geometry_object(self):
         g = get_geometry(self.geometry)
-        return g if self.extent is None else g.with_extent(self.extent)
+        g = g if self.extent is None else g.with_extent(self.extent)
+        return g.meshed(self.mesh or g.default_mesh(STRATEGIES[self.strategy].resolves_centre))
 
     @classmethod
     def from_dict(cls, data):
@@ -70,7 +73,7 @@ class Case:
         """The name of this case's strategy (dolfinx_halo.driver.strategies)."""
         if not self.steady:
             return "bdf2" if self.rtol is not None else "transient"
-        return self.solver or self.geometry_object().steady_solver
+        return self.solver or get_geometry(self.geometry).steady_solver
 
     def strategy_for(self, model, start="uniform", dt=None):
         """The Strategy of this case on ``model`` (see Strategy.from_case)."""
@@ -114,17 +117,18 @@ class Case:
 
 
 #: the type(s) each case.json entry must have (None allowed where the Case default is None)
-CASE_TYPES = {"geometry": str, "params": dict, "extent": (list, type(None)), "cells": int, "degree": int,
+CASE_TYPES = {"geometry": str, "params": dict, "extent": (list, type(None)), "mesh": (str, type(None)),
+              "cells": int, "degree": int,
               "vdegree": (int, type(None)), "dt": (float, int, type(None)), "cfl": (float, int, type(None)),
               "T": (float, int, type(None)), "rtol": (float, int, type(None)), "steady": bool,
               "solver": (str, type(None)), "tol": (float, int),
               "newton_tol": (float, int), "T_max": (float, int), "max_steps": (int, type(None)),
               "output_interval": (float, int, type(None)), "checkpoint_interval": (float, int, type(None)),
-              "stability": bool, "refine": (str, type(None))}
+              "stability": bool, "refine": (str, type(None)), "diagnose": bool}
 
 
 #: keys a case.json of an earlier version may lack (their Case default applies)
-CASE_OPTIONAL = {"rtol"}
+CASE_OPTIONAL = {"rtol", "mesh", "diagnose"}
 
 
 def _case_data(path, error, required=(), all_params=False):

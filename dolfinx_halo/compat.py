@@ -92,6 +92,28 @@ def settle_coordinate_element(mesh):
     return mesh
 
 
+def interval_mesh(comm, nodes):
+    """A mesh of the interval with the given sorted nodes (made on rank 0, distributed),
+    its coordinate element settled."""
+    import numpy as np
+    import ufl
+    from dolfinx import mesh as dmesh
+
+    nodes = np.asarray(nodes, dtype=np.float64)
+    if comm.rank == 0:
+        x = nodes[:, None].copy()
+        cells = np.column_stack([np.arange(len(nodes) - 1), np.arange(1, len(nodes))]).astype(np.int64)
+    else:
+        x, cells = np.zeros((0, 1)), np.zeros((0, 2), dtype=np.int64)
+    if hasattr(ufl, "VectorElement"):  # 0.5: legacy UFL elements
+        element = ufl.VectorElement("Lagrange", ufl.interval, 1)
+    else:
+        import basix.ufl
+
+        element = basix.ufl.element("Lagrange", "interval", 1, shape=(1,))
+    return settle_coordinate_element(dmesh.create_mesh(comm, cells, x, ufl.Mesh(element)))
+
+
 def refine_cells(mesh, cells):
     """``mesh`` with the given (local) cells refined (Plaza: their edges split,
     neighbours closed conformingly), redistributed, its coordinate element settled."""

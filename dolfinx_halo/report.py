@@ -3,8 +3,10 @@
 
 import numpy as np
 
+from .centre import centre_report, resolved_peak
 from .compat import DOLFINX_VERSION
-from .evaluation import evaluate, global_extremum
+from .driver.probe import in_words as diagnosis_in_words
+from .evaluation import global_extremum
 from .geometry import get_geometry
 
 
@@ -16,12 +18,27 @@ def profile_columns(model, samples=201):
     return model.geometry.profile({"A": model.A, "e": model.e, "V": V, **stresses}, samples)
 
 
-def summarize(model, case, result, dt):
+def summarize(model, case, result, dt, profile):
     """The summary.json contract: parameters, sizes, run facts (Result.facts())
-    and profile facts (collective)."""
+    and profile facts (collective; ``profile`` the profile columns on rank 0, where
+    a 'core' column is added: 1 where r is below the resolved radius of a singular centre)."""
     geometry = model.geometry
     diag = model.functionals.diagnostics()
     peak_A, peak_x = global_extremum(model.A, "max")
+    peak_r = float(geometry.distance_from_centre(np.asarray(peak_x)[None, :])[0])
+    centre = None
+    if model.comm.rank == 0:
+        centre = centre_report(profile, case.params, geometry.dim)
+        profile["core"] = ((profile["r"] < centre["resolved_to"]) & centre["singular"]).astype(float)
+        if centre["singular"]:  # no node value at a singular point is a peak
+            centre["peak_A"], centre["peak_r"] = resolved_peak(profile, centre)
+        # A at the centre (the profile's innermost point: r_min on a graded mesh); none exists
+        # at a singular centre
+        centre["A_at_centre"] = None if centre["singular"] else float(profile["A"][0])
+    centre = model.comm.bcast(centre, root=0)
+    center_A = centre.pop("A_at_centre")
+    if centre["singular"]:
+        peak_A, peak_r = centre["peak_A"], centre["peak_r"]
     min_A, _ = global_extremum(model.A, "min")
     max_e, _ = global_extremum(model.e, "max")
     dofs = model.num_dofs
@@ -30,6 +47,7 @@ def summarize(model, case, result, dt):
         "geometry": geometry.name,
         "dimension": geometry.dim,
         "radial": geometry.radial,
+        "mesh": geometry.mesh_kind,
         "cells": case.cells,
         "degree": model.degree,
         "vdegree": model.vdegree,
@@ -39,9 +57,11 @@ def summarize(model, case, result, dt):
         "dt": dt,
         **result.facts(),
         "steady_tol": result.tolerance if case.steady else None,
-        "peak_r": float(geometry.distance_from_centre(np.asarray(peak_x)[None, :])[0]),
+        "peak_r": peak_r,
         "peak_A": peak_A,
-        "center_A": float(evaluate({"A": model.A}, geometry.centre_point[None, :])["A"][0, 0]),
+        "centre": centre,
+        "singular_centre": centre if centre["singular"] else None,
+        "center_A": center_A,
         "min_A": min_A,
         "max_e": max_e,
         "mass": diag["mass"],
@@ -57,7 +77,8 @@ def summarize(model, case, result, dt):
 def failure_line(result):
     """The line a run that gave no answer prints (None for an answer)."""
     if result.status in ("not_steady", "diverged", "unresolved"):
-        return f"{result.status.upper().replace('_', ' ')} ({result.strategy}): {result.message}"
+        why = f" - why: {diagnosis_in_words(result.diagnosis)}" if result.diagnosis else ""
+        return f"{result.status.upper().replace('_', ' ')} ({result.strategy}): {result.message}{why}"
     return None
 
 
@@ -67,6 +88,11 @@ def in_words(summary, folder):
     name = get_geometry(summary["geometry"]).coordinate_field or "r" if "geometry" in summary else "r"
     peak = f"peak A = {summary.get('peak_A', float('nan')):.4g} at {name} = {summary.get('peak_r', float('nan')):.3f}"
     files = f" - {folder}: open paraview.xdmf in ParaView" if folder else ""
+    centre = summary.get("centre") or {}
+    if centre.get("singular"):  # the largest value the profile resolves, and the power law below it
+        peak = (f"singular at the centre: A ~ r^{centre['A_exponent']:.3g} (resolved to {name} = "
+                f"{centre['resolved_to']:.2g}); largest resolved A = {summary.get('peak_A', float('nan')):.4g} at "
+                f"{name} = {summary.get('peak_r', float('nan')):.3g}")
     if status == "steady":
         stab = summary.get("stability") or {}
         stable = ("linearly stable" if stab.get("stable") else "linearly UNSTABLE") if stab.get("computed") else ""
@@ -78,5 +104,6 @@ def in_words(summary, folder):
         t_end = summary.get("t_end", float("nan"))
         return f"completed at T = {t_end:.6g} ({summary.get('solver')}): {peak}{bound}{files}"
     failed = ", ".join(summary.get("failed_checks") or [])
+    why = f"; {diagnosis_in_words(summary['diagnosis'])}" if summary.get("diagnosis") else ""
     return (f"no answer: {str(status).replace('_', ' ')}" + (f" (failed checks: {failed})" if failed else "")
-            + f"; the state is kept for inspection{files}")
+            + f"{why}; the state is kept for inspection{files}")

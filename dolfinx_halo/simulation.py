@@ -16,13 +16,15 @@ from dataclasses import replace
 from mpi4py import MPI
 
 from .case import read_case
+from .driver.probe import diagnose, rescue
+from .driver.probe import in_words as diagnosis_in_words
 from .driver.refinement import policy, refine, wants_refinement
 from .io.checkpoint import CheckpointWriter, checkpoint_identity, identity, latest_checkpoint, read_checkpoint
 from .io.files import write_csv, write_json
 from .io.progress import Progress
 from .io.progress import verbosity as progress_verbosity
 from .io.runfolder import FolderError
-from .io.series import FieldSeries, OutputSchedule, series_segment
+from .io.series import FieldSeries, OutputSchedule, paraview_index, series_segment
 from .model import Model
 from .report import failure_line, profile_columns, summarize
 
@@ -57,19 +59,70 @@ def run(case, out=None, comm=MPI.COMM_WORLD, observers=(), log=print, initial_st
     start = "current" if initial_state is not None or given else "uniform"
     result = _advance(case, out, model, 0.0, 0, False, observers, start)
     asked = case.cells
-    if policy(case.refine, model.geometry, case.steady) == "auto" and wants_refinement(result):
-        refined, fine, levels = refine(model, result, tol=case.newton_tol)
-        if fine is not model:  # the run's files and facts from the finer state (already solved)
-            log(f"refine: {asked} -> {fine.cells} cells ({', '.join(levels[0]['failed_checks'])} failed)")
-            case = replace(case, cells=fine.cells)
-            if out is not None and comm.rank == 0:  # the coarse run's checkpoints are not this case's
-                shutil.rmtree(os.path.join(out, "checkpoints"), ignore_errors=True)
-            result = _advance(case, out, fine, 0.0, 0, False, observers, "solved")
-            _write_case(out, case, comm)  # resume goes on from it
-        result.message = result.summary["message"] = refined.message
-        result.summary["refinements"] = levels
+    case, result = _refined(case, out, model, result, observers, log)
+    if case.diagnose and result.status in NO_ANSWER:
+        result = _diagnosed(case, out, result, observers, log, asked)
     result.summary["cells_asked"] = asked
     _finish(out, result, comm, log, wall0)
+    return result
+
+
+def _refined(case, out, model, result, observers, log):
+    """(case, result) after the refinement policy: the same when it does not refine,
+    else the finer mesh's (its cells in the case, its files written)."""
+    if not (policy(case.refine, model.geometry, case.steady) == "auto" and wants_refinement(result)):
+        return case, result
+    refined, fine, levels = refine(model, result, tol=case.newton_tol)
+    if fine is not model:  # the run's files and facts from the finer state (already solved)
+        log(f"refine: {model.cells} -> {fine.cells} cells ({', '.join(levels[0]['failed_checks'])} failed)")
+        case = replace(case, cells=fine.cells)
+        if out is not None and model.comm.rank == 0:  # the coarse run's checkpoints are not this case's
+            shutil.rmtree(os.path.join(out, "checkpoints"), ignore_errors=True)
+        result = _advance(case, out, fine, 0.0, 0, False, observers, "solved")
+        _write_case(out, case, model.comm)  # resume goes on from it
+    result.message = result.summary["message"] = refined.message
+    result.summary["refinements"] = levels
+    return case, result
+
+
+#: the statuses of a run without an answer
+NO_ANSWER = ("not_steady", "diverged", "unresolved")
+
+
+def _diagnosed(case, out, result, observers, log, asked):
+    """A run without an answer, probed (dolfinx_halo.driver.probe): a steady search
+    whose probe settles goes on from the state it reached (the answer, when Newton
+    certifies it); otherwise the result carries the diagnosis (summary.json's
+    'diagnosis'). The probe's cells come from the ``asked`` ones, not refinement's."""
+    model = result.model
+    if model.geometry.probe_cells(asked) is None:
+        result.diagnosis = result.summary["diagnosis"] = {
+            "kind": "not_probed", "reason": f"no probe on the {model.geometry.name}'s 3D mesh (its time loop "
+                                            f"costs minutes): run the radial reduction for why"}
+        return result
+    diagnosis = diagnose(model.geometry, case.params, asked, model.comm, T=case.T, transient=not case.steady)
+    probe = diagnosis.pop("model", None)
+    if probe is not None and case.steady:
+        solved = rescue(model, probe, case.newton_tol)
+        if solved is not None:
+            if solved is not model:  # the answer is on the probe's uniform mesh
+                case = replace(case, cells=solved.cells, mesh=solved.geometry.mesh_kind)
+                if out is not None and model.comm.rank == 0:
+                    shutil.rmtree(os.path.join(out, "checkpoints"), ignore_errors=True)
+                _write_case(out, case, model.comm)
+            again = _advance(case, out, solved, 0.0, 0, False, observers, "solved")
+            case, again = _refined(case, out, solved, again, observers, log)  # a state the cells do not resolve
+            again.message = again.summary["message"] = (f"{result.message}; then {diagnosis_in_words(diagnosis)}, "
+                                                        f"and Newton from it: {again.message}")
+            if again.status not in NO_ANSWER:
+                log(f"probe: {diagnosis_in_words(diagnosis)}; the answer is Newton's from it")
+                again.summary["found_by_probe"] = diagnosis
+                return again
+            result = again
+        diagnosis = {**diagnosis, "kind": "solver_failure",
+                     "reason": f"the time loop settles (a steady state exists), but Newton from it "
+                               f"{'is not certified: ' + ', '.join(result.failed_checks) if solved else 'fails'}"}
+    result.diagnosis = result.summary["diagnosis"] = diagnosis
     return result
 
 
@@ -151,8 +204,14 @@ def _advance(case, out, model, t0, step0, append, observers, start, dt=None):
                  CheckpointWriter(os.path.join(out, "checkpoints"), case.checkpoint_interval, t0)]
     said = [Progress(model.comm, strategy.name, case.T)] if progress_verbosity() > 0 else []
     result = strategy.run(model, [*files, *observers, *said], t0, step0)
-    result.summary = summarize(model, case, result, getattr(strategy, "dt", None))
-    result.profile, result.model, result.case = profile_columns(model), model, case
+    result.profile = profile_columns(model)
+    result.summary = summarize(model, case, result, getattr(strategy, "dt", None), result.profile)
+    result.model, result.case = model, case
+    centre = result.summary["centre"]
+    if files and centre["singular"] and model.comm.rank == 0:  # ParaView shows where the profile is not resolved
+        paraview_index(files[0].path, model.geometry.coordinate_field, notes={
+            "unresolved_core": f"r < {centre['resolved_to']:.3g}: A is singular at the centre, A ~ r^"
+                               f"{centre['A_exponent']:.4g}; no value there is a number of the model"})
     return result
 
 

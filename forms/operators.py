@@ -8,7 +8,14 @@ Every form in this package is written once, in terms of an ``ops`` object:
 * ``ops.div(V)``      divergence of the velocity,
 * ``ops.J``           volume element, so that ``f * ops.J * ops.dx`` is the
                       integral of f over the physical domain,
-* ``ops.n``           outward unit normal on the boundary.
+* ``ops.n``           outward unit normal on the boundary,
+* ``ops.inflow``      1 on the assembling boundary, 0 on the rest (a radial
+                      mesh's inner end),
+* ``ops.inner``       None, or the radius r_min of the inner end of a radial
+                      mesh that leaves out the centre: there the flow leaves
+                      the domain into the centre (no condition on A and e) and
+                      the force balance takes the traction of the local
+                      stagnation flow V ~ -kappa r (:func:`.force_balance.force_balance`).
 
 :class:`Cartesian` is the plain 2D/3D case. :class:`Radial` is the same
 calculus for fields that depend on the distance R from the centre only, on an
@@ -43,6 +50,8 @@ class Cartesian:
         self.n = ufl.FacetNormal(mesh)
         self.h = ufl.CellDiameter(mesh)
         self.J = 1.0
+        self.inflow = 1.0
+        self.inner = None
 
     def vec(self, V):
         return V
@@ -61,7 +70,7 @@ class Radial(Cartesian):
     """Operators for radially symmetric fields of a d-dimensional ball (d = 1, 2, 3)
     on the interval mesh [0, 1]; the velocity is a scalar, its radial component."""
 
-    def __init__(self, mesh, d, quadrature_degree=None):
+    def __init__(self, mesh, d, quadrature_degree=None, inner=None):
         if d not in SPHERE_AREA:
             raise ValueError(f"radial dimension must be 1, 2 or 3, not {d}")
         super().__init__(mesh, quadrature_degree)
@@ -69,6 +78,8 @@ class Radial(Cartesian):
         self.dim = d
         self.r = self.x[0]
         self.J = SPHERE_AREA[d] * (self.r ** (d - 1) if d > 1 else 1.0)
+        self.inflow = (1.0 + self.n[0]) / 2.0  # the end R = 1 (n = +1), not the inner end (n = -1)
+        self.inner = inner
 
     def vec(self, V):
         return ufl.as_vector([V])

@@ -82,6 +82,11 @@ def integral(ops, f):
 
 
 def boundary_influx(ops, V, u_b):
-    """-int_(dOmega) (V.n) u_b: the flux of u carried in across the boundary.
-    (In radial symmetry the centre, where V = 0, adds nothing.)"""
-    return -ufl.dot(ops.vec(V), ops.n) * u_b * ops.J * ops.ds
+    """-int (V.n) u_b over the assembling boundary: the flux of u carried in."""
+    return -ufl.dot(ops.vec(V), ops.n) * u_b * ops.inflow * ops.J * ops.ds
+
+
+def boundary_outflux(ops, V, u):
+    """int (V.n) u over the rest of the boundary: the flux of u carried out (into
+    the centre a radial mesh leaves out; nothing elsewhere, where V.n = 0)."""
+    return ufl.dot(ops.vec(V), ops.n) * u * (1.0 - ops.inflow) * ops.J * ops.ds

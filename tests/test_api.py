@@ -8,6 +8,7 @@ from mpi4py import MPI
 
 from dolfinx_halo import GEOMETRIES, Case, Parameters, Result, run
 from dolfinx_halo.geometry.ellipse import Ellipse
+from dolfinx_halo.geometry.radial import R_MIN
 from dolfinx_halo.studies.stress import judge
 
 HALO = Parameters(alpha=0.1, Gamma=2.5, V0=1.0, M=0.0, B=0.0, nu=1.0)
@@ -22,7 +23,8 @@ def test_run_returns_the_answer_with_its_profile_and_summary(tmp_out):
     assert s["solver"] == "newton" and s["residual"] < 1e-10 and abs(s["mean_A"] - 1.2) < 1e-3
     if MPI.COMM_WORLD.rank == 0:
         r, A = result.profile["r"], result.profile["A"]
-        assert isinstance(A, np.ndarray) and r[0] == 0 and r[-1] == 1 and len(r) == 81
+        # a steady radial state on the graded mesh: [R_MIN, 1], cells of 1/80 from r ~ 0.4 on
+        assert isinstance(A, np.ndarray) and np.isclose(r[0], R_MIN) and r[-1] == 1 and 0.9 / 80 < r[-1] - r[-2] <= 1 / 80
         assert np.isclose(A.max(), s["peak_A"]) and 0.4 < r[np.argmax(A)] < 0.6  # the halo's shell
     # the same case with a folder writes the run files, and the model holds the state to go on from
     out = os.path.join(tmp_out, "api")

@@ -14,7 +14,7 @@ from conftest import ROOT
 LAYERS = (
     ("dolfinx_halo.compat", "dolfinx_halo.parameters", "dolfinx_halo.units", "dolfinx_halo.exact",
      "dolfinx_halo.convergence", "dolfinx_halo.version", "dolfinx_halo.forms"),
-    ("dolfinx_halo.evaluation", "dolfinx_halo.solvers"),
+    ("dolfinx_halo.evaluation", "dolfinx_halo.centre", "dolfinx_halo.solvers"),
     ("dolfinx_halo.io",),
     ("dolfinx_halo.geometry",),
     ("dolfinx_halo.model",),

@@ -14,7 +14,7 @@ pytestmark = pytest.mark.serial
 
 SUMMARY_KEYS = {"params", "geometry", "cells", "dofs", "ranks", "wall_s", "steps", "t_end", "steady",
                 "residual", "peak_r", "peak_A", "center_A", "min_A", "max_e", "mass", "dolfinx_version"}
-PROFILE_COLUMNS = ["r", "A", "e", "V", "sigma_viscous", "sigma_elastic", "sigma_myosin", "sigma_total"]
+PROFILE_COLUMNS = ["r", "A", "e", "V", "sigma_viscous", "sigma_elastic", "sigma_myosin", "sigma_total", "core"]
 
 
 def test_solve_steady_sphere_writes_the_contract(tmp_path):
@@ -34,8 +34,13 @@ def test_solve_steady_sphere_writes_the_contract(tmp_path):
     profile = read_csv(out / "profile.csv")
     assert list(profile) == PROFILE_COLUMNS
     r = profile["r"]
-    assert np.all(np.diff(r) > 0) and r[0] == 0 and r[-1] == 1
-    assert np.isclose(profile["V"][-1], -1.0) and abs(profile["V"][0]) < 1e-12
+    # the default steady radial mesh is graded toward the centre and ends at R_MIN = 1e-4
+    assert np.all(np.diff(r) > 0) and np.isclose(r[0], 1e-4) and r[-1] == 1
+    assert np.isclose(profile["V"][-1], -1.0) and abs(profile["V"][0]) < 1e-3
+    # a halo: A -> 0 at the centre (its exponent positive, as predicted), no singular core
+    centre = summary["centre"]
+    assert centre["A_exponent"] > 0 and abs(centre["A_exponent"] - centre["A_exponent_predicted"]) < 0.05
+    assert summary["singular_centre"] is None and not np.any(profile["core"])
     assert np.isclose(profile["A"][-1], 1.0) and np.isclose(profile["e"][-1], 1.0)
     i = np.argmax(profile["A"])
     assert np.isclose(r[i], summary["peak_r"]) and np.isclose(profile["A"][i], summary["peak_A"])
@@ -55,7 +60,7 @@ def test_solve_steady_sphere_writes_the_contract(tmp_path):
 
 def test_steady_mode_says_when_it_did_not_get_there(tmp_path):
     proc = run_cli("solve", "--geometry", "strip", "--cells", "40", "--steady", "--solver", "pseudo-time",
-                   "--T-max", "0.5", "--out", tmp_path / "short")
+                   "--T-max", "0.5", "--no-diagnose", "--out", tmp_path / "short")
     assert proc.returncode == 3, proc.stderr
     assert "NOT STEADY" in proc.stdout
     summary = json.loads((tmp_path / "short" / "summary.json").read_text())
@@ -63,16 +68,17 @@ def test_steady_mode_says_when_it_did_not_get_there(tmp_path):
     with h5py.File(tmp_path / "short" / "fields.h5") as h5:
         assert len(h5["Function/A"].keys()) == 1  # a steady search writes its answer only...
     proc = run_cli("solve", "--geometry", "strip", "--cells", "40", "--steady", "--solver", "pseudo-time",
-                   "--T-max", "0.5", "--output-interval", "0.1", "--out", tmp_path / "frames")
+                   "--T-max", "0.5", "--output-interval", "0.1", "--no-diagnose", "--out", tmp_path / "frames")
     with h5py.File(tmp_path / "frames" / "fields.h5") as h5:
         assert len(h5["Function/A"].keys()) >= 5  # ...unless frames of the search are asked for
 
 
 def test_newton_that_fails_says_so_with_status_3(tmp_path):
     """Where Newton finds no steady state (myosin M = 10: a fold; the pseudo-time
-    fallback cut to 10 steps) the run ends 'not_steady', exit 3, never 'steady'."""
+    fallback cut to 10 steps, no probe) the run ends 'not_steady', exit 3, never 'steady'."""
     proc = run_cli("solve", "--geometry", "sphere", "--cells", "40", "--steady", "--M", "10", "--alpha", "0.1",
-                   "--Gamma", "2.5", "--V0", "1", "--nu", "1", "--max-steps", "10", "--out", tmp_path / "n")
+                   "--Gamma", "2.5", "--V0", "1", "--nu", "1", "--max-steps", "10", "--no-diagnose",
+                   "--out", tmp_path / "n")
     assert proc.returncode == 3, proc.stderr
     summary = json.loads((tmp_path / "n" / "summary.json").read_text())
     assert summary["status"] == "not_steady" and summary["steady"] is False

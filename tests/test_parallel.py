@@ -54,4 +54,4 @@ def test_sweep_split_across_ranks_equals_serial():
     assert [r.params for r in split] == [p.as_dict() for p in points]
     for a, b in zip(split, alone):
         assert a.steady and b.steady and a.location == b.location
-        assert np.isclose(a.peak_A, b.peak_A, rtol=1e-8) and np.isclose(a.centre_A, b.centre_A, rtol=1e-6)
+        assert np.isclose(a.peak_A, b.peak_A, rtol=1e-8) and np.isclose(a.centre_A, b.centre_A, rtol=1e-6, equal_nan=True)

@@ -39,12 +39,13 @@ def test_the_judge_rejects_planted_failures(tmp_path):
     # e from its exact balance: mean (1 - e) = -3 V0 e_b; a constant e = 1 + 3 V0 is enough for the judge
     e = np.full_like(r, 1 + 3 * V0)
 
-    def folder(name, A_values):
+    def folder(name, A_values, **changed):
         path = tmp_path / name
         path.mkdir()
         write_csv(str(path / "profile.csv"), {"r": r, "A": A_values, "e": e, "V": -V0 * r}, MPI.COMM_SELF)
-        write_json(str(path / "summary.json"), {"status": "steady", "params": params, "geometry": "sphere",
-                                                 "dimension": 3, "cells": 200, "case": {}}, MPI.COMM_SELF)
+        write_json(str(path / "summary.json"), {"status": "steady", "params": {**params, **changed},
+                                                 "geometry": "sphere", "dimension": 3, "cells": 200, "case": {}},
+                   MPI.COMM_SELF)
         return str(path)
 
     assert judge(folder("exact", A))[0] == "ok"
@@ -52,7 +53,11 @@ def test_the_judge_rejects_planted_failures(tmp_path):
     bad[100] = -0.5
     verdict, reason = judge(folder("negative", bad))
     assert verdict == "bad" and "positivity" in reason
-    verdict, reason = judge(folder("mass", 1.5 * A))
+    # alpha = 0 has an exact answer: a profile 1 % off it at r >= 1e-3 is rejected ...
+    verdict, reason = judge(folder("off_exact", A * (1 + 0.01 * r)))
+    assert verdict == "bad" and "exact solution" in reason
+    # ... and with alpha > 0 (no exact answer) the balance of A still catches a wrong mass
+    verdict, reason = judge(folder("mass", 1.5 * A, alpha=0.1))
     assert verdict == "bad" and "balance of A" in reason
 
 

@@ -3,6 +3,7 @@ sentence, -q, cases as files (--config, TOML and case.json, options on top),
 scene parameters (--set)."""
 
 import json
+import re
 
 import pytest
 
@@ -26,7 +27,9 @@ def test_a_run_ends_with_its_answer_in_words_and_q_silences_it(tmp_path):
     proc = run_cli("solve", "--geometry", "sphere", "--cells", "100", "--steady", *HALO, "--out", tmp_path / "a")
     assert proc.returncode == 0, proc.stderr
     last = proc.stdout.strip().splitlines()[-1]
-    assert last.startswith("steady state (newton): peak A = 1.49 at R = 0.52") and "linearly stable" in last
+    words = re.match(r"steady state \(newton\): peak A = ([\d.]+) at R = ([\d.]+) ", last)
+    assert words and abs(float(words[1]) - 1.49) < 0.01 and abs(float(words[2]) - 0.52) < 0.01, last
+    assert "linearly stable" in last
     assert str(tmp_path / "a") in last and "paraview.xdmf" in last
     quiet = run_cli("solve", "--geometry", "sphere", "--cells", "100", "--steady", *HALO, "-q",
                     "--out", tmp_path / "q")

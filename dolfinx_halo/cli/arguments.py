@@ -9,7 +9,7 @@ from .parser import MODEL_OPTIONS, UsageError
 
 
 #: Case fields that `solve` options set directly (option dest == field)
-CASE_OPTIONS = ("cells", "degree", "vdegree", "dt", "rtol", "cfl", "solver", "newton_tol", "tol", "T_max",
+CASE_OPTIONS = ("cells", "mesh", "degree", "vdegree", "dt", "rtol", "cfl", "solver", "newton_tol", "tol", "T_max",
                 "max_steps", "output_interval", "checkpoint_interval", "refine")
 
 
@@ -27,6 +27,8 @@ def case_from_args(args, ranks=1):
         case.geometry = args.geometry
     if args.no_stability:
         case.stability = False
+    if args.no_diagnose:
+        case.diagnose = False
     if args.T is not None:
         case.T, case.steady = args.T, False
     elif args.steady:

@@ -67,6 +67,9 @@ def _add_discretisation_options(p, required=True):
     g.add_argument("--degree", type=positive_int, default=None, help="Lagrange degree of A and e (default 1)")
     g.add_argument("--vdegree", type=positive_int, default=None,
                    help="Lagrange degree of V (default degree + 1)")
+    g.add_argument("--mesh", choices=("uniform", "graded"), default=None,
+                   help="radial geometries: graded (the default for steady states: cells growing from r = 1e-4, "
+                        "the singular centre resolved) or uniform ([0, 1] in --cells cells; the default in time)")
     g.add_argument("--dt", type=float, default=None, help="time step (default cfl * h / V0)")
     g.add_argument("--rtol", type=float, default=None,
                    help="--T runs: second-order adaptive time steps (BDF2, V coupled within the step) to this "
@@ -80,6 +83,10 @@ def _add_discretisation_options(p, required=True):
     g.add_argument("--newton-tol", type=float, default=None,
                    help="newton: steady when |F| / |F(uniform state)| is below this (default 1e-10)")
     g.add_argument("--no-stability", action="store_true", help="newton: skip the eigenvalues of the steady state")
+    g.add_argument("--no-diagnose", action="store_true",
+                   help="a run without an answer ends there (default: it is probed for why: a collapse, an "
+                        "oscillation, an unstable state, a step too large or a solver failure; a steady search "
+                        "whose probe settles goes on from there)")
     g.add_argument("--refine", choices=REFINE_POLICIES, default=None,
                    help="auto: when a steady state fails a resolution check (positivity, balances, boundary "
                         "layer, oscillation), solve again with twice the cells, up to a cap; off: report it "

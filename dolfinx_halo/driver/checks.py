@@ -150,14 +150,15 @@ def assess(model, steady, residual=None, residual_limit=PSEUDO_TIME_RESIDUAL):
 
 def balances(model):
     """Relative defects of the steady balances of A and e (integrate the
-    transport equations over the domain at a steady state)."""
+    transport equations over the domain at a steady state; what flows out into a
+    centre the mesh leaves out counts as a loss)."""
     f = model.functionals
     d = f.diagnostics()
     p = model.params
     supply = p.B * d["volume"] + d["influx_A"]
-    dA = abs(p.Gamma * d["mass"] - supply) / max(abs(supply), 1e-300)
+    dA = abs(p.Gamma * d["mesh_mass"] + d["outflux_A"] - supply) / max(abs(supply), 1e-300)
     relax = f.integrate("relaxation")
-    de = abs(relax + d["influx_e"]) / max(abs(d["influx_e"]), abs(relax), 1e-300)
+    de = abs(relax + d["influx_e"] - d["outflux_e"]) / max(abs(d["influx_e"]), abs(relax), 1e-300)
     return float(dA), float(de)
 
 
@@ -198,9 +199,10 @@ def _masks(model):
     r = model.geometry.distance_from_centre(Q.tabulate_dof_coordinates())
     outside = np.zeros(len(model.A.x.array), dtype=bool)
     outside[:n_owned] = True
-    outside[r < (POSITIVITY_CORE_CELLS - 0.5) / model.cells] = False
+    core = model.geometry.core_radius
+    outside[r < core(model.cells, POSITIVITY_CORE_CELLS - 0.5)] = False
     tested = outside.copy()
-    tested[r < (CORE_CELLS - 0.5) / model.cells] = False
+    tested[r < core(model.cells, CORE_CELLS - 0.5)] = False
     tested[np.concatenate([bc_dofs(bc) for bc in model.bcs_A])] = False
     return pairs, tested, outside
 

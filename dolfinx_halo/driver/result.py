@@ -59,6 +59,7 @@ class Result:
     message: str = ""
     stability: dict | None = None
     history: list = field(default_factory=list)
+    diagnosis: dict | None = None  # a run without an answer: why (dolfinx_halo.driver.probe)
     found: bool = False
     checks: dict = field(default_factory=dict)
     residual_limit: float | None = None  # newton at its rounding floor: the floor it attained

@@ -88,6 +88,43 @@ class Geometry:
         """This geometry with another extent (box geometries only)."""
         raise ValueError(f"extent applies to box geometries, not {self.name}")
 
+    #: the kind of mesh ('uniform'; radial geometries also have 'graded')
+    mesh_kind = "uniform"
+
+    def meshed(self, mesh_kind):
+        """This geometry on another kind of mesh."""
+        if mesh_kind != "uniform":
+            raise ValueError(f"{self.name} has only the uniform mesh, not {mesh_kind!r}")
+        return self
+
+    def default_mesh(self, resolves_centre):
+        """The kind of mesh a run takes when the case does not say (``resolves_centre``:
+        its strategy takes a mesh graded toward the centre)."""
+        return "uniform"
+
+    #: the inner end of a mesh that leaves out the centre (None: it reaches it)
+    inner_end = None
+
+    def core_radius(self, cells, core_cells):
+        """The radius of the centre core checks leave out: ``core_cells`` cells (a singular
+        centre over- and undershoots over a fixed number of cells of a uniform mesh)."""
+        return core_cells / cells
+
+    def growth_rates_on(self):
+        """The geometry whose mesh the growth rates of a steady state are computed on."""
+        return self
+
+    #: the most steps a probe takes (a 2D BDF2 step costs ~0.1 s: 862 steps on the square's 16 and
+    #: 32 cells took 82 s, and no probe there settled or collapsed in 1283)
+    probe_steps = 300
+
+    def probe_cells(self, cells):
+        """The cells of the uniform mesh a run without an answer is probed on
+        (dolfinx_halo.driver.probe): the run's own (then twice that to confirm; a 2D time
+        loop of thousands of steps on twice a square's cells took minutes). None on a 3D
+        mesh: not probed (demo_ball --quick: 6 s to its answer, the probe over 10 minutes)."""
+        return int(cells) if self.dim < 3 else None
+
     def h_boundary(self, cells):
         """Cell size at the assembling boundary (the meshes are uniform)."""
         return 1.0 / cells
@@ -124,6 +161,11 @@ class Geometry:
         norm = np.linalg.norm(d, axis=0)
         return d / np.where(norm > 0, norm, 1.0)
 
+    def exact_density(self, params, r):
+        """The exact steady A at distances r from the centre where there is one (the
+        inelastic network, alpha = M = 0, in a unit ball: dolfinx_halo.exact), else None."""
+        return None
+
     def mean_influx(self, V0):
         """(1/|Omega|) int -V_b.n over the boundary, for |V_b| = V0: the exact
         supply of a unit boundary density per volume (the steady balances)."""
@@ -155,7 +197,7 @@ class Geometry:
         return {"r": r, **{name: v[:, 0] for name, v in values.items()}} if comm.rank == 0 else None
 
     def read_fields(self, folder):
-        """(x (n, 3), cells (m, k) node indices, A, e) at the nodes of the last
+        """{x (n, 3), cells (m, k) node indices, A, e} at the nodes of the last
         frame a run wrote in ``folder`` (fields.h5, P1 on the mesh): what the
         independent judge of the stress suite reads."""
         with h5py.File(os.path.join(folder, "fields.h5"), "r") as h5:
@@ -167,7 +209,12 @@ class Geometry:
                 last = sorted(group, key=lambda t: float(t.replace("_", ".")))[-1]
                 fields[name] = group[last][:].ravel()
         x = np.hstack([x, np.zeros((len(x), 3 - x.shape[1]))])
-        return x, cells, fields["A"], fields["e"]
+        return {"x": x, "cells": cells, "A": fields["A"], "e": fields["e"]}
+
+    def outflux_per_volume(self, fields, u):
+        """The flux of u out of the domain per volume, from what a run wrote: none (the
+        whole boundary assembles, and mirror lines carry no flow)."""
+        return 0.0
 
     # -- resolution -----------------------------------------------------------------
     def default_refinement(self, steady):

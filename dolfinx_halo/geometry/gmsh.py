@@ -1,7 +1,10 @@
 """The unit disk and the unit ball, unstructured gmsh meshes made on rank 0 and
 distributed by dolfinx, the boundary velocity -V0 n."""
 
+import numpy as np
+
 from ..compat import gmsh_model_to_mesh, settle_coordinate_element
+from ..exact import density_alpha0
 from .base import Geometry
 
 
@@ -45,6 +48,11 @@ class Ball(Geometry):
     def mean_influx(self, V0):
         """d V0 (|dOmega| / |Omega| = d for the unit ball)."""
         return self.dim * V0
+
+    def exact_density(self, params, r):
+        if params["alpha"] != 0 or params["M"] != 0 or params["Gamma"] == self.dim * params["V0"]:
+            return None
+        return density_alpha0(np.asarray(r), params["Gamma"], params["V0"], params["B"], self.dim)
 
 
 DISK = Ball("disk", 2, "the unit disk (gmsh mesh), boundary velocity -V0 n")

@@ -1,15 +1,26 @@
 """Radially symmetric droplets: the strip (d = 1), the cylinder (d = 2) and the
-sphere (d = 3), on the interval [0, 1] in the distance R from the centre, solved
-with the radial operators of :mod:`dolfinx_halo.forms.operators` (the volume
-element omega_d R^(d-1), V the radial component, pinned at R = 0)."""
+sphere (d = 3), in the distance R from the centre, solved with the radial
+operators of :mod:`dolfinx_halo.forms.operators` (the volume element
+omega_d R^(d-1), V the radial component).
+
+Two meshes. 'uniform': the interval [0, 1] in ``cells`` cells, V pinned at
+R = 0. 'graded' (steady states, by default): [R_MIN, 1], cells growing
+geometrically by GRADING from R_MIN (a cell of size (q - 1) r at r) until they
+reach 1 / ``cells``, then uniform. Where the flow piles actin into the centre
+the density is singular there (A ~ r^p, p < 0, when d V0 > Gamma at alpha = 0)
+and no node value at R = 0 is a number of the model: the graded mesh leaves the
+centre out (the flow leaves the domain into it: no condition on A and e; the
+force balance takes the traction of the stagnation flow there) and resolves the
+power law down to R_MIN (docs/numerics.md, "Singular centres")."""
 
 import os
 
 import numpy as np
 from dolfinx import mesh as dmesh
 
-from ..compat import settle_coordinate_element
+from ..compat import interval_mesh, settle_coordinate_element
 from ..evaluation import radial_profile
+from ..exact import density_alpha0
 from ..forms import SPHERE_AREA
 from ..forms import Radial as RadialOperators
 from ..io.files import read_csv
@@ -17,6 +28,24 @@ from .base import Geometry
 
 #: the finest radial mesh refinement goes to
 MAX_RADIAL_CELLS = 6400
+#: the graded mesh: its inner end, and the ratio of successive cells (the error of the power law
+#: is about 0.07 p (p - 1) (q - 1)^2: below 1e-3 for every p > -3 at q = 1.03)
+R_MIN, GRADING = 1e-4, 1.03
+MESHES = ("uniform", "graded")
+
+
+#: the fewest cells a radial probe takes
+PROBE_CELLS = 160
+
+
+def graded_nodes(r_min, q, h_far):
+    """[r_min, 1]: nodes r_min q^k while a cell (q - 1) r is below h_far, then uniform cells of
+    at most h_far."""
+    x = [r_min]
+    while (q - 1.0) * x[-1] < h_far and x[-1] * q < 1.0:
+        x.append(x[-1] * q)
+    tail = np.linspace(x[-1], 1.0, max(1, int(np.ceil((1.0 - x[-1]) / h_far - 1e-9))) + 1)
+    return np.concatenate([x[:-1], tail])
 
 
 class Radial(Geometry):
@@ -30,11 +59,64 @@ class Radial(Geometry):
     pseudo_time_cfl = 16.0
     reruns_for_time_accuracy = True
 
-    def __init__(self, name, dim, description):
+    def __init__(self, name, dim, description, mesh_kind="uniform", r_min=R_MIN):
+        if mesh_kind not in MESHES:
+            raise ValueError(f"a radial mesh is one of {', '.join(MESHES)}, not {mesh_kind!r}")
         self.name, self.dim, self.description = name, dim, description
+        self.mesh_kind, self.r_min = mesh_kind, r_min
+
+    def identity(self):
+        return (*super().identity(), self.mesh_kind) + ((self.r_min,) if self.mesh_kind == "graded" else ())
+
+    def meshed(self, mesh_kind):
+        return Radial(self.name, self.dim, self.description, mesh_kind, self.r_min)
+
+    def with_inner_end(self, r_min):
+        """The graded mesh reaching in to ``r_min``."""
+        return Radial(self.name, self.dim, self.description, "graded", r_min)
+
+    def default_mesh(self, resolves_centre):
+        return "graded" if resolves_centre else "uniform"
+
+    @property
+    def inner_end(self):
+        """r_min of a graded mesh (None: the uniform mesh reaches the centre)."""
+        return self.r_min if self.mesh_kind == "graded" else None
+
+    def nodes(self, cells):
+        if self.mesh_kind == "graded":
+            return graded_nodes(self.r_min, GRADING, 1.0 / cells)
+        return np.linspace(0.0, 1.0, int(cells) + 1)
 
     def create_mesh(self, comm, cells):
+        if self.mesh_kind == "graded":
+            return interval_mesh(comm, self.nodes(cells))
         return settle_coordinate_element(dmesh.create_interval(comm, int(cells), [0.0, 1.0]))
+
+    def core_radius(self, cells, core_cells):
+        """None left out on the graded mesh (it resolves the centre to r_min); ``core_cells``
+        cells on the uniform one."""
+        return 0.0 if self.mesh_kind == "graded" else core_cells / cells
+
+    @property
+    def newton_globalisation(self):
+        """Uniform: PTC from the uniform state first (a factorisation costs little). Graded:
+        the inner end moved in a decade at a time ('deepen': PTC on [1e-2, 1], then Newton on
+        each deeper mesh from the coarser state's power laws), then PTC on the mesh itself."""
+        return ("deepen", "ptc") if self.mesh_kind == "graded" else ("ptc", "pseudo-time")
+
+    def growth_rates_on(self):
+        """Growth rates of a graded state are computed on the uniform mesh (deep graded
+        meshes gave spurious positive rates: transport into a singular stagnation point)."""
+        return self.meshed("uniform")
+
+    probe_steps = 2000
+
+    def probe_cells(self, cells):
+        """Four times the run's cells, at least PROBE_CELLS: a transient piling A into the
+        centre needs them (alpha 1, Gamma 0.3, V0 2.2, sphere: on 40 and 80 cells the
+        time loop develops a spurious spike at the centre; on 160 it settles)."""
+        return max(4 * int(cells), PROBE_CELLS)
 
     def distance_expression(self, ops):
         return ops.r
@@ -45,15 +127,15 @@ class Radial(Geometry):
     def operators(self, mesh, degree):
         """Radial operators, the quadrature exact for degree ``degree`` products
         times the weight R^(d-1)."""
-        return RadialOperators(mesh, self.dim, quadrature_degree=2 * degree + self.dim)
+        return RadialOperators(mesh, self.dim, quadrature_degree=2 * degree + self.dim, inner=self.inner_end)
 
     def velocity_shape(self, mesh):
         """A scalar: the radial component of V."""
         return None
 
     def pinned_velocity(self):
-        """The symmetry centre R = 0, where V = 0."""
-        return lambda x: np.isclose(x[0], 0.0)
+        """The symmetry centre R = 0, where V = 0 (a graded mesh has no node there)."""
+        return None if self.mesh_kind == "graded" else (lambda x: np.isclose(x[0], 0.0))
 
     def assembling_boundary(self, x):
         """R = 1."""
@@ -67,6 +149,11 @@ class Radial(Geometry):
         """d V0: the boundary R = 1 of the unit ball has |dOmega| / |Omega| = d."""
         return self.dim * V0
 
+    def exact_density(self, params, r):
+        if params["alpha"] != 0 or params["M"] != 0 or params["Gamma"] == self.dim * params["V0"]:
+            return None
+        return density_alpha0(np.asarray(r), params["Gamma"], params["V0"], params["B"], self.dim)
+
     draws_profile = True
 
     @property
@@ -78,12 +165,21 @@ class Radial(Geometry):
         return radial_profile(functions)
 
     def read_fields(self, folder):
-        """From profile.csv (the P1 profile at the dofs, sorted by R): the interval's nodes and cells."""
+        """From profile.csv (the P1 profile at the dofs, sorted by R): the interval's nodes and
+        cells, A, e and the radial velocity V."""
         prof = read_csv(os.path.join(folder, "profile.csv"))
         r = prof["r"]
         x = np.column_stack([r, np.zeros_like(r), np.zeros_like(r)])
         cells = np.column_stack([np.arange(len(r) - 1), np.arange(1, len(r))])
-        return x, cells, prof["A"], prof["e"]
+        return {"x": x, "cells": cells, "A": prof["A"], "e": prof["e"], "V": prof["V"]}
+
+    def outflux_per_volume(self, fields, u):
+        """The flux of u into the centre a graded mesh leaves out, -V u J at r_min, per volume
+        of the unit ball (0 on the uniform mesh: V = 0 at R = 0)."""
+        r0 = fields["x"][0, 0]
+        if r0 <= 0:
+            return 0.0
+        return -fields["V"][0] * u[0] * SPHERE_AREA[self.dim] * r0 ** (self.dim - 1) / (SPHERE_AREA[self.dim] / self.dim)
 
     def default_refinement(self, steady):
         """Steady radial states refine by default: a doubling costs milliseconds."""
@@ -93,21 +189,33 @@ class Radial(Geometry):
         return 2 * cells if 2 * cells <= MAX_RADIAL_CELLS else None
 
     def transfer(self, source, target):
-        """Linear interpolation in R of the coarse state (collective)."""
+        """Linear interpolation in R of the source's state (collective); below the
+        source's first node (a mesh reaching deeper) the local power laws of its two
+        innermost nodes, A, e ~ r^s and V ~ r."""
         columns = radial_profile({"A": source.A, "e": source.e, "V": source.velocity_in_Q()})
         columns = source.comm.bcast(columns, root=0)
+        r = columns["r"]
         for u, name in ((target.A, "A"), (target.e, "e"), (target.V, "V")):
             x = u.function_space.tabulate_dof_coordinates()[:, 0]
-            u.x.array[:] = np.interp(x, columns["r"], columns[name])
+            y = columns[name]
+            values = np.interp(x, r, y)
+            deeper = (x < r[0]) & (x > 0)  # a node at R = 0 keeps the innermost value
+            if np.any(deeper) and r[0] > 0:
+                if name == "V":
+                    values[deeper] = y[0] * x[deeper] / r[0]
+                elif y[0] > 0 and y[1] > 0:
+                    values[deeper] = y[0] * (x[deeper] / r[0]) ** (np.log(y[1] / y[0]) / np.log(r[1] / r[0]))
+            u.x.array[:] = values
             u.x.scatter_forward()
         target.commit()
         return True
 
     def estimated_unknowns(self, cells, degree, vdegree):
-        return (vdegree * cells + 1) + 2 * (degree * cells + 1)
+        n = len(self.nodes(cells)) - 1
+        return (vdegree * n + 1) + 2 * (degree * n + 1)
 
     def max_ranks(self, cells):
-        return cells
+        return len(self.nodes(cells)) - 1
 
 
 STRIP = Radial("strip", 1, "the strip -1 < x < 1, symmetric about x = 0 (d = 1)")

@@ -104,8 +104,8 @@ def write_checkpoint(model, folder, t, step, dt):
 
 def identity(model):
     """What a checkpoint must share with the case that resumes it."""
-    return {"geometry": model.geometry.name, "cells": model.cells, "degree": model.degree,
-            "vdegree": model.vdegree, "params": model.params.as_dict()}
+    return {"geometry": model.geometry.name, "mesh": model.geometry.mesh_kind, "cells": model.cells,
+            "degree": model.degree, "vdegree": model.vdegree, "params": model.params.as_dict()}
 
 
 def latest_checkpoint(folder, warn=None):

@@ -86,14 +86,15 @@ UNITS = ("nondimensional: lengths in droplet radii, times in 1 / lambda (strain 
          "A in units of the boundary density, V in radii x lambda")
 
 
-def paraview_index(path, coordinate_field=None):
+def paraview_index(path, coordinate_field=None, notes=None):
     """Write PATH's ParaView index (fields.xdmf -> paraview.xdmf,
     fields_partN.xdmf -> paraview_partN.xdmf) from the XDMF dolfinx wrote:
     one temporal collection whose grids hold A, e and V (and, named
     ``coordinate_field``, the mesh's first coordinate: R on a radial run) on
     the one mesh, every float marked double precision, no XInclude (ParaView's
     readers then give one dataset per time: PlotOverLine, Calculator and Glyph
-    work on it). Returns the index's path."""
+    work on it); ``notes`` {name: text} become Information elements (shown as
+    field data). Returns the index's path."""
     root = ET.parse(path).getroot()
     domain = root.find("Domain")
     mesh = next(g for g in domain.findall("Grid") if g.get("GridType") == "Uniform")
@@ -108,6 +109,8 @@ def paraview_index(path, coordinate_field=None):
     out_domain = ET.SubElement(out, "Domain")
     series = ET.SubElement(out_domain, "Grid", Name="fields", GridType="Collection", CollectionType="Temporal")
     ET.SubElement(series, "Information", Name="units", Value=UNITS)
+    for name, text in (notes or {}).items():
+        ET.SubElement(series, "Information", Name=name, Value=text)
     for time_value, attributes in sorted(frames.items(), key=lambda kv: float(kv[0])):
         grid = ET.SubElement(series, "Grid", Name=f"T={time_value}", GridType="Uniform")
         ET.SubElement(grid, "Time", Value=time_value)

@@ -27,6 +27,8 @@ class Functionals:
             "rate_e": forms.rate_l1(ops, model.e, model.e_old, model.dt),
             "influx_A": forms.boundary_influx(ops, model.V, model.A_boundary),
             "influx_e": forms.boundary_influx(ops, model.V, c.e_b),
+            "outflux_A": forms.boundary_outflux(ops, model.V, model.A),
+            "outflux_e": forms.boundary_outflux(ops, model.V, model.e),
             # the relaxation law k(e)(1 - e) integrated (the strain balance of the checks)
             "relaxation": forms.integral(ops, forms.strain_relaxation(model.e, c.q)[0] * (1.0 - model.e)),
         }
@@ -41,10 +43,17 @@ class Functionals:
         return self.model.comm.allreduce(fem.assemble_scalar(self._compiled[name]), op=MPI.SUM)
 
     def diagnostics(self):
-        mass = self.integrate("mass")
-        return {"volume": self.volume, "mass": mass, "mean_A": mass / self.volume,
+        """Volume, mass, means and boundary fluxes. On a mesh that leaves out a singular
+        centre the mass there is the steady balance of what flows into it, outflux_A / Gamma
+        (its volume, r_min^d, is negligible): 'mass' and 'mean_A' include it, 'mesh_mass' not."""
+        mesh_mass = self.integrate("mass")
+        inner = self.model.geometry.inner_end is not None
+        out_A, out_e = (self.integrate("outflux_A"), self.integrate("outflux_e")) if inner else (0.0, 0.0)
+        mass = mesh_mass + out_A / max(float(self.model.c.Gamma.value), 1e-300)
+        return {"volume": self.volume, "mass": mass, "mesh_mass": mesh_mass, "mean_A": mass / self.volume,
                 "mean_e": self.integrate("strain_integral") / self.volume,
-                "influx_A": self.integrate("influx_A"), "influx_e": self.integrate("influx_e")}
+                "influx_A": self.integrate("influx_A"), "influx_e": self.integrate("influx_e"),
+                "outflux_A": out_A, "outflux_e": out_e}
 
     def node_weights(self):
         """int phi_i over the domain for the owned dofs of A's space (the lumped mass)."""

@@ -51,6 +51,7 @@ class Model:
         self.V = fem.Function(self.W, name="V")
         self.V_b = fem.Function(self.W)  # boundary velocity V0 * inward direction
         self._steady = self._time_step = None  # built on first use
+        self._companions = {}  # Models of this discretisation on other meshes of the geometry
         self.set_boundary_velocity()
 
         # Dirichlet data: V on the assembling boundary (and V = 0 where the geometry
@@ -90,6 +91,17 @@ class Model:
         if self._steady is None:
             self._steady = SteadySystem(self)
         return self._steady
+
+    def companion(self, geometry):
+        """A Model of this one's cells, degrees and parameters on another mesh of its
+        geometry (``geometry``: e.g. the uniform mesh growth rates are computed on),
+        built on first use and kept: a sweep builds and compiles it once."""
+        key = geometry.identity()
+        if key not in self._companions:
+            self._companions[key] = Model(geometry, self.params, self.cells, self.degree, self.vdegree, self.comm)
+        other = self._companions[key]
+        other.update_parameters(self.params)
+        return other
 
     # -- state ----------------------------------------------------------------
     def set_boundary_velocity(self):

@@ -29,7 +29,11 @@ def direct(comm, size, banded=False):
     eigenvalue solve 0.05 s against 0.9 s with MUMPS), MUMPS otherwise (in
     parallel, and for the 2D/3D meshes, where it wins)."""
     if comm.size == 1 and (banded or size <= SMALL_SYSTEM):
-        return {"ksp_type": "preonly", "pc_type": "lu", "pc_factor_mat_solver_type": "petsc"}
+        # rows near the inner end of a graded radial mesh carry the volume element r^(d-1) h ~ 1e-18:
+        # not zero pivots (PETSc's default test is 2.2e-14, absolute); a singular matrix still shows
+        # in the residual check of every preonly solve
+        return {"ksp_type": "preonly", "pc_type": "lu", "pc_factor_mat_solver_type": "petsc",
+                "pc_factor_zeropivot": 1e-300}
     return dict(DIRECT)
 #: iterative defaults for 2D/3D meshes
 ELLIPTIC = {"ksp_type": "cg", "pc_type": "hypre", "pc_hypre_type": "boomeramg", "ksp_rtol": 1e-10}

@@ -64,7 +64,10 @@ class NewtonSolver:
         self.A = fem_petsc.create_matrix(self.J)
         self.dx = self.b.duplicate()
         n = Z.dofmap.index_map.size_global * Z.dofmap.index_map_bs
-        defaults = {"snes_type": "newtonls", "snes_linesearch_type": "bt", "snes_max_it": 25,
+        # the line search's step cap (maxstep 1e8 by default) would creep along linearly where A ~ r^p
+        # reaches 1e15 at the inner end of a graded mesh
+        defaults = {"snes_type": "newtonls", "snes_linesearch_type": "bt", "snes_linesearch_maxstep": 1e300,
+                    "snes_max_it": 25,
                     "snes_rtol": 0.0, "snes_stol": 0.0, **direct(comm, n, banded), **(petsc_options or {})}
         self.snes = PETSc.SNES().create(comm)
         self.snes.setOptionsPrefix(prefix)

@@ -53,8 +53,9 @@ def run_phase(case, out, alphas, gammas, v0s, points=(), comm=None, log=print, m
     for i, r in zip(order, visited):
         results[i] = r
     columns = {k: np.array([r.params[k] for r in results]) for k in ("alpha", "Gamma", "V0")}
-    for key in ("peak_r", "peak_A", "centre_A", "min_A", "residual", "rate_A", "rate_e", "t_end", "steps",
-                "max_growth", "wall_s"):
+    for key in ("peak_r", "peak_A", "centre_A", "min_A", "centre_exponent",
+                "centre_exponent_predicted", "residual", "rate_A", "rate_e", "t_end",
+                "steps", "max_growth", "wall_s"):
         columns[key] = np.array([getattr(r, key) for r in results], dtype=float)
     columns["location"] = np.array([CODES[r.location] for r in results], dtype=float)
     columns["stable"] = np.array([np.nan if r.stable is None else float(r.stable) for r in results])

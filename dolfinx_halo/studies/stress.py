@@ -39,6 +39,8 @@ from mpi4py import MPI
 
 from ..case import Case
 from ..driver.checks import BALANCE, POSITIVITY, POSITIVITY_CORE_CELLS
+from ..driver.probe import KINDS
+from ..driver.probe import in_words as diagnosis_in_words
 from ..driver.result import STATUSES
 from ..geometry import get_geometry
 from ..io.files import write_json
@@ -49,8 +51,12 @@ from ..solvers import SolverError
 NUS = (0.0, 1.0, 1.4, 2.2, 2.5)
 RADIAL = ("strip", "cylinder", "sphere")
 JUDGE_MARGIN = 2.0
+#: alpha = 0 steady profiles: the accuracy the default (graded) radial mesh gives for r >= EXACT_FROM
+EXACT_ACCURACY, EXACT_FROM = 1e-3, 1e-3
 #: a completed fixed-step run agrees with the 4x finer step to this (peak of A)
 TIME_ACCURACY = 0.05
+#: a plain steady state whose min A is below -NEGATIVE of its peak is counted (the issue's bar)
+NEGATIVE = 0.02
 #: pseudo-time steps a steady case may spend (its --max-steps)
 STEADY_BUDGET = 2000
 
@@ -95,12 +101,20 @@ def run_one(index, kind, case, out):
            "folder": folder}
     try:
         summary = run(case, folder, comm=MPI.COMM_SELF, log=lambda *a, **k: None).summary
+        diagnosis = summary.get("diagnosis") or {}
         row.update(status=summary["status"], failed_checks=",".join(summary.get("failed_checks") or []),
-                   cells_used=summary["cells"], message=summary["message"][:300])
+                   cells_used=summary["cells"], message=summary["message"][:300],
+                   found_by_probe=bool(summary.get("found_by_probe")), diagnosis=diagnosis.get("kind", ""),
+                   why=diagnosis_in_words(diagnosis)[:300] if diagnosis else "",
+                   negative_steady=bool(summary["status"] == "steady"
+                                        and summary["min_A"] < -NEGATIVE * abs(summary["peak_A"])))
     except SolverError as err:  # a solve with no solution (e.g. a factorisation of non-finite entries)
-        row.update(status="diverged", failed_checks="", cells_used=case.cells, message=str(err)[:300])
+        row.update(status="diverged", failed_checks="", cells_used=case.cells, message=str(err)[:300],
+                   found_by_probe=False, diagnosis="solver_failure", why=f"solver failure: {err}"[:300],
+                   negative_steady=False)
     except ValueError as err:  # a case the model is not defined for (e.g. 2 eta + eta' <= 0)
-        row.update(status="invalid", failed_checks="", cells_used=case.cells, message=str(err)[:300])
+        row.update(status="invalid", failed_checks="", cells_used=case.cells, message=str(err)[:300],
+                   found_by_probe=False, diagnosis="", why="", negative_steady=False)
     row["wall_s"] = time.perf_counter() - wall0
     return row
 
@@ -117,25 +131,33 @@ def judge(folder, rerun=True):
     p = s["params"]
     extent = (s.get("case") or {}).get("extent")
     geometry = get_geometry(s["geometry"])
-    geometry = geometry.with_extent(extent) if extent else geometry
-    x, cells, A, e = geometry.read_fields(folder)
+    geometry = (geometry.with_extent(extent) if extent else geometry).meshed(s.get("mesh") or "uniform")
+    fields = geometry.read_fields(folder)
+    x, cells, A, e = fields["x"], fields["cells"], fields["A"], fields["e"]
     if not (np.all(np.isfinite(A)) and np.all(np.isfinite(e))):
         return "bad", "non-finite values"
     r = geometry.distance_from_centre(x)
-    outside = r >= (POSITIVITY_CORE_CELLS - 0.5) / s["cells"] - 1e-12  # the checks' centre core
+    outside = r >= geometry.core_radius(s["cells"], POSITIVITY_CORE_CELLS - 0.5) - 1e-12  # the checks' core
     lo, hi = A[outside].min(), A[outside].max()
     if lo < -JUDGE_MARGIN * POSITIVITY * hi:
         return "bad", f"positivity: min A {lo:.3g}, max A {hi:.3g}"
+    exact = geometry.exact_density(p, r) if s["status"] == "steady" else None
+    if exact is not None:  # alpha = 0: the profile against the closed form, where it is resolved
+        far = r >= EXACT_FROM
+        worst = float(np.max(np.abs(A[far] / exact[far] - 1)))
+        if worst > JUDGE_MARGIN * EXACT_ACCURACY:
+            return "bad", f"alpha = 0: A off the exact solution by {worst:.2g} (relative) at r >= {EXACT_FROM:g}"
     if s["status"] == "steady":
         tol = JUDGE_MARGIN * BALANCE
         mean_A = domain_mean(geometry, x, cells, A)
         mean_relax = domain_mean(geometry, x, cells, e, lambda u: _relaxation(u, p["relaxation"]))
         influx = geometry.mean_influx(p["V0"])  # per volume, of a unit boundary density
         supply_A, influx_e = p["B"] + influx, influx * p["e_b"]
-        dA = abs(p["Gamma"] * mean_A - supply_A) / supply_A
+        out_A, out_e = geometry.outflux_per_volume(fields, A), geometry.outflux_per_volume(fields, e)
+        dA = abs(p["Gamma"] * mean_A + out_A - supply_A) / supply_A
         if dA > tol:
             return "bad", f"balance of A: Gamma mean A = {p['Gamma'] * mean_A:.4g} against {supply_A:.4g}"
-        de = abs(mean_relax + influx_e) / max(influx_e, abs(mean_relax))
+        de = abs(mean_relax + influx_e - out_e) / max(influx_e, abs(mean_relax))
         if de > tol:
             return "bad", f"balance of e: mean k(e)(1 - e) = {mean_relax:.4g} against {-influx_e:.4g}"
     elif rerun and geometry.reruns_for_time_accuracy:
@@ -214,6 +236,12 @@ def run_stress(out, points=500, seed=0, quick=False, comm=MPI.COMM_WORLD, log=pr
                "silent": [{k: r[k] for k in ("index", "kind", "geometry", "status", "judge_reason", "folder")}
                           for r in silent],
                "refined": sum(r["cells_used"] != r["cells"] for r in rows),
+               "found_by_probe": sum(r["found_by_probe"] for r in rows),
+               "no_answer": sum(r["status"] in ("not_steady", "diverged", "unresolved") for r in rows),
+               "diagnoses": {k: sum(r["diagnosis"] == k for r in rows) for k in KINDS},
+               "undiagnosed": sum(r["status"] in ("not_steady", "diverged", "unresolved") and not r["diagnosis"]
+                                  for r in rows),
+               "negative_steady": sum(r["negative_steady"] for r in rows),
                "wall_s": time.perf_counter() - wall0}
     if comm.rank == 0:
         _write_table(os.path.join(out, "stress.csv"), rows)
@@ -235,6 +263,12 @@ def table(summary):
     for kind, counts in summary["by_kind"].items():
         lines.append(f"{kind:8s} " + " ".join(f"{counts[st]:10d}" for st in (*STATUSES, "invalid")))
     lines.append(f"{'all':8s} " + " ".join(f"{summary['counts'][st]:10d}" for st in (*STATUSES, "invalid")))
+    d = summary["diagnoses"]
+    lines.append(f"no answer: {summary['no_answer']} of {summary['points']}: " +
+                 ", ".join(f"{k.replace('_', ' ')} {d[k]}" for k in KINDS if k != "settles") +
+                 f", undiagnosed {summary['undiagnosed']}; answers found by the probe's time loop: "
+                 f"{summary['found_by_probe']}; plain steady states with min A < -{100 * NEGATIVE:g} % of the peak: "
+                 f"{summary['negative_steady']}")
     lines.append(f"silent failures (reported steady/completed, rejected by the judge): "
                  f"{summary['silent_failures']} of {summary['points']}; refined: {summary['refined']}; "
                  f"{summary['wall_s']:.0f} s on {summary['ranks']} rank(s)")

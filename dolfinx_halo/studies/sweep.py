@@ -20,6 +20,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 from mpi4py import MPI
 
+from ..centre import centre_report
 from ..driver.refinement import refine as refine_state
 from ..driver.strategies import Continuation, PseudoTime
 from ..driver.strategies.continuation import distance
@@ -64,6 +65,8 @@ class PointResult:
     found: bool = False  # the solver converged (continuation may start from it), checks aside
     cells: int = 0  # the cells of the state reported (more than asked where refined)
     failed_checks: tuple = ()
+    centre_exponent: float = float("nan")  # A ~ r^p at the centre, fitted (dolfinx_halo.centre)
+    centre_exponent_predicted: float = float("nan")  # ... and predicted from the flow there
 
 
 def classify(r, A, margin=1e-3):
@@ -110,28 +113,35 @@ def solve_point(model, params, solver="newton", starts=(), cfl=16.0, tol=1e-6, n
     if refine == "auto":
         result, solved, _ = refine_state(model, result, tol=newton_tol, stability=stability, finer=finer,
                                          ptc_max_cells=PTC_MAX_CELLS)
-    r, A = _profile(solved)
+    profile = _profile(solved)
+    r, A = profile["r"], profile["A"]
+    centre = centre_report(profile, solved.params, solved.geometry.dim)
+    singular = centre["singular"]  # no node value at a singular centre is a peak or a centre value
     rates = result.check_rates if result.check_rates else result.rates
-    i = int(np.argmax(A))
+    i = int(np.argmax(np.where(r >= centre["resolved_to"], A, -np.inf))) if singular else int(np.argmax(A))
     stable, max_growth, oscillatory = stability_facts(result.stability)
     return PointResult(params=params.as_dict(), steady=result.steady, status=result.status, solver=solver,
                         t_end=result.t_end, steps=result.steps, residual=float(result.residual),
                         rate_A=float(rates[0]), rate_e=float(rates[1]), peak_r=float(r[i]), peak_A=float(A[i]),
-                        centre_A=float(A[0]), min_A=float(np.min(A)),
+                        centre_A=float("nan") if singular else float(A[0]), min_A=float(np.min(A)),
                         location=(classify(r, A) if result.steady else
                                   "unresolved" if result.status == "unresolved" else "not steady"),
                         stable=stable, max_growth=float("nan") if max_growth is None else max_growth,
                         oscillatory=oscillatory,
                         wall_s=time.perf_counter() - wall0, how=result.message,
                         error="" if result.steady else result.message, found=found, cells=solved.cells,
-                        failed_checks=tuple(result.failed_checks))
+                        failed_checks=tuple(result.failed_checks), centre_exponent=centre["A_exponent"],
+                        centre_exponent_predicted=_number(centre["A_exponent_predicted"]))
+
+
+def _number(x):
+    return float("nan") if x is None else float(x)
 
 
 def _profile(model):
-    comm = model.comm
-    columns = radial_profile({"A": model.A})
-    columns = comm.bcast(columns, root=0)
-    return columns["r"], columns["A"]
+    """{r, A, e, V} on every rank."""
+    columns = radial_profile({"A": model.A, "e": model.e, "V": model.velocity_in_Q()})
+    return model.comm.bcast(columns, root=0)
 
 
 def sweep(geometry, cells, points, comm=MPI.COMM_WORLD, log=None, solver="newton", chunks=None, **options):

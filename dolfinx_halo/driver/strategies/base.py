@@ -25,6 +25,9 @@ class Strategy:
     seeks_steady: ClassVar[bool] = False
     #: its steps are a time series (frames of the search can be written)
     time_series: ClassVar[bool] = True
+    #: it takes a mesh graded toward a singular centre by default (its work does not scale with
+    #: the smallest cell, as a Courant-limited step's does)
+    resolves_centre: ClassVar[bool] = False
 
     @classmethod
     def from_case(cls, case, model, start="uniform", dt=None):

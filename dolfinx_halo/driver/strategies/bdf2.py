@@ -81,6 +81,8 @@ class BDF2(Strategy):
     T: float = 1.0
     rtol: float = 1e-3
     dt: float | None = None
+    #: False: no StepGuard (the probe of dolfinx_halo.driver.probe follows a collapse past undershoots)
+    guard: bool = True
 
     @classmethod
     def from_case(cls, case, model, start="uniform", dt=None):
@@ -101,7 +103,8 @@ class BDF2(Strategy):
         h = min(H_START / max(1.0, p.Gamma, p.V0 / model.h_min()), h_max)
         atol = ATOL_FACTOR * rtol
         result = Result(self.name)
-        observers = [StepGuard(change=False), *observers]  # the error control bounds the change per step
+        if self.guard:  # the error control bounds the change per step
+            observers = [StepGuard(change=False), *observers]
         notify(observers, model, RunState(t0, step0, h), start=True)
         history = [(t0, w.copy())]  # (t, w) of the last three accepted states, newest last
         t, step, rejected, estimate = t0, step0, 0, 0.0

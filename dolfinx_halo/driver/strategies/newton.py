@@ -37,6 +37,8 @@ PTC_DT0 = 0.2
 WARM_TOL = 1e-2
 #: a relative residual below this that stalls is tested for the rounding floor
 FLOOR_TOL = 1e-7
+#: the inner ends a graded mesh is deepened through ('deepen'), outside in
+DEEPEN = (1e-2, 1e-3, 1e-4, 1e-5, 1e-6)
 
 
 @dataclass
@@ -49,6 +51,7 @@ class Newton(Strategy):
     name = "newton"
     seeks_steady = True
     time_series = False
+    resolves_centre = True
     tol: float = 1e-10
     initial: str = "uniform"
     fallback: bool = True
@@ -96,7 +99,9 @@ class Newton(Strategy):
                 how.append(f"Newton from the given state, {its} iterations")
             if not converged and (self.fallback or self.initial != "current"):
                 for method in methods:
-                    if method == "ptc":
+                    if method == "deepen":
+                        converged, norm, words = self._deepen(model, tols, result)
+                    elif method == "ptc":
                         converged, norm, words = self._ptc(model, tols, ref, result, observers, t0, step0)
                     elif self.pseudo_time_steps:
                         tol = WARM_TOL if method == methods[0] else 1e-6
@@ -129,6 +134,32 @@ class Newton(Strategy):
                 system.store()  # the last iterate, for inspection; the status says what it is
         notify(observers, model, RunState(t0, result.steps, 0.0, residual=result.residual, final=True))
         return result
+
+    def _deepen(self, model, tols, result):
+        """A mesh that leaves out a singular centre, reached from outside in: PTC on the
+        mesh ending at DEEPEN[0], then Newton on each mesh reaching a decade deeper from
+        the coarser state's power laws (Geometry.transfer), last on the model's own."""
+        geometry, target = model.geometry, model.geometry.inner_end
+        ends = [r for r in DEEPEN if r > target * (1 + 1e-9)]
+        if not ends:
+            return False, np.inf, "no shallower mesh to start from"
+        previous, words = None, []
+        for r_min in [*ends, target]:
+            last = r_min == target
+            step = model if last else model.companion(geometry.with_inner_end(r_min))
+            if previous is None:
+                found = Newton(tol=self.tol, globalisation=("ptc",), stability=False).solve(step)
+            else:
+                geometry.transfer(previous, step)
+                found = Newton(tol=self.tol, initial="current", fallback=False, stability=False).solve(step)
+            result.iterations += found.iterations
+            words.append(f"{r_min:g}: {found.iterations}")
+            if found.status != "steady":
+                return False, found.residual_abs or np.inf, f"deepening the inner end ({', '.join(words)}) failed"
+            previous = step
+        system = model.steady_system()
+        return True, system.solver.residual_norm(), f"deepening the inner end to {target:g} ({', '.join(words)} " \
+                                                      f"iterations)"
 
     def _ptc(self, model, tols, ref, result, observers, t0, step0):
         """PTC from the uniform state, then Newton from its best iterate."""
@@ -183,7 +214,18 @@ class _StepsOnly:
 
 def linear_stability(model, nev=12):
     """Growth rates of small perturbations of the model's steady state (the
-    'stability' entry of summary.json; see dolfinx_halo.solvers.stability)."""
+    'stability' entry of summary.json; see dolfinx_halo.solvers.stability), on
+    the mesh the geometry says (Geometry.growth_rates_on: a graded radial state
+    moved to the uniform mesh and solved there again)."""
+    on = model.geometry.growth_rates_on()
+    if on != model.geometry:
+        moved = model.companion(on)
+        model.geometry.transfer(model, moved)
+        if Newton(initial="current", fallback=False, stability=False).solve(moved).status != "steady":
+            return {"computed": False, "reason": f"no steady state on the {on.mesh_kind} mesh for the eigenvalues"}
+        report = linear_stability(moved, nev)
+        report["mesh"] = on.mesh_kind
+        return report
     system = model.steady_system()
     system.load()
     J = system.solver.jacobian()

@@ -26,7 +26,8 @@ def small_square_state(case, out, comm, log):
     if case.cells % 4:
         raise ValueError("demo_merge needs cells divisible by 4 (the halos sit on the grid)")
     small = Case(geometry="square", extent=(0.5, 0.5), params=case.params, cells=case.cells,
-                 degree=case.degree, vdegree=case.vdegree, steady=True, solver="newton", stability=False)
+                 degree=case.degree, vdegree=case.vdegree, steady=True, solver="newton", stability=False,
+                 diagnose=False)  # an initial state on the merge mesh's nodes: at these cells, or none
     cached = cache.entry("small_square", small.to_dict())
     if cached is not None and os.path.exists(cached):
         log(f"demo_merge: small-square steady state from the cache, {cached}")

@@ -1,0 +1,243 @@
+"""Why a run has no answer: the probe and its diagnosis.
+
+The probe follows the model's own dynamics: adaptive BDF2 from the uniform
+state (A = 1, e = 1) on the geometry's uniform mesh at the probe's cells
+(Geometry.probe_cells), to PROBE_TIME / min(1, Gamma) or Geometry.probe_steps steps,
+recording after each step the largest A, where it is, the smallest A and the
+mean rates |dA/dT|, |de/dT|. Its history is classified (:func:`classify`):
+
+* ``settles``      the rates fall below SETTLED: a steady state the time loop
+                   reaches (the steady search missed it; Newton goes on from it);
+* ``collapse``     the largest A grows by COLLAPSE_GROWTH or more and its growth
+                   rate g = d ln max A / dT increases: the time it took (t_growth),
+                   the blow-up time T* and exponent from 1 / g = (T* - T) / gamma;
+* ``oscillation``  the rates do not decay and max A has at least MIN_CYCLES
+                   maxima of sustained amplitude, regularly spaced: the period;
+* none of these    then Newton from the probe's last state: a state found there
+                   with a growth rate > 0 is ``unstable`` (its rate), else the
+                   diagnosis is ``solver_failure`` with what was tried.
+
+A collapse or an oscillation is an event on the mesh: it is confirmed on twice
+the probe's cells (t_growth or the period within AGREE), else it is the mesh's,
+not the model's (``solver_failure``, both numbers given). See docs/numerics.md,
+"Runs without an answer".
+"""
+
+import time
+
+import numpy as np
+
+from ..evaluation import global_extremum
+from ..solvers.stability import stability_facts
+from .trackers import Tracker
+
+PROBE_TIME = 100.0
+#: mean rates below this: settled
+SETTLED = 1e-7
+#: a collapse: the largest A at least this many times its start; the probe stops at TOP_GROWTH times
+COLLAPSE_GROWTH, TOP_GROWTH = 100.0, 1e6
+#: an oscillation: at least this many maxima of max A in the second half, their spacing regular
+#: (coefficient of variation below REGULAR), their amplitude sustained (last / first above SUSTAINED)
+MIN_CYCLES, REGULAR, SUSTAINED, AMPLITUDE = 3, 0.25, 0.5, 1e-3
+#: the confirmation on the finer mesh: relative agreement of T* or the period
+AGREE = 0.15
+KINDS = ("settles", "collapse", "oscillation", "unstable", "step_too_large", "solver_failure")
+
+
+class History(Tracker):
+    """Records (T, dT, max A, |x - centre| of it, min A, rate_A, rate_e) after each
+    step; stops when settled, when max A reaches TOP_GROWTH times its first value,
+    or after ``steps`` steps."""
+
+    def __init__(self, steps, settled=SETTLED):
+        self.rows, self.steps, self.settled = [], steps, settled
+
+    def __call__(self, model, state):
+        top, x = global_extremum(model.A, "max")
+        low, _ = global_extremum(model.A, "min")
+        where = float(model.geometry.distance_from_centre(np.asarray(x)[None, :])[0])
+        rates = state.rates or (np.nan, np.nan)
+        self.rows.append((state.t, state.dt, top, where, low, *rates))
+        if top > TOP_GROWTH * self.rows[0][2]:
+            self.stop, self.reason = True, f"max A {TOP_GROWTH:g} times its start at T = {state.t:.4g}"
+        elif state.rates and max(state.rates) < self.settled:
+            self.stop, self.reason = True, f"settled at T = {state.t:.4g}"
+        elif len(self.rows) >= self.steps:
+            self.stop, self.reason = True, f"{self.steps} steps"
+
+    def array(self):
+        return np.array(self.rows, dtype=float).reshape(-1, 7)
+
+
+def run_probe(geometry, params, cells, comm, T=None, steps=None):
+    """The probe on ``geometry``'s uniform mesh at ``cells``: (its Model, its history
+    array, the BDF2 Result, wall seconds)."""
+    from ..model import Model  # the driver builds Models only here and in refinement
+    from .strategies.bdf2 import BDF2
+
+    wall0 = time.perf_counter()
+    model = Model(geometry.meshed("uniform"), params, cells, comm=comm)
+    model.set_initial_state()
+    history = History(steps or geometry.probe_steps)
+    T = T if T is not None else PROBE_TIME / min(1.0, params.Gamma)
+    result = BDF2(T=T, rtol=1e-3, guard=False).run(model, [history], check=False)
+    return model, history.array(), result, time.perf_counter() - wall0
+
+
+def classify(h):
+    """(kind, evidence) of a probe history (see the module docstring); kind is
+    'settles', 'collapse', 'oscillation' or None."""
+    if len(h) == 0:
+        return None, {}
+    t, top, rates = h[:, 0], h[:, 2], np.nanmax(h[:, 5:7], axis=1)
+    if rates[-1] < SETTLED:
+        return "settles", {"t_settled": float(t[-1]), "max_A": float(top[-1])}
+    if top[-1] >= COLLAPSE_GROWTH * top[0]:
+        g = _growth_rates(t, top)
+        if g is not None and g[-1][1] > 0:
+            evidence = {"t_end": float(t[-1]), "max_A": float(top[-1]), "r_of_max": float(h[-1, 3]),
+                        "growth_rate": float(g[-1][1]),
+                        # when max A first reaches COLLAPSE_GROWTH times its start: the time compared across meshes
+                        "t_growth": float(t[int(np.argmax(top >= COLLAPSE_GROWTH * top[0]))])}
+            evidence.update(_blow_up(g))
+            if evidence.get("blow_up_time") is not None or g[-1][1] >= 2.0 * g[0][1]:
+                return "collapse", evidence
+    second = t >= 0.5 * t[-1]
+    peaks = [i for i in np.flatnonzero(second)[1:-1] if top[i] > top[i - 1] and top[i] >= top[i + 1]]
+    if len(peaks) >= MIN_CYCLES + 1:
+        times, spacing = t[peaks], np.diff(t[peaks])
+        heights = [top[i] - np.min(top[j:i + 1]) for j, i in zip(peaks[:-1], peaks[1:])]
+        mean = float(np.mean(top[second]))
+        regular = np.std(spacing) <= REGULAR * np.mean(spacing)
+        sustained = heights[-1] >= SUSTAINED * heights[0] and heights[-1] >= AMPLITUDE * mean
+        if regular and sustained:
+            return "oscillation", {"period": float(np.mean(spacing)), "amplitude": float(heights[-1] / mean),
+                                   "cycles": len(peaks), "t_end": float(t[-1]), "first_peak": float(times[0])}
+    return None, {"t_end": float(t[-1]), "max_A": float(top[-1]), "rate": float(rates[-1])}
+
+
+def _growth_rates(t, top):
+    """[(t, d ln max A / dT)] over the growth, on at most 20 log-spaced samples of max A
+    from its doubling on; None when there are too few."""
+    start = int(np.argmax(top >= 2.0 * top[0]))
+    levels = np.geomspace(top[start], top[-1], 21)
+    idx = sorted({int(np.argmax(top[start:] >= v)) + start for v in levels})
+    if len(idx) < 4:
+        return None
+    lt = np.log(top[idx])
+    return [(0.5 * (t[a] + t[b]), (lt[k + 1] - lt[k]) / max(t[b] - t[a], 1e-300))
+            for k, (a, b) in enumerate(zip(idx[:-1], idx[1:]))]
+
+
+def _blow_up(g):
+    """Blow-up time and exponent from the last growth rates: 1 / g = (T* - T) / gamma
+    is linear in T with slope -1 / gamma (a finite-time blow-up A ~ (T* - T)^-gamma)."""
+    tail = g[-min(len(g), 6):]
+    tt, inv = np.array([a for a, _ in tail]), np.array([1.0 / b for _, b in tail])
+    if len(tail) < 3 or np.any(inv <= 0):
+        return {"blow_up_time": None}
+    slope, icpt = np.polyfit(tt, inv, 1)
+    if slope >= 0:
+        return {"blow_up_time": None}
+    gamma = -1.0 / slope
+    return {"blow_up_time": float(-icpt / slope), "exponent": float(gamma)}
+
+
+def diagnose(geometry, params, cells, comm, T=None, transient=False):
+    """The diagnosis of a case with no answer (a dict with 'kind' in KINDS and
+    its evidence; with kind 'settles', also 'model': the probe's Model holding
+    the state it reached). ``transient``: the run was a time-accurate one to
+    ``T`` (its adaptive probe completing to T, or settling before it, means its
+    step was too large)."""
+    wall0 = time.perf_counter()
+    n = geometry.probe_cells(cells)
+    model, h, result, _ = run_probe(geometry, params, n, comm, T=T)
+    kind, evidence = classify(h)
+    out = {"probe_cells": n, "probe_steps": len(h), "probe_status": result.status}
+    if transient and kind != "collapse" and (result.status == "completed" or kind == "settles"):
+        out.update(kind="step_too_large", t_end=float(h[-1, 0]) if len(h) else 0.0,
+                   dt_range=[float(h[:, 1].min()), float(h[:, 1].max())] if len(h) else None)
+    elif kind == "settles":
+        out.update(kind="settles", model=model, **evidence)
+    elif kind in ("collapse", "oscillation"):
+        fine_model, fine_h, fine_result, _ = run_probe(geometry, params, 2 * n, comm, T=T)
+        fine_kind, fine_evidence = classify(fine_h)
+        key = "t_growth" if kind == "collapse" else "period"
+        a, b = evidence.get(key), fine_evidence.get(key)
+        if fine_kind == "settles":
+            out.update(kind="settles", model=fine_model, probe_cells=2 * n, coarse=kind, **fine_evidence)
+        elif fine_kind == kind and b is not None and abs(a - b) <= AGREE * abs(b):
+            out.update(kind=kind, **fine_evidence, coarse={key: a, "cells": n}, confirmed_cells=2 * n)
+        else:
+            out.update(kind="solver_failure", reason=f"the probe's {kind} on {n} cells ({key} {a:.4g}) is not "
+                       f"the same on {2 * n} ({fine_kind or 'no event'}{'' if b is None else f', {b:.4g}'}): "
+                       f"the mesh's, not the model's", coarse=evidence, fine=fine_evidence)
+    else:
+        out.update(_unstable_or_failure(model, evidence, result))
+        if transient and out["kind"] == "settles":  # a state exists, but the transient to T is unresolved
+            out.pop("model")
+            out.update(kind="solver_failure", reason=f"a steady state exists (Newton from the probe's last "
+                       f"state), but neither the run nor the adaptive probe ({result.status}) resolved the "
+                       f"transient to T")
+    out["wall_s"] = time.perf_counter() - wall0
+    return out
+
+
+def _unstable_or_failure(model, evidence, result):
+    """Newton from the probe's last state: a state with a positive growth rate is
+    'unstable'; otherwise the diagnosis is a solver failure."""
+    from .strategies.newton import Newton
+
+    found = Newton(initial="current", fallback=False, stability=True).run(model, check=False)
+    stable, growth, oscillatory = stability_facts(found.stability)
+    if found.found and stable is False:
+        return {"kind": "unstable", "growth_rate": float(growth), "oscillatory": bool(oscillatory), **evidence}
+    if found.found:
+        return {"kind": "settles", "model": model, "how": "Newton from the probe's last state", **evidence}
+    return {"kind": "solver_failure", "reason": f"the probe ({result.status}: {result.message[:160]}) neither "
+            f"settled, collapsed nor oscillated, and Newton from its last state failed", **evidence}
+
+
+def in_words(diagnosis):
+    """One phrase for a diagnosis."""
+    kind = diagnosis.get("kind")
+    if kind == "collapse":
+        when = diagnosis.get("blow_up_time")
+        at = f"blows up at T* = {when:.3g} (exponent {diagnosis['exponent']:.2g})" if when is not None else \
+            f"grows at rate {diagnosis['growth_rate']:.3g}"
+        return (f"collapse: max A grows {COLLAPSE_GROWTH:g}-fold by T = {diagnosis['t_growth']:.3g} (on "
+                f"{diagnosis['confirmed_cells']} cells; {diagnosis['coarse']['t_growth']:.3g} on "
+                f"{diagnosis['coarse']['cells']}), reaches {diagnosis['max_A']:.3g} at T = {diagnosis['t_end']:.3g} "
+                f"(R = {diagnosis['r_of_max']:.2g}) and {at}")
+    if kind == "oscillation":
+        return (f"oscillation: period {diagnosis['period']:.3g}, amplitude {100 * diagnosis['amplitude']:.2g} % "
+                f"of max A ({diagnosis['cycles']} cycles, on {diagnosis['confirmed_cells']} cells as on "
+                f"{diagnosis['coarse']['cells']})")
+    if kind == "unstable":
+        return f"a steady state exists but is unstable: growth rate {diagnosis['growth_rate']:.3g}" + \
+            (" (oscillatory)" if diagnosis.get("oscillatory") else "")
+    if kind == "step_too_large":
+        lo, hi = diagnosis["dt_range"]
+        return f"the step is too large: adaptive BDF2 reaches T with dT from {lo:.2g} to {hi:.2g}"
+    if kind == "settles":
+        when = f"the time loop settles at T = {diagnosis['t_settled']:.3g}" if "t_settled" in diagnosis else \
+            diagnosis.get("how", "")
+        return f"{when}: a steady state exists"
+    if kind == "not_probed":
+        return f"not diagnosed: {diagnosis['reason']}"
+    return f"solver failure: {diagnosis.get('reason', '')}"
+
+
+def rescue(model, probe, tol):
+    """The steady state a probe's time loop reached, certified by Newton: on the run's
+    own mesh (the state moved across), else on the probe's. The Model holding it, or None."""
+    from .strategies.newton import Newton
+
+    newton = Newton(tol=tol, initial="current", fallback=False, stability=False)
+    if model.geometry.transfer(probe, model):
+        model.solve_velocity()
+        if newton.run(model, check=False).found:
+            return model
+    if newton.run(probe, check=False).found:
+        return probe
+    return None

@@ -1,0 +1,76 @@
+"""Singular centres (issue 20): the graded radial mesh resolves A ~ r^p, the
+summary says the centre is singular and never shows a node value there, and the
+probe tells a collapse, an oscillation and a settling run apart."""
+
+import numpy as np
+import pytest
+from mpi4py import MPI
+
+from dolfinx_halo import Case, Parameters, exact, run
+from dolfinx_halo.driver import probe
+
+QUIET = dict(log=lambda *a: None)
+
+
+@pytest.mark.parametrize("geometry,d", [("strip", 1), ("cylinder", 2), ("sphere", 3)])
+@pytest.mark.parametrize("ratio", [1.1, 30.0])
+def test_default_settings_resolve_the_alpha0_singular_centre(geometry, d, ratio):
+    """d V0 / Gamma from 1.1 to 30: within 1e-3 of the exact A for r >= 1e-3, the
+    exponent fitted as predicted, the peak a resolved value, no value at R = 0."""
+    Gamma = 1.0
+    p = Parameters(alpha=0.0, M=0.0, B=0.0, Gamma=Gamma, V0=ratio * Gamma / d, nu=1.0)
+    result = run(Case(geometry=geometry, cells=80, steady=True, params=p, stability=False), **QUIET)
+    assert result.status == "steady", result.message
+    s = result.summary
+    predicted = Gamma / p.V0 - d
+    sc = s["singular_centre"]
+    assert sc is not None and abs(sc["A_exponent"] - predicted) < 0.02 * (1 + abs(predicted)), sc
+    assert sc["resolved_to"] < 1e-3 and s["center_A"] is None
+    if MPI.COMM_WORLD.rank == 0:
+        r, A = result.profile["r"], result.profile["A"]
+        far = r >= 1e-3
+        want = exact.density_alpha0(r[far], p.Gamma, p.V0, p.B, d)
+        assert np.max(np.abs(A[far] / want - 1)) < 1e-3
+        assert s["peak_r"] >= sc["resolved_to"] and np.isclose(s["peak_A"], A[r >= sc["resolved_to"]].max())
+        assert np.array_equal(result.profile["core"] == 1, r < sc["resolved_to"])
+
+
+def test_a_regular_centre_is_not_called_singular():
+    p = Parameters(alpha=0.0, M=0.0, B=0.0, Gamma=2.0, V0=0.2, nu=1.0)  # exponent 10 - 3 = 7
+    s = run(Case(geometry="sphere", cells=80, steady=True, params=p, stability=False), **QUIET).summary
+    assert s["singular_centre"] is None and not s["centre"]["singular"] and s["center_A"] is not None
+
+
+def _history(t, top, rates):
+    n = len(t)
+    return np.column_stack([t, np.full(n, 1e-3), top, np.zeros(n), np.zeros(n), rates, rates])
+
+
+def test_the_probe_classifies_a_blow_up_with_its_time_and_exponent():
+    t = np.linspace(0.0, 0.999, 400)
+    h = _history(t, (1.0 - t) ** -1.5, np.ones_like(t))  # T* = 1, A ~ (T* - T)^-1.5
+    kind, ev = probe.classify(h)
+    assert kind == "collapse" and abs(ev["blow_up_time"] - 1.0) < 0.01 and abs(ev["exponent"] - 1.5) < 0.1
+
+
+def test_the_probe_classifies_an_oscillation_and_a_settling_run():
+    t = np.linspace(0.0, 40.0, 4000)
+    kind, ev = probe.classify(_history(t, 2.0 + 0.3 * np.sin(2 * np.pi * t / 3.0), np.ones_like(t)))
+    assert kind == "oscillation" and abs(ev["period"] - 3.0) < 0.05
+    kind, _ = probe.classify(_history(t, 2.0 + np.exp(-t), np.exp(-t)))  # rates 4e-18 at the end
+    assert kind == "settles"
+    kind, _ = probe.classify(_history(t, 2.0 + 0.3 * np.exp(-t) * np.sin(t), np.full_like(t, 1e-3)))
+    assert kind is None  # a damped wobble that has not settled: none of the three
+
+
+def test_a_steady_search_that_fails_is_rescued_by_the_probe():
+    """Newton (deepening, PTC) and refinement miss this state (case 9 of the quick
+    stress run); the probe's time loop reaches it, Newton certifies it there and the
+    refinement resolves it: the run says how it was found."""
+    p = Parameters(alpha=8.636400902455758, Gamma=43.90915955315665, V0=14.44706128384682, M=2.975280244649958,
+                   B=4.8631440691147745, nu=2.5, e_b=36.286261237414784)
+    result = run(Case(geometry="sphere", cells=30, steady=True, params=p, max_steps=2000), **QUIET)
+    assert result.status == "steady", result.message
+    found = result.summary["found_by_probe"]
+    assert found["kind"] == "settles" and found["probe_cells"] == 160, found
+    assert not result.summary.get("diagnosis")
