@@ -71,3 +71,17 @@ def test_stress_bad_input_is_one_line_and_exit_2(tmp_path, args, words):
     full = ["stress", "--quick", "--out", tmp_path / "s", *args]
     proc = run_cli(*full)
     assert proc.returncode == 2 and words in proc.stderr and "Traceback" not in proc.stderr, proc.stderr
+
+
+def test_the_judge_integrates_a_nonlinear_law_of_a_p1_field():
+    """The mean of law(u) for P1 u on triangles: the vertex rule is exact for u only
+    (two triangles, u = x, law u^2: vertex rule 1/2, exact 1/3)."""
+    from dolfinx_halo.geometry import get_geometry
+    from dolfinx_halo.studies.stress import domain_mean
+
+    x = np.array([[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [1.0, 1.0, 0.0], [0.0, 1.0, 0.0]])
+    cells = np.array([[0, 1, 2], [0, 2, 3]])
+    u = x[:, 0]
+    square = get_geometry("square")
+    assert np.isclose(domain_mean(square, x, cells, u), 0.5, rtol=1e-12)  # P1 itself: exact
+    assert abs(domain_mean(square, x, cells, u, lambda v: v ** 2) - 1 / 3) < 3e-3

@@ -174,7 +174,10 @@ def domain_mean(geometry, x, cells, u, law=None):
     """Mean over the domain of law(u) for the P1 field u at the nodes x of
     ``cells``, with the geometry's volume weight: on intervals 3-point
     Gauss-Legendre in each cell (exact for u R^(d-1), d <= 3; the trapezoidal
-    rule was off by 15 % next to a singular centre), on triangles and
+    rule was off by 15 % next to a singular centre), on triangles the centroids
+    of TRIANGLE_SPLIT^2 equal subtriangles (exact for P1 u; a nonlinear law of
+    it converges: the vertex rule gave -15.08 for the quadratic law's mean where
+    this gives -11.73, the P1 field of stress case c0099 through a layer), on
     tetrahedra the vertex rule (exact for P1)."""
     law = law or (lambda v: v)
     if cells.shape[1] == 2:
@@ -190,7 +193,20 @@ def domain_mean(geometry, x, cells, u, law=None):
     corners = x[cells][:, :, : cells.shape[1] - 1]
     edges = corners[:, 1:] - corners[:, :1]
     volumes = np.abs(np.linalg.det(edges)) / math.factorial(cells.shape[1] - 1)
-    return float(np.sum(volumes * law(u[cells]).mean(axis=1)) / np.sum(volumes))
+    values = u[cells] @ _subtriangle_centroids(TRIANGLE_SPLIT).T if cells.shape[1] == 3 else u[cells]
+    return float(np.sum(volumes * law(values).mean(axis=1)) / np.sum(volumes))
+
+
+#: subtriangles per edge of the judge's rule on triangles
+TRIANGLE_SPLIT = 8
+
+
+def _subtriangle_centroids(n):
+    """Barycentric coordinates (n^2, 3) of the centroids of the n^2 equal subtriangles."""
+    b = [((i + 1 / 3) / n, (j + 1 / 3) / n) for i in range(n) for j in range(n - i)]
+    b += [((i + 2 / 3) / n, (j + 2 / 3) / n) for i in range(n) for j in range(n - i - 1)]
+    b = np.array(b)
+    return np.column_stack([1 - b.sum(axis=1), b])
 
 
 def _time_accuracy(folder, s):
