@@ -22,6 +22,9 @@ def test_quick_stress_has_no_silent_failures(tmp_out):
     assert sum(summary["counts"].values()) == 40
     assert summary["silent_failures"] == 0, summary["silent"]
     assert summary["counts"]["steady"] + summary["counts"]["completed"] >= 5  # it does judge answers
+    # every run without an answer carries a diagnosis; no plain steady state goes below -2 % of its peak
+    assert summary["undiagnosed"] == 0 and summary["negative_steady"] == 0, summary
+    assert summary["diagnoses"]["settles"] == 0  # a probe that settles gives the answer, or says why not
     if MPI.COMM_WORLD.rank == 0:
         assert os.path.exists(os.path.join(tmp_out, "stress", "stress.csv"))
 
