@@ -38,8 +38,10 @@ SaveScreenshot(os.path.join(out, "A.png"), view)
 
 xmin, xmax, ymin, ymax, zmin, zmax = reader.GetDataInformation().GetBounds()
 centre = [0.5 * (xmin + xmax), 0.5 * (ymin + ymax), 0.5 * (zmin + zmax)]
-if ymax - ymin == 0 and zmax - zmin == 0:  # radial: the mesh is the line R in [0, 1] itself
-    centre = [xmin, 0.0, 0.0]
+if ymax - ymin == 0 and zmax - zmin == 0:  # radial: the mesh is the line R in [R_min, 1] itself
+    # a graded mesh starts at R_min = 1e-4 with cells of 3e-6: ParaView 5.13's probe finds no cell at
+    # the end point itself (A = nan there), so the line starts a hair inside it
+    centre = [xmin + 1e-7 * (xmax - xmin), 0.0, 0.0]
 line = PlotOverLine(registrationName="centre to edge", Input=reader)
 line.Point1, line.Point2 = centre, [xmax, centre[1], centre[2]]
 line.UpdatePipeline(last)
