@@ -111,7 +111,18 @@ def interval_mesh(comm, nodes):
         import basix.ufl
 
         element = basix.ufl.element("Lagrange", "interval", 1, shape=(1,))
-    return settle_coordinate_element(dmesh.create_mesh(comm, cells, x, ufl.Mesh(element)))
+    return settle_coordinate_element(dmesh.create_mesh(comm, cells, x, ufl.Mesh(element), **_shared_facet(dmesh)))
+
+
+def _shared_facet(dmesh):
+    """create_mesh's arguments for ghost cells across shared facets. 0.5 does so by default;
+    0.9 defaults to no ghosts, and in 1D then takes a vertex between two ranks for an end
+    of the interval (its interprocess facets come out empty), so ds integrated over it."""
+    import inspect
+
+    if "ghost_mode" in inspect.signature(dmesh.create_mesh).parameters:  # 0.5
+        return {}
+    return {"partitioner": dmesh.create_cell_partitioner(dmesh.GhostMode.shared_facet)}
 
 
 def refine_cells(mesh, cells):

@@ -31,6 +31,31 @@ def test_world_equals_single_process():
     assert np.isclose(world_diag["mass"], single_diag["mass"], rtol=1e-12)
 
 
+@pytest.mark.parametrize("mesh_kind", ["uniform", "graded"])
+def test_a_radial_mesh_has_its_two_ends_on_any_number_of_ranks(mesh_kind):
+    """ds is the inner end and R = 1 only: dolfinx 0.9 without ghost cells took the vertex
+    between two ranks for an end too (the graded mesh's balances were 33 % off on 2 ranks)."""
+    from dolfinx import fem
+
+    geometry = get_geometry("sphere").meshed(mesh_kind)
+    mesh = geometry.create_mesh(MPI.COMM_WORLD, 80)
+    ops = geometry.operators(mesh, 1)
+    ends, outer = (mesh.comm.allreduce(fem.assemble_scalar(fem.form(f * ops.ds)), op=MPI.SUM)
+                   for f in (1.0 + 0.0 * ops.r, ops.inflow))
+    assert np.isclose(ends, 2.0) and np.isclose(outer, 1.0), (ends, outer)
+
+
+def test_a_graded_steady_state_is_rank_count_independent():
+    p = Parameters(alpha=0.0, M=0.0, B=0.0, Gamma=1.0, V0=1.1 / 3, nu=1.0)  # A ~ r^(-3/11)
+    states = []
+    for comm in (MPI.COMM_WORLD, MPI.COMM_SELF):
+        model = Model(get_geometry("sphere").meshed("graded"), p, 80, comm=comm)
+        assert run_strategy(model, "newton", stability=False).found
+        states.append(radial_profile({"A": model.A}))
+    if MPI.COMM_WORLD.rank == 0:
+        assert np.allclose(states[0]["A"], states[1]["A"], rtol=1e-8), "graded A differs with the ranks"
+
+
 @pytest.mark.serial
 def test_mpirun_two_ranks_gives_the_serial_profile(tmp_path):
     args = ["solve", "--geometry", "cylinder", "--alpha", "0.1", "--Gamma", "2.5", "--V0", "1",
