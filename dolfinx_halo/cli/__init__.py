@@ -1,4 +1,4 @@
-"""Command line: ``python -m dolfinx_halo {solve, resume, list, demo_NAME} ...``.
+"""Command line: ``python -m dolfinx_halo {solve, resume, list, stress, bench, boundaries, demo_NAME} ...``.
 
 PETSc options go after ``--``, e.g. ``... -- -halo_V_ksp_monitor``; every
 solver has its own prefix (see dolfinx_halo.solvers). Scenes are imported
@@ -27,7 +27,7 @@ from ..io.runfolder import FolderError, claim, release
 from ..report import in_words
 from ..simulation import resume, run
 from ..solvers import SolverError, apply_petsc_args
-from .arguments import case_from_args, discretisation_overrides, parameter_settings
+from .arguments import boundaries_setup, case_from_args, discretisation_overrides, parameter_settings
 from .parser import UsageError, build_parser
 
 #: statuses that are not an answer: exit status 3
@@ -53,6 +53,10 @@ def main(argv=None):
         quiet, verbose = getattr(args, "quiet", False), getattr(args, "verbose", False)
         progress.configure(0 if quiet else (2 if verbose else 1))
         case = case_from_args(args, comm.size) if args.command == "solve" else None
+        if args.command == "boundaries":
+            for name, (lo, hi) in (("--Gamma-range", args.Gamma_range), ("--V0-range", args.V0_range)):
+                if not 0 < lo < hi:
+                    raise UsageError(f"{name} {lo:g} {hi:g}: give 0 < LO < HI")
         settings = parameter_settings(args.set) if hasattr(args, "set") else {}
         if args.command in scenes.names():
             scenes.scene_case(scenes.load(args.command), args.quick, params=settings,
@@ -71,7 +75,7 @@ def main(argv=None):
 
 def _claim_folder(args, comm, log):
     """The folder this command writes, claimed (dolfinx_halo.io.runfolder), or None."""
-    if args.command in ("solve", "stress", "bench"):
+    if args.command in ("solve", "stress", "bench", "boundaries"):
         folder, overwrite = args.out, args.overwrite
     elif args.command == "resume":
         claim(args.dir, comm, resume=True, log=log)
@@ -102,6 +106,13 @@ def _run(args, case, comm, log, parser):
 
             result = run_stress(args.out, args.points, args.seed, args.quick, comm=comm, log=log)
             return 3 if result["silent_failures"] else 0
+        if args.command == "boundaries":
+            from ..studies.boundaries import run_boundaries
+
+            geometry, base, box = boundaries_setup(args)
+            result, _ = run_boundaries(geometry, args.cells, base, args.out, box=box, n=args.grid,
+                                       finer=args.convergence, comm=comm, log=log)
+            return 0 if result["points"] else 3
         if args.command == "solve":
             summary = run(case, args.out, comm=comm, log=log).summary
         elif args.command == "resume":

@@ -4,6 +4,7 @@ and its --set NAME=VALUE parameters."""
 from dataclasses import fields, replace
 
 from ..case import Case, case_from_file
+from ..geometry import get_geometry
 from ..parameters import Parameters
 from .parser import MODEL_OPTIONS, UsageError
 
@@ -69,3 +70,13 @@ def parameter_settings(pairs):
         except ValueError:
             raise UsageError(f"--set {pair}: {value!r} is not a number") from None
     return settings
+
+
+def boundaries_setup(args):
+    """(geometry, base Parameters, box) of `boundaries`: the graded radial mesh, the model
+    options given (Gamma and V0 are the continuation's), the (Gamma, V0) box."""
+    changes = {name: getattr(args, name) for name, *_ in MODEL_OPTIONS if getattr(args, name) is not None}
+    if args.relaxation is not None:
+        changes["relaxation"] = args.relaxation
+    return (get_geometry(args.geometry).meshed("graded"), replace(Parameters(), **changes),
+            (tuple(args.Gamma_range), tuple(args.V0_range)))

@@ -168,9 +168,28 @@ def build_parser(argv=None):
                                        "1e-4, 1e-5) and DIR/bench.png. The merge runs on every rank.")
     bench.add_argument("--quick", action="store_true", help="20-80 cells, the merge at 16 cells only (~20 s)")
     _add_output_folder(bench)
+    bnd = sub.add_parser("boundaries", help="phase boundaries in (Gamma, V0) traced by pseudo-arclength continuation",
+                         description="The boundaries between the classes of steady states (the maximum of A at "
+                                     "the centre, on a shell, at the edge) in the (Gamma, V0) box, each traced as a "
+                                     "curve by pseudo-arclength continuation of the steady equations plus the "
+                                     "boundary's test function = 0, every point confirmed by two Newton solves "
+                                     "across it. Writes DIR/boundaries.csv, DIR/summary.json and "
+                                     "DIR/boundaries.png (the curves over a coarse class map).")
+    bnd.add_argument("--geometry", choices=("strip", "cylinder", "sphere"), default="sphere",
+                     help="a radial geometry (default sphere)")
+    _add_model_options(bnd)
+    bnd.add_argument("--cells", type=positive_int, default=200, help="radial cells (default 200; graded mesh)")
+    bnd.add_argument("--grid", type=positive_int, default=8, help="points per axis of the coarse map (default 8)")
+    bnd.add_argument("--Gamma-range", type=float, nargs=2, default=(0.1, 10.0), metavar=("LO", "HI"),
+                     help="the box in Gamma (default 0.1 10)")
+    bnd.add_argument("--V0-range", type=float, nargs=2, default=(0.03, 10.0), metavar=("LO", "HI"),
+                     help="the box in V0 (default 0.03 10)")
+    bnd.add_argument("--convergence", type=positive_int, default=None, metavar="CELLS",
+                     help="also locate every point again on CELLS cells and report how far the curves move")
+    _add_output_folder(bnd)
     sub.add_parser("list", help="list the scenes (demos)", description="List the scenes.")
     wanted = set(argv or ())
-    commands = {"solve", "resume", "stress", "bench", "list"}
+    commands = {"solve", "resume", "stress", "bench", "list", "boundaries"}
     if argv and argv[0] in commands and not wanted & {"-h", "--help"}:
         return parser  # a command that is not a scene: no scene parsers to build (15 ms)
     for name in scenes.names():

@@ -25,14 +25,14 @@ def json_line(data):
 
 
 def write_csv(path, columns, comm):
-    """Write a dict of equal-length columns as CSV from rank 0."""
+    """Write a dict of equal-length columns (numbers, or words) as CSV from rank 0."""
     if comm.rank == 0:
         names = list(columns)
         with open(path, "w", newline="") as f:
             writer = csv.writer(f)
             writer.writerow(names)
             for row in zip(*(columns[n] for n in names)):
-                writer.writerow([f"{v:.17g}" for v in row])
+                writer.writerow([v if isinstance(v, str) else f"{v:.17g}" for v in row])
     comm.barrier()
 
 

@@ -147,3 +147,33 @@ def plot_family(profiles, panels, path, title="", styles=None, scales=None):
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return path
+
+
+def plot_boundaries(grid, lg, lv, curves, path, title=""):
+    """The coarse grid's classes (log axes) under the traced boundary curves, a
+    curve's confirmed points drawn solid."""
+    from matplotlib.colors import BoundaryNorm, ListedColormap
+
+    names = {"centre": 0, "shell": 1, "edge": 2}
+    codes = np.full((len(lv), len(lg)), -1.0)
+    for (i, j), f in grid.items():
+        codes[j, i] = names[f["class"]] if f else -1
+    cmap = ListedColormap([PHASE_COLOURS[k] for k in (-1, 0, 1, 2)])
+    norm = BoundaryNorm([-1.5, -0.5, 0.5, 1.5, 2.5], cmap.N)
+    fig, ax = plt.subplots(figsize=(5.6, 4.6), constrained_layout=True)
+    ax.pcolormesh(_log_edges(np.exp(lg)), _log_edges(np.exp(lv)), codes, cmap=cmap, norm=norm, alpha=0.6)
+    styles = {"centre": "k-", "edge": "b-"}
+    for test, c in curves:
+        p = np.exp(np.asarray(c["points"]))
+        ax.plot(p[:, 0], p[:, 1], styles.get(test, "r-"), lw=1.6, label=f"{test} test function = 0")
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    ax.set_xlabel("Gamma (disassembly / strain relaxation)")
+    ax.set_ylabel("V0 (polymerisation speed)")
+    handles, labels = ax.get_legend_handles_labels()
+    unique = dict(zip(labels, handles))
+    ax.legend(unique.values(), unique.keys(), fontsize=7, loc="lower right")
+    ax.set_title(f"Phase boundaries: {title}" if title else "Phase boundaries", fontsize=9)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path

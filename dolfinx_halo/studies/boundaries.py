@@ -1,0 +1,267 @@
+"""Phase boundaries in (Gamma, V0) traced as curves (issue 21).
+
+A radial steady state's class comes from two test functions, each a smooth
+function of the state:
+
+* centre:  g_c = 1 - d kappa / Gamma, kappa = -dV/dR at the centre. Near the
+  stagnation point A ~ r^p with p = Gamma / kappa - d (dolfinx_halo.centre):
+  g_c < 0 (p < 0) is a singular density maximum at the centre; with B = 0 and
+  p > 0, A(0) = 0 and the maximum is off the centre.
+* edge:    g_e = dA/dR at R = 1 (A(1) = 1), from the quadratic through the last
+  three nodes (second order): g_e > 0 is the maximum at the edge.
+
+class = centre if g_c < 0, else edge if g_e > 0, else shell. Each boundary is
+the zero set of one test function, i.e. the solutions (w, Gamma, V0) of the
+augmented system F(w; Gamma, V0) = 0, g(w) = 0, traced by pseudo-arclength
+continuation in (ln Gamma, ln V0) (dolfinx_halo.studies.arclength); the state
+w is eliminated by solving F = 0 by Newton (continued from the nearest state
+found) at every parameter iterate. Curves start from roots found by bisection
+along the lines of a coarse grid where a test function changes sign. Every
+point is confirmed by two Newton solves at +-CONFIRM (relative) across the
+curve, whose classes must differ; its state's facts (peak, leading growth
+rate) are written with it.
+"""
+
+import math
+import os
+import time
+from dataclasses import replace
+
+import numpy as np
+from mpi4py import MPI
+
+from ..centre import centre_report, resolved_peak
+from ..driver.strategies import Continuation
+from ..driver.strategies.continuation import distance
+from ..evaluation import radial_profile
+from ..io.files import write_csv, write_json
+from ..model import Model
+from ..solvers.stability import stability_facts
+from .arclength import bisect, secant_root, trace
+
+TESTS = ("centre", "edge")
+#: relative offset of the two confirming solves across a curve
+CONFIRM = 1e-3
+#: the continuation box (Gamma, V0) and the coarse grid's points per axis
+BOX = ((0.1, 10.0), (0.03, 10.0))
+GRID = 8
+#: arclength steps in ln units
+H0, H_MIN, H_MAX = 0.1, 1e-3, 0.4
+
+
+def test_functions(profile, params, d):
+    """(g_centre, g_edge) of a radial steady state's profile {r, A, e, V}."""
+    r, A, V = profile["r"], profile["A"], profile["V"]
+    i = int(np.argmax(r > 0))
+    kappa = -V[i] / r[i]
+    g_centre = 1.0 - d * kappa / params.Gamma
+    c = np.polyfit(r[-5:] - 1.0, A[-5:], 4)
+    return g_centre, float(c[3])
+
+
+def state_class(g_centre, g_edge):
+    return "centre" if g_centre < 0 else ("edge" if g_edge > 0 else "shell")
+
+
+class Solver:
+    """Steady states of one radial geometry on one rank's Models, each continued from the
+    nearest state found so far; ``facts(x)`` at x = (ln Gamma, ln V0). The test functions
+    are Richardson-extrapolated from ``cells`` and 2 ``cells`` (both second order:
+    g = g_2N + (g_2N - g_N) / 3); the other facts are the finer state's."""
+
+    def __init__(self, geometry, cells, base):
+        self.geometry, self.base, self.cells = geometry, base, cells
+        self.models = [Model(geometry, base, n, comm=MPI.COMM_SELF) for n in (cells, 2 * cells)]
+        self.found = [[], []]  # per Model: (Parameters, snapshot)
+        self.solves = 0
+
+    def params(self, x):
+        return replace(self.base, Gamma=float(math.exp(x[0])), V0=float(math.exp(x[1])))
+
+    def _solve(self, k, p, stability):
+        model = self.models[k]
+        self.solves += 1
+        starts = sorted(self.found[k], key=lambda s: distance(s[0], p))[:3]
+        result = Continuation(target=p, starts=starts, tol=1e-10, stability=stability).run(model)
+        if not result.steady:
+            return None, result
+        self.found[k].append((p, model.snapshot()))
+        return radial_profile({"A": model.A, "e": model.e, "V": model.velocity_in_Q()}), result
+
+    def facts(self, x, stability=False):
+        p = self.params(x)
+        coarse, _ = self._solve(0, p, False)
+        profile, result = self._solve(1, p, stability) if coarse is not None else (None, None)
+        if profile is None:
+            return None
+        d = self.geometry.dim
+        g_c, g_e = (fine + (fine - rough) / 3.0 for fine, rough in
+                    zip(test_functions(profile, p, d), test_functions(coarse, p, d)))
+        centre = centre_report(profile, p, d)
+        peak_A, peak_r = resolved_peak(profile, centre)
+        _, growth, oscillatory = stability_facts(result.stability)
+        return {"Gamma": p.Gamma, "V0": p.V0, "centre": g_c, "edge": g_e, "class": state_class(g_c, g_e),
+                "peak_A": peak_A, "peak_r": peak_r, "kappa": centre["kappa"],
+                "growth": float("nan") if growth is None else growth,
+                "oscillatory": bool(oscillatory), "cells": self.cells}
+
+    def g(self, test):
+        def value(x):
+            f = self.facts(x)
+            return None if f is None else f[test]
+        return value
+
+
+def coarse_map(solver, box, n, rows):
+    """facts on the n x n grid of the box (log spaced), the given rows (Gamma index), each
+    crossed along a snake path."""
+    lg = np.linspace(*np.log(box[0]), n)
+    lv = np.linspace(*np.log(box[1]), n)
+    out = {}
+    for k, i in enumerate(rows):
+        cols = range(n) if k % 2 == 0 else range(n - 1, -1, -1)
+        for j in cols:
+            out[(i, j)] = solver.facts((lg[i], lv[j]))
+    return out, lg, lv
+
+
+def brackets(grid, lg, lv, test):
+    """Grid segments (a, b, g(a), g(b)) along which ``test`` changes sign."""
+    n = len(lg)
+    found = []
+    for i in range(n):
+        for j in range(n):
+            for di, dj in ((1, 0), (0, 1)):
+                k, l = i + di, j + dj
+                if k >= n or l >= n or grid.get((i, j)) is None or grid.get((k, l)) is None:
+                    continue
+                ga, gb = grid[(i, j)][test], grid[(k, l)][test]
+                if np.sign(ga) != np.sign(gb):
+                    found.append(((lg[i], lv[j]), (lg[k], lv[l]), ga, gb))
+    return found
+
+
+def _crosses(points, a, b):
+    """Whether the polyline ``points`` crosses the segment a-b."""
+    a, b = np.asarray(a), np.asarray(b)
+    for p, q in zip(points[:-1], points[1:]):
+        d1, d2 = q - p, b - a
+        den = d1[0] * d2[1] - d1[1] * d2[0]
+        if den == 0.0:
+            continue
+        w = a - p
+        s = (w[0] * d2[1] - w[1] * d2[0]) / den
+        u = (w[0] * d1[1] - w[1] * d1[0]) / den
+        if -1e-9 <= s <= 1 + 1e-9 and -1e-9 <= u <= 1 + 1e-9:
+            return True
+    return False
+
+
+def _tangent(g, x, step=1e-5):
+    """The unit tangent of g = 0 at its root x: normal to grad g (forward differences)."""
+    g0 = g(x)
+    values = [g(x + step * e) for e in np.eye(2)]
+    if g0 is None or None in values:
+        return None
+    grad = (np.array(values) - g0) / step
+    return np.array([-grad[1], grad[0]]) / np.linalg.norm(grad)
+
+
+def trace_boundary(solver, test, bracket, box):
+    """The curve of ``test`` = 0 through the root on ``bracket``: its points (ln units),
+    how its two ends ended, and a row of facts per point, confirmed across the curve."""
+    a, b, ga, gb = bracket
+    g = solver.g(test)
+    root = bisect(g, a, b, ga, gb)
+    if root is None:
+        return None
+    tangent = _tangent(g, root)
+    if tangent is None:
+        return None
+    lbox = tuple(tuple(np.log(side)) for side in box)
+    curve = trace(g, root, tangent, lbox, H0, H_MIN, H_MAX)
+    pts = np.array(curve.points)
+    rows = []
+    for k, x in enumerate(pts):
+        t = pts[min(k + 1, len(pts) - 1)] - pts[max(k - 1, 0)]
+        n = np.array([-t[1], t[0]]) / max(np.linalg.norm(t), 1e-300)
+        sides = [solver.facts(x + sgn * CONFIRM * n) for sgn in (-1.0, 1.0)]
+        here = solver.facts(x, stability=True)
+        if here is None:
+            continue
+        classes = [s["class"] if s else "no steady state" for s in sides]
+        rows.append({**here, "test": test, "normal_Gamma": float(n[0]), "normal_V0": float(n[1]), "class_minus": classes[0], "class_plus": classes[1],
+                     "confirmed": classes[0] != classes[1] and "no steady state" not in classes,
+                     "boundary": "/".join(sorted(set(classes)))})
+    return {"points": pts, "ends": curve.ends, "rows": rows}
+
+
+def run_boundaries(geometry, cells, base, out, box=BOX, n=GRID, finer=None, comm=MPI.COMM_WORLD, log=print):
+    """Trace every boundary of one alpha (``base``'s) in the box; write boundaries.csv,
+    summary.json and boundaries.png into ``out``; return (summary, rows). ``finer``: the
+    cells on which every point is located again (summary 'convergence')."""
+    wall0 = time.perf_counter()
+    solver = Solver(geometry, cells, base)
+    grid, lg, lv = coarse_map(solver, box, n, range(comm.rank, n, comm.size))
+    for part in comm.allgather(grid):
+        grid.update(part)
+    todo = [(test, br) for test in TESTS for br in brackets(grid, lg, lv, test)]
+    curves = []
+    while todo:  # a round: one bracket of each test function (one curve each, as a rule) per rank
+        firsts = [next(item for item in todo if item[0] == test) for test in TESTS if any(t == test for t, _ in todo)]
+        picked = firsts[:comm.size]
+        mine = picked[comm.rank] if comm.rank < len(picked) else None
+        traced = trace_boundary(solver, *mine, box) if mine else None
+        curves += [c for c in comm.allgather((mine[0], traced) if traced else None) if c]
+        todo = [(test, br) for test, br in todo if not any(br is b for _, b in picked)
+                and not any(t == test and _crosses(c["points"], br[0], br[1]) for t, c in curves)]
+    every = [row for _, c in curves for row in c["rows"]]
+    rows = [row for row in every if row["confirmed"]]  # an unconfirmed point is not a boundary point
+    columns = {key: [row[key] for row in rows] for key in ("boundary", "test", "Gamma", "V0", "peak_A", "peak_r",
+                                                          "growth", "kappa", "centre", "edge", "class_minus",
+                                                          "class_plus", "confirmed", "cells", "normal_Gamma", "normal_V0")}
+    solves = comm.allreduce(solver.solves, op=MPI.SUM)
+    summary = {"geometry": geometry.name, "alpha": base.alpha, "cells": cells, "box": box, "grid": n,
+               "curves": [{"test": t, "ends": c["ends"], "points": len(c["rows"]),
+                           "boundaries": sorted({r["boundary"] for r in c["rows"]}),
+                           "confirmed": sum(r["confirmed"] for r in c["rows"])} for t, c in curves],
+               "points": len(rows), "unconfirmed": {f"Gamma={r['Gamma']:.5g},V0={r['V0']:.5g}":
+                                                    f"{r['class_minus']} | {r['class_plus']}"
+                                                    for r in every if not r["confirmed"]},
+               "solves": solves, "ranks": comm.size, "wall_s": time.perf_counter() - wall0}
+    if finer:
+        summary["convergence"] = convergence(geometry, finer, base, rows, comm)
+    if comm.rank == 0:
+        os.makedirs(out, exist_ok=True)
+    write_csv(os.path.join(out, "boundaries.csv"), columns, comm)
+    write_json(os.path.join(out, "summary.json"), summary, comm)
+    if comm.rank == 0:
+        from ..io.plotting import plot_boundaries
+
+        plot_boundaries(grid, lg, lv, curves, os.path.join(out, "boundaries.png"),
+                        f"{geometry.name}, alpha = {base.alpha:g}, {cells} cells")
+    log(f"boundaries: {len(curves)} curve(s), {len(rows)} confirmed points ({len(every) - len(rows)} not), "
+        f"{solves} steady solves, {summary['wall_s']:.1f} s")
+    return summary, rows
+
+
+def convergence(geometry, cells, base, rows, comm):
+    """How far the boundary points move on ``cells`` cells: each point located again
+    along its curve's normal (secant from the point; the points dealt to the ranks);
+    the shift in ln Gamma, ln V0 (a relative distance)."""
+    solver = Solver(geometry, cells, base)
+    shifts = {}
+    for k in range(comm.rank, len(rows), comm.size):
+        row = rows[k]
+        x = np.log([row["Gamma"], row["V0"]])
+        normal = np.array([row["normal_Gamma"], row["normal_V0"]])
+        g = solver.g(row["test"])
+        s, _ = secant_root(lambda s: g(x + s * normal), 0.0, 1e-4)
+        shifts[k] = float("nan") if s is None else abs(s)
+    for part in comm.allgather(shifts):
+        shifts.update(part)
+    moved = np.array([shifts[k] for k in range(len(rows))])
+    return {"cells": cells, "max_shift": float(np.nanmax(moved)) if len(moved) else None,
+            "median_shift": float(np.nanmedian(moved)) if len(moved) else None,
+            "not_located": int(np.sum(~np.isfinite(moved)))}
+

@@ -1,0 +1,75 @@
+"""Phase boundaries traced as curves (issue 21): the arclength tracer on known curves,
+the exact alpha = 0 rule, every alpha = 0.1 point confirmed by Newton solves from the
+uniform state across it, and the curves converged in the cells."""
+
+import csv
+import os
+
+import numpy as np
+import pytest
+from mpi4py import MPI
+
+from dolfinx_halo.cli import main
+from dolfinx_halo.geometry import get_geometry
+from dolfinx_halo.parameters import Parameters
+from dolfinx_halo.studies import arclength
+from dolfinx_halo.studies.boundaries import CONFIRM, Solver, run_boundaries
+
+QUIET = dict(log=lambda *a: None)
+
+
+def test_the_tracer_closes_a_circle_and_crosses_a_box():
+    circle = arclength.trace(lambda x: x @ x - 1.0, np.array([1.0, 0.0]), np.array([0.0, 1.0]),
+                             ((-2, 2), (-2, 2)), 0.1, 1e-4, 0.4)
+    radii = np.linalg.norm(np.array(circle.points), axis=1)
+    assert circle.ends == ["closed"] and np.max(abs(radii - 1)) < 1e-7 and len(circle.points) < 60
+    line = arclength.trace(lambda x: x[1] - 0.5 * x[0] - 0.1, np.array([0.0, 0.1]), np.array([1.0, 0.5]),
+                           ((-1, 1), (-1, 1)), 0.1, 1e-4, 0.4)
+    p = np.array(line.points)
+    assert line.ends == ["edge", "edge"] and np.allclose(p[:, 1], 0.5 * p[:, 0] + 0.1, atol=1e-8)
+    assert np.isclose(p[:, 0].min(), -1.0) and np.isclose(p[:, 0].max(), 1.0)
+
+
+@pytest.mark.parametrize("geometry,d", [("strip", 1), ("cylinder", 2), ("sphere", 3)])
+def test_alpha0_the_traced_boundary_is_d_V0_equal_Gamma(geometry, d, tmp_path):
+    base = Parameters(alpha=0.0, M=0.0, B=0.0, nu=1.0)
+    out = str(tmp_path) if MPI.COMM_WORLD.size == 1 else os.path.join("/tmp", f"bnd_test_{geometry}")
+    summary, rows = run_boundaries(get_geometry(geometry).meshed("graded"), 200, base, out, **QUIET)
+    G, V = np.array([r["Gamma"] for r in rows]), np.array([r["V0"] for r in rows])
+    assert len(rows) >= 10 and np.max(abs(d * V / G - 1)) < 1e-4
+    assert G.min() <= 0.1 * (1 + 1e-6) and G.max() >= 10 * (1 - 1e-6)  # over Gamma in [0.1, 10]
+    assert {r["boundary"] for r in rows} == {"centre/edge"} and not summary["unconfirmed"]
+
+
+def test_alpha01_every_point_confirmed_across_the_curve_and_converged(tmp_path):
+    base = Parameters(alpha=0.1, M=0.0, B=0.0, nu=1.0)
+    geometry = get_geometry("sphere").meshed("graded")
+    out = str(tmp_path) if MPI.COMM_WORLD.size == 1 else "/tmp/bnd_test_alpha01"
+    summary, rows = run_boundaries(geometry, 200, base, out, finer=400, **QUIET)
+    assert {r["boundary"] for r in rows} == {"centre/shell", "edge/shell"} and all(r["confirmed"] for r in rows)
+    assert summary["convergence"]["max_shift"] < 1e-4 and summary["convergence"]["not_located"] == 0
+    # a sample confirmed again by fresh Solvers (none of the tracer's states): Newton continued
+    # from their own state at the default parameters, for V0 < 5 (continued from it, Newton fails
+    # at V0 ~ 10: the tracer reaches there along the curve)
+    sample = [r for r in rows if r["V0"] < 5][1::6]
+    assert len(sample) >= 4
+    for row in sample:
+        x = np.log([row["Gamma"], row["V0"]])
+        n = np.array([row["normal_Gamma"], row["normal_V0"]])
+        sides = []
+        for s in (-1.0, 1.0):
+            fresh = Solver(geometry, 200, base)
+            assert fresh.facts(np.log([2.5, 1.0])) is not None
+            sides.append(fresh.facts(x + s * CONFIRM * n))
+        assert None not in sides and sides[0]["class"] != sides[1]["class"], (row, sides)
+        assert {sides[0]["class"], sides[1]["class"]} == set(row["boundary"].split("/"))
+    if MPI.COMM_WORLD.rank == 0:
+        with open(os.path.join(out, "boundaries.csv")) as f:
+            assert len(list(csv.DictReader(f))) == len(rows)
+        assert os.path.getsize(os.path.join(out, "boundaries.png")) > 10_000
+
+
+@pytest.mark.serial
+def test_the_command_refuses_an_empty_box(capsys, tmp_path):
+    assert main(["boundaries", "--Gamma-range", "2", "1", "--out", str(tmp_path / "b")]) == 2
+    assert "--Gamma-range 2 1" in capsys.readouterr().err
