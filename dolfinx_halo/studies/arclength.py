@@ -89,30 +89,19 @@ def trace(g, x0, t0, box, h0, h_min, h_max, tol=1e-8, max_points=400, on_point=N
         path, end = [], "lost"
         while len(path) < max_points:
             y = x + h * t
-            if not inside(y, box):
-                edge = _on_edge(G, x, y, box, tol)
+            new, s, iterations = _correct(G, y, t, h, tol) if inside(y, box) else (None, None, 0)
+            beyond = y if not inside(y, box) else (new if new is not None and not inside(new, box) else None)
+            if beyond is not None:
+                edge = _on_edge(G, x, beyond, box, tol)
                 if edge is not None:
                     path.append(edge)
                     end = "edge"
                     break
+            if new is None or beyond is not None:
                 h /= 2.0
                 if h < h_min:
                     break
                 continue
-            n = np.array([-t[1], t[0]])
-            s, iterations = secant_root(lambda s: G(y + s * n), 0.0, 0.05 * h, tol=tol)
-            if s is None or abs(s) > 0.5 * h:
-                h /= 2.0
-                if h < h_min:
-                    break
-                continue
-            new = y + s * n
-            if not inside(new, box):
-                edge = _on_edge(G, x, new, box, tol)
-                if edge is not None:
-                    path.append(edge)
-                    end = "edge"
-                    break
             t = (new - x) / np.linalg.norm(new - x)
             x = new
             path.append(x)
@@ -132,6 +121,16 @@ def trace(g, x0, t0, box, h0, h_min, h_max, tol=1e-8, max_points=400, on_point=N
     curve.points = [p for k, p in enumerate(points) if k == 0 or np.linalg.norm(p - points[k - 1]) > 1e-7]
     curve.evaluations = calls[0]
     return curve
+
+
+def _correct(G, y, t, h, tol):
+    """The point of g = 0 on the line through y normal to t (the arclength condition), its
+    offset s and the secant iterations; (None, s, k) if that fails or moves over half a step."""
+    n = np.array([-t[1], t[0]])
+    s, iterations = secant_root(lambda s: G(y + s * n), 0.0, 0.05 * h, tol=tol)
+    if s is None or abs(s) > 0.5 * h:
+        return None, s, iterations
+    return y + s * n, s, iterations
 
 
 def _on_edge(G, x, y, box, tol):
