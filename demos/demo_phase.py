@@ -7,8 +7,10 @@ confirmed by a short check step) and classified by the location of the largest
 nodal value of A: centre (R = 0), interior shell, or edge (R = 1). Points not
 certified by T_max / min(1, Gamma) or within MAX_STEPS steps are grey. The
 points are dealt to the MPI ranks, one COMM_SELF model each. The exact
-alpha = 0 boundary V0 = Gamma/3 (A ~ R^(Gamma/V0 - 3)) and the paper's
-'V0 = 3 Gamma' and 'Gamma = 1' are overlaid.
+alpha = 0 boundary V0 = Gamma/3 (A ~ R^(Gamma/V0 - 3)), the paper's
+'V0 = 3 Gamma' and 'Gamma = 1', and each panel's boundaries traced as curves
+(pseudo-arclength continuation: the `boundaries` command, into
+boundaries_alpha_A/) are overlaid.
 
 Writes phase.csv (one row a point), summary.json (counts per panel, agreement
 with the exact alpha = 0 rule) and phase.png (one panel per alpha, the points
@@ -43,6 +45,9 @@ POINTS = (
 )
 
 QUICK = {"cells": 30}
+#: the traced boundaries (dolfinx_halo.studies.boundaries) drawn over the grid: their graded
+#: mesh's cells (the test functions from these and twice as many), full and quick
+BOUNDARY_CELLS, QUICK_BOUNDARY_CELLS = 200, 50
 QUICK_GRID = {"GAMMA": np.geomspace(0.1, 10.0, 8), "V0": np.geomspace(0.03, 3.0, 8)}
 #: give a point up (grey) after this many pseudo-time steps
 MAX_STEPS, QUICK_MAX_STEPS = 10_000, 2_000
@@ -51,4 +56,5 @@ MAX_STEPS, QUICK_MAX_STEPS = 10_000, 2_000
 def run(case, out, comm=None, log=print, quick=False):
     grid = QUICK_GRID if quick else {"GAMMA": GAMMA, "V0": V0}
     return run_phase(case, out, ALPHAS, grid["GAMMA"], grid["V0"], POINTS, comm=comm, log=log,
-                     max_steps=QUICK_MAX_STEPS if quick else MAX_STEPS)
+                     max_steps=QUICK_MAX_STEPS if quick else MAX_STEPS,
+                     boundary_cells=QUICK_BOUNDARY_CELLS if quick else BOUNDARY_CELLS)

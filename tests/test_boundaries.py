@@ -73,3 +73,39 @@ def test_alpha01_every_point_confirmed_across_the_curve_and_converged(tmp_path):
 def test_the_command_refuses_an_empty_box(capsys, tmp_path):
     assert main(["boundaries", "--Gamma-range", "2", "1", "--out", str(tmp_path / "b")]) == 2
     assert "--Gamma-range 2 1" in capsys.readouterr().err
+
+
+class _Synthetic(Solver):
+    """A Solver whose states are a formula: the growth rate Gamma - 2 (a Hopf line at
+    Gamma = 2) at both resolutions, a shell everywhere."""
+
+    def __init__(self):
+        self.solves = 0
+
+    def facts(self, x, stability=False):
+        self.solves += 1
+        rate = float(np.exp(x[0]) - 2.0)
+        return {"Gamma": float(np.exp(x[0])), "V0": float(np.exp(x[1])), "centre": 1.0, "edge": -1.0,
+                "class": "shell", "peak_A": 1.0, "peak_r": 0.5, "kappa": 1.0, "growth": rate,
+                "growth_coarse": rate, "oscillatory": True, "cells": 0}
+
+
+def test_a_growth_rate_zero_is_traced_and_confirmed_as_a_stability_boundary():
+    from dolfinx_halo.studies.boundaries import BOX, brackets, coarse_map, trace_boundary
+
+    solver = _Synthetic()
+    grid, lg, lv = coarse_map(solver, BOX, 8, range(8))
+    found = brackets(grid, lg, lv, "growth")
+    assert found and not brackets(grid, lg, lv, "centre")
+    traced = trace_boundary(solver, "growth", found[0], BOX)
+    G = np.array([r["Gamma"] for r in traced["rows"]])
+    assert traced["ends"] == ["edge", "edge"] and np.allclose(G, 2.0, rtol=1e-8)
+    assert all(r["confirmed"] and r["boundary"] == "stable/unstable (oscillatory)" for r in traced["rows"])
+
+
+def test_a_growth_rate_the_two_meshes_disagree_on_is_no_evidence():
+    from dolfinx_halo.studies.boundaries import side_class
+
+    facts = {"growth": 28.6, "growth_coarse": 0.61, "oscillatory": False, "class": "shell"}
+    assert side_class(facts, "growth") == "stability unsettled" and side_class(facts, "edge") == "shell"
+    assert side_class({**facts, "growth_coarse": 27.0}, "growth") == "unstable"

@@ -153,12 +153,15 @@ def test_phase_scene_writes_panels(tmp_out):
     out = os.path.join(tmp_out, "phase")
     case = dataclasses.replace(module.SCENE, cells=30)
     summary = run_phase(case, out, (0.0, 0.1), [0.5, 5.0], [0.3, 2.0], points=module.POINTS[:3],
-                        log=lambda *a: None, max_steps=2000)
+                        log=lambda *a: None, max_steps=2000, boundary_cells=40)
+    traced = summary["boundaries"]["0"]  # the alpha = 0 curve V0 = Gamma / 3 crosses the box
+    assert traced["points"] >= 3 and [c["boundaries"] for c in traced["curves"]][0] == ["centre/edge"]
     # Gamma 0.5, V0 2: A ~ R^-2.75 at the centre, over- and undershooting at the first 5 nodes at
     # every resolution (inside the 7-cell core of dolfinx_halo.driver.checks): certified, and right
     panel = summary["panels"]["0"]
     assert panel["agree_with_exact"] == panel["certified"] == 4 and panel["unresolved"] == 0
     if MPI.COMM_WORLD.rank == 0:
         assert os.path.getsize(os.path.join(out, "phase.png")) > 10_000
+        assert os.path.exists(os.path.join(out, "boundaries_alpha_0.1", "boundaries.csv"))
         with open(os.path.join(out, "summary.json")) as f:
             assert json.load(f)["marked_points"]["iii"]["location"] == "shell"

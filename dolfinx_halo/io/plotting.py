@@ -55,10 +55,11 @@ PHASE_COLOURS = {-2: "0.45", -1: "0.75", 0: "tab:blue", 1: "tab:red", 2: "tab:ol
 PHASE_NAMES = {-2: "unresolved (a check failed)", -1: "not steady", 0: "centre", 1: "shell (halo)", 2: "edge"}
 
 
-def plot_phase(columns, alphas, gammas, v0s, points, marked, d, path, title=""):
+def plot_phase(columns, alphas, gammas, v0s, points, marked, d, path, curves=None, title=""):
     """One panel per alpha: the location of the maximum of A coloured over the
     (Gamma, V0) grid (log axes), the exact alpha = 0 boundary V0 = Gamma/d, the
-    paper's lines V0 = 3 Gamma and Gamma = 1, the marked points, and a cross
+    paper's lines V0 = 3 Gamma and Gamma = 1, the traced boundary curves (``curves``:
+    alpha -> [[(Gamma, V0), ...], ...]), the marked points, and a cross
     on each steady state that is linearly unstable (columns['stable'] == 0)."""
     from matplotlib.colors import BoundaryNorm, ListedColormap
     from matplotlib.patches import Patch
@@ -82,6 +83,9 @@ def plot_phase(columns, alphas, gammas, v0s, points, marked, d, path, title=""):
         ax.plot(g, g / d, "k-", lw=1.5, label=f"exact alpha=0: V0 = Gamma/{d}")
         ax.plot(g, 3 * g, "k:", lw=1.2, label="paper: V0 = 3 Gamma")
         ax.axvline(1.0, color="k", ls="--", lw=1.0, label="Gamma = 1")
+        for line in (curves or {}).get(float(a), []):
+            p = np.array(line)
+            ax.plot(p[:, 0], p[:, 1], "-", color="white", lw=2.2, label="traced boundary (boundaries)")
         for label, pa, G, V in points:
             if float(pa) == float(a):
                 ax.plot(G, V, "o", mfc="white", mec="k", ms=6)
@@ -162,7 +166,7 @@ def plot_boundaries(grid, lg, lv, curves, path, title=""):
     norm = BoundaryNorm([-1.5, -0.5, 0.5, 1.5, 2.5], cmap.N)
     fig, ax = plt.subplots(figsize=(5.6, 4.6), constrained_layout=True)
     ax.pcolormesh(_log_edges(np.exp(lg)), _log_edges(np.exp(lv)), codes, cmap=cmap, norm=norm, alpha=0.6)
-    styles = {"centre": "k-", "edge": "b-"}
+    styles = {"centre": "k-", "edge": "b-", "growth": "r--"}
     for test, c in curves:
         p = np.exp(np.asarray(c["points"]))
         ax.plot(p[:, 0], p[:, 1], styles.get(test, "r-"), lw=1.6, label=f"{test} test function = 0")

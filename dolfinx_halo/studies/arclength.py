@@ -164,3 +164,29 @@ def _on_edge(G, x, y, box, tol):
         return None
     root = bisect(lambda p: G(p), along(a), along(b), ga, gb, tol)
     return None if root is None else np.asarray(root, float)
+
+
+def crosses(points, a, b):
+    """Whether the polyline ``points`` crosses the segment a-b."""
+    a, b = np.asarray(a), np.asarray(b)
+    for p, q in zip(points[:-1], points[1:]):
+        d1, d2 = q - p, b - a
+        den = d1[0] * d2[1] - d1[1] * d2[0]
+        if den == 0.0:
+            continue
+        w = a - p
+        s = (w[0] * d2[1] - w[1] * d2[0]) / den
+        u = (w[0] * d1[1] - w[1] * d1[0]) / den
+        if -1e-9 <= s <= 1 + 1e-9 and -1e-9 <= u <= 1 + 1e-9:
+            return True
+    return False
+
+
+def tangent(g, x, step=1e-5):
+    """The unit tangent of g = 0 at its root x: normal to grad g (forward differences)."""
+    g0 = g(x)
+    values = [g(x + step * e) for e in np.eye(2)]
+    if g0 is None or None in values:
+        return None
+    grad = (np.array(values) - g0) / step
+    return np.array([-grad[1], grad[0]]) / np.linalg.norm(grad)

@@ -10,7 +10,9 @@ function of the state:
 * edge:    g_e = dA/dR at R = 1 (A(1) = 1), from the quadratic through the last
   three nodes (second order): g_e > 0 is the maximum at the edge.
 
-class = centre if g_c < 0, else edge if g_e > 0, else shell. Each boundary is
+class = centre if g_c < 0, else edge if g_e > 0, else shell. A third, growth: the
+leading growth rate (dolfinx_halo.solvers.stability), zero at a fold or a Hopf point,
+used only where N and 2N cells agree on its sign. Each boundary is
 the zero set of one test function, i.e. the solutions (w, Gamma, V0) of the
 augmented system F(w; Gamma, V0) = 0, g(w) = 0, traced by pseudo-arclength
 continuation in (ln Gamma, ln V0) (dolfinx_halo.studies.arclength); the state
@@ -37,11 +39,13 @@ from ..evaluation import radial_profile
 from ..io.files import write_csv, write_json
 from ..model import Model
 from ..solvers.stability import stability_facts
-from .arclength import bisect, secant_root, trace
+from .arclength import bisect, crosses, secant_root, tangent, trace
 
-TESTS = ("centre", "edge")
+TESTS = ("centre", "edge", "growth")
 #: relative offset of the two confirming solves across a curve
 CONFIRM = 1e-3
+#: growth rates at N and 2N cells agree when they differ by at most this of max(1, |rate|)
+SETTLED = 0.1
 #: the continuation box (Gamma, V0) and the coarse grid's points per axis
 BOX = ((0.1, 10.0), (0.03, 10.0))
 GRID = 8
@@ -90,7 +94,7 @@ class Solver:
 
     def facts(self, x, stability=False):
         p = self.params(x)
-        coarse, _ = self._solve(0, p, False)
+        coarse, rough = self._solve(0, p, stability)
         profile, result = self._solve(1, p, stability) if coarse is not None else (None, None)
         if profile is None:
             return None
@@ -100,16 +104,42 @@ class Solver:
         centre = centre_report(profile, p, d)
         peak_A, peak_r = resolved_peak(profile, centre)
         _, growth, oscillatory = stability_facts(result.stability)
+        _, growth_coarse, _ = stability_facts(rough.stability)
         return {"Gamma": p.Gamma, "V0": p.V0, "centre": g_c, "edge": g_e, "class": state_class(g_c, g_e),
                 "peak_A": peak_A, "peak_r": peak_r, "kappa": centre["kappa"],
-                "growth": float("nan") if growth is None else growth,
+                "growth": _number(growth), "growth_coarse": _number(growth_coarse),
                 "oscillatory": bool(oscillatory), "cells": self.cells}
 
     def g(self, test):
         def value(x):
-            f = self.facts(x)
-            return None if f is None else f[test]
+            f = self.facts(x, stability=test == "growth")
+            return None if f is None else _value(f, test)
         return value
+
+
+def _number(x):
+    return float("nan") if x is None else float(x)
+
+
+def _value(facts, test):
+    """A test function's value; the growth rate only where N and 2N cells agree on it (in sign,
+    and to SETTLED of max(1, |rate|)): the rates of a graded state come from a uniform mesh,
+    and can depend on it (alpha 0.1, Gamma 10, V0 1.9 on 2 ranks: 0.61 and 28.6)."""
+    if test != "growth":
+        return facts[test]
+    g, rough = facts["growth"], facts["growth_coarse"]
+    settled = (np.isfinite(g) and np.isfinite(rough) and np.sign(g) == np.sign(rough)
+               and abs(g - rough) <= SETTLED * max(1.0, abs(g), abs(rough)))
+    return g if settled else None
+
+
+def side_class(facts, test):
+    """What a confirming solve reads: the class, or for the growth rate its sign."""
+    if facts is None or (test == "growth" and _value(facts, test) is None):
+        return "no steady state" if facts is None else "stability unsettled"
+    if test == "growth":
+        return "unstable" + (" (oscillatory)" if facts["oscillatory"] else "") if facts["growth"] > 0 else "stable"
+    return facts["class"]
 
 
 def coarse_map(solver, box, n, rows):
@@ -121,7 +151,7 @@ def coarse_map(solver, box, n, rows):
     for k, i in enumerate(rows):
         cols = range(n) if k % 2 == 0 else range(n - 1, -1, -1)
         for j in cols:
-            out[(i, j)] = solver.facts((lg[i], lv[j]))
+            out[(i, j)] = solver.facts((lg[i], lv[j]), stability=True)
     return out, lg, lv
 
 
@@ -135,36 +165,10 @@ def brackets(grid, lg, lv, test):
                 k, l = i + di, j + dj
                 if k >= n or l >= n or grid.get((i, j)) is None or grid.get((k, l)) is None:
                     continue
-                ga, gb = grid[(i, j)][test], grid[(k, l)][test]
-                if np.sign(ga) != np.sign(gb):
+                ga, gb = _value(grid[(i, j)], test), _value(grid[(k, l)], test)
+                if ga is not None and gb is not None and np.sign(ga) != np.sign(gb):
                     found.append(((lg[i], lv[j]), (lg[k], lv[l]), ga, gb))
     return found
-
-
-def _crosses(points, a, b):
-    """Whether the polyline ``points`` crosses the segment a-b."""
-    a, b = np.asarray(a), np.asarray(b)
-    for p, q in zip(points[:-1], points[1:]):
-        d1, d2 = q - p, b - a
-        den = d1[0] * d2[1] - d1[1] * d2[0]
-        if den == 0.0:
-            continue
-        w = a - p
-        s = (w[0] * d2[1] - w[1] * d2[0]) / den
-        u = (w[0] * d1[1] - w[1] * d1[0]) / den
-        if -1e-9 <= s <= 1 + 1e-9 and -1e-9 <= u <= 1 + 1e-9:
-            return True
-    return False
-
-
-def _tangent(g, x, step=1e-5):
-    """The unit tangent of g = 0 at its root x: normal to grad g (forward differences)."""
-    g0 = g(x)
-    values = [g(x + step * e) for e in np.eye(2)]
-    if g0 is None or None in values:
-        return None
-    grad = (np.array(values) - g0) / step
-    return np.array([-grad[1], grad[0]]) / np.linalg.norm(grad)
 
 
 def trace_boundary(solver, test, bracket, box):
@@ -175,23 +179,24 @@ def trace_boundary(solver, test, bracket, box):
     root = bisect(g, a, b, ga, gb)
     if root is None:
         return None
-    tangent = _tangent(g, root)
-    if tangent is None:
+    direction = tangent(g, root)
+    if direction is None:
         return None
     lbox = tuple(tuple(np.log(side)) for side in box)
-    curve = trace(g, root, tangent, lbox, H0, H_MIN, H_MAX)
+    curve = trace(g, root, direction, lbox, H0, H_MIN, H_MAX)
     pts = np.array(curve.points)
     rows = []
     for k, x in enumerate(pts):
         t = pts[min(k + 1, len(pts) - 1)] - pts[max(k - 1, 0)]
         n = np.array([-t[1], t[0]]) / max(np.linalg.norm(t), 1e-300)
-        sides = [solver.facts(x + sgn * CONFIRM * n) for sgn in (-1.0, 1.0)]
+        sides = [solver.facts(x + sgn * CONFIRM * n, stability=test == "growth") for sgn in (-1.0, 1.0)]
         here = solver.facts(x, stability=True)
         if here is None:
             continue
-        classes = [s["class"] if s else "no steady state" for s in sides]
-        rows.append({**here, "test": test, "normal_Gamma": float(n[0]), "normal_V0": float(n[1]), "class_minus": classes[0], "class_plus": classes[1],
-                     "confirmed": classes[0] != classes[1] and "no steady state" not in classes,
+        classes = [side_class(f, test) for f in sides]
+        rows.append({**here, "test": test, "normal_Gamma": float(n[0]), "normal_V0": float(n[1]),
+                     "class_minus": classes[0], "class_plus": classes[1],
+                     "confirmed": classes[0] != classes[1] and not {"no steady state", "stability unsettled"} & set(classes),
                      "boundary": "/".join(sorted(set(classes)))})
     return {"points": pts, "ends": curve.ends, "rows": rows}
 
@@ -214,18 +219,18 @@ def run_boundaries(geometry, cells, base, out, box=BOX, n=GRID, finer=None, comm
         traced = trace_boundary(solver, *mine, box) if mine else None
         curves += [c for c in comm.allgather((mine[0], traced) if traced else None) if c]
         todo = [(test, br) for test, br in todo if not any(br is b for _, b in picked)
-                and not any(t == test and _crosses(c["points"], br[0], br[1]) for t, c in curves)]
-    every = [row for _, c in curves for row in c["rows"]]
+                and not any(t == test and crosses(c["points"], br[0], br[1]) for t, c in curves)]
+    every = [{**row, "curve": k} for k, (_, c) in enumerate(curves) for row in c["rows"]]
     rows = [row for row in every if row["confirmed"]]  # an unconfirmed point is not a boundary point
-    columns = {key: [row[key] for row in rows] for key in ("boundary", "test", "Gamma", "V0", "peak_A", "peak_r",
-                                                          "growth", "kappa", "centre", "edge", "class_minus",
+    columns = {key: [row[key] for row in rows] for key in ("curve", "boundary", "test", "Gamma", "V0", "peak_A", "peak_r",
+                                                          "growth", "growth_coarse", "kappa", "centre", "edge", "class_minus",
                                                           "class_plus", "confirmed", "cells", "normal_Gamma", "normal_V0")}
     solves = comm.allreduce(solver.solves, op=MPI.SUM)
     summary = {"geometry": geometry.name, "alpha": base.alpha, "cells": cells, "box": box, "grid": n,
                "curves": [{"test": t, "ends": c["ends"], "points": len(c["rows"]),
                            "boundaries": sorted({r["boundary"] for r in c["rows"]}),
                            "confirmed": sum(r["confirmed"] for r in c["rows"])} for t, c in curves],
-               "points": len(rows), "unconfirmed": {f"Gamma={r['Gamma']:.5g},V0={r['V0']:.5g}":
+               "stability_survey": _survey(grid), "points": len(rows), "unconfirmed": {f"Gamma={r['Gamma']:.5g},V0={r['V0']:.5g}":
                                                     f"{r['class_minus']} | {r['class_plus']}"
                                                     for r in every if not r["confirmed"]},
                "solves": solves, "ranks": comm.size, "wall_s": time.perf_counter() - wall0}
@@ -243,6 +248,19 @@ def run_boundaries(geometry, cells, base, out, box=BOX, n=GRID, finer=None, comm
     log(f"boundaries: {len(curves)} curve(s), {len(rows)} confirmed points ({len(every) - len(rows)} not), "
         f"{solves} steady solves, {summary['wall_s']:.1f} s")
     return summary, rows
+
+
+def _survey(grid):
+    """The coarse map's growth rates: how many were computed, the largest, and where N and
+    2N cells disagree on the sign (such a point is no evidence of a fold or a Hopf)."""
+    states = [f for f in grid.values() if f is not None]
+    settled = [f for f in states if _value(f, "growth") is not None]
+    return {"nodes": len(grid), "steady": len(states), "growth_settled": len(settled),
+            "max_growth": max((f["growth"] for f in settled), default=None),
+            "unstable": [f"Gamma={f['Gamma']:.4g},V0={f['V0']:.4g}: {f['growth_coarse']:.3g} / {f['growth']:.3g}"
+                         for f in settled if f["growth"] > 0],
+            "unsettled": [f"Gamma={f['Gamma']:.4g},V0={f['V0']:.4g}: {f['growth_coarse']:.3g} / {f['growth']:.3g}"
+                          for f in states if _value(f, "growth") is None]}
 
 
 def convergence(geometry, cells, base, rows, comm):

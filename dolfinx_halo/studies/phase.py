@@ -19,15 +19,19 @@ from mpi4py import MPI
 from ..driver.refinement import policy
 from ..exact import location_alpha0
 from ..io.files import write_csv, write_json
+from .boundaries import run_boundaries
 from .sweep import LOCATIONS, grid, sweep
 
 CODES = {name: i for i, name in enumerate(LOCATIONS)} | {"not steady": -1, "unresolved": -2}
 
 
-def run_phase(case, out, alphas, gammas, v0s, points=(), comm=None, log=print, max_steps=20_000):
+def run_phase(case, out, alphas, gammas, v0s, points=(), comm=None, log=print, max_steps=20_000,
+              boundary_cells=None):
     """Sweep every (alpha, Gamma, V0) from ``case`` (geometry, cells, solver,
     tolerances, other parameters); write phase.csv, summary.json and phase.png
-    into ``out``; return the summary."""
+    into ``out``; return the summary. With ``boundary_cells``, each panel's boundaries
+    are also traced as curves in the grid's box (dolfinx_halo.studies.boundaries, on the
+    graded mesh of that many cells: out/boundaries_alpha_A/) and drawn over it."""
     comm = comm or MPI.COMM_WORLD
     if comm.rank == 0:
         os.makedirs(out, exist_ok=True)
@@ -74,12 +78,25 @@ def run_phase(case, out, alphas, gammas, v0s, points=(), comm=None, log=print, m
         summary["marked_points"] = {k: {key: v[key] for key in ("params", "location", "peak_r", "peak_A", "steady",
                                                                 "stable", "max_growth")}
                                     for k, v in marked.items()}
+    curves = {}
+    if boundary_cells:
+        box = ((float(min(gammas)), float(max(gammas))), (float(min(v0s)), float(max(v0s))))
+        summary["boundaries"] = {}
+        for a in alphas:
+            traced, rows = run_boundaries(geometry.meshed("graded"), boundary_cells,
+                                          replace(case.params, alpha=float(a)),
+                                          os.path.join(out, f"boundaries_alpha_{float(a):g}"), box=box, comm=comm,
+                                          log=log)
+            summary["boundaries"][f"{float(a):g}"] = {k: traced[k] for k in ("curves", "points", "unconfirmed",
+                                                                              "wall_s")}
+            curves[float(a)] = [[(r["Gamma"], r["V0"]) for r in rows if r["curve"] == k]
+                                for k in sorted({r["curve"] for r in rows})]
     write_csv(os.path.join(out, "phase.csv"), columns, comm)
     write_json(os.path.join(out, "summary.json"), summary, comm)
     if comm.rank == 0:
         from ..io.plotting import plot_phase
 
-        plot_phase(columns, alphas, gammas, v0s, points, marked, d, os.path.join(out, "phase.png"),
+        plot_phase(columns, alphas, gammas, v0s, points, marked, d, os.path.join(out, "phase.png"), curves,
                    f"{case.geometry}, {case.cells} cells, M = {case.params.M:g}, B = {case.params.B:g}, "
                    f"{solver}")
     comm.barrier()
