@@ -2,6 +2,7 @@
 (profile.csv), and the answer in words (the last line of every run)."""
 
 import numpy as np
+from mpi4py import MPI
 
 from .centre import centre_report, resolved_peak
 from .compat import DOLFINX_VERSION
@@ -16,6 +17,15 @@ def profile_columns(model, samples=201):
     stresses = model.functionals.stress_fields()
     V = model.velocity_in_Q()
     return model.geometry.profile({"A": model.A, "e": model.e, "V": V, **stresses}, samples)
+
+
+def peak_memory(comm):
+    """The peak resident memory of the run's processes (MB): the largest rank's, and the sum."""
+    import resource
+
+    mine = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0  # Linux: kB
+    return {"peak_memory_MB_per_rank": comm.allreduce(mine, op=MPI.MAX),
+            "peak_memory_MB_total": comm.allreduce(mine, op=MPI.SUM)}
 
 
 def summarize(model, case, result, dt, profile):
@@ -54,6 +64,8 @@ def summarize(model, case, result, dt, profile):
         "dofs": sum(dofs.values()),
         "dofs_per_field": dofs,
         "ranks": model.comm.size,
+        "linear_iterations": model.linear_iterations(),
+        **peak_memory(model.comm),
         "dt": dt,
         **result.facts(),
         "steady_tol": result.tolerance if case.steady else None,

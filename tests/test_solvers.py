@@ -15,3 +15,31 @@ def test_defaults_do_not_leak_between_models():
     assert square.time_step.strain.ksp.getType() == "gmres"
     assert sphere.time_step.strain.ksp.getType() == "preonly"
     assert sphere.time_step.density.ksp.getPC().getType() == "lu"
+
+
+def _square_steady(cells, monkeypatch=None, iterative=False):
+    import dolfinx_halo.solvers.fieldsplit as fieldsplit
+    from dolfinx_halo import Case, run
+
+    if iterative:
+        monkeypatch.setattr(fieldsplit, "COUPLED_ITERATIVE", 0)  # the mesh's size would decide
+    case = Case(geometry="square", cells=cells, steady=True, params=Parameters(alpha=0.1, Gamma=2.5, V0=1.0),
+                stability=False)
+    result = run(case, log=lambda *a, **k: None)
+    assert result.status == "steady", result.message
+    return result
+
+
+def test_the_coupled_solve_by_fieldsplit_gives_lus_state_with_iterations_flat_in_h(monkeypatch):
+    """GMRES + fieldsplit (BoomerAMG on each of V, A, e) against LU on the square: the same
+    steady state; KSP iterations per solve grow by less than 1.5x from 16 to 32 cells."""
+    import numpy as np
+
+    lu = _square_steady(16)
+    fs = _square_steady(16, monkeypatch, iterative=True)
+    assert lu.summary["linear_iterations"] == 1.0  # a direct solve
+    assert np.allclose(fs.model.A.x.array, lu.model.A.x.array, rtol=1e-7, atol=1e-9)
+    assert fs.model.steady_system().solver.iterative
+    finer = _square_steady(32, monkeypatch, iterative=True)
+    assert 1 < fs.summary["linear_iterations"] and finer.summary["linear_iterations"] < 1.5 * fs.summary["linear_iterations"]
+    assert finer.summary["peak_memory_MB_per_rank"] > 0

@@ -86,6 +86,10 @@ class Model:
             self._time_step = TimeStep(self)
         return self._time_step
 
+    def linear_iterations(self):
+        """Mean KSP iterations per coupled linear solve so far (None: no coupled solve)."""
+        return None if self._steady is None else self._steady.linear_iterations()
+
     def steady_system(self):
         """The coupled steady problem (:class:`.steady.SteadySystem`), built on first use."""
         if self._steady is None:

@@ -60,6 +60,13 @@ class SteadySystem:
                                                   inertia=inertia, banded=model.geometry.banded)
         return self._time_step_solver
 
+    def linear_iterations(self):
+        """Mean KSP iterations per coupled linear solve (Newton, PTC, the BDF2 steps' chord
+        iterations), None before any."""
+        solvers = [s for s in (self.solver, self._time_step_solver) if s is not None]
+        solves = sum(s.linear_solves for s in solvers)
+        return sum(s.linear_iterations for s in solvers) / solves if solves else None
+
     def reference_norm(self):
         """|F| at the uniform initial state of the current parameters, the scale
         of relative residuals (computed once per parameter set: continuation

@@ -33,7 +33,8 @@ from dolfinx import fem
 from petsc4py import PETSc
 
 from ..compat import apply_lifting, petsc_vec, set_bc
-from .linear import SolverError, direct, set_default_options
+from .fieldsplit import block_defaults, coupled, set_fields
+from .linear import SolverError, set_default_options
 
 #: a Newton correction this small relative to |w| is at rounding (see the module docstring)
 STEP_RTOL = 1e-8
@@ -68,7 +69,7 @@ class NewtonSolver:
         # reaches 1e15 at the inner end of a graded mesh
         defaults = {"snes_type": "newtonls", "snes_linesearch_type": "bt", "snes_linesearch_maxstep": 1e300,
                     "snes_max_it": 25,
-                    "snes_rtol": 0.0, "snes_stol": 0.0, **direct(comm, n, banded), **(petsc_options or {})}
+                    "snes_rtol": 0.0, "snes_stol": 0.0, **coupled(comm, n, banded), **(petsc_options or {})}
         self.snes = PETSc.SNES().create(comm)
         self.snes.setOptionsPrefix(prefix)
         self.snes.setFunction(self._residual, self.b)
@@ -80,8 +81,11 @@ class NewtonSolver:
             for key in added:
                 PETSc.Options().delValue(key)
         self.ksp = self.snes.getKSP()
+        block_defaults(prefix)
+        self.iterative = set_fields(self.ksp, Z)  # a fieldsplit preconditioner: its fields
         self.tolerances = self.snes.getTolerances()  # (rtol, atol, stol, max_it): defaults + the user's
         self.iterations = 0  # Newton and PTC steps, all solves
+        self.linear_iterations = self.linear_solves = 0  # KSP iterations, and solves, all solves
         self.floor = None  # |dx|/|w| when the last solve was accepted at the rounding floor
         self._chord, self.factorisations = None, 0  # chord(): the shift of the factorised Jacobian
 
@@ -118,6 +122,11 @@ class NewtonSolver:
         return self.A
 
     # -- solves -------------------------------------------------------------------
+    def _linear_solve(self, b, x):
+        self.ksp.solve(b, x)
+        self.linear_iterations += self.ksp.getIterationNumber()
+        self.linear_solves += 1
+
     def correction_ratio(self):
         """|dx|_inf / max(|w|_inf, 1) of the Newton correction J dx = F at the current w."""
         norm = self.residual_norm()  # self.b = F(w)
@@ -126,7 +135,7 @@ class NewtonSolver:
         J = self.jacobian()
         self.ksp.setOperators(J)
         try:
-            self.ksp.solve(self.b, self.dx)
+            self._linear_solve(self.b, self.dx)
         except PETSc.Error:
             return np.inf
         if self.ksp.getConvergedReason() <= 0:
@@ -157,7 +166,7 @@ class NewtonSolver:
                 self.factorisations += 1
             self._residual(None, x, self.b)
             try:
-                self.ksp.solve(self.b, self.dx)
+                self._linear_solve(self.b, self.dx)
                 ok = self.ksp.getConvergedReason() > 0
             except PETSc.Error:
                 ok = False
@@ -202,6 +211,8 @@ class NewtonSolver:
         self.w.x.scatter_forward()
         its = self.snes.getIterationNumber()
         self.iterations += its
+        self.linear_iterations += self.snes.getLinearSolveIterations()
+        self.linear_solves += its
         norm = self.residual_norm()
         converged = self.snes.getConvergedReason() > 0 and np.isfinite(norm) and norm <= atol
         if not converged and not norm < start_norm:
@@ -238,7 +249,7 @@ class NewtonSolver:
             self._jacobian(None, x, self.A, self.A)
             self.ksp.setOperators(self.A)
             try:
-                self.ksp.solve(F_w, self.dx)
+                self._linear_solve(F_w, self.dx)
                 ok = self.ksp.getConvergedReason() > 0
             except PETSc.Error:
                 ok = False
