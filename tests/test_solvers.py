@@ -22,7 +22,7 @@ def _square_steady(cells, monkeypatch=None, iterative=False):
     from dolfinx_halo import Case, run
 
     if iterative:
-        monkeypatch.setattr(fieldsplit, "COUPLED_ITERATIVE", 0)  # the mesh's size would decide
+        monkeypatch.setattr(fieldsplit, "COUPLED_ITERATIVE", {2: 0, 3: 0})  # the mesh's size would decide
     case = Case(geometry="square", cells=cells, steady=True, params=Parameters(alpha=0.1, Gamma=2.5, V0=1.0),
                 stability=False)
     result = run(case, log=lambda *a, **k: None)

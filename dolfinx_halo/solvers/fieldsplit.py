@@ -4,7 +4,7 @@ V first, then A, then e; each block one V-cycle of hypre's BoomerAMG: on the
 square at alpha 0.1, 23.7 and 25.0 iterations a solve at 16 and 64 cells, against
 28.7 and 45.8 with block-Jacobi ILU for A and e, and 65 and 275 with GAMG for V),
 convergence asserted like every solve. Radial (banded) and small systems keep the direct solve
-(:func:`.linear.direct`); above COUPLED_ITERATIVE unknowns a mesh takes this one.
+(:func:`.linear.direct`); above COUPLED_ITERATIVE unknowns (by dimension) a mesh takes this one.
 Options under the solver's prefix win, e.g. ``-halo_snes_pc_type lu`` for LU at
 any size, or ``-halo_snes_pc_type fieldsplit`` for this one at any size.
 """
@@ -14,8 +14,10 @@ from petsc4py import PETSc
 
 from .linear import direct
 
-#: unknowns of a mesh's coupled system above which it is solved iteratively
-COUPLED_ITERATIVE = 200_000
+#: unknowns of a mesh's coupled system above which it is solved iteratively, by the mesh's
+#: dimension (2 ranks, steady Newton, alpha 0.1: the square at 330k unknowns 41.5 s with MUMPS,
+#: 50.7 s with this; the ball at 55k 27.5 s and 1.67 GB a rank with MUMPS, 21.9 s and 1.05 GB)
+COUPLED_ITERATIVE = {2: 500_000, 3: 50_000}
 #: the split's fields, in the order of the mixed space
 FIELDS = ("V", "A", "e")
 ITERATIVE = {"ksp_type": "gmres", "ksp_gmres_restart": 200, "ksp_rtol": 1e-10, "ksp_atol": 1e-14,
@@ -26,9 +28,9 @@ BLOCKS = {"V": {"ksp_type": "preonly", "pc_type": "hypre", "pc_hypre_type": "boo
           "e": {"ksp_type": "preonly", "pc_type": "hypre", "pc_hypre_type": "boomeramg"}}
 
 
-def coupled(comm, size, banded=False):
-    """The coupled solve's default options for ``size`` unknowns."""
-    if banded or size <= COUPLED_ITERATIVE:
+def coupled(comm, size, banded=False, dim=2):
+    """The coupled solve's default options for ``size`` unknowns on a mesh of dimension ``dim``."""
+    if banded or size <= COUPLED_ITERATIVE.get(dim, COUPLED_ITERATIVE[2]):
         return direct(comm, size, banded)
     return dict(ITERATIVE)
 

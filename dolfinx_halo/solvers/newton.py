@@ -69,7 +69,7 @@ class NewtonSolver:
         # reaches 1e15 at the inner end of a graded mesh
         defaults = {"snes_type": "newtonls", "snes_linesearch_type": "bt", "snes_linesearch_maxstep": 1e300,
                     "snes_max_it": 25,
-                    "snes_rtol": 0.0, "snes_stol": 0.0, **coupled(comm, n, banded), **(petsc_options or {})}
+                    "snes_rtol": 0.0, "snes_stol": 0.0, **coupled(comm, n, banded, Z.mesh.topology.dim), **(petsc_options or {})}
         self.snes = PETSc.SNES().create(comm)
         self.snes.setOptionsPrefix(prefix)
         self.snes.setFunction(self._residual, self.b)
