@@ -38,7 +38,8 @@ def test_the_coupled_solve_by_fieldsplit_gives_lus_state_with_iterations_flat_in
     lu = _square_steady(16)
     fs = _square_steady(16, monkeypatch, iterative=True)
     assert lu.summary["linear_iterations"] == 1.0  # a direct solve
-    assert np.allclose(fs.model.A.x.array, lu.model.A.x.array, rtol=1e-7, atol=1e-9)
+    for key in ("peak_A", "mass", "mean_e", "min_A", "max_e"):  # dof layouts differ between two meshes in parallel
+        assert np.isclose(fs.summary[key], lu.summary[key], rtol=1e-7, atol=1e-9), key
     assert fs.model.steady_system().solver.iterative
     finer = _square_steady(32, monkeypatch, iterative=True)
     assert 1 < fs.summary["linear_iterations"] and finer.summary["linear_iterations"] < 1.5 * fs.summary["linear_iterations"]
