@@ -41,13 +41,17 @@ def test_alpha0_the_traced_boundary_is_d_V0_equal_Gamma(geometry, d, tmp_path):
     assert {r["boundary"] for r in rows} == {"centre/edge"} and not summary["unconfirmed"]
 
 
-def test_alpha01_every_point_confirmed_across_the_curve_and_converged(tmp_path):
-    base = Parameters(alpha=0.1, M=0.0, B=0.0, nu=1.0)
+@pytest.mark.parametrize("alpha", [0.1, 1.0])
+def test_every_point_confirmed_across_the_curve_and_converged(alpha, tmp_path):
+    """alpha 0.1 and 1: every point written is confirmed, a sample again by fresh solvers;
+    alpha 0.1: the curves move by less than 1e-4 from 200 to 400 cells (alpha 1: 3.4e-5, README)."""
+    base = Parameters(alpha=alpha, M=0.0, B=0.0, nu=1.0)
     geometry = get_geometry("sphere").meshed("graded")
-    out = str(tmp_path) if MPI.COMM_WORLD.size == 1 else "/tmp/bnd_test_alpha01"
-    summary, rows = run_boundaries(geometry, 200, base, out, finer=400, **QUIET)
+    out = str(tmp_path) if MPI.COMM_WORLD.size == 1 else f"/tmp/bnd_test_alpha{alpha:g}"
+    summary, rows = run_boundaries(geometry, 200, base, out, finer=400 if alpha == 0.1 else None, **QUIET)
     assert {r["boundary"] for r in rows} == {"centre/shell", "edge/shell"} and all(r["confirmed"] for r in rows)
-    assert summary["convergence"]["max_shift"] < 1e-4 and summary["convergence"]["not_located"] == 0
+    if alpha == 0.1:
+        assert summary["convergence"]["max_shift"] < 1e-4 and summary["convergence"]["not_located"] == 0
     # a sample confirmed again by fresh Solvers (none of the tracer's states): Newton continued
     # from their own state at the default parameters, for V0 < 5 (continued from it, Newton fails
     # at V0 ~ 10: the tracer reaches there along the curve)
