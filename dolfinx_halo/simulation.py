@@ -112,8 +112,10 @@ def _diagnosed(case, out, result, observers, log, asked):
                 _write_case(out, case, model.comm)
             again = _advance(case, out, solved, 0.0, 0, False, observers, "solved")
             case, again = _refined(case, out, solved, again, observers, log)  # a state the cells do not resolve
-            again.message = again.summary["message"] = (f"{result.message}; then {diagnosis_in_words(diagnosis)}, "
-                                                        f"and Newton from it: {again.message}")
+            same = again.status in NO_ANSWER and again.failed_checks and again.failed_checks == result.failed_checks
+            tail = (f"Newton from it ends the same (failed checks: {', '.join(again.failed_checks)})" if same
+                    else f"Newton from it: {again.message}")
+            again.message = again.summary["message"] = f"{result.message}; then {diagnosis_in_words(diagnosis)}, and {tail}"
             if again.status not in NO_ANSWER:
                 log(f"probe: {diagnosis_in_words(diagnosis)}; the answer is Newton's from it")
                 again.summary["found_by_probe"] = diagnosis

@@ -41,7 +41,8 @@ COLLAPSE_GROWTH, TOP_GROWTH = 100.0, 1e6
 MIN_CYCLES, REGULAR, SUSTAINED, AMPLITUDE = 3, 0.25, 0.5, 1e-3
 #: the confirmation on the finer mesh: relative agreement of T* or the period
 AGREE = 0.15
-KINDS = ("settles", "collapse", "oscillation", "unstable", "step_too_large", "solver_failure")
+#: what a diagnosis can be ('not_probed': a 3D mesh, where no probe runs)
+KINDS = ("settles", "collapse", "oscillation", "unstable", "step_too_large", "solver_failure", "not_probed")
 
 
 class History(Tracker):
@@ -71,17 +72,16 @@ class History(Tracker):
 
 def run_probe(geometry, params, cells, comm, T=None, steps=None):
     """The probe on ``geometry``'s uniform mesh at ``cells``: (its Model, its history
-    array, the BDF2 Result, wall seconds)."""
+    array, the BDF2 Result)."""
     from ..model import Model  # the driver builds Models only here and in refinement
     from .strategies.bdf2 import BDF2
 
-    wall0 = time.perf_counter()
     model = Model(geometry.meshed("uniform"), params, cells, comm=comm)
     model.set_initial_state()
     history = History(steps or geometry.probe_steps)
     T = T if T is not None else PROBE_TIME / min(1.0, params.Gamma)
     result = BDF2(T=T, rtol=1e-3, guard=False).run(model, [history], check=False)
-    return model, history.array(), result, time.perf_counter() - wall0
+    return model, history.array(), result
 
 
 def classify(h):
@@ -151,7 +151,7 @@ def diagnose(geometry, params, cells, comm, T=None, transient=False):
     step was too large)."""
     wall0 = time.perf_counter()
     n = geometry.probe_cells(cells)
-    model, h, result, _ = run_probe(geometry, params, n, comm, T=T)
+    model, h, result = run_probe(geometry, params, n, comm, T=T)
     kind, evidence = classify(h)
     out = {"probe_cells": n, "probe_steps": len(h), "probe_status": result.status}
     if transient and kind != "collapse" and (result.status == "completed" or kind == "settles"):
@@ -160,7 +160,7 @@ def diagnose(geometry, params, cells, comm, T=None, transient=False):
     elif kind == "settles":
         out.update(kind="settles", model=model, **evidence)
     elif kind in ("collapse", "oscillation"):
-        fine_model, fine_h, fine_result, _ = run_probe(geometry, params, 2 * n, comm, T=T)
+        fine_model, fine_h, fine_result = run_probe(geometry, params, 2 * n, comm, T=T)
         fine_kind, fine_evidence = classify(fine_h)
         key = "t_growth" if kind == "collapse" else "period"
         a, b = evidence.get(key), fine_evidence.get(key)
