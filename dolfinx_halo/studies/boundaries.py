@@ -7,12 +7,13 @@ function of the state:
   stagnation point A ~ r^p with p = Gamma / kappa - d (dolfinx_halo.centre):
   g_c < 0 (p < 0) is a singular density maximum at the centre; with B = 0 and
   p > 0, A(0) = 0 and the maximum is off the centre.
-* edge:    g_e = dA/dR at R = 1 (A(1) = 1), from the quadratic through the last
-  three nodes (second order): g_e > 0 is the maximum at the edge.
+* edge:    g_e = dA/dR at R = 1 (A(1) = 1), from the quartic through the last
+  five nodes: g_e > 0 is the maximum at the edge.
 
-class = centre if g_c < 0, else edge if g_e > 0, else shell. A third, growth: the
-leading growth rate (dolfinx_halo.solvers.stability), zero at a fold or a Hopf point,
-used only where N and 2N cells agree on its sign. Each boundary is
+Both are Richardson-extrapolated from N and 2N cells. class = centre if g_c < 0,
+else edge if g_e > 0, else shell. A third, growth: the leading growth rate
+(dolfinx_halo.solvers.stability), zero at a fold or a Hopf point, used only where
+N and 2N cells agree on it. Each boundary is
 the zero set of one test function, i.e. the solutions (w, Gamma, V0) of the
 augmented system F(w; Gamma, V0) = 0, g(w) = 0, traced by pseudo-arclength
 continuation in (ln Gamma, ln V0) (dolfinx_halo.studies.arclength); the state
