@@ -81,8 +81,9 @@ class NewtonSolver:
             for key in added:
                 PETSc.Options().delValue(key)
         self.ksp = self.snes.getKSP()
-        block_defaults(prefix)
         self.iterative = set_fields(self.ksp, Z)  # a fieldsplit preconditioner: its fields
+        if self.iterative:  # its blocks' options only then (unused options are reported at exit)
+            block_defaults(prefix)
         self.tolerances = self.snes.getTolerances()  # (rtol, atol, stol, max_it): defaults + the user's
         self.iterations = 0  # Newton and PTC steps, all solves
         self.linear_iterations = self.linear_solves = 0  # KSP iterations, and solves, all solves
