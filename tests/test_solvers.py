@@ -44,3 +44,14 @@ def test_the_coupled_solve_by_fieldsplit_gives_lus_state_with_iterations_flat_in
     finer = _square_steady(32, monkeypatch, iterative=True)
     assert 1 < fs.summary["linear_iterations"] and finer.summary["linear_iterations"] < 1.5 * fs.summary["linear_iterations"]
     assert finer.summary["peak_memory_MB_per_rank"] > 0
+
+
+def test_a_direct_coupled_solve_leaves_no_option_behind():
+    """Options nobody reads are reported at exit by Debian 13's PETSc, on stdout (they broke
+    the last line of a run): a radial steady system adds none to the database."""
+    from petsc4py import PETSc
+
+    before = set(PETSc.Options().getAll())
+    model = Model(get_geometry("sphere"), Parameters(), 20, comm=MPI.COMM_SELF)
+    model.steady_system().time_step_solver()
+    assert set(PETSc.Options().getAll()) == before
