@@ -113,3 +113,19 @@ def test_a_growth_rate_the_two_meshes_disagree_on_is_no_evidence():
     facts = {"growth": 28.6, "growth_coarse": 0.61, "oscillatory": False, "class": "shell"}
     assert side_class(facts, "growth") == "stability unsettled" and side_class(facts, "edge") == "shell"
     assert side_class({**facts, "growth_coarse": 27.0}, "growth") == "unstable"
+
+
+@pytest.mark.serial
+def test_the_command_reports_how_far_its_points_move(tmp_path):
+    """By default every point is located again on twice the cells: summary.json's
+    'convergence' and boundaries.csv's 'shift' (alpha = 0: the boundary is exact)."""
+    import json
+
+    out = tmp_path / "b"
+    assert main(["boundaries", "--alpha", "0", "--geometry", "strip", "--cells", "50", "--grid", "4", "-q",
+                 "--out", str(out)]) == 0
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["convergence"]["cells"] == 100 and summary["convergence"]["max_shift"] < 1e-6
+    with open(out / "boundaries.csv") as f:
+        shifts = [float(r["shift"]) for r in csv.DictReader(f)]
+    assert shifts and max(shifts) < 1e-6

@@ -156,6 +156,7 @@ def test_phase_scene_writes_panels(tmp_out):
                         log=lambda *a: None, max_steps=2000, boundary_cells=40)
     traced = summary["boundaries"]["0"]  # the alpha = 0 curve V0 = Gamma / 3 crosses the box
     assert traced["points"] >= 3 and [c["boundaries"] for c in traced["curves"]][0] == ["centre/edge"]
+    assert traced["convergence"]["cells"] == 80 and traced["convergence"]["max_shift"] < 1e-6  # alpha 0: exact
     # Gamma 0.5, V0 2: A ~ R^-2.75 at the centre, over- and undershooting at the first 5 nodes at
     # every resolution (inside the 7-cell core of dolfinx_halo.driver.checks): certified, and right
     panel = summary["panels"]["0"]

@@ -54,9 +54,7 @@ def main(argv=None):
         progress.configure(0 if quiet else (2 if verbose else 1))
         case = case_from_args(args, comm.size) if args.command == "solve" else None
         if args.command == "boundaries":
-            for name, (lo, hi) in (("--Gamma-range", args.Gamma_range), ("--V0-range", args.V0_range)):
-                if not 0 < lo < hi:
-                    raise UsageError(f"{name} {lo:g} {hi:g}: give 0 < LO < HI")
+            boundaries_setup(args)  # validated before the folder is claimed
         settings = parameter_settings(args.set) if hasattr(args, "set") else {}
         if args.command in scenes.names():
             scenes.scene_case(scenes.load(args.command), args.quick, params=settings,
@@ -111,7 +109,8 @@ def _run(args, case, comm, log, parser):
 
             geometry, base, box = boundaries_setup(args)
             result, _ = run_boundaries(geometry, args.cells, base, args.out, box=box, n=args.grid,
-                                       finer=args.convergence, comm=comm, log=log)
+                                       finer=2 * args.cells if args.convergence is None else args.convergence,
+                                       comm=comm, log=log)
             return 0 if result["points"] else 3
         if args.command == "solve":
             summary = run(case, args.out, comm=comm, log=log).summary

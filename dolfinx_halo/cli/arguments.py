@@ -17,10 +17,7 @@ CASE_OPTIONS = ("cells", "mesh", "degree", "vdegree", "dt", "rtol", "cfl", "solv
 def case_from_args(args, ranks=1):
     """The Case of `solve`: --config's (or the defaults), then every option given."""
     case = case_from_file(args.config) if args.config else Case(geometry=None)
-    changes = {name: getattr(args, name) for name, *_ in MODEL_OPTIONS if getattr(args, name) is not None}
-    if args.relaxation is not None:
-        changes["relaxation"] = args.relaxation
-    case = replace(case, params=replace(case.params, **changes))
+    case = replace(case, params=replace(case.params, **model_changes(args)))
     for name in CASE_OPTIONS:
         if getattr(args, name) is not None:
             setattr(case, name, getattr(args, name))
@@ -75,8 +72,17 @@ def parameter_settings(pairs):
 def boundaries_setup(args):
     """(geometry, base Parameters, box) of `boundaries`: the graded radial mesh, the model
     options given (Gamma and V0 are the continuation's), the (Gamma, V0) box."""
+    for name, (lo, hi) in (("--Gamma-range", args.Gamma_range), ("--V0-range", args.V0_range)):
+        if not 0 < lo < hi:
+            raise UsageError(f"{name} {lo:g} {hi:g}: give 0 < LO < HI")
+    base = replace(Parameters(), **model_changes(args))
+    base.validate()  # ValueError: one line, exit 2
+    return get_geometry(args.geometry).meshed("graded"), base, (tuple(args.Gamma_range), tuple(args.V0_range))
+
+
+def model_changes(args):
+    """{Parameters field: value} of the model options given."""
     changes = {name: getattr(args, name) for name, *_ in MODEL_OPTIONS if getattr(args, name) is not None}
     if args.relaxation is not None:
         changes["relaxation"] = args.relaxation
-    return (get_geometry(args.geometry).meshed("graded"), replace(Parameters(), **changes),
-            (tuple(args.Gamma_range), tuple(args.V0_range)))
+    return changes

@@ -184,8 +184,9 @@ def build_parser(argv=None):
                      help="the box in Gamma (default 0.1 10)")
     bnd.add_argument("--V0-range", type=float, nargs=2, default=(0.03, 10.0), metavar=("LO", "HI"),
                      help="the box in V0 (default 0.03 10)")
-    bnd.add_argument("--convergence", type=positive_int, default=None, metavar="CELLS",
-                     help="also locate every point again on CELLS cells and report how far the curves move")
+    bnd.add_argument("--convergence", type=non_negative_int, default=None, metavar="CELLS",
+                     help="locate every point again on CELLS cells and report how far it moves (default twice "
+                          "--cells; 0: not checked, and the curves are then reported without their convergence)")
     _add_output_folder(bnd)
     sub.add_parser("list", help="list the scenes (demos)", description="List the scenes.")
     wanted = set(argv or ())

@@ -24,7 +24,6 @@ MAX_ITERATIONS, EASY, GROW = 10, 6, 1.5
 class Curve:
     points: list = field(default_factory=list)  # x on the curve, in order
     ends: list = field(default_factory=list)  # how each direction ended: 'edge', 'closed', 'lost'
-    evaluations: int = 0
 
 
 def secant_root(f, s0, s1, tol=1e-8, ftol=1e-10, max_iterations=MAX_ITERATIONS):
@@ -72,14 +71,11 @@ def inside(x, box):
     return lo0 <= x[0] <= hi0 and lo1 <= x[1] <= hi1
 
 
-def trace(g, x0, t0, box, h0, h_min, h_max, tol=1e-8, max_points=400, on_point=None):
-    """The curve g = 0 through x0 (tangent t0), followed both ways to the box's edges.
-    ``on_point(x)`` hears of each point as it is accepted (the caller keeps its state)."""
+def trace(g, x0, t0, box, h0, h_min, h_max, tol=1e-8, max_points=400):
+    """The curve g = 0 through x0 (tangent t0), followed both ways to the box's edges."""
     curve = Curve()
-    calls = [0]
 
     def G(x):
-        calls[0] += 1
         return g(np.asarray(x, float))
 
     halves = []
@@ -105,8 +101,6 @@ def trace(g, x0, t0, box, h0, h_min, h_max, tol=1e-8, max_points=400, on_point=N
             t = (new - x) / np.linalg.norm(new - x)
             x = new
             path.append(x)
-            if on_point is not None:
-                on_point(x)
             if len(path) > 3 and np.linalg.norm(x - np.asarray(x0)) < 0.5 * h:
                 end = "closed"
                 break
@@ -119,7 +113,6 @@ def trace(g, x0, t0, box, h0, h_min, h_max, tol=1e-8, max_points=400, on_point=N
     back = halves[1][::-1] if len(halves) > 1 else []
     points = back + [np.asarray(x0, float)] + halves[0]
     curve.points = [p for k, p in enumerate(points) if k == 0 or np.linalg.norm(p - points[k - 1]) > 1e-7]
-    curve.evaluations = calls[0]
     return curve
 
 

@@ -223,9 +223,9 @@ def run_boundaries(geometry, cells, base, out, box=BOX, n=GRID, finer=None, comm
                 and not any(t == test and crosses(c["points"], br[0], br[1]) for t, c in curves)]
     every = [{**row, "curve": k} for k, (_, c) in enumerate(curves) for row in c["rows"]]
     rows = [row for row in every if row["confirmed"]]  # an unconfirmed point is not a boundary point
-    columns = {key: [row[key] for row in rows] for key in ("curve", "boundary", "test", "Gamma", "V0", "peak_A", "peak_r",
+    keys = ("curve", "boundary", "test", "Gamma", "V0", "peak_A", "peak_r",
                                                           "growth", "growth_coarse", "kappa", "centre", "edge", "class_minus",
-                                                          "class_plus", "confirmed", "cells", "normal_Gamma", "normal_V0")}
+                                                          "class_plus", "confirmed", "cells", "normal_Gamma", "normal_V0", "shift")
     solves = comm.allreduce(solver.solves, op=MPI.SUM)
     summary = {"geometry": geometry.name, "alpha": base.alpha, "cells": cells, "box": box, "grid": n,
                "curves": [{"test": t, "ends": c["ends"], "points": len(c["rows"]),
@@ -234,11 +234,13 @@ def run_boundaries(geometry, cells, base, out, box=BOX, n=GRID, finer=None, comm
                "stability_survey": _survey(grid), "points": len(rows), "unconfirmed": {f"Gamma={r['Gamma']:.5g},V0={r['V0']:.5g}":
                                                     f"{r['class_minus']} | {r['class_plus']}"
                                                     for r in every if not r["confirmed"]},
-               "solves": solves, "ranks": comm.size, "wall_s": time.perf_counter() - wall0}
+               "solves": solves, "ranks": comm.size, "convergence": None}
     if finer:
         summary["convergence"] = convergence(geometry, finer, base, rows, comm)
+    summary["wall_s"] = time.perf_counter() - wall0
     if comm.rank == 0:
         os.makedirs(out, exist_ok=True)
+    columns = {key: [row.get(key, float("nan")) for row in rows] for key in keys}
     write_csv(os.path.join(out, "boundaries.csv"), columns, comm)
     write_json(os.path.join(out, "summary.json"), summary, comm)
     if comm.rank == 0:
@@ -246,14 +248,17 @@ def run_boundaries(geometry, cells, base, out, box=BOX, n=GRID, finer=None, comm
 
         plot_boundaries(grid, lg, lv, curves, os.path.join(out, "boundaries.png"),
                         f"{geometry.name}, alpha = {base.alpha:g}, {cells} cells")
+    moved = summary["convergence"]
     log(f"boundaries: {len(curves)} curve(s), {len(rows)} confirmed points ({len(every) - len(rows)} not), "
-        f"{solves} steady solves, {summary['wall_s']:.1f} s")
+        f"{solves} steady solves, {summary['wall_s']:.1f} s; "
+        + (f"the points move by at most {moved['max_shift']:.2g} (ln Gamma, ln V0) from {cells} to {finer} cells"
+           if moved and moved["max_shift"] is not None else "convergence not checked (--convergence 0)"))
     return summary, rows
 
 
 def _survey(grid):
-    """The coarse map's growth rates: how many were computed, the largest, and where N and
-    2N cells disagree on the sign (such a point is no evidence of a fold or a Hopf)."""
+    """The coarse map's growth rates: how many were computed and settled (:func:`_value`), the
+    largest, the unstable nodes, and the unsettled ones (no evidence of a fold or a Hopf)."""
     states = [f for f in grid.values() if f is not None]
     settled = [f for f in states if _value(f, "growth") is not None]
     return {"nodes": len(grid), "steady": len(states), "growth_settled": len(settled),
@@ -267,7 +272,7 @@ def _survey(grid):
 def convergence(geometry, cells, base, rows, comm):
     """How far the boundary points move on ``cells`` cells: each point located again
     along its curve's normal (secant from the point; the points dealt to the ranks);
-    the shift in ln Gamma, ln V0 (a relative distance)."""
+    the shift in ln Gamma, ln V0 (a relative distance), also each row's 'shift'."""
     solver = Solver(geometry, cells, base)
     shifts = {}
     for k in range(comm.rank, len(rows), comm.size):
@@ -280,6 +285,8 @@ def convergence(geometry, cells, base, rows, comm):
     for part in comm.allgather(shifts):
         shifts.update(part)
     moved = np.array([shifts[k] for k in range(len(rows))])
+    for row, shift in zip(rows, moved):
+        row["shift"] = float(shift)
     return {"cells": cells, "max_shift": float(np.nanmax(moved)) if len(moved) else None,
             "median_shift": float(np.nanmedian(moved)) if len(moved) else None,
             "not_located": int(np.sum(~np.isfinite(moved)))}

@@ -31,7 +31,8 @@ def run_phase(case, out, alphas, gammas, v0s, points=(), comm=None, log=print, m
     tolerances, other parameters); write phase.csv, summary.json and phase.png
     into ``out``; return the summary. With ``boundary_cells``, each panel's boundaries
     are also traced as curves in the grid's box (dolfinx_halo.studies.boundaries, on the
-    graded mesh of that many cells: out/boundaries_alpha_A/) and drawn over it."""
+    graded mesh of that many cells, their convergence checked on twice as many:
+    out/boundaries_alpha_A/) and drawn over it."""
     comm = comm or MPI.COMM_WORLD
     if comm.rank == 0:
         os.makedirs(out, exist_ok=True)
@@ -85,10 +86,10 @@ def run_phase(case, out, alphas, gammas, v0s, points=(), comm=None, log=print, m
         for a in alphas:
             traced, rows = run_boundaries(geometry.meshed("graded"), boundary_cells,
                                           replace(case.params, alpha=float(a)),
-                                          os.path.join(out, f"boundaries_alpha_{float(a):g}"), box=box, comm=comm,
-                                          log=log)
+                                          os.path.join(out, f"boundaries_alpha_{float(a):g}"), box=box,
+                                          finer=2 * boundary_cells, comm=comm, log=log)
             summary["boundaries"][f"{float(a):g}"] = {k: traced[k] for k in ("curves", "points", "unconfirmed",
-                                                                              "wall_s")}
+                                                                              "convergence", "wall_s")}
             curves[float(a)] = [[(r["Gamma"], r["V0"]) for r in rows if r["curve"] == k]
                                 for k in sorted({r["curve"] for r in rows})]
     write_csv(os.path.join(out, "phase.csv"), columns, comm)
