@@ -154,8 +154,8 @@ def plot_family(profiles, panels, path, title="", styles=None, scales=None):
 
 
 def plot_boundaries(grid, lg, lv, curves, path, title=""):
-    """The coarse grid's classes (log axes) under the traced boundary curves, a
-    curve's confirmed points drawn solid."""
+    """The coarse grid's classes (log axes) under the traced boundary curves, one line
+    style per test function."""
     from matplotlib.colors import BoundaryNorm, ListedColormap
 
     names = {"centre": 0, "shell": 1, "edge": 2}

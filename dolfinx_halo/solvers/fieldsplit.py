@@ -22,10 +22,8 @@ COUPLED_ITERATIVE = {2: 500_000, 3: 50_000}
 FIELDS = ("V", "A", "e")
 ITERATIVE = {"ksp_type": "gmres", "ksp_gmres_restart": 200, "ksp_rtol": 1e-10, "ksp_atol": 1e-14,
              "ksp_max_it": 1000, "pc_type": "fieldsplit", "pc_fieldsplit_type": "multiplicative"}
-#: each field's block: one application of its preconditioner
-BLOCKS = {"V": {"ksp_type": "preonly", "pc_type": "hypre", "pc_hypre_type": "boomeramg"},
-          "A": {"ksp_type": "preonly", "pc_type": "hypre", "pc_hypre_type": "boomeramg"},
-          "e": {"ksp_type": "preonly", "pc_type": "hypre", "pc_hypre_type": "boomeramg"}}
+#: each field's block: one V-cycle of BoomerAMG
+BLOCKS = {name: {"ksp_type": "preonly", "pc_type": "hypre", "pc_hypre_type": "boomeramg"} for name in FIELDS}
 
 
 def coupled(comm, size, banded=False, dim=2):
