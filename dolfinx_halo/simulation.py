@@ -24,7 +24,7 @@ from .io.files import write_csv, write_json
 from .io.progress import Progress
 from .io.progress import verbosity as progress_verbosity
 from .io.runfolder import FolderError
-from .io.series import FieldSeries, OutputSchedule, paraview_index, series_segment
+from .io.series import FieldSeries, OutputSchedule, series_segment
 from .model import Model
 from .report import failure_line, profile_columns, summarize
 
@@ -210,8 +210,8 @@ def _advance(case, out, model, t0, step0, append, observers, start, dt=None):
     result.summary = summarize(model, case, result, getattr(strategy, "dt", None), result.profile)
     result.model, result.case = model, case
     centre = result.summary["centre"]
-    if files and centre["singular"] and model.comm.rank == 0:  # ParaView shows where the profile is not resolved
-        paraview_index(files[0].path, model.geometry.coordinate_field, notes={
+    if files and centre["singular"]:  # ParaView shows where the profile is not resolved
+        files[0].annotate({
             "unresolved_core": f"r < {centre['resolved_to']:.3g}: A is singular at the centre, A ~ r^"
                                f"{centre['A_exponent']:.4g}; no value there is a number of the model"})
     return result

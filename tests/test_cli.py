@@ -3,12 +3,12 @@
 import json
 import os
 
-import h5py
 import numpy as np
 import pytest
 
 from conftest import run_cli
 from dolfinx_halo.io.files import read_csv
+from dolfinx_halo.io.xdmf import read_index
 
 pytestmark = pytest.mark.serial
 
@@ -51,10 +51,8 @@ def test_solve_steady_sphere_writes_the_contract(tmp_path):
 
     assert summary["solver"] == "newton" and summary["residual"] < 1e-10  # relative steady residual
     assert summary["stability"]["computed"] and summary["stability"]["stable"]
-    with h5py.File(out / "fields.h5") as h5:
-        names = set(h5["Function"].keys())
-        assert {"A", "e", "V"} <= names
-        assert len(h5["Function/A"].keys()) == 1  # Newton writes its answer, not a search
+    frames = read_index(out / "fields.xdmf")["frames"]
+    assert len(frames) == 1 and set(frames[0][1]) == {"A", "e", "V"}  # Newton writes its answer, not a search
     assert (out / "fields.xdmf").exists()
 
 
@@ -65,12 +63,10 @@ def test_steady_mode_says_when_it_did_not_get_there(tmp_path):
     assert "NOT STEADY" in proc.stdout
     summary = json.loads((tmp_path / "short" / "summary.json").read_text())
     assert summary["steady"] is False and summary["status"] == "not_steady" and np.isclose(summary["t_end"], 0.5)
-    with h5py.File(tmp_path / "short" / "fields.h5") as h5:
-        assert len(h5["Function/A"].keys()) == 1  # a steady search writes its answer only...
+    assert len(read_index(tmp_path / "short" / "fields.xdmf")["frames"]) == 1  # a steady search writes its answer only...
     proc = run_cli("solve", "--geometry", "strip", "--cells", "40", "--steady", "--solver", "pseudo-time",
                    "--T-max", "0.5", "--output-interval", "0.1", "--no-diagnose", "--out", tmp_path / "frames")
-    with h5py.File(tmp_path / "frames" / "fields.h5") as h5:
-        assert len(h5["Function/A"].keys()) >= 5  # ...unless frames of the search are asked for
+    assert len(read_index(tmp_path / "frames" / "fields.xdmf")["frames"]) >= 5  # ...unless frames of the search are asked for
 
 
 def test_newton_that_fails_says_so_with_status_3(tmp_path):

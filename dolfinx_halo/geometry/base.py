@@ -7,11 +7,11 @@ asks what kind of geometry a run has."""
 
 import os
 
-import h5py
 import numpy as np
 import ufl
 
 from ..evaluation import evaluate, transfer_p1
+from ..io.xdmf import read_frame
 from ..forms import Cartesian
 
 #: a mesh geometry (2D/3D) is refined at most this many doublings beyond the cells asked for
@@ -198,18 +198,9 @@ class Geometry:
 
     def read_fields(self, folder):
         """{x (n, 3), cells (m, k) node indices, A, e} at the nodes of the last
-        frame a run wrote in ``folder`` (fields.h5, P1 on the mesh): what the
-        independent judge of the stress suite reads."""
-        with h5py.File(os.path.join(folder, "fields.h5"), "r") as h5:
-            mesh = h5["Mesh"][next(iter(h5["Mesh"]))]
-            x, cells = mesh["geometry"][:], mesh["topology"][:]
-            fields = {}
-            for name in ("A", "e"):
-                group = h5["Function"][name]
-                last = sorted(group, key=lambda t: float(t.replace("_", ".")))[-1]
-                fields[name] = group[last][:].ravel()
-        x = np.hstack([x, np.zeros((len(x), 3 - x.shape[1]))])
-        return {"x": x, "cells": cells, "A": fields["A"], "e": fields["e"]}
+        frame a run wrote in ``folder`` (its fields.xdmf series, P1 on the mesh):
+        what the independent judge of the stress suite reads."""
+        return read_frame(os.path.join(folder, "fields.xdmf"), ("A", "e"))
 
     def outflux_per_volume(self, fields, u):
         """The flux of u out of the domain per volume, from what a run wrote: none (the

@@ -33,7 +33,8 @@ from mpi4py import MPI
 from ..version import __version__
 from ..compat import DOLFINX_VERSION, cell_geometry_dofs
 from . import signals
-from .series import UNITS, OutputSchedule
+from .series import OutputSchedule
+from .xdmf import UNITS
 
 FIELDS = ("A", "e", "V")
 _SCALE = 1e9  # coordinates are matched on a 1e-9 grid

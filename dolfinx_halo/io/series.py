@@ -2,16 +2,39 @@
 that decides when. Observers here are called after every step as
 ``obs(model, state)`` (a :class:`dolfinx_halo.driver.RunState`); each owns
 an :class:`OutputSchedule`, so the loop never decides what is written.
+
+On disk a series (a run's first segment; a resumed segment is
+fields_partN.xdmf with its own folder fields_partN/) is::
+
+    fields.xdmf       the index in dolfinx's layout (a mesh grid, one temporal
+                      collection per field): what dolfinx and meshio read
+    paraview.xdmf     the same frames, one dataset per time (ParaView)
+    fields.h5         the mesh, written once (where dolfinx's reader looks)
+    fields/frame_000000.h5, ...   one frame each: /Function/{A,e,V}/<time>
+
+A frame's file is written under a temporary name and renamed when it is
+closed; the indexes name a frame only after that, and are themselves replaced
+by rename. A kill at any instant therefore leaves every index parseable and
+every dataset it names complete: the frames written so far are never lost.
 """
 
-import copy
 import os
+import time
 import xml.etree.ElementTree as ET
 
 import numpy as np
 from dolfinx import fem, io
 
 from ..compat import function_space
+from .xdmf import SeriesIndex, relocate
+
+#: fault injection for the crash tests: "STAGE:K" stalls every rank at frame K
+#: (0 the first a series writes) in STAGE - 'write' (the frame's file half
+#: written: A done, e and V not), 'close' (written, not yet closed) or 'index'
+#: (renamed, not yet indexed) - after touching FRAMES_FOLDER/stalled.RANK, until
+#: killed; "STAGE:K:S" pauses S seconds there and goes on (a kill can then be
+#: aimed at what follows, e.g. the file's close)
+STALL_ENV = "DOLFINX_HALO_FAULT_STALL"
 
 
 class OutputSchedule:
@@ -33,22 +56,19 @@ class OutputSchedule:
 
 class FieldSeries:
     """XDMF/HDF5 time series of A, e and V as P1 fields for ParaView
-    (interpolated to P1 when the solution spaces are of higher degree):
-    dolfinx's fields.xdmf (one block per field) and, after every frame, the
-    index :func:`paraview_index` (paraview.xdmf: one dataset per time with
-    every field on the mesh, in double precision, R named on radial runs)
-    over the same fields.h5.
-
-    Crash safety: the file is open only while a frame is written (opened in
-    append mode, closed after it: 1.6 ms a frame here), so a run killed at any
-    other moment leaves a valid series of the frames written so far; a resumed
-    run writes a new segment (:func:`series_segment`) and never reopens the
-    file of the run that was killed."""
+    (interpolated to P1 when the solution spaces are of higher degree), laid
+    out as the module says: the mesh once, a file per frame, two indexes
+    replaced by rename after each frame (``path`` is the index fields.xdmf or
+    fields_partN.xdmf). A frame costs one HDF5 file of the frame's size and the
+    two indexes' text (their frames' text is kept, not rebuilt)."""
 
     def __init__(self, model, path, schedule, t0=0.0, initial=True):
-        """Creates ``path`` with the mesh and writes the state at t0 (unless
-        ``initial`` is False: a steady solve writes only its answer)."""
+        """Writes the mesh, creates the frames' folder and writes the state at t0
+        (unless ``initial`` is False: a steady solve writes only its answer)."""
         self.model, self.path, self.schedule = model, path, schedule
+        self.comm = model.mesh.comm
+        self.folder = path[:-len(".xdmf")]
+        self.coordinate_field = model.geometry.coordinate_field
         mesh = model.mesh
         shape = model.geometry.velocity_shape(mesh)
         self.P1, self.P1v = function_space(mesh, 1), function_space(mesh, 1, shape)
@@ -57,21 +77,59 @@ class FieldSeries:
             "e": fem.Function(self.P1, name="e"),
             "V": fem.Function(self.P1v, name="V"),
         }
+        self.index = None  # rank 0: the SeriesIndex
         self.last_t = None
-        with io.XDMFFile(mesh.comm, path, "w") as f:
+        self._stall = _stall_point()
+        if self.comm.rank == 0:
+            os.makedirs(self.folder, exist_ok=True)
+        self.comm.barrier()
+        tmp = self.folder + ".mesh.tmp.xdmf"
+        with io.XDMFFile(self.comm, tmp, "w") as f:
             f.write_mesh(mesh)
+        if self.comm.rank == 0:  # beside the index: dolfinx reads the mesh from fields.h5
+            os.replace(tmp[:-5] + ".h5", self.folder + ".h5")
+            grid = ET.parse(tmp).getroot().find("Domain").find("Grid")
+            os.remove(tmp)
+            self.index = SeriesIndex(relocate(grid, os.path.basename(self.folder) + ".h5"), self.coordinate_field)
+        self.comm.barrier()
         if initial:
             self.write(t0)
 
     def write(self, t):
+        """Append the model's state at time t as one frame (collective)."""
         for target in self.out.values():
             target.interpolate(getattr(self.model, target.name))
-        with io.XDMFFile(self.model.mesh.comm, self.path, "a") as f:
-            for target in self.out.values():
-                f.write_function(target, t)
-        if self.model.comm.rank == 0:
-            paraview_index(self.path, self.model.geometry.coordinate_field)
+        n = len(self.index) if self.comm.rank == 0 else None
+        n = self.comm.bcast(n, root=0)
+        name = f"frame_{n:06d}"
+        tmp = os.path.join(self.folder, name + ".tmp.xdmf")
+        with io.XDMFFile(self.comm, tmp, "w") as f:
+            for i, target in enumerate(self.out.values()):
+                f.write_function(target, t, "/Xdmf/Domain")  # the mesh is in fields.h5
+                if i == 0:
+                    self._maybe_stall("write", n)
+            self._maybe_stall("close", n)
+        self.comm.barrier()  # every rank has closed the file
+        if self.comm.rank == 0:
+            os.replace(tmp[:-5] + ".h5", os.path.join(self.folder, name + ".h5"))
+            collections = ET.parse(tmp).getroot().find("Domain").findall("Grid")
+            os.remove(tmp)
+        self._maybe_stall("index", n)
+        if self.comm.rank == 0:
+            target = os.path.basename(self.folder) + f"/{name}.h5"
+            grids = [relocate(c.find("Grid"), target) for c in collections]
+            self.index.add(grids[0].find("Time").get("Value"), [g.find("Attribute") for g in grids])
+            self.index.write(self.path)
+        self.comm.barrier()
         self.last_t = t
+
+    def annotate(self, notes):
+        """Add ``notes`` {name: text} to the ParaView index (Information
+        elements, shown as field data) and rewrite it (collective)."""
+        if self.comm.rank == 0:
+            self.index.notes.update(notes)
+            self.index.write(self.path)
+        self.comm.barrier()
 
     def __call__(self, model, state):
         if state.final:
@@ -80,80 +138,42 @@ class FieldSeries:
         elif self.schedule.due(state.t):
             self.write(state.t)
 
-
-#: what the numbers of a run are (ParaView shows it as the dataset's field data)
-UNITS = ("nondimensional: lengths in droplet radii, times in 1 / lambda (strain relaxation times), "
-         "A in units of the boundary density, V in radii x lambda")
-
-
-def paraview_index(path, coordinate_field=None, notes=None):
-    """Write PATH's ParaView index (fields.xdmf -> paraview.xdmf,
-    fields_partN.xdmf -> paraview_partN.xdmf) from the XDMF dolfinx wrote:
-    one temporal collection whose grids hold A, e and V (and, named
-    ``coordinate_field``, the mesh's first coordinate: R on a radial run) on
-    the one mesh, every float marked double precision, no XInclude (ParaView's
-    readers then give one dataset per time: PlotOverLine, Calculator and Glyph
-    work on it); ``notes`` {name: text} become Information elements (shown as
-    field data). Returns the index's path."""
-    root = ET.parse(path).getroot()
-    domain = root.find("Domain")
-    mesh = next(g for g in domain.findall("Grid") if g.get("GridType") == "Uniform")
-    topology, geometry = mesh.find("Topology"), mesh.find("Geometry")
-    frames = {}  # time string -> [Attribute]
-    for collection in domain.findall("Grid"):
-        if collection.get("GridType") != "Collection":
-            continue
-        for grid in collection.findall("Grid"):
-            frames.setdefault(grid.find("Time").get("Value"), []).append(grid.find("Attribute"))
-    out = ET.Element("Xdmf", Version="3.0")
-    out_domain = ET.SubElement(out, "Domain")
-    series = ET.SubElement(out_domain, "Grid", Name="fields", GridType="Collection", CollectionType="Temporal")
-    ET.SubElement(series, "Information", Name="units", Value=UNITS)
-    for name, text in (notes or {}).items():
-        ET.SubElement(series, "Information", Name=name, Value=text)
-    for time_value, attributes in sorted(frames.items(), key=lambda kv: float(kv[0])):
-        grid = ET.SubElement(series, "Grid", Name=f"T={time_value}", GridType="Uniform")
-        ET.SubElement(grid, "Time", Value=time_value)
-        grid.append(copy.deepcopy(topology))
-        grid.append(copy.deepcopy(geometry))
-        for attribute in attributes:
-            grid.append(copy.deepcopy(attribute))
-        if coordinate_field:
-            grid.append(_coordinate(geometry, coordinate_field))
-    for item in out.iter("DataItem"):
-        if item.get("NumberType", "Float") == "Float" and item.get("Format") == "HDF":
-            item.set("NumberType", "Float")
-            item.set("Precision", "8")
-    folder, name = os.path.split(path)
-    target = os.path.join(folder, name.replace("fields", "paraview", 1))
-    ET.indent(out)
-    ET.ElementTree(out).write(target + ".tmp", xml_declaration=True, encoding="utf-8")
-    os.replace(target + ".tmp", target)
-    return target
+    def _maybe_stall(self, stage, n):
+        if self._stall and self._stall[:2] == (stage, n):
+            with open(os.path.join(self.folder, f"stalled.{self.comm.rank}"), "w") as f:
+                f.write(f"{stage} {n} {os.getpid()}\n")
+            pause = self._stall[2]
+            while pause is None:  # until the test kills every process
+                time.sleep(1.0)
+            time.sleep(pause)
 
 
-def _coordinate(geometry, name):
-    """Attribute ``name``: the first column of the mesh's geometry, by a hyperslab."""
-    data = geometry.find("DataItem")
-    n, columns = (int(v) for v in data.get("Dimensions").split())
-    attribute = ET.Element("Attribute", Name=name, AttributeType="Scalar", Center="Node")
-    slab = ET.SubElement(attribute, "DataItem", ItemType="HyperSlab", Dimensions=f"{n} 1", Type="HyperSlab")
-    ET.SubElement(slab, "DataItem", Dimensions="3 2", Format="XML").text = f"0 0 1 1 {n} 1"
-    slab.append(copy.deepcopy(data))
-    return attribute
+def _stall_point():
+    spec = os.environ.get(STALL_ENV)
+    if not spec:
+        return None
+    stage, k, *pause = spec.split(":")
+    return stage, int(k), float(pause[0]) if pause else None
 
 
 def series_segment(folder, comm, first=False):
     """Path of a run's next field series: fields.xdmf for its first segment
     (``first``), else the first free fields_partN.xdmf (N = 2, 3, ...): each
-    resumed segment gets a file of its own (ParaView opens them together)."""
+    resumed segment gets files of its own (ParaView opens them together), and
+    the frames a killed segment left half-written (``*.tmp.*``) are removed."""
     path = None
     if comm.rank == 0:
         path = os.path.join(folder, "fields.xdmf")
         n = 2
         while not first and os.path.exists(path):
+            _remove_partial(path[:-5])
             path = os.path.join(folder, f"fields_part{n}.xdmf")
             n += 1
     return comm.bcast(path, root=0)
 
 
+def _remove_partial(frames_folder):
+    if os.path.isdir(frames_folder):
+        for name in os.listdir(frames_folder):
+            if ".tmp." in name or name.startswith("stalled."):
+                os.remove(os.path.join(frames_folder, name))
