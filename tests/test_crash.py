@@ -18,6 +18,7 @@ import pytest
 
 from conftest import MPIRUN_ENV, ROOT, run_cli
 from dolfinx_halo.io.files import read_csv
+from dolfinx_halo.io.series import STALL_ENV
 
 pytestmark = pytest.mark.serial  # each test spawns its own runs
 
@@ -31,9 +32,10 @@ def _env():
     return dict(os.environ, **MPIRUN_ENV)
 
 
-def _start(args, ranks=2):
+def _start(args, ranks=2, env=None):
     cmd = ["mpirun", "-n", str(ranks), sys.executable, "-m", "dolfinx_halo", *map(str, args)]
-    return subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=_env(), cwd=ROOT)
+    return subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            env=dict(_env(), **(env or {})), cwd=ROOT)
 
 
 def _descendants(pid):
@@ -76,10 +78,49 @@ def _wait_for_checkpoint(folder, proc, timeout=120):
     raise AssertionError("no checkpoint appeared")
 
 
-def _series_frames(path):
-    """Number of frames of A in an XDMF series whose HDF5 file is readable."""
-    with h5py.File(path[:-5] + ".h5", "r") as h5:
-        return len(h5["Function/A"])
+def _series_frames(folder):
+    """The times each XDMF index of a run folder names, after checking that
+    every index parses and every HDF5 dataset it names opens with h5py with the
+    shape the index gives (a frame lost to a kill fails here)."""
+    import xml.etree.ElementTree as ET
+
+    times = {}
+    for name in sorted(os.listdir(folder)):
+        if not name.endswith(".xdmf"):
+            continue
+        root = ET.parse(os.path.join(folder, name)).getroot()  # raises on a torn index
+        for item in root.iter("DataItem"):
+            if item.get("Format") != "HDF":
+                continue
+            file, dataset = item.text.strip().split(":", 1)
+            with h5py.File(os.path.join(folder, file), "r") as h5:
+                shape = h5[dataset].shape
+            assert list(shape) == [int(n) for n in item.get("Dimensions").split()], (name, item.text, shape)
+        times[name] = sorted({float(t.get("Value")) for t in root.iter("Time")})
+    return times
+
+
+def _assert_frames_kept(folder, at_least):
+    """Both indexes of the killed segment name a prefix of the schedule (0,
+    0.25, ...) of at least ``at_least`` frames; they differ by at most the
+    frame in flight (a kill between the two renames). Returns the
+    dolfinx index's count."""
+    times = _series_frames(folder)
+    for name in ("fields.xdmf", "paraview.xdmf"):
+        kept = times[name]
+        assert len(kept) >= at_least and np.allclose(kept, 0.25 * np.arange(len(kept))), (name, kept)
+    assert abs(len(times["fields.xdmf"]) - len(times["paraview.xdmf"])) <= 1, times
+    return len(times["fields.xdmf"])
+
+
+def _resume_to_reference(out, profile, ranks):
+    resumed = run_cli("resume", out, ranks=ranks)
+    assert resumed.returncode == 0, resumed.stderr
+    final = read_csv(out / "profile.csv")
+    for key in ("A", "e", "V"):
+        assert np.allclose(final[key], profile[key], rtol=1e-6, atol=1e-7), key
+    assert len(_series_frames(out)["fields_part2.xdmf"]) >= 1
+    assert not os.path.exists(out / ".lock")
 
 
 @pytest.fixture(scope="module")
@@ -121,14 +162,130 @@ def test_killed_runs_resume_to_the_uninterrupted_answer(tmp_path, reference):
             done += 1
             assert resumed.returncode == 0, (k, resumed.stderr)
             assert "taking over the lock" in resumed.stdout, resumed.stdout
-            assert _series_frames(str(out / "fields_part2.xdmf")) >= 1
+            assert len(_series_frames(out)["fields_part2.xdmf"]) >= 1
             assert not os.path.exists(out / ".lock")
         final = read_csv(out / "profile.csv")
         for key in ("A", "e", "V"):
             assert np.allclose(final[key], profile[key], rtol=1e-6, atol=1e-7), (k, key)
-        assert _series_frames(str(out / "fields.xdmf")) >= 1  # the killed segment's frames are readable
+        _assert_frames_kept(out, 1)  # the killed segment's frames are readable
     print(f"{done} of {KILLS} kills resumed mid-run, every one to the uninterrupted state")
     assert done >= 1
+
+
+#: a run long enough for a signal to land while it steps (300 steps)
+LONG_RUN = [*RUN, "--dt", "0.01"]
+
+
+@pytest.fixture(scope="module")
+def long_reference(tmp_path_factory):
+    """LONG_RUN's uninterrupted profile (2 ranks)."""
+    out = tmp_path_factory.mktemp("long") / "run"
+    proc = _start([*LONG_RUN, "--out", out])
+    _, err = proc.communicate(timeout=300)
+    assert proc.returncode == 0, err
+    return read_csv(out / "profile.csv")
+
+
+@pytest.mark.parametrize("stage", ["write", "close", "index"])
+def test_a_kill_inside_a_frames_write_loses_no_frame(tmp_path, reference, stage):
+    """Every rank of an `mpirun -n 2` run stalls at frame K inside the frame's
+    write (its file half written), before its close, or after its rename and
+    before the indexes name it (fault injection, DOLFINX_HALO_FAULT_STALL);
+    SIGKILL of every process there: both indexes parse, name frames 0..K-1,
+    every dataset they name opens, and `resume` reaches the uninterrupted
+    answer."""
+    profile, _ = reference
+    for k in (2, 7):  # frame 2 (T = 0.5) comes after the first checkpoint (0.25)
+        out = tmp_path / f"{stage}{k}"
+        proc = _start([*RUN, "--out", out], env={STALL_ENV: f"{stage}:{k}"})
+        deadline = time.time() + 120
+        while not all(os.path.exists(out / "fields" / f"stalled.{r}") for r in range(2)):
+            assert proc.poll() is None and time.time() < deadline, proc.communicate()
+            time.sleep(0.02)
+        _kill_all(proc)
+        assert _assert_frames_kept(out, 0) == k
+        _resume_to_reference(out, profile, ranks=2)
+
+
+def test_kills_inside_a_frames_close_lose_no_frame(tmp_path, reference):
+    """Every rank pauses 0.3 s before closing frame K's file, then closes it; the
+    SIGKILL of every process is sent at the first change of that file after the
+    pause (the close writing HDF5's metadata), KILLS times: no frame lost, and
+    `resume` reaches the uninterrupted answer."""
+    profile, _ = reference
+    inside = 0
+    for n in range(KILLS):
+        k = 2 + n % 8
+        out = tmp_path / f"close{n}"
+        proc = _start([*RUN, "--out", out], env={STALL_ENV: f"close:{k}:0.3"})
+        frame = out / "fields" / f"frame_{k:06d}.tmp.h5"
+        deadline = time.time() + 120
+        while not all(os.path.exists(out / "fields" / f"stalled.{r}") for r in range(2)):
+            assert proc.poll() is None and time.time() < deadline, proc.communicate()
+            time.sleep(0.005)
+        before = os.stat(frame)
+        while True:
+            try:
+                now = os.stat(frame)
+            except FileNotFoundError:  # closed and renamed between two looks
+                break
+            if (now.st_size, now.st_mtime_ns) != (before.st_size, before.st_mtime_ns):
+                inside += 1
+                break
+        _kill_all(proc)
+        assert _assert_frames_kept(out, k) in (k, k + 1)
+        _resume_to_reference(out, profile, ranks=2)
+    print(f"{inside} of {KILLS} kills inside the close (the others just after it): no frame lost")
+
+
+def _watch_and_kill(out, proc, rng):
+    """SIGKILL the run at a random change (size or modification time) of its
+    field series' files, drawn among the changes after its first checkpoint;
+    returns the file that changed."""
+    seen, changes, target = {}, 0, rng.randint(1, 12)
+    deadline = time.time() + 120
+    while proc.poll() is None and time.time() < deadline:
+        ready = os.path.isdir(out / "checkpoints") and os.listdir(out / "checkpoints")
+        for root, dirs, files in os.walk(out):
+            dirs[:] = [d for d in dirs if d != "checkpoints"]
+            for name in files:
+                if ".h5" not in name:
+                    continue
+                path = os.path.join(root, name)
+                try:
+                    st = os.stat(path)
+                except FileNotFoundError:
+                    continue
+                key = (st.st_size, st.st_mtime_ns)
+                if seen.get(path, key) != key and ready:
+                    changes += 1
+                    if changes >= target:
+                        _kill_all(proc)
+                        return path
+                seen[path] = key
+    proc.communicate()
+    return None
+
+
+def test_kills_at_random_changes_of_the_series_files_lose_no_frame(tmp_path, reference):
+    """SIGKILL of every process of an `mpirun -n 2` run at the moment one of
+    its series' HDF5 files changes (polled; so inside a frame's write or close),
+    KILLS times: no frame written before is lost, and `resume` reaches the
+    uninterrupted answer."""
+    profile, _ = reference
+    rng = random.Random(7)
+    killed = []
+    for k in range(KILLS):
+        out = tmp_path / f"kill{k}"
+        proc = _start([*RUN, "--out", out])
+        path = _watch_and_kill(out, proc, rng)
+        if path is None:  # the run ended first
+            continue
+        killed.append(os.path.relpath(path, out))
+        _assert_frames_kept(out, 1)
+        _resume_to_reference(out, profile, ranks=1 + k % 2)
+    print(f"killed at changes of {killed}: no frame lost, every run resumed to the uninterrupted state")
+    assert len(killed) >= max(1, KILLS // 2)
 
 
 @pytest.mark.parametrize("signum", [signal.SIGTERM, signal.SIGINT])
@@ -150,6 +307,44 @@ def test_a_signal_writes_a_checkpoint_and_says_how_to_resume(tmp_path, reference
     assert run_cli("resume", out, ranks=2).returncode == 0
     final = read_csv(out / "profile.csv")
     assert np.allclose(final["A"], profile["A"], rtol=1e-6, atol=1e-7)
+
+
+@pytest.mark.parametrize("target, signum", [("mpirun", signal.SIGTERM), ("mpirun", signal.SIGINT),
+                                            ("ranks", signal.SIGINT)])
+def test_a_signal_under_mpirun_checkpoints_and_resumes(tmp_path, long_reference, target, signum):
+    """SIGTERM or SIGINT to `mpirun -n 2` (a job scheduler; Ctrl-C in a
+    terminal), or SIGINT to both ranks: one line of ours naming the checkpoint
+    and the resume command, the checkpoint exists, `resume` ends where an
+    uninterrupted run does, and the exit status is not 0 (OpenMPI 4.1: mpirun
+    signalled gives 1, the ranks signalled 128 + N). The run is long enough
+    that the signal lands while it steps: OpenMPI 4.1's mpirun, signalled,
+    sends the ranks SIGCONT, SIGTERM 1 s later and SIGKILL 1 s after that."""
+    profile = long_reference
+    out = tmp_path / f"{target}{int(signum)}"
+    proc = _start([*LONG_RUN, "--out", out])
+    _wait_for_checkpoint(out / "checkpoints", proc)
+    for pid in ([proc.pid] if target == "mpirun" else _descendants(proc.pid)):
+        if target == "mpirun" or _is_rank(pid):
+            os.kill(pid, signum)
+    _, err = proc.communicate(timeout=120)
+    ours = [line for line in err.splitlines() if line.startswith("python -m dolfinx_halo")]
+    assert proc.returncode != 0 and len(ours) == 1, (proc.returncode, err)
+    assert "stopped by SIG" in ours[0] and f"resume {out}" in ours[0], ours
+    checkpoint = ours[0].split("checkpoint ", 1)[1].split(" written", 1)[0]
+    assert os.path.isfile(checkpoint), ours
+    if target == "ranks":
+        assert proc.returncode == 128 + signum, proc.returncode
+    print(f"{target} {signal.Signals(signum).name}: exit {proc.returncode}")
+    _resume_to_reference(out, profile, ranks=2)
+
+
+def _is_rank(pid):
+    """A process of the run's Python ranks (not mpirun's helpers)."""
+    try:
+        with open(f"/proc/{pid}/cmdline", "rb") as f:
+            return b"dolfinx_halo" in f.read() and b"mpirun" not in f.read()
+    except OSError:
+        return False
 
 
 def _one_line_exit_2(proc):
