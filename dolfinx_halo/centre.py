@@ -1,12 +1,19 @@
 """What happens at the centre of a steady state: the local power laws of A and e.
 
-Near a stagnation point the flow is V ~ -kappa r, and the steady transport
-V A' + A div V + Gamma A = B gives A ~ c + C r^pA with pA = Gamma / kappa - d
-(e ~ c' + C' r^pe, pe = 1 / kappa - d, for the linear relaxation law). pA < 0:
-the density is singular at the centre (alpha = 0: kappa = V0, singular when
-d V0 > Gamma); no value at r = 0 exists. kappa comes from the computed flow,
--V / r at the radius the profile is resolved to; with alpha > 0 the elastic
-stress sets it (docs/numerics.md, "Singular centres").
+The force balance integrates to div V = c - S (S = alpha A^nu (1 - e) + M A);
+the steady transport is V A' + A div V = B - Gamma A (and V e' + e div V = 1 - e
+for the linear law). Two regimes (docs/numerics.md, "What the centre holds"):
+
+stagnation  S bounded at the centre: V ~ -kappa r, A ~ c + C r^pA with
+            pA = Gamma / kappa - d, e ~ r^pe with pe = 1 / kappa - d. pA < 0:
+            singular (alpha = 0: kappa = V0, singular when d V0 > Gamma); the
+            flux into the centre, ~ r^(pA + d), vanishes (pA > -d for Gamma > 0).
+myosin      M A singular and dominant: div V ~ -M A, V ~ -k r^(1 - d/2),
+            A ~ r^(-d/2), e ~ r^(-d/2): a finite flux of A and of e enters the
+            centre, which holds point masses F_A / Gamma and F_e (steady).
+
+The regime is read from the computed flow (the fitted exponent of -V: 1 or
+1 - d/2); kappa is -V / r at the radius the profile is resolved to.
 
 The exponents are fitted from the profile over its innermost resolved window:
 the innermost [r, WINDOW r], r <= REACH, with at least MIN_NODES nodes over which
@@ -47,24 +54,66 @@ def fit_window(r, u):
     return float("nan"), float("nan")
 
 
+#: fitted and predicted exponents agree to this (relative to max(1, |predicted|))
+AGREE = 0.02
+#: the flow's exponent names the regime within this
+REGIME_TOL = 0.1
+
+
+def fit_power(r, u):
+    """(resolved radius, p) of u ~ c + C r^p near the centre, from the slope of
+    |du/dr| ~ r^(p - 1) (the constant c, B / (Gamma - d kappa) for A and
+    1 / (1 - d kappa) for e at a stagnation point, hides p in ln u's slope)."""
+    keep = r > 0
+    r, u = r[keep], u[keep]
+    if len(r) < 3:
+        return float("nan"), float("nan")
+    mid = np.sqrt(r[1:] * r[:-1])
+    r0, slope = fit_window(mid, np.abs(np.diff(u) / np.diff(r)))
+    return r0, slope + 1.0
+
+
 def centre_report(profile, params, d):
-    """summary.json's 'centre': the fitted and predicted exponents of A and e,
-    kappa, the radius the profile is resolved down to, and whether A is singular."""
+    """summary.json's 'centre': the regime, the fitted and predicted exponents of
+    A, e and the flow, kappa, the radius the profile is resolved down to, whether
+    A is singular, and 'law_agrees' (fitted and predicted exponents of a singular
+    centre within AGREE; None for a regular one)."""
     r, A, e, V = profile["r"], profile["A"], profile["e"], profile["V"]
-    r_A, p_A = fit_window(r, A)
-    r_e, p_e = fit_window(r, e)
+    r_A, p_A = fit_power(r, A)
+    r_e, p_e = fit_power(r, e)
+    r_V, p_V = fit_window(r, -V)
     resolved = r_A if np.isfinite(r_A) else (r_e if np.isfinite(r_e) else float(r[r > 0][0]))
     inside = r > 0
     kappa = float(np.interp(resolved, r[inside], -V[inside] / r[inside]))
     linear = params.relaxation == "linear"
-    out = {"kappa": kappa, "resolved_to": resolved,
-           "A_exponent": p_A, "A_exponent_predicted": params.Gamma / kappa - d if kappa > 0 else None,
-           "e_exponent": p_e, "e_exponent_predicted": 1.0 / kappa - d if kappa > 0 and linear else None}
+    myosin = params.M > 0 and np.isfinite(p_V) and abs(p_V - (1.0 - d / 2.0)) <= REGIME_TOL
+    if myosin:
+        regime, pred_A, pred_e, pred_V = "myosin", -d / 2.0, (-d / 2.0 if linear else None), 1.0 - d / 2.0
+    else:
+        regime, pred_V = "stagnation", 1.0
+        pred_A = params.Gamma / kappa - d if kappa > 0 else None
+        pred_e = 1.0 / kappa - d if kappa > 0 and linear else None
+    out = {"regime": regime, "kappa": kappa, "resolved_to": resolved,
+           "A_exponent": p_A, "A_exponent_predicted": pred_A,
+           "e_exponent": p_e, "e_exponent_predicted": pred_e,
+           "V_exponent": p_V, "V_exponent_predicted": pred_V}
     # fitted where the profile resolves a power law, else predicted from the flow (a uniform mesh)
-    predicted = out["A_exponent_predicted"]
-    out["singular"] = bool(p_A < SINGULAR) if np.isfinite(p_A) else bool(predicted is not None and
-                                                                        predicted < SINGULAR)
+    out["singular"] = bool(p_A < SINGULAR) if np.isfinite(p_A) else bool(pred_A is not None and pred_A < SINGULAR)
+    out["law_disagreement"] = law_disagreement(out) if out["singular"] else None
+    out["law_agrees"] = None if not out["singular"] else bool(out["law_disagreement"] <= AGREE)
     return out
+
+
+def law_disagreement(centre):
+    """The largest relative gap between a fitted exponent (A, e, the flow) and the
+    regime's prediction; inf where the prediction exists and nothing was fitted."""
+    gaps = []
+    for name in ("A", "e", "V"):
+        fitted, predicted = centre[f"{name}_exponent"], centre[f"{name}_exponent_predicted"]
+        if predicted is None:
+            continue
+        gaps.append(abs(fitted - predicted) / max(1.0, abs(predicted)) if np.isfinite(fitted) else np.inf)
+    return float(max(gaps)) if gaps else float("inf")
 
 
 def resolved_peak(profile, centre):

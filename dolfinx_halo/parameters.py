@@ -75,6 +75,9 @@ class Constants:
         for name in self.names:
             setattr(self, name, fem.Constant(mesh, PETSc.ScalarType(0.0)))
         self.q = fem.Constant(mesh, PETSc.ScalarType(0.0))  # 0 linear, 1 quadratic law
+        # the flow's exponent at a graded mesh's inner end, V ~ r^a: 1 (stagnation) or
+        # 1 - d/2 (myosin); set by the steady solve from the centre's regime (dolfinx_halo.centre)
+        self.inner_exponent = fem.Constant(mesh, PETSc.ScalarType(1.0))
         self.update(params)
 
     def update(self, params):

@@ -49,6 +49,7 @@ def summarize(model, case, result, dt, profile):
     center_A = centre.pop("A_at_centre")
     if centre["singular"]:
         peak_A, peak_r = centre["peak_A"], centre["peak_r"]
+    core = core_content(diag, centre, profile, geometry.dim, model.comm)
     min_A, _ = global_extremum(model.A, "min")
     max_e, _ = global_extremum(model.e, "max")
     dofs = model.num_dofs
@@ -77,13 +78,31 @@ def summarize(model, case, result, dt, profile):
         "min_A": min_A,
         "max_e": max_e,
         "mass": diag["mass"],
-        "volume": diag["volume"],
+        "volume": diag["droplet_volume"],
         "mean_A": diag["mean_A"],
-        "mean_e": diag["mean_e"],
+        "mean_e": (diag["mesh_strain"] + core["e"]) / diag["droplet_volume"] if core["e"] is not None else None,
+        "core_content": core,
         "influx_A": diag["influx_A"],
         "dolfinx_version": DOLFINX_VERSION,
         "case": {k: v for k, v in case.to_dict().items() if k != "params"},
     }
+
+
+def core_content(diag, centre, profile, d, comm):
+    """What the core a graded mesh leaves out (r < r_min) holds: A and, for the
+    linear law, e from the flux into it (Functionals.diagnostics); for the
+    quadratic law e from the centre's power law e ~ e(r_min) (r / r_min)^p,
+    |core| d / (p + d), where the fitted p is above -d (else None: a point
+    mass of e, whose quadratic relaxation has no meaning, and no mean_e)."""
+    core = dict(diag["core_content"])
+    if core["e"] is None:
+        value = None
+        if comm.rank == 0:
+            p = centre.get("e_exponent")
+            if p is not None and np.isfinite(p) and p > -d:
+                value = float(profile["e"][0] * core["volume"] * d / (p + d))
+        core["e"] = comm.bcast(value, root=0)
+    return core
 
 
 def failure_line(result):

@@ -67,14 +67,17 @@ def force_balance(ops, V, w, A, e, c):
     V is prescribed):  a(V, w) = int sigma_v(V) : grad w,  L(w) = -int S div w.
 
     On a radial mesh that leaves out the centre (``ops.inner`` = r_min) the inner
-    end carries the traction of the local stagnation flow V ~ -kappa r, where
-    sigma_rr = (2 eta + d eta') V / r:  a += sigma_rr w J,  L -= S w J at r_min.
-    ``c`` holds the constants eta, eta_prime, alpha, nu and M."""
+    end carries the traction of the centre's local flow V ~ -k r^a (a =
+    c.inner_exponent: 1 at a stagnation point, 1 - d/2 where myosin drives a
+    singular centre), sigma_rr = (2 eta a + eta' (a + d - 1)) V / r:
+    a += sigma_rr w J,  L -= S w J at r_min.
+    ``c`` holds the constants eta, eta_prime, alpha, nu, M and inner_exponent."""
     a = ufl.inner(viscous_stress(ops, V, c.eta, c.eta_prime), ops.grad_vec(w)) * ops.J * ops.dx
     S = isotropic_stress(A, e, c.alpha, c.nu, c.M)
     L = -S * ops.div(w) * ops.J * ops.dx
     if ops.inner is not None:
         end = (1.0 - ops.inflow) * ops.J  # the inner end only
-        a += (2.0 * c.eta + ops.radial_dim * c.eta_prime) * V / ops.r * w * end * ops.ds
+        k, d = c.inner_exponent, ops.radial_dim
+        a += (2.0 * c.eta * k + c.eta_prime * (k + d - 1.0)) * V / ops.r * w * end * ops.ds
         L -= S * w * end * ops.ds
     return a, L

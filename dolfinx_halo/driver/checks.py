@@ -15,6 +15,7 @@ oscillation  grid-scale extrema of A outside a wider core.
 residual     (steady) |F| / |F(uniform state)| of the discrete steady equations.
 balance_A    (steady) Gamma int A = B |Omega| + influx of A.
 balance_e    (steady) int k(e)(1 - e) + influx of e = 0.
+centre_law   (steady, graded) a singular centre's fitted exponents = its regime's law.
 
 Strategies add their own (time_error, time_step); thresholds are module
 constants, and each check reports its value and limit.
@@ -25,6 +26,7 @@ from dataclasses import dataclass
 import numpy as np
 from mpi4py import MPI
 
+from ..centre import AGREE, centre_report
 from ..compat import cell_dofs
 
 #: min A >= -POSITIVITY max A
@@ -145,7 +147,25 @@ def assess(model, steady, residual=None, residual_limit=PSEUDO_TIME_RESIDUAL):
         checks.append(Check("balance_e", de, BALANCE, bool(de <= BALANCE),
                             f"int k(e)(1 - e) != -influx of e by {100 * de:.2g} %: under-resolved; use "
                             f"--cells {2 * cells} or more (or --refine auto)"))
+        if model.geometry.inner_end is not None:  # a graded mesh resolves the centre's power laws
+            checks.append(centre_law(model))
     return checks
+
+
+def centre_law(model):
+    """(steady, graded) A singular centre's fitted exponents of A, e and the flow
+    against its regime's local law (dolfinx_halo.centre): a gap beyond AGREE means
+    the centre is not resolved, whatever the balances say."""
+    profile = model.geometry.profile({"A": model.A, "e": model.e, "V": model.velocity_in_Q()})
+    gap, regime = 0.0, None
+    if model.comm.rank == 0:
+        report = centre_report(profile, model.params, model.geometry.dim)
+        if report["singular"]:
+            gap, regime = report["law_disagreement"], report["regime"]
+    gap, regime = model.comm.bcast((gap, regime), root=0)
+    return Check("centre_law", gap, AGREE, bool(gap <= AGREE),
+                 f"the singular centre's fitted exponents (A, e, V) differ from the {regime} law's by "
+                 f"{100 * gap:.2g} % (limit {100 * AGREE:.0f} %): the centre is not resolved")
 
 
 def balances(model):

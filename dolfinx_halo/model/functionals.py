@@ -43,15 +43,26 @@ class Functionals:
         return self.model.comm.allreduce(fem.assemble_scalar(self._compiled[name]), op=MPI.SUM)
 
     def diagnostics(self):
-        """Volume, mass, means and boundary fluxes. On a mesh that leaves out a singular
-        centre the mass there is the steady balance of what flows into it, outflux_A / Gamma
-        (its volume, r_min^d, is negligible): 'mass' and 'mean_A' include it, 'mesh_mass' not."""
-        mesh_mass = self.integrate("mass")
-        inner = self.model.geometry.inner_end is not None
+        """Volume, mass, means and boundary fluxes, of the whole droplet. A mesh that
+        leaves out a singular centre (r < r_min) leaves out what the centre holds;
+        integrating the steady equations over that core gives it exactly from the flux
+        F into it: int A = (F_A + B |core|) / Gamma, and for the linear law int e =
+        F_e + |core| (the quadratic law's is left to the centre's power law: None).
+        'core_content' holds these, 'mass', 'mean_A', 'mean_e' include them,
+        'mesh_mass' and 'volume' (the mesh's, what the balances integrate) not."""
+        model = self.model
+        mesh_mass, mesh_e = self.integrate("mass"), self.integrate("strain_integral")
+        inner = model.geometry.inner_end
         out_A, out_e = (self.integrate("outflux_A"), self.integrate("outflux_e")) if inner else (0.0, 0.0)
-        mass = mesh_mass + out_A / max(float(self.model.c.Gamma.value), 1e-300)
-        return {"volume": self.volume, "mass": mass, "mesh_mass": mesh_mass, "mean_A": mass / self.volume,
-                "mean_e": self.integrate("strain_integral") / self.volume,
+        droplet = self.volume / (1.0 - inner ** model.geometry.dim) if inner else self.volume
+        core = droplet - self.volume
+        gamma = max(float(model.c.Gamma.value), 1e-300)
+        content = {"volume": core, "A": (out_A + float(model.c.B.value) * core) / gamma,
+                   "e": out_e + core if float(model.c.q.value) == 0.0 or not inner else None}
+        mass = mesh_mass + content["A"]
+        return {"volume": self.volume, "droplet_volume": droplet, "mass": mass, "mesh_mass": mesh_mass,
+                "mean_A": mass / droplet, "mesh_strain": mesh_e, "core_content": content,
+                "mean_e": (mesh_e + content["e"]) / droplet if content["e"] is not None else None,
                 "influx_A": self.integrate("influx_A"), "influx_e": self.integrate("influx_e"),
                 "outflux_A": out_A, "outflux_e": out_e}
 

@@ -23,6 +23,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ...centre import centre_report
 from ...model.timestep import step_size
 from ...solvers import SolverError
 from ...solvers.stability import growth_rates, stability_report
@@ -61,6 +62,7 @@ class Newton(Strategy):
     cfl: float | None = None
     globalisation: tuple | None = None
     dt0: float | None = None
+    centre_regime: bool = True  # the inner end's traction follows the solved centre's regime
 
     @classmethod
     def from_case(cls, case, model, start="uniform", dt=None):
@@ -111,6 +113,10 @@ class Newton(Strategy):
                     how.append(words + ("" if converged else f" (relative residual {norm / ref:.2g})"))
                     if converged:
                         break
+            if converged and self.centre_regime and model.geometry.inner_end is not None:
+                converged, norm, words = self._centre_regime(model, tols, result, norm)
+                if words:
+                    how[-1] = f"{how[-1]}, then {words}" if how else words
         except SolverError as err:
             result.status, result.message = "diverged", str(err)
         how = "; failed, then ".join(how)
@@ -148,10 +154,11 @@ class Newton(Strategy):
             last = r_min == target
             step = model if last else model.companion(geometry.with_inner_end(r_min))
             if previous is None:
-                found = Newton(tol=self.tol, globalisation=("ptc",), stability=False).solve(step)
+                found = Newton(tol=self.tol, globalisation=("ptc",), stability=False, centre_regime=False).solve(step)
             else:
                 geometry.transfer(previous, step)
-                found = Newton(tol=self.tol, initial="current", fallback=False, stability=False).solve(step)
+                found = Newton(tol=self.tol, initial="current", fallback=False, stability=False,
+                               centre_regime=False).solve(step)
             result.iterations += found.iterations
             words.append(f"{r_min:g}: {found.iterations}")
             if found.status != "steady":
@@ -160,6 +167,30 @@ class Newton(Strategy):
         system = model.steady_system()
         return True, system.solver.residual_norm(), f"deepening the inner end to {target:g} ({', '.join(words)} " \
                                                       f"iterations)"
+
+    def _centre_regime(self, model, tols, result, norm):
+        """The inner end's traction follows the centre's regime: where the solved
+        flow is the myosin-driven one (V ~ r^(1 - d/2), dolfinx_halo.centre), the
+        traction is set to that law and Newton goes on from the state; if it
+        fails, the stagnation law and the state are restored."""
+        system, c, d = model.steady_system(), model.c, model.geometry.dim
+        system.store()  # the solved state into the model's fields, also the one restored on failure
+        regime = None
+        profile = model.geometry.profile({"A": model.A, "e": model.e, "V": model.velocity_in_Q()})
+        if model.comm.rank == 0:
+            regime = centre_report(profile, model.params, d)["regime"]
+        wanted = 1.0 - d / 2.0 if model.comm.bcast(regime, root=0) == "myosin" else 1.0
+        if np.isclose(float(c.inner_exponent.value), wanted):
+            return True, norm, ""
+        before = float(c.inner_exponent.value)
+        c.inner_exponent.value = wanted
+        converged, its, new_norm = system.solver.solve(*tols)
+        result.iterations += its
+        if converged:
+            return True, new_norm, f"the inner end's traction to the myosin law V ~ r^{wanted:g}, {its} iterations"
+        c.inner_exponent.value = before
+        system.load()
+        return True, norm, f"the myosin law at the inner end failed ({its} iterations): the stagnation law kept"
 
     def _ptc(self, model, tols, ref, result, observers, t0, step0):
         """PTC from the uniform state, then Newton from its best iterate."""
