@@ -316,7 +316,9 @@ def test_a_signal_under_mpirun_checkpoints_and_resumes(tmp_path, long_reference,
     terminal), or SIGINT to both ranks: one line of ours naming the checkpoint
     and the resume command, the checkpoint exists, `resume` ends where an
     uninterrupted run does, and the exit status is not 0 (OpenMPI 4.1: mpirun
-    signalled gives 1, the ranks signalled 128 + N). The run is long enough
+    signalled gives 1, the ranks signalled 128 + N). OpenMPI 5's mpirun kills
+    the ranks at once: then only the exit status and the resume from the last
+    scheduled checkpoint are asserted. The run is long enough
     that the signal lands while it steps: OpenMPI 4.1's mpirun, signalled,
     sends the ranks SIGCONT, SIGTERM 1 s later and SIGKILL 1 s after that."""
     profile = long_reference
@@ -327,6 +329,13 @@ def test_a_signal_under_mpirun_checkpoints_and_resumes(tmp_path, long_reference,
         if target == "mpirun" or _is_rank(pid):
             os.kill(pid, signum)
     _, err = proc.communicate(timeout=120)
+    if target == "mpirun" and _openmpi_major() >= 5:
+        # OpenMPI 5 (prterun) kills the ranks at once (measured on 5.0.7: no handler runs);
+        # nothing is written on the way out, and the run resumes from its last scheduled checkpoint
+        assert proc.returncode != 0, err
+        print(f"{target} {signal.Signals(signum).name}: exit {proc.returncode} (OpenMPI 5: killed at once)")
+        _resume_to_reference(out, profile, ranks=2)
+        return
     ours = [line for line in err.splitlines() if line.startswith("python -m dolfinx_halo")]
     assert proc.returncode != 0 and len(ours) == 1, (proc.returncode, err)
     assert "stopped by SIG" in ours[0] and f"resume {out}" in ours[0], ours
@@ -336,6 +345,12 @@ def test_a_signal_under_mpirun_checkpoints_and_resumes(tmp_path, long_reference,
         assert proc.returncode == 128 + signum, proc.returncode
     print(f"{target} {signal.Signals(signum).name}: exit {proc.returncode}")
     _resume_to_reference(out, profile, ranks=2)
+
+
+def _openmpi_major():
+    out = subprocess.run(["mpirun", "--version"], capture_output=True, text=True, env=_env()).stdout
+    words = out.split()
+    return int(words[words.index("MPI)") + 1].split(".")[0]) if "MPI)" in words else 0
 
 
 def _is_rank(pid):
