@@ -179,6 +179,11 @@ def summarize_families(case, rows):
     c_time = (abs(c_bar_run["value"] - centre[-1]["value"]) if c_bar_run and centre and None not in
               (c_bar_run["value"], centre[-1]["value"]) and c_bar_run["status"] == "completed" else None)
     c_total = c_space + c_time if None not in (c_space, c_time) else None
+    # a centre run that failed (diverged, checks failed, no event by its end) is a failure of the scene
+    c_failed = [{"name": r["name"], "status": r["status"], "error": r.get("error") or "no centre event"}
+                for r in [*centre, *([c_bar_run] if c_bar_run else [])] if r["status"] != "completed"
+                or r["value"] is None]
+    c_status = "failed" if c_failed else ("completed" if c_total is not None else "no_limit")
     summary = dict(relax[-1]["summary"] or {})
     steady = relax[-1]["steady"] or {}
     total = space + time_bar if None not in (space, time_bar) else None
@@ -196,13 +201,15 @@ def summarize_families(case, rows):
         f"{', '.join(str(r['level']) for r in centre)}); Richardson over the levels, the space bar the "
         f"extrapolation's step plus the last level's change",
         ridge_merge_time_runs=[*centre, *([c_bar_run] if c_bar_run else [])],
+        ridge_merge_status=c_status, ridge_merge_failed_runs=c_failed,
         ridge_count_merge_times={r["name"]: r["ridge_count"] for r in [*relax, *centre]},
         merge_status="completed" if limit is not None and total is not None else "unresolved",
         steady_state={k: steady.get(k) for k in ("status", "solver", "residual", "newton_iterations", "peak_r",
                                                  "peak_A", "center_A", "min_A", "message", "solve_wall_s",
                                                  "failed_checks")})
-    # an answer when the merge time is backed and the merged state found (exit status 0)
-    answer = summary["merge_status"] == "completed" and steady.get("status") == "steady"
+    # an answer when the merge time is backed, the merged state found and no centre run failed (exit
+    # status 0; a centre family whose runs all completed without a limit is said so in words)
+    answer = summary["merge_status"] == "completed" and steady.get("status") == "steady" and not c_failed
     summary["status"], summary["steady"] = ("completed" if answer else "unresolved"), bool(steady.get("steady"))
     return summary
 
@@ -217,8 +224,16 @@ def in_words(summary):
              f"(space {summary['merge_time_error_space']:.1g}, time {summary['merge_time_error_time']:.1g}; "
              f"order {summary['merge_time_order']:.2g} in h)")
     c, cbar = summary.get("ridge_merge_time"), summary.get("ridge_merge_time_error")
-    if c is not None and cbar is not None:
+    failed = summary.get("ridge_merge_failed_runs")
+    if failed:
+        words += "; the middle ridge's time FAILED (" + ", ".join(
+            f"{r['name']}: {r['status']}, {r['error']}" for r in failed) + ")"
+    elif c is not None and cbar is not None:
         words += f"; their middle ridge vanished at T = {c:.3f} +- {cbar:.2g}"
+    else:
+        values = ", ".join(f"{r['value']:.4g}" for r in summary.get("ridge_merge_time_runs", [])
+                           if not r["name"].endswith("_time_bar"))
+        words += f"; their middle ridge's time has no limit over the levels ({values})"
     final = summary.get("steady_state") or {}
     if final.get("status") == "steady":
         words += (f"; the merged halo is steady (peak A = {final['peak_A']:.3g} at r = {final['peak_r']:.3f}, Newton "

@@ -1,0 +1,111 @@
+"""The merge scene's report (dolfinx_halo.studies.merge): a failed centre-event run is
+a failure of the scene (summary, exit status 3, its last line), never a silently missing
+ridge time; a centre family without a limit is said so. The runs are stand-ins with
+known values (the scene's own bookkeeping is what is tested: demo_merge itself runs in
+tests/test_scenes_meshes.py)."""
+
+import pytest
+import json
+import os
+
+from mpi4py import MPI
+
+import dolfinx_halo.studies.merge as merge
+from dolfinx_halo.cli import main
+from dolfinx_halo.io import signals
+from dolfinx_halo.solvers import SolverError
+
+STEADY = {"status": "steady", "steady": True, "peak_A": 2.0, "peak_r": 0.2, "residual": 1e-12}
+
+
+def relax_row(name, cells, value, rtol=1e-4):
+    return {"name": name, "cells": cells, "rtol": rtol, "value": value, "ridge_count": None,
+            "status": "completed", "steady_status": "steady", "wall_s": 0.0, "unknowns": 0, "summary": {},
+            "steady": STEADY}
+
+
+def centre_row(level, value, status="completed", bar=False):
+    return {"name": f"centre_level{level}" + ("_time_bar" if bar else ""), "level": level, "rtol": 1e-4,
+            "h_min": 1e-4, "value": value, "ridge_count": None, "status": status, "unknowns": 0, "wall_s": 0.0}
+
+
+def relax_family(t=0.95):
+    """Values t + 0.5 / cells^2 at 16, 32, 64 cells (order 2, limit t) and a time bar."""
+    rows = [relax_row(f"relax_{n}", n, t + 0.5 / n ** 2) for n in (16, 32, 64)]
+    return rows + [relax_row("time_bar", 32, t + 0.5 / 32 ** 2 + 1e-4, rtol=1e-3)]
+
+
+@pytest.mark.one_process(reason="summaries of stand-in rows")
+def test_a_converged_centre_family_gives_the_ridge_time_and_an_answer():
+    centre = [centre_row(k, 5.95 + 0.1 / 4 ** k) for k in (1, 2, 3)] + [centre_row(3, 5.95 + 0.1 / 64 + 1e-4, bar=True)]
+    summary = merge.summarize_families(merge.MERGE_CASE, relax_family() + centre)
+    assert summary["status"] == "completed" and summary["ridge_merge_status"] == "completed"
+    assert abs(summary["ridge_merge_time"] - 5.95) < 1e-12 and summary["ridge_merge_failed_runs"] == []
+    assert abs(summary["merge_time"] - 0.95) < 1e-12
+    assert "their middle ridge vanished at T = 5.950" in merge.in_words(summary)
+
+
+@pytest.mark.one_process(reason="summaries of stand-in rows")
+def test_a_centre_family_without_a_limit_is_said_so():
+    """The quick scene's levels (README: 5.910, 5.983, 5.948) have no limit: the line says so."""
+    centre = [centre_row(k, v) for k, v in ((1, 5.910), (2, 5.983), (3, 5.948))] + [centre_row(3, 5.95, bar=True)]
+    summary = merge.summarize_families(merge.MERGE_CASE, relax_family() + centre)
+    assert summary["ridge_merge_status"] == "no_limit" and summary["ridge_merge_time"] is None
+    assert summary["status"] == "completed"  # the merge time is the scene's answer
+    assert "their middle ridge's time has no limit over the levels (5.91, 5.983, 5.948)" in merge.in_words(summary)
+
+
+@pytest.mark.one_process(reason="summaries of stand-in rows")
+def test_a_centre_run_that_ends_unresolved_fails_the_scene():
+    centre = [centre_row(1, 5.9), centre_row(2, None, status="unresolved"), centre_row(3, 5.95),
+              centre_row(3, 5.95, bar=True)]
+    summary = merge.summarize_families(merge.MERGE_CASE, relax_family() + centre)
+    assert summary["status"] == "unresolved" and summary["ridge_merge_status"] == "failed"
+    assert [r["name"] for r in summary["ridge_merge_failed_runs"]] == ["centre_level2"]
+    assert "the middle ridge's time FAILED (centre_level2: unresolved" in merge.in_words(summary)
+
+
+def test_a_failing_centre_run_is_reported_by_the_command_with_exit_status_3(monkeypatch, capsys, tmp_out):
+    """demo_merge end to end through the command line, its runs stand-ins: the centre
+    family's solve raises (on 2 ranks in a group of its own, the relaxation runs in the
+    other), the scene ends 'unresolved', exit status 3, the reason in its last line."""
+    def relax(name, case, out, comm, log, finest):
+        return next(r for r in relax_family() if r["name"] == name)
+
+    def centre(case, out, comm, log):
+        raise SolverError("Newton diverged on level 12")
+
+    monkeypatch.setattr(merge, "small_square_state", lambda *a, **k: None)
+    monkeypatch.setattr(merge, "_relax", relax)
+    monkeypatch.setattr(merge, "_centre", centre)
+    monkeypatch.setattr(signals, "install", lambda: None)  # pytest keeps its own SIGINT
+    out = os.path.join(tmp_out, "merge")
+    assert main(["demo_merge", "--quick", "--out", out]) == 3
+    if MPI.COMM_WORLD.rank == 0:
+        last = capsys.readouterr().out.strip().splitlines()[-1]
+        assert "the middle ridge's time FAILED (centre: diverged, Newton diverged on level 12)" in last, last
+        with open(os.path.join(out, "summary.json")) as f:
+            summary = json.load(f)
+        assert summary["status"] == "unresolved" and summary["ridge_merge_status"] == "failed"
+
+
+
+def test_the_small_square_is_cached_by_its_case_and_never_with_the_cache_off(monkeypatch, tmp_out):
+    """The scene's user cache (dolfinx_halo.io.cache): DOLFINX_HALO_CACHE=off computes the
+    small square's state and stores nothing; on, the first call stores it, the next reads it."""
+    from dataclasses import replace
+
+    from dolfinx_halo.studies.merge.run import small_square_state
+
+    case, xdg, said = replace(merge.MERGE_CASE, cells=16), os.path.join(tmp_out, "xdg"), []
+    monkeypatch.setenv("XDG_CACHE_HOME", xdg)
+    monkeypatch.setenv("DOLFINX_HALO_CACHE", "off")
+    small_square_state(case, os.path.join(tmp_out, "off"), MPI.COMM_WORLD, said.append)
+    assert any("computing the steady halo" in line for line in said) and not os.path.exists(xdg)
+    monkeypatch.delenv("DOLFINX_HALO_CACHE")
+    small_square_state(case, os.path.join(tmp_out, "on"), MPI.COMM_WORLD, said.append)
+    (entry,) = os.listdir(os.path.join(xdg, "dolfinx_halo"))
+    said.clear()
+    again = small_square_state(case, os.path.join(tmp_out, "again"), MPI.COMM_WORLD, said.append)
+    assert again == os.path.join(xdg, "dolfinx_halo", entry) and entry.startswith("small_square_")
+    assert any("from the cache" in line for line in said) and not any("computing" in line for line in said)
