@@ -24,11 +24,16 @@ PARALLEL = MPI.COMM_WORLD.size > 1
 
 
 def pytest_collection_modifyitems(config, items):
+    """Under mpirun: skip the tests that spawn their own processes (marker ``serial``) and
+    those whose run under mpirun only repeats the serial one (marker ``one_process``, with
+    its reason: formulas, COMM_SELF models)."""
     if PARALLEL:
         skip = pytest.mark.skip(reason="serial-only test (spawns its own processes)")
         for item in items:
             if "serial" in item.keywords:
                 item.add_marker(skip)
+            elif (mark := item.get_closest_marker("one_process")) is not None:
+                item.add_marker(pytest.mark.skip(reason=f"repeats the serial run: {mark.kwargs['reason']}"))
 
 
 def run_cli(*args, ranks=1, cwd=None, timeout=600, env=None):
@@ -47,6 +52,32 @@ def tmp_out(tmp_path_factory):
     comm = MPI.COMM_WORLD
     path = str(tmp_path_factory.mktemp("run")) if comm.rank == 0 else None
     return comm.bcast(path, root=0)
+
+
+def run_main(*args, cwd=None):
+    """``python -m dolfinx_halo ARGS`` in this process, for what the command line refuses
+    before any run (its exit status is main's return): (status, stdout, stderr). The
+    signal handlers and progress verbosity main sets are put back."""
+    import contextlib
+    import io
+    import signal
+
+    from dolfinx_halo.cli import main
+    from dolfinx_halo.io import progress
+
+    handlers = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM)}
+    said, here = progress.verbosity(), os.getcwd()
+    out, err = io.StringIO(), io.StringIO()
+    try:
+        os.chdir(cwd or here)
+        with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+            status = main([str(a) for a in args])
+    finally:
+        os.chdir(here)
+        progress.configure(said)
+        for s, h in handlers.items():
+            signal.signal(s, h)
+    return status, out.getvalue(), err.getvalue()
 
 
 def cli_profiles(args, folder, ranks=(1, 2)):
