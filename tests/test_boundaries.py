@@ -18,6 +18,7 @@ from dolfinx_halo.studies.boundaries import CONFIRM, Solver, run_boundaries
 QUIET = dict(log=lambda *a: None)
 
 
+@pytest.mark.one_process(reason="numpy only")
 def test_the_tracer_closes_a_circle_and_crosses_a_box():
     circle = arclength.trace(lambda x: x @ x - 1.0, np.array([1.0, 0.0]), np.array([0.0, 1.0]),
                              ((-2, 2), (-2, 2)), 0.1, 1e-4, 0.4)
@@ -30,28 +31,39 @@ def test_the_tracer_closes_a_circle_and_crosses_a_box():
     assert np.isclose(p[:, 0].min(), -1.0) and np.isclose(p[:, 0].max(), 1.0)
 
 
-@pytest.mark.parametrize("geometry,d", [("strip", 1), ("cylinder", 2), ("sphere", 3)])
+#: under mpirun the tracer's work is dealt to the ranks alike for every case: the strip's run at alpha = 0
+#: and the sphere's at alpha = 0.1 tell it
+_DEALT_ALIKE = pytest.mark.one_process(reason="dealt to the ranks as the strip's and alpha = 0.1's are")
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("geometry,d", [("strip", 1), pytest.param("cylinder", 2, marks=_DEALT_ALIKE),
+                                        pytest.param("sphere", 3, marks=_DEALT_ALIKE)])
 def test_alpha0_the_traced_boundary_is_d_V0_equal_Gamma(geometry, d, tmp_path):
     base = Parameters(alpha=0.0, M=0.0, B=0.0, nu=1.0)
     out = str(tmp_path) if MPI.COMM_WORLD.size == 1 else os.path.join("/tmp", f"bnd_test_{geometry}")
-    summary, rows = run_boundaries(get_geometry(geometry).meshed("graded"), 200, base, out, **QUIET)
+    # V = -V0 R lies in the P2 space: the centre's test function is exact on any mesh, 50 cells will do
+    summary, rows = run_boundaries(get_geometry(geometry).meshed("graded"), 50, base, out, **QUIET)
     G, V = np.array([r["Gamma"] for r in rows]), np.array([r["V0"] for r in rows])
-    assert len(rows) >= 10 and np.max(abs(d * V / G - 1)) < 1e-4
+    # exact to the corrector's tolerance (1e-8 in ln Gamma, ln V0): 3.2e-9 measured on 1 and 2 ranks
+    assert len(rows) >= 10 and np.max(abs(d * V / G - 1)) < 2e-8
     assert G.min() <= 0.1 * (1 + 1e-6) and G.max() >= 10 * (1 - 1e-6)  # over Gamma in [0.1, 10]
     assert {r["boundary"] for r in rows} == {"centre/edge"} and not summary["unconfirmed"]
 
 
-@pytest.mark.parametrize("alpha", [0.1, 1.0])
+@pytest.mark.slow
+@pytest.mark.parametrize("alpha", [0.1, pytest.param(1.0, marks=_DEALT_ALIKE)])
 def test_every_point_confirmed_across_the_curve_and_converged(alpha, tmp_path):
     """alpha 0.1 and 1: every point written is confirmed, a sample again by fresh solvers;
-    alpha 0.1: the curves move by less than 1e-4 from 200 to 400 cells (alpha 1: 3.4e-5, README)."""
+    alpha 0.1: the curves move by less than 5e-6 from 200 to 400 cells (measured 8.0e-7 on 1 and
+    2 ranks; alpha 1: 3.4e-5, README)."""
     base = Parameters(alpha=alpha, M=0.0, B=0.0, nu=1.0)
     geometry = get_geometry("sphere").meshed("graded")
     out = str(tmp_path) if MPI.COMM_WORLD.size == 1 else f"/tmp/bnd_test_alpha{alpha:g}"
     summary, rows = run_boundaries(geometry, 200, base, out, finer=400 if alpha == 0.1 else None, **QUIET)
     assert {r["boundary"] for r in rows} == {"centre/shell", "edge/shell"} and all(r["confirmed"] for r in rows)
     if alpha == 0.1:
-        assert summary["convergence"]["max_shift"] < 1e-4 and summary["convergence"]["not_located"] == 0
+        assert summary["convergence"]["max_shift"] < 5e-6 and summary["convergence"]["not_located"] == 0
     # a sample confirmed again by fresh Solvers (none of the tracer's states): Newton continued
     # from their own state at the default parameters, for V0 < 5 (continued from it, Newton fails
     # at V0 ~ 10: the tracer reaches there along the curve)
@@ -94,6 +106,7 @@ class _Synthetic(Solver):
                 "growth_coarse": rate, "oscillatory": True, "cells": 0}
 
 
+@pytest.mark.one_process(reason="a formula for a solver")
 def test_a_growth_rate_zero_is_traced_and_confirmed_as_a_stability_boundary():
     from dolfinx_halo.studies.boundaries import BOX, brackets, coarse_map, trace_boundary
 
@@ -107,6 +120,7 @@ def test_a_growth_rate_zero_is_traced_and_confirmed_as_a_stability_boundary():
     assert all(r["confirmed"] and r["boundary"] == "stable/unstable (oscillatory)" for r in traced["rows"])
 
 
+@pytest.mark.one_process(reason="numpy only")
 def test_a_growth_rate_the_two_meshes_disagree_on_is_no_evidence():
     from dolfinx_halo.studies.boundaries import side_class
 
@@ -115,17 +129,19 @@ def test_a_growth_rate_the_two_meshes_disagree_on_is_no_evidence():
     assert side_class({**facts, "growth_coarse": 27.0}, "growth") == "unstable"
 
 
+@pytest.mark.slow
 @pytest.mark.serial
 def test_the_command_reports_how_far_its_points_move(tmp_path):
     """By default every point is located again on twice the cells: summary.json's
-    'convergence' and boundaries.csv's 'shift' (alpha = 0: the boundary is exact)."""
+    'convergence' and boundaries.csv's 'shift' (alpha = 0: the boundary is exact, the shifts are
+    the corrector's tolerance 1e-8: 2.3e-9 measured)."""
     import json
 
     out = tmp_path / "b"
     assert main(["boundaries", "--alpha", "0", "--geometry", "strip", "--cells", "50", "--grid", "4", "-q",
                  "--out", str(out)]) == 0
     summary = json.loads((out / "summary.json").read_text())
-    assert summary["convergence"]["cells"] == 100 and summary["convergence"]["max_shift"] < 1e-6
+    assert summary["convergence"]["cells"] == 100 and summary["convergence"]["max_shift"] < 2e-8
     with open(out / "boundaries.csv") as f:
         shifts = [float(r["shift"]) for r in csv.DictReader(f)]
-    assert shifts and max(shifts) < 1e-6
+    assert shifts and max(shifts) < 2e-8
