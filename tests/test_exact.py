@@ -54,11 +54,12 @@ def test_alpha0_steady_state_converges_at_second_order(geometry, B):
         errors["A"].append(l2_error(model, model.A, A))
         errors["e"].append(l2_error(model, model.e, e))
         errors["V"].append(l2_error(model, model.V, V))
-    for name in ("A", "e"):
+    # measured on 1 and 2 ranks: orders 1.967-1.994; at 80 cells A 1.0e-4-2.5e-4, e 2.1e-5-6.3e-5
+    for name, bound in (("A", 1e-3), ("e", 3e-4)):
         orders = np.log2(np.array(errors[name][:-1]) / np.array(errors[name][1:]))
-        assert np.all(orders > 1.8), f"{geometry} B={B} {name}: errors {errors[name]}, orders {orders}"
-        assert errors[name][-1] < 1e-3
-    assert max(errors["V"]) < 1e-10  # V = -V0 R lies in the P2 velocity space
+        assert np.all(orders > 1.9), f"{geometry} B={B} {name}: errors {errors[name]}, orders {orders}"
+        assert errors[name][-1] < bound, (name, errors[name])
+    assert max(errors["V"]) < 1e-12  # V = -V0 R lies in the P2 velocity space (measured 1.2e-15: round-off)
 
 
 @pytest.mark.parametrize("geometry", list(RADIAL))
@@ -72,15 +73,17 @@ def test_steady_means_are_exact_for_elastic_and_active_networks(geometry):
         errors.append((abs(diag["mean_A"] - exact.mean_density(p.Gamma, p.V0, p.B, d)),
                        abs(diag["mean_e"] - exact.mean_strain(p.V0, p.e_b, d))))
     (eA1, ee1), (eA2, ee2) = errors
-    assert eA2 < 2e-4 and ee2 < 2e-3, errors
-    assert eA2 < eA1 and ee2 < ee1, f"mean errors do not fall with refinement: {errors}"
+    # measured on 1 and 2 ranks at 100 cells: A 6.6e-7-2.6e-5, e 1.7e-5-2.6e-4 (the sphere the largest),
+    # falling 3.9-4.0x from 50 cells: second order
+    assert eA2 < 1e-4 and ee2 < 1e-3, errors
+    assert eA1 / eA2 > 3.5 and ee1 / ee2 > 3.5, f"mean errors do not fall at second order: {errors}"
 
 
 def test_quadratic_law_keeps_mean_A_exact():
     """The A balance does not depend on the strain law: mean A = 3 V0 / Gamma."""
     p = Parameters(alpha=0.1, Gamma=2.5, V0=1.0, relaxation="quadratic")
     model = steady_model("sphere", p, 100)
-    assert abs(model.functionals.diagnostics()["mean_A"] - 1.2) < 1e-3
+    assert abs(model.functionals.diagnostics()["mean_A"] - 1.2) < 5e-5  # measured 9.3e-6 on 1 and 2 ranks
 
 
 def test_changing_parameters_needs_no_new_model():
@@ -100,4 +103,4 @@ def test_changing_parameters_needs_no_new_model():
     model.update_parameters(p2)
     model.set_initial_state()
     assert run_strategy(model, "pseudo-time", dt=step_size(model, 8.0), tol=1e-11, T_max=500.0).steady
-    assert np.allclose(model.A.x.array, fresh.A.x.array, atol=1e-6)
+    assert np.allclose(model.A.x.array, fresh.A.x.array, atol=1e-9)  # to tol 1e-11: 3.4e-11 on 1 and 2 ranks
