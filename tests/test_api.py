@@ -4,6 +4,7 @@
 import os
 
 import numpy as np
+import pytest
 from mpi4py import MPI
 
 from dolfinx_halo import GEOMETRIES, Case, Parameters, Result, run
@@ -20,7 +21,8 @@ def test_run_returns_the_answer_with_its_profile_and_summary(tmp_out):
     assert isinstance(result, Result) and result.status == "steady" and not result.failed_checks
     assert set(os.listdir(".")) == here  # no folder given: no files
     s = result.summary
-    assert s["solver"] == "newton" and s["residual"] < 1e-10 and abs(s["mean_A"] - 1.2) < 1e-3
+    # mean A = 3 V0 / Gamma exactly in the continuum: 2.2e-5 off at 80 cells (1 and 2 ranks; 9e-7 at 400)
+    assert s["solver"] == "newton" and s["residual"] < 1e-10 and abs(s["mean_A"] - 1.2) < 1e-4
     if MPI.COMM_WORLD.rank == 0:
         r, A = result.profile["r"], result.profile["A"]
         # a steady radial state on the graded mesh: [R_MIN, 1], cells of 1/80 from r ~ 0.4 on
@@ -34,6 +36,7 @@ def test_run_returns_the_answer_with_its_profile_and_summary(tmp_out):
     assert {"summary.json", "profile.csv", "case.json", "paraview.xdmf"} <= set(os.listdir(out))
 
 
+@pytest.mark.one_process(reason="no run")
 def test_a_geometry_is_one_class():
     """The ellipse brings its mesh, its normal boundary velocity and its closed-form
     influx; all else (operators, profile, checks, refinement policy) is the base class's."""
@@ -50,10 +53,13 @@ def test_steady_state_on_the_ellipse_passes_its_checks_and_the_judge(tmp_out):
                  log=lambda *a: None)
     assert result.status == "steady", result.message
     model, s = result.model, result.summary
-    # the influx through the (polygonal) boundary against the ellipse's closed form
+    # the influx through the (polygonal) boundary against the ellipse's closed form, and the steady mean
+    # A = mean influx / Gamma (B = 0); measured on 1 and 2 ranks: 4.3e-4, 1.1e-3 (the volume), 8.4e-4
     f = model.functionals
-    assert abs(f.integrate("influx_A") / f.volume / model.geometry.mean_influx(1.0) - 1) < 0.01
-    assert abs(f.volume / (np.pi * 0.6) - 1) < 0.01
+    influx = model.geometry.mean_influx(1.0)
+    assert abs(f.integrate("influx_A") / f.volume / influx - 1) < 2e-3
+    assert abs(f.volume / (np.pi * 0.6) - 1) < 5e-3
+    assert abs(s["mean_A"] / (influx / HALO.Gamma) - 1) < 4e-3
     assert s["geometry"] == "ellipse" and 0.1 < s["peak_r"] < 0.9
     if MPI.COMM_WORLD.rank == 0:
         assert judge(out) == ("ok", "")
