@@ -7,7 +7,7 @@ import h5py
 import numpy as np
 import pytest
 
-from conftest import run_cli
+from conftest import run_cli, run_main
 from dolfinx_halo.io.files import read_csv
 
 pytestmark = pytest.mark.serial
@@ -25,10 +25,10 @@ def test_solve_steady_sphere_writes_the_contract(tmp_path):
     summary = json.loads((out / "summary.json").read_text())
     assert SUMMARY_KEYS <= summary.keys()
     assert summary["params"]["Gamma"] == 2.5 and summary["geometry"] == "sphere"
-    assert summary["steady"] is True and summary["residual"] < 1e-6
+    assert summary["steady"] is True
     assert summary["cells"] == 100 and summary["ranks"] == 1 and summary["steps"] > 10
     assert 0.4 < summary["peak_r"] < 0.65 and summary["peak_A"] > 1.3  # a halo, not a centre peak
-    assert abs(summary["mass"] / (4 / 3 * np.pi) - 1.2) < 1e-3  # mean A = 3 V0 / Gamma
+    assert abs(summary["mass"] / (4 / 3 * np.pi) - 1.2) < 1e-4  # mean A = 3 V0 / Gamma (1.4e-5 off at 100 cells)
     assert summary["max_e"] > 100  # the singular centre strain of the halo regime
 
     profile = read_csv(out / "profile.csv")
@@ -39,7 +39,8 @@ def test_solve_steady_sphere_writes_the_contract(tmp_path):
     assert np.isclose(profile["V"][-1], -1.0) and abs(profile["V"][0]) < 1e-3
     # a halo: A -> 0 at the centre (its exponent positive, as predicted), no singular core
     centre = summary["centre"]
-    assert centre["A_exponent"] > 0 and abs(centre["A_exponent"] - centre["A_exponent_predicted"]) < 0.05
+    # the fitted exponent 1.2857063 against the predicted Gamma / kappa - 3 = 1.2855881 (1.2e-4)
+    assert centre["A_exponent"] > 0 and abs(centre["A_exponent"] - centre["A_exponent_predicted"]) < 1e-3
     assert summary["singular_centre"] is None and not np.any(profile["core"])
     assert np.isclose(profile["A"][-1], 1.0) and np.isclose(profile["e"][-1], 1.0)
     i = np.argmax(profile["A"])
@@ -47,7 +48,7 @@ def test_solve_steady_sphere_writes_the_contract(tmp_path):
     # the force balance keeps the total stress constant away from the singular centre
     inner = r > 0.1
     total = profile["sigma_total"][inner]
-    assert np.ptp(total) < 0.05 * np.max(np.abs(profile["sigma_viscous"][inner]))
+    assert np.ptp(total) < 1e-3 * np.max(np.abs(profile["sigma_viscous"][inner]))  # measured 1.4e-4
 
     assert summary["solver"] == "newton" and summary["residual"] < 1e-10  # relative steady residual
     assert summary["stability"]["computed"] and summary["stability"]["stable"]
@@ -112,10 +113,10 @@ def test_a_tolerance_below_rounding_is_met_at_the_rounding_floor(tmp_path):
     [],
 ])
 def test_bad_arguments_give_one_line_and_status_2(args, tmp_path):
-    proc = run_cli(*args, cwd=tmp_path)
-    assert proc.returncode == 2, proc.stderr
-    lines = proc.stderr.strip().splitlines()
-    assert len(lines) == 1 and "error" in lines[0], proc.stderr
+    status, _, err = run_main(*args, cwd=tmp_path)
+    assert status == 2, err
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and "error" in lines[0], err
     assert not os.path.exists(tmp_path / "x")
 
 
@@ -129,6 +130,7 @@ def test_help_and_list():
     assert proc.returncode == 0 and "demo_halo" in proc.stdout
 
 
+@pytest.mark.slow
 def test_demo_halo_quick_writes_profile_png(tmp_path):
     proc = run_cli("demo_halo", "--quick", "--out", tmp_path / "demo")
     assert proc.returncode == 0, proc.stderr
