@@ -66,16 +66,19 @@ def test_a_wrong_direct_solver_option_is_caught(tmp_path):
     assert "no solution" in proc.stderr and "halo_V_" in proc.stderr and "Traceback" not in proc.stderr
 
 
+@pytest.mark.one_process(reason="COMM_SELF models only")
 def test_checks_of_the_halo_pass_and_name_their_values():
     model = Model(get_geometry("sphere"), Parameters(alpha=0.1, Gamma=2.5, V0=1.0), 100, comm=MPI.COMM_SELF)
     result = run_strategy(model, "newton", stability=False)
     assert result.status == "steady" and result.found
     assert {"finite", "positivity", "layer", "oscillation", "residual", "balance_A", "balance_e"} <= \
         set(result.checks)
-    assert result.checks["balance_A"]["value"] < 1e-3 and result.checks["residual"]["value"] < 1e-10
+    # the balance of A to 1.2e-5 at 100 cells (its check's limit is 1e-2); Newton's tolerance 1e-10
+    assert result.checks["balance_A"]["value"] < 1e-4 and result.checks["residual"]["value"] < 1e-10
     assert result.failed_checks == []
 
 
+@pytest.mark.one_process(reason="COMM_SELF models only")
 def test_grid_oscillation_is_counted():
     """A node-to-node swing planted into a smooth state is counted by the
     oscillation check (and makes the state fail it)."""
@@ -92,6 +95,7 @@ def test_grid_oscillation_is_counted():
     assert not by_name["oscillation"].ok and by_name["oscillation"].value >= 10
 
 
+@pytest.mark.one_process(reason="COMM_SELF models only")
 @pytest.mark.parametrize("Gamma, V0", [(0.1, 1.3), (0.1, 3.0)])
 def test_singular_centre_artefact_is_self_similar_and_inside_the_core(Gamma, V0):
     """alpha = 0 with Gamma << 3 V0: A = R^(Gamma/V0 - 3), nearly not integrable.
@@ -134,4 +138,4 @@ def test_fixed_steps_that_are_not_time_accurate_are_caught(tmp_path):
     assert s["checks"]["time_error"]["value"] > 0.05 and "--dt <=" in s["message"]
     proc = run_cli("solve", "--geometry", "sphere", "--cells", "100", "--T", "5", "--out", tmp_path / "halo")
     assert proc.returncode == 0, proc.stderr
-    assert summary_of(tmp_path / "halo")["checks"]["time_error"]["value"] < 1e-3
+    assert summary_of(tmp_path / "halo")["checks"]["time_error"]["value"] < 1e-4  # measured 1.1e-5
