@@ -25,7 +25,8 @@ def profile(model):
 ])
 def test_newton_and_pseudo_time_agree(geometry, params):
     """Where both converge, the two strategies solve the same discrete
-    equations: their steady profiles agree to 1e-8 (relative to max A, e)."""
+    equations: their steady profiles agree to 1e-9 (relative to max A, e; measured 1e-12 to
+    4.8e-11 on 1 and 2 ranks, pseudo-time to 1e-13)."""
     model = Model(get_geometry(geometry), params, 40)
     newton = run_strategy(model, "newton", stability=False)
     assert newton.steady and newton.residual < 1e-10, newton.message
@@ -36,7 +37,7 @@ def test_newton_and_pseudo_time_agree(geometry, params):
     got = profile(model)
     for key in ("A", "e"):
         err = np.max(np.abs(got[key] - ref[key])) / np.max(np.abs(ref[key]))
-        assert err < 1e-8, (key, err)
+        assert err < 1e-9, (key, err)
 
 
 def test_newton_converges_quadratically_from_a_neighbour():
@@ -56,6 +57,7 @@ def test_newton_converges_quadratically_from_a_neighbour():
     assert rates and max(rates) > 1.7, norms  # |F_k+1| ~ |F_k|^2 once close
 
 
+@pytest.mark.one_process(reason="COMM_SELF models only")
 def test_continuation_sweep_equals_fresh_solves():
     """A sweep that continues from neighbour to neighbour gives the steady
     states that fresh solves from the uniform state give."""
@@ -71,6 +73,7 @@ def test_continuation_sweep_equals_fresh_solves():
         assert np.isclose(r.peak_A, A.max(), rtol=1e-9) and np.isclose(r.centre_A, A[0], rtol=1e-7, atol=1e-9)
 
 
+@pytest.mark.one_process(reason="COMM_SELF models only")
 def test_stability_of_the_halo_and_of_a_refined_state():
     """The halo (alpha 0.1, Gamma 2.5, V0 1) is linearly stable, its slowest
     mode decaying at about the strain relaxation rate 1; at alpha = 1,
@@ -81,7 +84,8 @@ def test_stability_of_the_halo_and_of_a_refined_state():
     stable = run_strategy(model, "newton")
     assert stable.steady and stable.stability["stable"]
     assert stable.stability["method"] == "dense"
-    assert -1.1 < stable.stability["max_real"] < -0.9
+    # the continuum's slowest rate is the strain relaxation rate, -1: 9.2e-6 off at 30 cells, 9.3e-7 at 60
+    assert abs(stable.stability["max_real"] + 1) < 1e-4
     # at 30 cells this state fails the strain balance (11 %): the sweep refines it until its checks pass
     from dolfinx_halo.studies.sweep import solve_point
 
@@ -95,6 +99,7 @@ def test_stability_of_the_halo_and_of_a_refined_state():
     assert unstable.stable is True and unstable.max_growth < 0
 
 
+@pytest.mark.one_process(reason="COMM_SELF models only")
 def test_small_systems_use_petsc_lu_and_agree_with_mumps():
     """solvers.direct: PETSc's own LU on one process for small systems; the
     answer is MUMPS' to round-off."""
@@ -122,6 +127,7 @@ def test_small_systems_use_petsc_lu_and_agree_with_mumps():
     assert np.allclose(default.A.x.array, mumps.A.x.array, rtol=1e-10, atol=1e-12)
 
 
+@pytest.mark.one_process(reason="COMM_SELF models only")
 def test_unknown_strategy_is_a_value_error():
     model = Model(get_geometry("strip"), Parameters(), 10, comm=MPI.COMM_SELF)
     with pytest.raises(ValueError, match="unknown strategy"):
@@ -137,6 +143,7 @@ def _as_dense(X):
     return D
 
 
+@pytest.mark.one_process(reason="COMM_SELF models only")
 def test_restricted_eigenproblem_equals_the_full_pencil():
     """The growth rates from the (A, e) support block of (-J)^-1 M (V
     eliminated exactly) are those of the whole pencil -J x = sigma M x, and
@@ -160,6 +167,7 @@ def test_restricted_eigenproblem_equals_the_full_pencil():
     assert abs(lead - sigma[0]) < 1e-6 * abs(sigma[0])
 
 
+@pytest.mark.one_process(reason="numpy only")
 def test_rows_are_dealt_to_ranks_in_turn_as_snakes():
     from dolfinx_halo.studies.phase import dealt_rows
 
@@ -168,6 +176,7 @@ def test_rows_are_dealt_to_ranks_in_turn_as_snakes():
     assert sorted(dealt_rows(30, 30, 0, 2) + dealt_rows(30, 30, 1, 2)) == list(range(900))
 
 
+@pytest.mark.one_process(reason="COMM_SELF models only")
 def test_second_pass_retries_a_missed_point_from_a_state_found_elsewhere():
     """A point no rank found (here: marked so) is solved again from the nearest
     state any rank found, by continuation from it."""
@@ -185,6 +194,7 @@ def test_second_pass_retries_a_missed_point_from_a_state_found_elsewhere():
     assert results[1].found and results[1].steady and results[1].how.startswith("second pass: continuation")
 
 
+@pytest.mark.one_process(reason="COMM_SELF models only")
 def test_fine_radial_meshes_converge_at_their_rounding_floor():
     """The sphere halo with P2 transport at 640 cells cannot reach |F| / |F0| = 1e-10 in
     double precision (its floor is ~2e-10): it is certified by a Newton correction at
