@@ -15,8 +15,9 @@ QUIET = dict(log=lambda *a: None)
 @pytest.mark.parametrize("geometry,d", [("strip", 1), ("cylinder", 2), ("sphere", 3)])
 @pytest.mark.parametrize("ratio", [1.1, 30.0])
 def test_default_settings_resolve_the_alpha0_singular_centre(geometry, d, ratio):
-    """d V0 / Gamma from 1.1 to 30: within 1e-3 of the exact A for r >= 1e-3, the
-    exponent fitted as predicted, the peak a resolved value, no value at R = 0."""
+    """d V0 / Gamma from 1.1 to 30: within 1e-3 of the exact A for r >= 1e-3 (measured 6e-6 to
+    6.8e-4), the exponent fitted as predicted (to 5e-6 to 1.5e-4 of 1 + |p|, on 1 and 2 ranks),
+    the peak a resolved value, no value at R = 0."""
     Gamma = 1.0
     p = Parameters(alpha=0.0, M=0.0, B=0.0, Gamma=Gamma, V0=ratio * Gamma / d, nu=1.0)
     result = run(Case(geometry=geometry, cells=80, steady=True, params=p, stability=False), **QUIET)
@@ -24,7 +25,7 @@ def test_default_settings_resolve_the_alpha0_singular_centre(geometry, d, ratio)
     s = result.summary
     predicted = Gamma / p.V0 - d
     sc = s["singular_centre"]
-    assert sc is not None and abs(sc["A_exponent"] - predicted) < 0.02 * (1 + abs(predicted)), sc
+    assert sc is not None and abs(sc["A_exponent"] - predicted) < 1e-3 * (1 + abs(predicted)), sc
     assert sc["resolved_to"] < 1e-3 and s["center_A"] is None
     if MPI.COMM_WORLD.rank == 0:
         r, A = result.profile["r"], result.profile["A"]
@@ -46,17 +47,20 @@ def _history(t, top, rates):
     return np.column_stack([t, np.full(n, 1e-3), top, np.zeros(n), np.zeros(n), rates, rates])
 
 
+@pytest.mark.one_process(reason="numpy only")
 def test_the_probe_classifies_a_blow_up_with_its_time_and_exponent():
     t = np.linspace(0.0, 0.999, 400)
     h = _history(t, (1.0 - t) ** -1.5, np.ones_like(t))  # T* = 1, A ~ (T* - T)^-1.5
     kind, ev = probe.classify(h)
-    assert kind == "collapse" and abs(ev["blow_up_time"] - 1.0) < 0.01 and abs(ev["exponent"] - 1.5) < 0.1
+    # measured: T* 1.2e-4 and the exponent 3.9e-3 off
+    assert kind == "collapse" and abs(ev["blow_up_time"] - 1.0) < 1e-3 and abs(ev["exponent"] - 1.5) < 0.02
 
 
+@pytest.mark.one_process(reason="numpy only")
 def test_the_probe_classifies_an_oscillation_and_a_settling_run():
     t = np.linspace(0.0, 40.0, 4000)
     kind, ev = probe.classify(_history(t, 2.0 + 0.3 * np.sin(2 * np.pi * t / 3.0), np.ones_like(t)))
-    assert kind == "oscillation" and abs(ev["period"] - 3.0) < 0.05
+    assert kind == "oscillation" and abs(ev["period"] - 3.0) < 5e-3  # measured 7.5e-4
     kind, _ = probe.classify(_history(t, 2.0 + np.exp(-t), np.exp(-t)))  # rates 4e-18 at the end
     assert kind == "settles"
     kind, _ = probe.classify(_history(t, 2.0 + 0.3 * np.exp(-t) * np.sin(t), np.full_like(t, 1e-3)))
