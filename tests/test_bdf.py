@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 from mpi4py import MPI
 
-from conftest import run_cli
+from conftest import run_cli, run_main
 from dolfinx_halo.driver.strategies.bdf2 import _formula
 from dolfinx_halo.driver import run_strategy
 from dolfinx_halo.geometry import get_geometry
@@ -17,6 +17,7 @@ from dolfinx_halo.parameters import Parameters
 HALO = Parameters(alpha=0.1, Gamma=2.5, V0=1.0, M=0.0, B=0.0, nu=1.0)
 
 
+@pytest.mark.one_process(reason="numpy only")
 def test_constant_step_formula_is_bdf2_with_milne_factor_two_elevenths():
     w = [np.array([1.0]), np.array([2.0]), np.array([4.0])]
     history = [(0.0, w[0]), (0.1, w[1]), (0.2, w[2])]
@@ -29,6 +30,7 @@ def test_constant_step_formula_is_bdf2_with_milne_factor_two_elevenths():
     assert np.isclose(shift, 20.0) and np.allclose(target, w[0]) and factor == 1.0
 
 
+@pytest.mark.one_process(reason="numpy only")
 def test_variable_step_formula_integrates_a_quadratic_exactly():
     """BDF2 and its predictor are exact for quadratics, at any step ratio."""
     y = lambda t: 1.0 + 2.0 * t - 3.0 * t ** 2  # noqa: E731
@@ -54,6 +56,7 @@ def halo_runs():
     return model, runs
 
 
+@pytest.mark.one_process(reason="COMM_SELF models only")
 def test_bdf2_is_second_order_and_its_error_estimate_bounds_the_error(halo_runs):
     model, runs = halo_runs
     weights = model.functionals.node_weights()
@@ -65,12 +68,14 @@ def test_bdf2_is_second_order_and_its_error_estimate_bounds_the_error(halo_runs)
         assert result.checks["time_error"]["ok"]
         errors[rtol] = np.sum(weights * np.abs(A - reference)) / np.sum(weights * np.abs(reference))
         steps[rtol] = result.steps
-        assert result.checks["time_error"]["value"] >= errors[rtol]  # the summed local estimates bound the error
+        # the summed local estimates bound the error, and not by orders of magnitude (3.9-5.0x measured)
+        assert errors[rtol] <= result.checks["time_error"]["value"] < 20 * errors[rtol]
     order = np.log(errors[1e-2] / errors[1e-4]) / np.log(steps[1e-4] / steps[1e-2])
     assert order > 1.7, (errors, steps)  # second order in the number of steps
     assert errors[1e-2] > errors[1e-3] > errors[1e-4]
 
 
+@pytest.mark.one_process(reason="COMM_SELF models only")
 def test_bdf2_and_backward_euler_converge_to_the_same_transient(halo_runs):
     model, runs = halo_runs
     reference = runs[1e-6][1]
@@ -84,6 +89,7 @@ def test_bdf2_and_backward_euler_converge_to_the_same_transient(halo_runs):
     assert 1.7 < distance[0] / distance[1] < 2.3  # backward Euler's first-order error, to BDF2's limit
 
 
+@pytest.mark.one_process(reason="numpy only")
 def test_merge_events_are_located_inside_the_step_where_they_happen():
     """The ridge count and the centre event on a line whose inner ridges fade linearly in
     time, and the relaxation time of a field decaying to its limit: each located on the
@@ -108,6 +114,7 @@ def test_merge_events_are_located_inside_the_step_where_they_happen():
     assert abs(tr - np.log(4.0)) < 0.01  # 2 exp(-t) = 0.5; the quadratic through three states
 
 
+@pytest.mark.slow
 @pytest.mark.serial
 def test_solve_with_rtol_runs_bdf2_and_reports_its_time_error(tmp_path):
     proc = run_cli("solve", "--geometry", "sphere", "--cells", "40", "--T", "1", "--rtol", "1e-3",
@@ -120,10 +127,11 @@ def test_solve_with_rtol_runs_bdf2_and_reports_its_time_error(tmp_path):
         args = ["solve", "--geometry", "sphere", "--cells", "20", *bad, "--out", tmp_path / "bad"]
         if "--steady" not in bad:
             args += ["--T", "1"]
-        proc = run_cli(*args)
-        assert proc.returncode == 2 and "rtol" in proc.stderr, proc.stderr
+        status, _, err = run_main(*args)
+        assert status == 2 and "rtol" in err, err
 
 
+@pytest.mark.slow
 @pytest.mark.serial
 def test_a_resumed_bdf2_run_agrees_with_the_uninterrupted_one_to_its_tolerance(tmp_path):
     """resume restarts BDF2's history (a short backward-Euler step): not bit-identical,
