@@ -7,7 +7,7 @@ import re
 
 import pytest
 
-from conftest import run_cli
+from conftest import run_cli, run_main
 from dolfinx_halo.io.progress import Progress
 from dolfinx_halo.report import in_words
 from dolfinx_halo.driver import RunState
@@ -28,7 +28,9 @@ def test_a_run_ends_with_its_answer_in_words_and_q_silences_it(tmp_path):
     assert proc.returncode == 0, proc.stderr
     last = proc.stdout.strip().splitlines()[-1]
     words = re.match(r"steady state \(newton\): peak A = ([\d.]+) at R = ([\d.]+) ", last)
-    assert words and abs(float(words[1]) - 1.49) < 0.01 and abs(float(words[2]) - 0.52) < 0.01, last
+    # against a reference by another discretisation (P2 transport, 400 cells: peak A 1.48995 at R = 0.52067);
+    # printed 1.49 (.4g) at the node R = 0.517, within a cell (1/100) of the peak
+    assert words and abs(float(words[1]) - 1.48995) < 5e-4 and abs(float(words[2]) - 0.52067) < 0.01, last
     assert "linearly stable" in last
     assert str(tmp_path / "a") in last and "paraview.xdmf" in last
     quiet = run_cli("solve", "--geometry", "sphere", "--cells", "100", "--steady", *HALO, "-q",
@@ -70,6 +72,7 @@ def test_progress_line_of_a_newton_run_names_its_residual():
     assert words.startswith("no answer: unresolved (failed checks: positivity)")
 
 
+@pytest.mark.slow
 def test_a_case_from_a_toml_file_and_from_a_case_json_with_options_on_top(tmp_path):
     toml = tmp_path / "halo.toml"
     toml.write_text('geometry = "sphere"\ncells = 80\nsteady = true\n[params]\nalpha = 0.1\nGamma = 2.5\n'
@@ -91,24 +94,27 @@ def test_a_case_from_a_toml_file_and_from_a_case_json_with_options_on_top(tmp_pa
                        ('cells = 10\nsteady = true\n', "geometry")):
         bad = tmp_path / "bad.toml"
         bad.write_text(text)
-        proc = run_cli("solve", "--config", bad, "--out", tmp_path / "bad")
-        assert proc.returncode == 2 and word in proc.stderr and len(proc.stderr.strip().splitlines()) == 1, text
+        status, _, err = run_main("solve", "--config", bad, "--out", tmp_path / "bad")
+        assert status == 2 and word in err and len(err.strip().splitlines()) == 1, text
         assert not (tmp_path / "bad").exists()
 
 
+@pytest.mark.slow
 def test_scene_parameters_by_set(tmp_path):
     proc = run_cli("demo_halo", "--quick", "--set", "Gamma=2.0", "--set", "alpha=0.2", "--out", tmp_path / "h")
-    assert proc.returncode in (0, 3), proc.stderr
+    assert proc.returncode == 0, proc.stderr  # a steady halo (peak A 2.122 at R 0.615)
     case = json.loads((tmp_path / "h" / "case.json").read_text())
     assert case["params"]["Gamma"] == 2.0 and case["params"]["alpha"] == 0.2
-    assert proc.stdout.strip().splitlines()[-1].startswith("demo_halo: ")
+    assert proc.stdout.strip().splitlines()[-1].startswith("demo_halo: steady state (newton): ")
     for bad in ("Gama=2", "Gamma", "Gamma=abc", "Gamma=-1"):
-        proc = run_cli("demo_halo", "--quick", "--set", bad, "--out", tmp_path / "bad")
-        assert proc.returncode == 2 and len(proc.stderr.strip().splitlines()) == 1, (bad, proc.stderr)
+        status, _, err = run_main("demo_halo", "--quick", "--set", bad, "--out", tmp_path / "bad")
+        assert status == 2 and len(err.strip().splitlines()) == 1, (bad, err)
 
 
-def _radial_and_square_runs(tmp_path):
-    runs = {}
+@pytest.fixture(scope="module")
+def radial_and_square_runs(tmp_path_factory):
+    """A steady sphere and a square with frames, each run once for the tests that read their files."""
+    tmp_path, runs = tmp_path_factory.mktemp("runs"), {}
     for name, args in (("sphere", ["--geometry", "sphere", "--cells", "100", "--steady", *HALO]),
                        ("square", ["--geometry", "square", "--cells", "16", "--T", "1", "--output-interval", "0.5"])):
         proc = run_cli("solve", *args, "-q", "--out", tmp_path / name)
@@ -117,10 +123,10 @@ def _radial_and_square_runs(tmp_path):
     return runs
 
 
-def test_paraview_index_holds_every_field_on_one_mesh_in_double_precision(tmp_path):
+def test_paraview_index_holds_every_field_on_one_mesh_in_double_precision(radial_and_square_runs):
     import xml.etree.ElementTree as ET
 
-    for name, folder in _radial_and_square_runs(tmp_path).items():
+    for name, folder in radial_and_square_runs.items():
         text = (folder / "paraview.xdmf").read_text()
         assert "xi:include" not in text and "XInclude" not in text
         root = ET.fromstring(text)
@@ -137,13 +143,13 @@ def test_paraview_index_holds_every_field_on_one_mesh_in_double_precision(tmp_pa
         assert "nondimensional" in series.find("Information").get("Value")
 
 
-def test_checkpoints_carry_the_mesh_elements_parameters_and_versions(tmp_path):
+def test_checkpoints_carry_the_mesh_elements_parameters_and_versions(radial_and_square_runs):
     import glob
 
     import h5py
     import numpy as np
 
-    folder = _radial_and_square_runs(tmp_path)["square"]
+    folder = radial_and_square_runs["square"]
     (path,) = glob.glob(str(folder / "checkpoints" / "ckpt_*.h5"))
     with h5py.File(path) as h5:
         assert h5.attrs["dolfinx_halo_version"] and h5.attrs["dolfinx_version"].startswith("0.")
@@ -158,9 +164,10 @@ def test_checkpoints_carry_the_mesh_elements_parameters_and_versions(tmp_path):
         assert h5["V/values"].shape[1] == 2
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(not (__import__("shutil").which("pvbatch") and __import__("shutil").which("Xvfb")),
                     reason="ParaView's pvbatch and Xvfb are not installed")
-def test_paraview_renders_a_run_and_plot_over_line_sees_the_fields(tmp_path):
+def test_paraview_renders_a_run_and_plot_over_line_sees_the_fields(tmp_path, radial_and_square_runs):
     import csv
     import math
     import subprocess
@@ -168,7 +175,7 @@ def test_paraview_renders_a_run_and_plot_over_line_sees_the_fields(tmp_path):
     import numpy as np
 
     script = __import__("pathlib").Path(__file__).resolve().parents[1] / "paraview" / "render.sh"
-    for name, folder in _radial_and_square_runs(tmp_path).items():
+    for name, folder in radial_and_square_runs.items():
         out = tmp_path / f"{name}_png"
         proc = subprocess.run([str(script), str(folder), str(out)], capture_output=True, text=True, timeout=300)
         assert proc.returncode == 0, proc.stdout + proc.stderr
