@@ -9,6 +9,7 @@ import dataclasses
 import os
 
 import numpy as np
+import pytest
 from mpi4py import MPI
 
 from dolfinx_halo import exact
@@ -27,6 +28,7 @@ def steady(points, cells=40, **options):
     return results
 
 
+@pytest.mark.one_process(reason="numpy only")
 def test_classify():
     r = np.linspace(0, 1, 11)
     assert classify(r, 1 - r) == "centre"
@@ -102,26 +104,29 @@ def test_total_stress_is_constant_and_switches_at_the_peak(tmp_out):
         assert np.isclose(facts["total_spread_relative"], vi["total_spread_relative"], rtol=1e-6)
 
 
+@pytest.mark.slow
+@pytest.mark.one_process(reason="a radial family on all ranks, as test_scenes_radial's (6x the serial wall)")
 def test_myosin_scene_reports_every_variant(tmp_out):
     """Fig. 5A (demo_myosin --quick, 60 cells): M = 0, 1, 2 are linearly
     stable steady halos (Newton) with inward flow that speeds up with M; for
-    M = 5 and 10 (a sharp, unresolved ridge at the edge, round-off decides
-    between attractors: 1 or 2 ranks differ) the scene says for each either
-    'steady' with its stability or why no steady state was found."""
+    M = 5 and 10 (a sharp, unresolved ridge at the edge: round-off decides which
+    state the search ends in, A = 938 or 19117 at M = 10 on 1 or 2 ranks) no steady
+    state is found at 60 cells, and the scene says why: M = 5 is 'unresolved' (a state
+    exists, with grid-scale extrema, and none at 480 cells), M = 10 'not_steady'
+    (measured alike on 1 and 2 ranks)."""
     verdict = run_scene("demo_myosin", os.path.join(tmp_out, "myosin"), quick=True, log=lambda *a: None)
     v = verdict["variants"]
     for M in (0, 1, 2):
         assert v[f"M{M}"]["steady"] and v[f"M{M}"]["stable"] is True, v[f"M{M}"]
         assert v[f"M{M}"]["max_outward_V"] < 1e-6
     assert v["M0"]["mean_speed"] < v["M1"]["mean_speed"] < v["M2"]["mean_speed"]
-    for M in (5, 10):
-        x = v[f"M{M}"]
-        if x["steady"]:
-            assert x["stable"] in (True, False)
-        else:
-            assert x["reason"] and x["status"] in ("not_steady", "diverged", "unresolved")
+    m5, m10 = v["M5"], v["M10"]
+    assert not m5["steady"] and m5["status"] == "unresolved" and m5["stable"] is None, m5
+    assert "oscillation" in m5["reason"] and "at 480 cells no steady state was found" in m5["reason"], m5
+    assert not m10["steady"] and m10["status"] == "not_steady" and "above tol 1e-10" in m10["reason"], m10
 
 
+@pytest.mark.one_process(reason="COMM_SELF models only")
 def test_myosin_10_transient_is_stopped_by_the_step_guard():
     """Fig. 5A, coarse and short: at M = 1 (halo parameters) the run completes
     with inward flow. At M = 10 the density concentrates without bound within
@@ -142,6 +147,7 @@ def test_myosin_10_transient_is_stopped_by_the_step_guard():
     assert result.t_end < 5.0
 
 
+@pytest.mark.slow
 def test_phase_scene_writes_panels(tmp_out):
     """demo_phase's machinery on a 2 x 2 grid per alpha: files, counts and the
     alpha = 0 agreement with the exact rule."""
