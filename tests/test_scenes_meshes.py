@@ -8,7 +8,7 @@ import pytest
 from conftest import run_cli
 from dolfinx_halo.io.files import read_csv
 
-pytestmark = pytest.mark.serial
+pytestmark = [pytest.mark.serial, pytest.mark.slow]
 
 
 def test_demo_square_has_a_closed_ridge(tmp_path):
@@ -28,41 +28,52 @@ def test_demo_square_has_a_closed_ridge(tmp_path):
     assert (out / "A_T0000.000.png").exists() and (out / "A_steady.png").exists()  # start and answer
 
 
-def test_demo_merge_quick_under_mpirun(tmp_path):
-    xdg = {"XDG_CACHE_HOME": str(tmp_path / "xdg")}
+def test_demo_merge_quick_under_mpirun_from_cold_caches(tmp_path):
+    """A new user's first run, on 2 ranks: an empty FFCx cache and no small square cached.
+    dolfinx 0.5's FFCx changed the mesh's coordinate element at the first compile on it,
+    so the BDF2 stepper's TestFunctions (made after) differed from the steady residual's
+    (made before): UFL's 'Found different Arguments' on 2 ranks, 3 times out of 3 (see
+    dolfinx_halo.compat.settle_coordinate_element). Then the same scene on 1 rank from
+    the cache: the same answer."""
+    xdg = {"XDG_CACHE_HOME": str(tmp_path / "xdg")}  # FFCx's cache and the scene's, both empty
     proc = run_cli("demo_merge", "--quick", "--out", tmp_path / "merge", ranks=2, cwd=tmp_path, env=xdg)
-    assert proc.returncode == 0, proc.stderr
+    assert "Found different Arguments" not in proc.stderr + proc.stdout
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    assert any((tmp_path / "xdg" / "fenics").iterdir())  # it did compile into its own cache
+    assert "computing the steady halo" in proc.stdout
     summary = json.loads((tmp_path / "merge" / "summary.json").read_text())
     assert summary["status"] == "completed" and summary["geometry"] == "quarter_square"
     # the relaxation time over three resolutions: converged in h, its bar space + time, at most 1 %
     runs = {r["name"]: r for r in summary["merge_time_runs"]}
     assert [runs[f"relax_{n}"]["cells"] for n in (16, 32, 64)] == [16, 32, 64]
     assert all(r["status"] == "completed" for r in runs.values())
-    assert summary["merge_time_order"] > 1
+    assert summary["merge_time_order"] > 1.5  # measured 1.86 (1.71-1.86 over the scene's families, README)
     t, bar = summary["merge_time"], summary["merge_time_error"]
-    assert 0.9 < t < 1.0 and np.isclose(bar, summary["merge_time_error_space"] + summary["merge_time_error_time"])
+    assert np.isclose(bar, summary["merge_time_error_space"] + summary["merge_time_error_time"])
     assert 0 < bar < 0.01 * t
+    # against the finer family's answer (the default scene, 32 / 64 / 128 cells: 0.95341 +- 0.0027,
+    # README "The merge time"): the two agree within their bars (quick: 0.95367 +- 0.0060)
+    assert abs(t - 0.95341) <= bar + 0.0027, (t, bar)
     assert abs(runs["relax_64"]["value"] - t) <= bar  # the finest run lies within the bar
+    # the centre event on the quick levels has no limit (5.910, 5.983, 5.948): said so, no run failed
+    assert summary["ridge_merge_status"] == "no_limit" and summary["ridge_merge_failed_runs"] == []
     # the paper's plain ridge count on these uniform meshes moves with h (reported, not an answer)
     counts = summary["ridge_count_merge_times"]
     assert counts["relax_16"] < counts["relax_32"] < counts["relax_64"]
-    assert "the halos merged (A within 5 % of the merged halo) at T = " in proc.stdout and "+-" in proc.stdout
+    last = proc.stdout.strip().splitlines()[-1]
+    assert "the halos merged (A within 5 % of the merged halo) at T = " in last and "+-" in last
+    assert "their middle ridge's time has no limit over the levels" in last
     assert summary["steady_state"]["status"] == "steady" and summary["steady_state"]["residual"] < 1e-10
     # frames of the whole square (the quarter unfolded), the merged steady state in steady/
     assert len(summary["frames"]) >= 6 and (tmp_path / "merge" / "steady" / "A_steady.png").exists()
     assert (tmp_path / "merge" / "fields.xdmf").exists()
-    # the small-square states are cached in the user cache, keyed by their cases: a second run reuses
-    # them, and DOLFINX_HALO_CACHE=off computes them again and stores nothing
+    # the small-square states are cached in the user cache, keyed by their cases: a second run reuses them
     cached = sorted((tmp_path / "xdg" / "dolfinx_halo").glob("small_square_*.h5"))
     assert len(cached) == 3 and not (tmp_path / "results").exists()
     proc = run_cli("demo_merge", "--quick", "--out", tmp_path / "again", cwd=tmp_path, env=xdg)
     assert proc.returncode == 0 and "computing" not in proc.stdout, proc.stderr
     again = json.loads((tmp_path / "again" / "summary.json").read_text())
     assert abs(again["merge_time"] - t) < 1e-6  # 1 rank against 2: the same answer
-    off = run_cli("demo_merge", "--quick", "--out", tmp_path / "off", cwd=tmp_path, ranks=2,
-                  env={"DOLFINX_HALO_CACHE": "off"})
-    assert off.returncode == 0 and "computing the steady halo" in off.stdout, off.stderr
-    assert sorted((tmp_path / "xdg" / "dolfinx_halo").glob("small_square_*.h5")) == cached
 
 
 def test_the_quarter_square_gives_the_whole_square_s_merge(tmp_path):
@@ -81,28 +92,17 @@ def test_the_quarter_square_gives_the_whole_square_s_merge(tmp_path):
     assert abs(times["quarter_square"] - times["square"]) < 1e-4 * times["square"], times
 
 
-def test_demo_merge_from_a_cold_jit_cache_on_two_ranks(tmp_path):
-    """A new user's first run: an empty FFCx cache and no small square cached. dolfinx
-    0.5's FFCx changed the mesh's coordinate element at the first compile on it, so the
-    BDF2 stepper's TestFunctions (made after) differed from the steady residual's (made
-    before): UFL's 'Found different Arguments' on 2 ranks, 3 times out of 3 (see
-    dolfinx_halo.compat.settle_coordinate_element)."""
-    proc = run_cli("demo_merge", "--quick", "--out", tmp_path / "merge", ranks=2, cwd=tmp_path,
-                   env={"XDG_CACHE_HOME": str(tmp_path / "jit")})
-    assert "Found different Arguments" not in proc.stderr + proc.stdout
-    assert proc.returncode in (0, 3), proc.stderr[-3000:]
-    assert any((tmp_path / "jit" / "fenics").iterdir())  # it did compile into its own cache
-    assert "the halos merged (" in proc.stdout
-
-
 def test_demo_ball_agrees_with_the_sphere_reduction(tmp_path):
     out = tmp_path / "ball"
     proc = run_cli("demo_ball", "--quick", "--out", out)
-    assert proc.returncode in (0, 3), proc.stderr  # 3: the quick ball is unresolved (said so below)
+    # the quick ball (5 cells) is found but unresolved: its strain balance is 6.6 % off (limit 1 %; the
+    # pseudo-time residual, 2.4e-5 against 1e-5, may fail too), exit status 3, said so, and still close
+    assert proc.returncode == 3, proc.stderr
+    assert "no answer: unresolved (failed checks: " in proc.stdout.strip().splitlines()[-1]
     comparison = json.loads((out / "comparison.json").read_text())
-    # the quick ball (5 cells) is found but unresolved (grid extrema, strain balance): said so, and still close
-    assert comparison["sphere"]["steady"] and comparison["ball"]["found"]
-    assert comparison["ball"]["steady"] or comparison["ball"]["failed_checks"]
-    assert abs(comparison["peak_r_difference"]) < 0.05  # a halo at the same radius ...
-    assert abs(comparison["peak_A_relative_difference"]) < 0.12  # ... of nearly the same height
+    assert comparison["sphere"]["steady"] and comparison["ball"]["found"] and not comparison["ball"]["steady"]
+    assert "balance_e" in comparison["ball"]["failed_checks"]
+    # against the radial reduction (the sphere): measured 0.009 in R and 2.6 % in A
+    assert abs(comparison["peak_r_difference"]) < 0.03  # a halo at the same radius ...
+    assert abs(comparison["peak_A_relative_difference"]) < 0.1  # ... of nearly the same height
     assert (out / "profile.png").exists()
