@@ -15,6 +15,7 @@ from dolfinx_halo.convergence import richardson
 from dolfinx_halo.studies.bench.steady import nested_l2_error
 
 
+@pytest.mark.one_process(reason="numpy only")
 def test_nested_error_is_exact_for_fields_the_coarse_mesh_holds():
     """A P2 field on 4 cells is a P2 field on 8: no distance; a P1 field against x^2
     has the closed-form error of linear interpolation."""
@@ -27,6 +28,7 @@ def test_nested_error_is_exact_for_fields_the_coarse_mesh_holds():
     assert np.isclose(err, np.sqrt(2 * h ** 5 / 30 / 0.2))
 
 
+@pytest.mark.one_process(reason="numpy only")
 def test_richardson_recovers_limit_and_order():
     values = [1.0 + 0.3 * h ** 2 for h in (0.4, 0.2, 0.1)]
     limit, order = richardson(values, 2.0)
@@ -37,6 +39,7 @@ def test_richardson_recovers_limit_and_order():
     assert richardson(values[:2] + [None], 2.0) == (None, None)
 
 
+@pytest.mark.slow
 @pytest.mark.serial
 def test_quick_bench_writes_its_table_and_the_orders_hold(tmp_path):
     proc = run_cli("bench", "--quick", "--out", tmp_path / "b")
@@ -61,11 +64,13 @@ def test_quick_bench_writes_its_table_and_the_orders_hold(tmp_path):
     merge = [r for r in rows if r["case"].startswith("merge")]
     assert len(merge) == 9 and all(r["status"] == "completed" for r in merge)
     limits = summary["merge_time"]
-    # the merge time converges in h at an observed order of at least 1, to a limit
-    assert limits["h"]["observed_order"] > 1 and limits["h"]["extrapolated"] is not None
+    # the merge time converges in h (observed order 1.86 measured; 1.71-1.86 over the scene's families), to
+    # the limit of the finer family (demo_merge's default, 32 / 64 / 128 cells: 0.95341 +- 0.0027, README)
+    # within both bars (this family's, demo_merge --quick's: 0.0060)
+    assert limits["h"]["observed_order"] > 1.5 and abs(limits["h"]["extrapolated"] - 0.95341) < 0.0060 + 0.0027
     # backward Euler's merge time converges at first order in dT; BDF2's moves less over its whole
     # range of rtol (64x) than Euler's over dT (4x), and lies closer to Euler's limit than Euler's best
-    assert 0.7 < limits["backward Euler"]["observed_order"] < 1.3
+    assert 0.9 < limits["backward Euler"]["observed_order"] < 1.1  # measured 0.990
     bdf2 = [r for r in merge if r["case"] == "merge rtol"]
     euler = [r for r in merge if r["case"] == "merge backward Euler"]
     spread = lambda rs: max(float(r["value"]) for r in rs) - min(float(r["value"]) for r in rs)  # noqa: E731
