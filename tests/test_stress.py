@@ -1,5 +1,5 @@
 """The stress suite (dolfinx_halo.stress): its quick run has no silent
-failure, on 1 rank and under mpirun -n 2, and its judge is not blind."""
+failure, and its judge is not blind."""
 
 import os
 
@@ -7,12 +7,14 @@ import numpy as np
 import pytest
 from mpi4py import MPI
 
-from conftest import run_cli
+from conftest import run_main
 
 from dolfinx_halo.io.files import write_csv, write_json
 from dolfinx_halo.studies.stress import judge, run_stress
 
 
+@pytest.mark.slow
+@pytest.mark.one_process(reason="each case runs on COMM_SELF: 2 ranks share out the same 40 runs")
 def test_quick_stress_has_no_silent_failures(tmp_out):
     """No answer the code certifies is rejected by the judge (seed 0 had one
     fixed-step run 'completed' while off in peak A against dT / 4 before the
@@ -21,7 +23,7 @@ def test_quick_stress_has_no_silent_failures(tmp_out):
     assert summary["points"] == 40
     assert sum(summary["counts"].values()) == 40
     assert summary["silent_failures"] == 0, summary["silent"]
-    assert summary["counts"]["steady"] + summary["counts"]["completed"] >= 5  # it does judge answers
+    assert summary["counts"]["steady"] + summary["counts"]["completed"] >= 10  # it does judge answers (13 of 40)
     # every run without an answer carries a diagnosis; no plain steady state goes below -2 % of its peak
     assert summary["undiagnosed"] == 0 and summary["negative_steady"] == 0, summary
     assert summary["diagnoses"]["settles"] == 0  # a probe that settles gives the answer, or says why not
@@ -29,6 +31,7 @@ def test_quick_stress_has_no_silent_failures(tmp_out):
         assert os.path.exists(os.path.join(tmp_out, "stress", "stress.csv"))
 
 
+@pytest.mark.one_process(reason="rank 0 judges files alone")
 def test_the_judge_rejects_planted_failures(tmp_path):
     """A 'steady' sphere state whose files break positivity, or the balance of
     A, is rejected by the judge; the exact alpha = 0 profile is accepted."""
@@ -71,11 +74,11 @@ def test_the_judge_rejects_planted_failures(tmp_path):
     (["--out", "/proc/no/such/folder"], "cannot use /proc/no/such/folder"),
 ])
 def test_stress_bad_input_is_one_line_and_exit_2(tmp_path, args, words):
-    full = ["stress", "--quick", "--out", tmp_path / "s", *args]
-    proc = run_cli(*full)
-    assert proc.returncode == 2 and words in proc.stderr and "Traceback" not in proc.stderr, proc.stderr
+    status, _, err = run_main("stress", "--quick", "--out", tmp_path / "s", *args)
+    assert status == 2 and words in err and "Traceback" not in err, err
 
 
+@pytest.mark.one_process(reason="numpy only")
 def test_the_judge_integrates_a_nonlinear_law_of_a_p1_field():
     """The mean of law(u) for P1 u on triangles: the vertex rule is exact for u only
     (two triangles, u = x, law u^2: vertex rule 1/2, exact 1/3)."""
