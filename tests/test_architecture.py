@@ -10,6 +10,8 @@ import pytest
 
 from conftest import ROOT
 
+pytestmark = pytest.mark.one_process(reason="reads the source files")
+
 #: the layers, bottom first (a module's layer is that of the longest prefix it has)
 LAYERS = (
     ("dolfinx_halo.compat", "dolfinx_halo.parameters", "dolfinx_halo.units", "dolfinx_halo.exact",

@@ -33,7 +33,7 @@ def alpha0_error(geometry, cells):
     return np.sqrt(model.comm.allreduce(fem.assemble_scalar(err), op=MPI.SUM))
 
 
-@pytest.mark.parametrize("geometry, cells", [("disk", (8, 16)), ("ball", (4, 6))])
+@pytest.mark.parametrize("geometry, cells", [("disk", (8, 16)), pytest.param("ball", (4, 6), marks=pytest.mark.slow)])
 def test_disk_and_ball_match_the_exact_radial_solution(geometry, cells):
     coarse, fine = (alpha0_error(geometry, n) for n in cells)
     order = np.log(coarse / fine) / np.log(cells[1] / cells[0])
@@ -57,6 +57,7 @@ def test_square_run_is_rank_count_independent():
     assert np.isclose(world_diag["mass"], single_diag["mass"], rtol=1e-8)
 
 
+@pytest.mark.slow
 @pytest.mark.serial
 def test_square_solve_under_mpirun_matches_serial(tmp_path):
     args = ["solve", "--geometry", "square", "--cells", "16", "--T", "0.5"]
@@ -65,6 +66,7 @@ def test_square_solve_under_mpirun_matches_serial(tmp_path):
         assert np.allclose(profiles[1][key], profiles[2][key], rtol=1e-7, atol=1e-8), key
 
 
+@pytest.mark.one_process(reason="COMM_SELF models only")
 def test_compiling_a_form_changes_no_argument_made_before(tmp_path):
     """The root of demo_merge's cold-cache crash: dolfinx 0.5's FFCx replaced a mesh's
     coordinate element at the first compile on it (a cache miss), so an Argument made

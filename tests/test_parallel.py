@@ -56,6 +56,7 @@ def test_a_graded_steady_state_is_rank_count_independent():
         assert np.allclose(states[0]["A"], states[1]["A"], rtol=1e-8), "graded A differs with the ranks"
 
 
+@pytest.mark.slow
 @pytest.mark.serial
 def test_mpirun_two_ranks_gives_the_serial_profile(tmp_path):
     args = ["solve", "--geometry", "cylinder", "--alpha", "0.1", "--Gamma", "2.5", "--V0", "1",

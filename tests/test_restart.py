@@ -71,6 +71,7 @@ def test_half_written_checkpoint_is_never_the_newest(tmp_out):
     assert np.isclose(summary["t_end"], 0.75) and summary["steps"] == 9
 
 
+@pytest.mark.slow
 @pytest.mark.serial
 def test_checkpoint_from_two_ranks_restarts_on_one_and_two(tmp_path):
     common = ["solve", "--geometry", "square", "--alpha", "0.1", "--cells", "12", "--checkpoint-interval", "0.25"]

@@ -22,7 +22,11 @@ FIGURES = {"demo_profile": "profile.png", "demo_bulk": "bulk.png", "demo_drugs":
            "demo_scaling": "scaling.png"}
 
 
-@pytest.mark.parametrize("name", sorted(CHECKS))
+#: under mpirun every scene runs its family alike (dolfinx_halo.studies.family): demo_bulk's run tells it
+_FAMILY_ALIKE = pytest.mark.one_process(reason="a radial family on all ranks, as demo_bulk's")
+
+
+@pytest.mark.parametrize("name", [n if n == "demo_bulk" else pytest.param(n, marks=_FAMILY_ALIKE) for n in sorted(CHECKS)])
 def test_scene_quick(name, tmp_out):
     out = os.path.join(tmp_out, name)
     verdict = run_scene(name, out, quick=True, log=lambda *a: None)

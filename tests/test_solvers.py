@@ -1,5 +1,6 @@
 """Solver configuration: one solver's default options never leak into the next."""
 
+import pytest
 from mpi4py import MPI
 
 from dolfinx_halo.geometry import get_geometry
@@ -7,6 +8,7 @@ from dolfinx_halo.model import Model
 from dolfinx_halo.parameters import Parameters
 
 
+@pytest.mark.one_process(reason="COMM_SELF models only")
 def test_defaults_do_not_leak_between_models():
     """A square model (iterative transport defaults) and then a radial one
     (direct solves) under the same prefixes: each keeps its own defaults."""
@@ -46,6 +48,7 @@ def test_the_coupled_solve_by_fieldsplit_gives_lus_state_with_iterations_flat_in
     assert finer.summary["peak_memory_MB_per_rank"] > 0
 
 
+@pytest.mark.one_process(reason="COMM_SELF models only")
 def test_a_direct_coupled_solve_leaves_no_option_behind():
     """Options nobody reads are reported at exit by Debian 13's PETSc, on stdout (they broke
     the last line of a run): a radial steady system adds none to the database."""

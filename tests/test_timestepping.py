@@ -3,9 +3,13 @@ whose reported rates are known functions of the step."""
 
 from types import SimpleNamespace
 
+import pytest
+
 from dolfinx_halo.solvers import SolverError
 from dolfinx_halo.driver.strategies import PseudoTime
 from dolfinx_halo.model.timestep import check_step
+
+pytestmark = pytest.mark.one_process(reason="stand-in models, no MPI")
 
 
 def pseudo_time(model, dt, **options):

@@ -1,9 +1,12 @@
 """Physical <-> nondimensional parameters."""
 
 import numpy as np
+import pytest
 
 from dolfinx_halo.parameters import Parameters
 from dolfinx_halo.units import DISCUSSION, PhysicalParameters
+
+pytestmark = pytest.mark.one_process(reason="formulas only")
 
 
 def test_the_discussion_values_give_the_quoted_nondimensional_ranges():
