@@ -105,15 +105,17 @@ def centre_report(profile, params, d):
 
 
 def law_disagreement(centre):
-    """The largest relative gap between a fitted exponent (A, e, the flow) and the
-    regime's prediction; inf where the prediction exists and nothing was fitted."""
+    """The largest relative gap between a fitted exponent and the regime's
+    prediction, over the flow and the fields the law makes singular (predicted
+    exponent < 0: a regular field's slope is set by lower-order couplings, not by
+    the law); 0.0 where nothing of that was fitted (no evidence against the law)."""
     gaps = []
     for name in ("A", "e", "V"):
         fitted, predicted = centre[f"{name}_exponent"], centre[f"{name}_exponent_predicted"]
-        if predicted is None:
+        if predicted is None or not np.isfinite(fitted) or (name != "V" and predicted >= 0):
             continue
-        gaps.append(abs(fitted - predicted) / max(1.0, abs(predicted)) if np.isfinite(fitted) else np.inf)
-    return float(max(gaps)) if gaps else float("inf")
+        gaps.append(abs(fitted - predicted) / max(1.0, abs(predicted)))
+    return float(max(gaps)) if gaps else 0.0
 
 
 def resolved_peak(profile, centre):

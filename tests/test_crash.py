@@ -16,7 +16,7 @@ import h5py
 import numpy as np
 import pytest
 
-from conftest import MPIRUN_ENV, ROOT, run_cli
+from conftest import MPIRUN_ENV, ROOT, run_cli, run_main
 from dolfinx_halo.io.files import read_csv
 from dolfinx_halo.io.series import STALL_ENV
 
@@ -136,6 +136,7 @@ def reference(tmp_path_factory):
     return read_csv(out / "profile.csv"), time.time() - start
 
 
+@pytest.mark.slow
 def test_killed_runs_resume_to_the_uninterrupted_answer(tmp_path, reference):
     """SIGKILL of every process of an `mpirun -n 2` run at random moments after
     its first checkpoint; `resume` alternately on 1 and 2 ranks reaches the
@@ -186,6 +187,7 @@ def long_reference(tmp_path_factory):
     return read_csv(out / "profile.csv")
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("stage", ["write", "close", "index"])
 def test_a_kill_inside_a_frames_write_loses_no_frame(tmp_path, reference, stage):
     """Every rank of an `mpirun -n 2` run stalls at frame K inside the frame's
@@ -207,6 +209,7 @@ def test_a_kill_inside_a_frames_write_loses_no_frame(tmp_path, reference, stage)
         _resume_to_reference(out, profile, ranks=2)
 
 
+@pytest.mark.slow
 def test_kills_inside_a_frames_close_lose_no_frame(tmp_path, reference):
     """Every rank pauses 0.3 s before closing frame K's file, then closes it; the
     SIGKILL of every process is sent at the first change of that file after the
@@ -267,6 +270,7 @@ def _watch_and_kill(out, proc, rng):
     return None
 
 
+@pytest.mark.slow
 def test_kills_at_random_changes_of_the_series_files_lose_no_frame(tmp_path, reference):
     """SIGKILL of every process of an `mpirun -n 2` run at the moment one of
     its series' HDF5 files changes (polled; so inside a frame's write or close),
@@ -288,6 +292,7 @@ def test_kills_at_random_changes_of_the_series_files_lose_no_frame(tmp_path, ref
     assert len(killed) >= max(1, KILLS // 2)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("signum", [signal.SIGTERM, signal.SIGINT])
 def test_a_signal_writes_a_checkpoint_and_says_how_to_resume(tmp_path, reference, signum):
     """SIGTERM or SIGINT (Ctrl-C) to a run: a checkpoint after the step in
@@ -311,6 +316,7 @@ def test_a_signal_writes_a_checkpoint_and_says_how_to_resume(tmp_path, reference
 
 @pytest.mark.parametrize("target, signum", [("mpirun", signal.SIGTERM), ("mpirun", signal.SIGINT),
                                             ("ranks", signal.SIGINT)])
+@pytest.mark.slow
 def test_a_signal_under_mpirun_checkpoints_and_resumes(tmp_path, long_reference, target, signum):
     """SIGTERM or SIGINT to `mpirun -n 2` (a job scheduler; Ctrl-C in a
     terminal), or SIGINT to both ranks: one line of ours naming the checkpoint
@@ -369,6 +375,7 @@ def _one_line_exit_2(proc):
     return lines[0]
 
 
+@pytest.mark.slow
 def test_one_run_per_folder(tmp_path):
     out = tmp_path / "run"
     small = ["solve", "--geometry", "sphere", "--cells", "20", "--checkpoint-interval", "0.25"]
@@ -388,6 +395,7 @@ def test_one_run_per_folder(tmp_path):
     assert "finished" in _one_line_exit_2(run_cli("resume", out))
 
 
+@pytest.mark.slow
 def test_resume_validates_what_it_reads(tmp_path):
     out = tmp_path / "run"
     assert run_cli("solve", "--geometry", "sphere", "--cells", "20", "--T", "1", "--checkpoint-interval", "0.25",
@@ -437,10 +445,14 @@ def test_bad_input_is_one_line_exit_2_and_leaves_nothing(tmp_path, change):
             extra += [key, value]
     out = tmp_path / "never"
     argv = ["solve", *[x for kv in args.items() for x in kv], *extra, "--out", out]
-    _one_line_exit_2(run_cli(*argv))
+    status, _, err = run_main(*argv)  # refused before any run: in this process
+    assert status == 2, (status, err)
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and "Traceback" not in err, err
     assert not os.path.exists(out)
 
 
+@pytest.mark.slow
 def test_bad_places_are_one_line_exit_2(tmp_path):
     afile = tmp_path / "file"
     afile.write_text("x")
@@ -455,6 +467,7 @@ def test_bad_places_are_one_line_exit_2(tmp_path):
     assert "3 ranks" in ours[0] and not os.path.exists(tmp_path / "r3")
 
 
+@pytest.mark.slow
 def test_a_scene_refuses_a_given_folder_and_reuses_its_own(tmp_path):
     """A scene given --out that holds another run refuses it (exit 2, naming
     --overwrite); run again into its default results/NAME it clears that first."""

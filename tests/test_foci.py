@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from dolfinx_halo import Case, Parameters, run
-from dolfinx_halo.centre import centre_report, fit_power
+from dolfinx_halo.centre import centre_report, fit_power, law_disagreement
 
 QUIET = dict(log=lambda *a: None)
 #: the issue's example: myosin drives a singular centre (alpha = 0, nu = 0)
@@ -50,6 +50,15 @@ def test_the_exponent_of_a_law_with_a_constant_is_fitted_from_its_slope():
     for p in (-0.0909, -1.5, 2.0):
         _, fitted = fit_power(r, -0.7 + 2.0 * r ** p)
         assert abs(fitted - p) < 1e-3, (p, fitted)
+
+
+def test_only_fitted_singular_fields_and_the_flow_are_held_to_the_law():
+    """A regular e (predicted exponent > 0) and an A whose fit failed are no evidence
+    against the law (demo_drugs' phalloidin f = 0.3: A ~ r^-0.027 unfitted, e's slope
+    0.43 set by its coupling to A, not 0.96)."""
+    c = {"A_exponent": float("nan"), "A_exponent_predicted": -0.027, "e_exponent": 0.43,
+         "e_exponent_predicted": 0.96, "V_exponent": 1.003, "V_exponent_predicted": 1.0}
+    assert abs(law_disagreement(c) - 0.003) < 1e-9
 
 
 def test_a_law_that_the_fit_does_not_follow_is_not_agreed():
