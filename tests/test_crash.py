@@ -32,8 +32,8 @@ def _env():
     return dict(os.environ, **MPIRUN_ENV)
 
 
-def _start(args, ranks=2, env=None):
-    cmd = ["mpirun", "-n", str(ranks), sys.executable, "-m", "dolfinx_halo", *map(str, args)]
+def _start(args, ranks=2, env=None, mpirun=()):
+    cmd = ["mpirun", *mpirun, "-n", str(ranks), sys.executable, "-m", "dolfinx_halo", *map(str, args)]
     return subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                             env=dict(_env(), **(env or {})), cwd=ROOT)
 
@@ -173,8 +173,8 @@ def test_killed_runs_resume_to_the_uninterrupted_answer(tmp_path, reference):
     assert done >= 1
 
 
-#: a run long enough for a signal to land while it steps (300 steps)
-LONG_RUN = [*RUN, "--dt", "0.01"]
+#: a run long enough for a signal to land while it steps (750 steps)
+LONG_RUN = [*RUN, "--dt", "0.004"]
 
 
 @pytest.fixture(scope="module")
@@ -329,7 +329,10 @@ def test_a_signal_under_mpirun_checkpoints_and_resumes(tmp_path, long_reference,
     sends the ranks SIGCONT, SIGTERM 1 s later and SIGKILL 1 s after that."""
     profile = long_reference
     out = tmp_path / f"{target}{int(signum)}"
-    proc = _start([*LONG_RUN, "--out", out])
+    # OpenMPI 4's default second between SIGTERM and SIGKILL was missed once on a loaded machine
+    # (CI beside another suite): the test takes the README's remedy, 4 s
+    wider = ("--mca", "odls_base_sigkill_timeout", "4") if target == "mpirun" and _openmpi_major() == 4 else ()
+    proc = _start([*LONG_RUN, "--out", out], mpirun=wider)
     _wait_for_checkpoint(out / "checkpoints", proc)
     for pid in ([proc.pid] if target == "mpirun" else _descendants(proc.pid)):
         if target == "mpirun" or _is_rank(pid):
