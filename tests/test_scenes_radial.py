@@ -1,5 +1,5 @@
-"""The radial multi-run scenes end to end at --quick (serially and under
-mpirun -n 2): their files, and the verdict each one reports."""
+"""The radial multi-run scenes end to end at --quick: their files, and the verdict
+each one reports (under mpirun -n 2: demo_bulk, whose family runs as the others' do)."""
 
 import json
 import os
