@@ -6,8 +6,8 @@ an :class:`OutputSchedule`, so the loop never decides what is written.
 On disk a series (a run's first segment; a resumed segment is
 fields_partN.xdmf with its own folder fields_partN/) is::
 
-    fields.xdmf       the index in dolfinx's layout (a mesh grid, one temporal
-                      collection per field): what dolfinx and meshio read
+    fields.xdmf       the index dolfinx and meshio read: the mesh grid, then one
+                      temporal collection with A, e, V at each time
     paraview.xdmf     the same frames, one dataset per time (ParaView)
     fields.h5         the mesh, written once (where dolfinx's reader looks)
     fields/frame_000000.h5, ...   one frame each: /Function/{A,e,V}/<time>
@@ -78,6 +78,7 @@ class FieldSeries:
             "V": fem.Function(self.P1v, name="V"),
         }
         self.index = None  # rank 0: the SeriesIndex
+        self.count = 0  # frames written (every rank: names the next frame's file)
         self.last_t = None
         self._stall = _stall_point()
         if self.comm.rank == 0:
@@ -99,8 +100,7 @@ class FieldSeries:
         """Append the model's state at time t as one frame (collective)."""
         for target in self.out.values():
             target.interpolate(getattr(self.model, target.name))
-        n = len(self.index) if self.comm.rank == 0 else None
-        n = self.comm.bcast(n, root=0)
+        n = self.count
         name = f"frame_{n:06d}"
         tmp = os.path.join(self.folder, name + ".tmp.xdmf")
         with io.XDMFFile(self.comm, tmp, "w") as f:
@@ -120,7 +120,7 @@ class FieldSeries:
             grids = [relocate(c.find("Grid"), target) for c in collections]
             self.index.add(grids[0].find("Time").get("Value"), [g.find("Attribute") for g in grids])
             self.index.write(self.path)
-        self.comm.barrier()
+        self.count += 1
         self.last_t = t
 
     def annotate(self, notes):
