@@ -332,8 +332,14 @@ def test_a_signal_under_mpirun_checkpoints_and_resumes(tmp_path, long_reference,
     # OpenMPI 4's default second between SIGTERM and SIGKILL was missed once on a loaded machine
     # (CI beside another suite): the test takes the README's remedy, 4 s
     wider = ("--mca", "odls_base_sigkill_timeout", "4") if target == "mpirun" and _openmpi_major() == 4 else ()
-    proc = _start([*LONG_RUN, "--out", out], mpirun=wider)
-    _wait_for_checkpoint(out / "checkpoints", proc)
+    # every rank pauses 6 s inside frame 2's write (after the first checkpoint): the signal lands
+    # there whatever the load (OpenMPI 4 sends SIGTERM 4 s after it, SIGKILL 4 s later), and
+    # the run cannot end before it (it did once on a loaded machine: no line)
+    proc = _start([*LONG_RUN, "--out", out], mpirun=wider, env={STALL_ENV: "write:2:6"})
+    deadline = time.time() + 120
+    while not all(os.path.exists(out / "fields" / f"stalled.{r}") for r in range(2)):
+        assert proc.poll() is None and time.time() < deadline, proc.communicate()
+        time.sleep(0.02)
     for pid in ([proc.pid] if target == "mpirun" else _descendants(proc.pid)):
         if target == "mpirun" or _is_rank(pid):
             os.kill(pid, signum)
