@@ -242,10 +242,13 @@ def test_kills_inside_a_frames_close_lose_no_frame(tmp_path, reference):
 
 
 def _watch_and_kill(out, proc, rng):
-    """SIGKILL the run at a random change (size or modification time) of its
-    field series' files, drawn among the changes after its first checkpoint;
-    returns the file that changed."""
-    seen, changes, target = {}, 0, rng.randint(1, 12)
+    """SIGKILL the run at a random change of its field series' files (a file
+    appears, or its size or modification time changes), drawn among the
+    changes after its first checkpoint; returns the file that changed.
+    A new file counts: a frame's file is written once under a tmp name and
+    renamed, so on a fast machine the poll rarely sees one grow (CI ran all
+    12 frames of a run between two polls' growth checks)."""
+    seen, changes, target = {}, 0, rng.randint(1, 8)
     deadline = time.time() + 120
     while proc.poll() is None and time.time() < deadline:
         ready = os.path.isdir(out / "checkpoints") and os.listdir(out / "checkpoints")
@@ -260,7 +263,7 @@ def _watch_and_kill(out, proc, rng):
                 except FileNotFoundError:
                     continue
                 key = (st.st_size, st.st_mtime_ns)
-                if seen.get(path, key) != key and ready:
+                if seen.get(path) != key and ready:
                     changes += 1
                     if changes >= target:
                         _kill_all(proc)
