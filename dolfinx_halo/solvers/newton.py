@@ -36,6 +36,8 @@ from ..compat import apply_lifting, petsc_vec, set_bc
 from .fieldsplit import block_defaults, coupled, set_fields
 from .linear import SolverError, set_default_options
 
+#: chord(): the relative change of the shift (a0 / dT) beyond which the Jacobian is factorised again
+CHORD_SHIFT_CHANGE = 0.3
 #: a Newton correction this small relative to |w| is at rounding (see the module docstring)
 STEP_RTOL = 1e-8
 
@@ -154,10 +156,15 @@ class NewtonSolver:
         correction is negligible, ``rate`` the last contraction factor (None
         after a factorisation: the iterate's remaining error is then about
         rate / (1 - rate) of the correction). Returns (converged, iterations); w holds the last
-        iterate. :meth:`refactor` forces a new factorisation."""
+        iterate. :meth:`refactor` forces a new factorisation; so does a shift more than
+        CHORD_SHIFT_CHANGE away from the factorised one's (a Jacobian of a step 64 times
+        shorter, ~ shift m, made the first correction ~1/64 of Newton's and passed it as
+        converged: the focused mesh's first steps froze the state)."""
         self.w_prev.x.array[:] = w_prev
         self.shift.value = shift
         x = petsc_vec(self.w)
+        if self._chord is not None and abs(shift - self._chord) > CHORD_SHIFT_CHANGE * max(abs(shift), 1e-300):
+            self._chord = None
         refreshed, previous = False, None
         for it in range(1, max_it + 1):
             if self._chord is None:
