@@ -61,7 +61,8 @@ class Case:
     def geometry_object(self):
         g = get_geometry(self.geometry)
         g = g if self.extent is None else g.with_extent(self.extent)
-        return g.meshed(self.mesh or g.default_mesh(STRATEGIES[self.strategy].resolves_centre))
+        g = g.meshed(self.mesh or g.default_mesh(STRATEGIES[self.strategy].resolves_centre))
+        return g.resolving_layer(self.params)
 
     @classmethod
     def from_dict(cls, data):

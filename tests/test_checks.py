@@ -23,11 +23,21 @@ def summary_of(out):
 
 
 @pytest.mark.serial
-def test_boundary_layer_corner_is_refined_to_the_exact_balance(tmp_path):
+def test_boundary_layer_corner_is_resolved_to_the_exact_balance(tmp_path):
     """demo_phase's corner (Gamma 10, V0 0.03: a layer of 0.003 against h = 0.025)
-    was certified with mean A 0.097 against the exact 3 V0 / Gamma = 0.009; now
-    it is refined until its checks pass, and right to 1 %."""
-    proc = run_cli("solve", *CORNER, "--out", tmp_path / "auto")
+    was certified with mean A 0.097 against the exact 3 V0 / Gamma = 0.009. The
+    default (graded) mesh is graded toward R = 1 for the layer: right to 1 % on the
+    cells asked; the uniform mesh is refined until its checks pass, and right to 1 %;
+    without refinement it is unresolved, with the layer's fix."""
+    proc = run_cli("solve", *CORNER, "--out", tmp_path / "graded")
+    assert proc.returncode == 0, proc.stderr
+    s = summary_of(tmp_path / "graded")
+    assert s["status"] == "steady" and s["cells"] == 40 and s["mesh"] == "graded"
+    assert abs(s["mean_A"] / (3 * 0.03 / 10) - 1) < 0.01
+    assert all(c["ok"] for c in s["checks"].values())
+    assert s["checks"]["layer"]["value"] >= 16 - 1e-9  # cells across the layer: EDGE_RESOLUTION * 40
+
+    proc = run_cli("solve", *CORNER, "--mesh", "uniform", "--out", tmp_path / "auto")
     assert proc.returncode == 0, proc.stderr
     s = summary_of(tmp_path / "auto")
     assert s["status"] == "steady" and s["cells"] > 40 and s["cells_asked"] == 40
@@ -35,7 +45,7 @@ def test_boundary_layer_corner_is_refined_to_the_exact_balance(tmp_path):
     assert all(c["ok"] for c in s["checks"].values())
     assert s["refinements"][0]["cells"] == 40 and "layer" in s["refinements"][0]["failed_checks"]
 
-    proc = run_cli("solve", *CORNER, "--refine", "off", "--out", tmp_path / "off")
+    proc = run_cli("solve", *CORNER, "--mesh", "uniform", "--refine", "off", "--out", tmp_path / "off")
     assert proc.returncode == 3
     s = summary_of(tmp_path / "off")
     assert s["status"] == "unresolved" and not s["steady"] and "layer" in s["failed_checks"]

@@ -67,9 +67,10 @@ def _add_discretisation_options(p, required=True):
     g.add_argument("--degree", type=positive_int, default=None, help="Lagrange degree of A and e (default 1)")
     g.add_argument("--vdegree", type=positive_int, default=None,
                    help="Lagrange degree of V (default degree + 1)")
-    g.add_argument("--mesh", choices=("uniform", "graded"), default=None,
+    g.add_argument("--mesh", choices=("uniform", "graded", "focused"), default=None,
                    help="radial geometries: graded (the default for steady states: cells growing from r = 1e-4, "
-                        "the singular centre resolved) or uniform ([0, 1] in --cells cells; the default in time)")
+                        "the singular centre resolved), uniform ([0, 1] in --cells cells; the default in time) or "
+                        "focused ([0, 1], cells growing from 1e-6 * 40 / cells at R = 0: a collapse into the centre)")
     g.add_argument("--dt", type=float, default=None, help="time step (default cfl * h / V0)")
     g.add_argument("--rtol", type=float, default=None,
                    help="--T runs: second-order adaptive time steps (BDF2, V coupled within the step) to this "

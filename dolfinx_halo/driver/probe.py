@@ -76,7 +76,7 @@ def run_probe(geometry, params, cells, comm, T=None, steps=None):
     from ..model import Model  # the driver builds Models only here and in refinement
     from .strategies.bdf2 import BDF2
 
-    model = Model(geometry.meshed("uniform"), params, cells, comm=comm)
+    model = Model(geometry.probe_mesh(params), params, cells, comm=comm)
     model.set_initial_state()
     history = History(steps or geometry.probe_steps)
     T = T if T is not None else PROBE_TIME / min(1.0, params.Gamma)

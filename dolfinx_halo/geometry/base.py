@@ -97,6 +97,11 @@ class Geometry:
             raise ValueError(f"{self.name} has only the uniform mesh, not {mesh_kind!r}")
         return self
 
+    def resolving_layer(self, params):
+        """This geometry with a mesh graded toward the assembling boundary for the
+        layer of ``params``, where it has such a mesh (the radial graded one)."""
+        return self
+
     def default_mesh(self, resolves_centre):
         """The kind of mesh a run takes when the case does not say (``resolves_centre``:
         its strategy takes a mesh graded toward the centre)."""
@@ -117,6 +122,10 @@ class Geometry:
     #: the most steps a probe takes (a 2D BDF2 step costs ~0.1 s: 862 steps on the square's 16 and
     #: 32 cells took 82 s, and no probe there settled or collapsed in 1283)
     probe_steps = 300
+
+    def probe_mesh(self, params):
+        """The geometry on the mesh a probe's time loop runs on (dolfinx_halo.driver.probe)."""
+        return self.meshed("uniform")
 
     def probe_cells(self, cells):
         """The cells of the uniform mesh a run without an answer is probed on

@@ -11,7 +11,12 @@ the density is singular there (A ~ r^p, p < 0, when d V0 > Gamma at alpha = 0)
 and no node value at R = 0 is a number of the model: the graded mesh leaves the
 centre out (the flow leaves the domain into it: no condition on A and e; the
 force balance takes the traction of the stagnation flow there) and resolves the
-power law down to R_MIN (docs/numerics.md, "Singular centres")."""
+power law down to R_MIN (docs/numerics.md, "Singular centres"). 'focused'
+(time-dependent runs that concentrate A at the centre): [0, 1] with V pinned at
+R = 0 as on the uniform mesh, the cells growing geometrically by GRADING from
+FOCUS_CELL_AT_40 * 40 / ``cells`` at R = 0 until they reach 1 / ``cells``. The
+graded and focused meshes are also graded toward R = 1 when the case's boundary
+layer needs it (:meth:`Radial.resolving_layer`)."""
 
 import os
 
@@ -31,21 +36,49 @@ MAX_RADIAL_CELLS = 6400
 #: the graded mesh: its inner end, and the ratio of successive cells (the error of the power law
 #: is about 0.07 p (p - 1) (q - 1)^2: below 1e-3 for every p > -3 at q = 1.03)
 R_MIN, GRADING = 1e-4, 1.03
-MESHES = ("uniform", "graded")
+#: the graded mesh toward R = 1 when the boundary layer (width w = V0 / max(1, Gamma)) is thinner
+#: than the cells: the cell at R = 1 is min(1, w / EDGE_RESOLUTION) / cells (16 cells across the
+#: layer at 40 cells, twice as many at twice the cells), the cells growing inward by EDGE_GRADING
+EDGE_RESOLUTION, EDGE_GRADING = 0.4, 1.08
+#: the focused mesh (time-dependent runs): its cell at R = 0 at 40 cells (halved with every doubling
+#: of the cells), the cells growing outward by GRADING; a collapse into the centre is resolved
+#: until its core is a few such cells wide
+FOCUS_CELL_AT_40 = 1e-6
+MESHES = ("uniform", "graded", "focused")
 
 
 #: the fewest cells a radial probe takes
 PROBE_CELLS = 160
 
 
-def graded_nodes(r_min, q, h_far):
+def graded_nodes(r_min, q, h_far, h_edge=None, q_edge=EDGE_GRADING):
     """[r_min, 1]: nodes r_min q^k while a cell (q - 1) r is below h_far, then uniform cells of
-    at most h_far."""
+    at most h_far; with ``h_edge`` < h_far, the cells shrink toward R = 1 to h_edge there (see
+    :func:`marched_nodes`)."""
     x = [r_min]
     while (q - 1.0) * x[-1] < h_far and x[-1] * q < 1.0:
         x.append(x[-1] * q)
-    tail = np.linspace(x[-1], 1.0, max(1, int(np.ceil((1.0 - x[-1]) / h_far - 1e-9))) + 1)
-    return np.concatenate([x[:-1], tail])
+    if h_edge is None:
+        tail = np.linspace(x[-1], 1.0, max(1, int(np.ceil((1.0 - x[-1]) / h_far - 1e-9))) + 1)
+        return np.concatenate([x[:-1], tail])
+    return marched_nodes(x[:-1], lambda r: min(h_far, (q - 1.0) * r, h_edge + (q_edge - 1.0) * (1.0 - r)))
+
+
+def focused_nodes(h0, q, h_far, h_edge=None, q_edge=EDGE_GRADING):
+    """[0, 1]: cells h0 from R = 0 until a cell (q - 1) r is larger, then growing by q until
+    h_far, then uniform; with ``h_edge``, shrinking toward R = 1 as in :func:`graded_nodes`."""
+    edge = (lambda r: h_edge + (q_edge - 1.0) * (1.0 - r)) if h_edge is not None else (lambda r: np.inf)
+    return marched_nodes([0.0], lambda r: min(h_far, max(h0, (q - 1.0) * r), edge(r)))
+
+
+def marched_nodes(start, size):
+    """``start`` (sorted nodes), then nodes x + size(x) until R = 1 (the last cell between
+    half and one and a half of its size)."""
+    x = list(start)
+    while x[-1] + 1.5 * size(x[-1]) < 1.0:
+        x.append(x[-1] + size(x[-1]))
+    x.append(1.0)
+    return np.array(x)
 
 
 class Radial(Geometry):
@@ -59,21 +92,36 @@ class Radial(Geometry):
     pseudo_time_cfl = 16.0
     reruns_for_time_accuracy = True
 
-    def __init__(self, name, dim, description, mesh_kind="uniform", r_min=R_MIN):
+    def __init__(self, name, dim, description, mesh_kind="uniform", r_min=R_MIN, layer=None):
         if mesh_kind not in MESHES:
             raise ValueError(f"a radial mesh is one of {', '.join(MESHES)}, not {mesh_kind!r}")
         self.name, self.dim, self.description = name, dim, description
-        self.mesh_kind, self.r_min = mesh_kind, r_min
+        self.mesh_kind, self.r_min, self.layer = mesh_kind, r_min, layer
 
     def identity(self):
-        return (*super().identity(), self.mesh_kind) + ((self.r_min,) if self.mesh_kind == "graded" else ())
+        graded = {"graded": (self.r_min, self.layer), "focused": (self.layer,)}.get(self.mesh_kind, ())
+        return (*super().identity(), self.mesh_kind) + graded
 
     def meshed(self, mesh_kind):
-        return Radial(self.name, self.dim, self.description, mesh_kind, self.r_min)
+        return Radial(self.name, self.dim, self.description, mesh_kind, self.r_min, self.layer)
 
     def with_inner_end(self, r_min):
         """The graded mesh reaching in to ``r_min``."""
-        return Radial(self.name, self.dim, self.description, "graded", r_min)
+        return Radial(self.name, self.dim, self.description, "graded", r_min, self.layer)
+
+    def resolving_layer(self, params):
+        """The graded mesh also graded toward R = 1 for the boundary layer of width
+        V0 / max(1, Gamma) of ``params`` (where it is thinner than EDGE_RESOLUTION
+        cells need; the uniform mesh is returned as it is)."""
+        if self.mesh_kind == "uniform":
+            return self
+        return Radial(self.name, self.dim, self.description, self.mesh_kind, self.r_min,
+                      float(params.V0 / max(1.0, params.Gamma)))
+
+    def _edge_cell(self, cells):
+        if self.mesh_kind == "uniform" or self.layer is None:
+            return 1.0 / cells
+        return min(1.0, self.layer / EDGE_RESOLUTION) / cells
 
     def default_mesh(self, resolves_centre):
         return "graded" if resolves_centre else "uniform"
@@ -84,19 +132,32 @@ class Radial(Geometry):
         return self.r_min if self.mesh_kind == "graded" else None
 
     def nodes(self, cells):
-        if self.mesh_kind == "graded":
-            return graded_nodes(self.r_min, GRADING, 1.0 / cells)
-        return np.linspace(0.0, 1.0, int(cells) + 1)
+        if self.mesh_kind == "uniform":
+            return np.linspace(0.0, 1.0, int(cells) + 1)
+        h_edge = self._edge_cell(cells)
+        h_edge = h_edge if h_edge < 1.0 / cells else None
+        if self.mesh_kind == "focused":
+            return focused_nodes(FOCUS_CELL_AT_40 * 40.0 / cells, GRADING, 1.0 / cells, h_edge)
+        return graded_nodes(self.r_min, GRADING, 1.0 / cells, h_edge)
+
+    def h_boundary(self, cells):
+        """The cell at R = 1."""
+        return self._edge_cell(cells)
 
     def create_mesh(self, comm, cells):
-        if self.mesh_kind == "graded":
+        if self.mesh_kind != "uniform":
             return interval_mesh(comm, self.nodes(cells))
         return settle_coordinate_element(dmesh.create_interval(comm, int(cells), [0.0, 1.0]))
 
     def core_radius(self, cells, core_cells):
         """None left out on the graded mesh (it resolves the centre to r_min); ``core_cells``
-        cells on the uniform one."""
-        return 0.0 if self.mesh_kind == "graded" else core_cells / cells
+        cells on the others (the focused mesh's at R = 0)."""
+        if self.mesh_kind == "graded":
+            return 0.0
+        if self.mesh_kind == "uniform":
+            return core_cells / cells
+        nodes = self.nodes(cells)
+        return float(np.interp(core_cells, np.arange(len(nodes)), nodes))
 
     @property
     def newton_globalisation(self):
@@ -111,6 +172,12 @@ class Radial(Geometry):
         return self.meshed("uniform")
 
     probe_steps = 2000
+
+    def probe_mesh(self, params):
+        """The focused mesh (graded toward the centre, and toward R = 1 for the layer of
+        ``params``): a collapse into the centre is resolved until its core is a few cells
+        of FOCUS_CELL_AT_40 wide."""
+        return self.meshed("focused").resolving_layer(params)
 
     def probe_cells(self, cells):
         """Four times the run's cells, at least PROBE_CELLS: a transient piling A into the
@@ -135,7 +202,7 @@ class Radial(Geometry):
 
     def pinned_velocity(self):
         """The symmetry centre R = 0, where V = 0 (a graded mesh has no node there)."""
-        return None if self.mesh_kind == "graded" else (lambda x: np.isclose(x[0], 0.0))
+        return None if self.mesh_kind == "graded" else (lambda x: np.isclose(x[0], 0.0, rtol=0.0, atol=1e-14))
 
     def assembling_boundary(self, x):
         """R = 1."""
