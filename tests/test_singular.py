@@ -68,12 +68,14 @@ def test_the_probe_classifies_an_oscillation_and_a_settling_run():
 
 
 def test_a_steady_search_that_fails_is_rescued_by_the_probe():
-    """Newton (deepening, PTC) and refinement miss this state (case 9 of the quick
-    stress run); the probe's time loop reaches it, Newton certifies it there and the
-    refinement resolves it: the run says how it was found."""
-    p = Parameters(alpha=8.636400902455758, Gamma=43.90915955315665, V0=14.44706128384682, M=2.975280244649958,
-                   B=4.8631440691147745, nu=2.5, e_b=36.286261237414784)
-    result = run(Case(geometry="sphere", cells=30, steady=True, params=p, max_steps=2000), **QUIET)
+    """Newton (deepening, PTC) and refinement miss this state (case 62 of `stress
+    --points 100 --seed 5`; the quick stress run's case 9, used here before, is now
+    found by Newton on the mesh graded toward R = 1); the probe's time loop reaches
+    it, Newton certifies it there and the refinement resolves it: the run says how
+    it was found."""
+    p = Parameters(alpha=7.633000479120275, Gamma=4.2568333149824245, V0=0.05901143810867189, M=16.596525269312984,
+                   B=2.7357154667907784, nu=1.4, e_b=19.09428876310886, relaxation="quadratic")
+    result = run(Case(geometry="sphere", cells=40, steady=True, params=p, max_steps=2000), **QUIET)
     assert result.status == "steady", result.message
     found = result.summary["found_by_probe"]
     assert found["kind"] == "settles" and found["probe_cells"] == 160, found

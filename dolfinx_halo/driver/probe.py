@@ -29,9 +29,13 @@ import numpy as np
 
 from ..evaluation import global_extremum
 from ..solvers.stability import stability_facts
+from .checks import TIME_ERROR
 from .trackers import Tracker
 
 PROBE_TIME = 100.0
+#: the probe's error tolerance; a time-accurate run's probe that reaches T with a summed error
+#: above TIME_ERROR is run again at the rtol that bound asks (not below MIN_RTOL)
+PROBE_RTOL, MIN_RTOL = 1e-3, 1e-6
 #: mean rates below this: settled
 SETTLED = 1e-7
 #: a collapse: the largest A at least this many times its start; the probe stops at TOP_GROWTH times
@@ -70,9 +74,9 @@ class History(Tracker):
         return np.array(self.rows, dtype=float).reshape(-1, 7)
 
 
-def run_probe(geometry, params, cells, comm, T=None, steps=None):
-    """The probe on ``geometry``'s uniform mesh at ``cells``: (its Model, its history
-    array, the BDF2 Result)."""
+def run_probe(geometry, params, cells, comm, T=None, steps=None, rtol=PROBE_RTOL):
+    """The probe on ``geometry``'s probe mesh (Geometry.probe_mesh) at ``cells``: (its
+    Model, its history array, the BDF2 Result)."""
     from ..model import Model  # the driver builds Models only here and in refinement
     from .strategies.bdf2 import BDF2
 
@@ -80,8 +84,17 @@ def run_probe(geometry, params, cells, comm, T=None, steps=None):
     model.set_initial_state()
     history = History(steps or geometry.probe_steps)
     T = T if T is not None else PROBE_TIME / min(1.0, params.Gamma)
-    result = BDF2(T=T, rtol=1e-3, guard=False).run(model, [history], check=False)
+    result = BDF2(T=T, rtol=rtol, guard=False).run(model, [history], check=False)
     return model, history.array(), result
+
+
+def _time_error_only(result):
+    """The rtol a probe to T needs when its only failed check is 'time_error' (its fix), else None."""
+    check = result.checks.get("time_error")
+    if result.status != "unresolved" or result.failed_checks != ["time_error"] or check is None:
+        return None
+    # the summed error of BDF2 goes as rtol^(2/3) (N ~ rtol^(-1/3) steps of error rtol each)
+    return max(MIN_RTOL, 0.5 * PROBE_RTOL * (TIME_ERROR / max(check["value"], 1e-300)) ** 1.5)
 
 
 def classify(h):
@@ -152,11 +165,18 @@ def diagnose(geometry, params, cells, comm, T=None, transient=False):
     wall0 = time.perf_counter()
     n = geometry.probe_cells(cells)
     model, h, result = run_probe(geometry, params, n, comm, T=T)
+    tighter = _time_error_only(result) if transient else None
+    if tighter is not None:  # the transient to T, with the error bound met
+        model, h, result = run_probe(geometry, params, n, comm, T=T, rtol=tighter)
     kind, evidence = classify(h)
-    out = {"probe_cells": n, "probe_steps": len(h), "probe_status": result.status}
-    if transient and kind != "collapse" and (result.status == "completed" or kind == "settles"):
+    out = {"probe_cells": n, "probe_steps": len(h), "probe_status": result.status,
+           "probe_rtol": PROBE_RTOL if tighter is None else tighter}
+    reached = result.status == "completed" or (transient and _time_error_only(result) is not None
+                                               and result.t_end >= T * (1 - 1e-9))
+    if transient and kind != "collapse" and (reached or kind == "settles"):
         out.update(kind="step_too_large", t_end=float(h[-1, 0]) if len(h) else 0.0,
-                   dt_range=[float(h[:, 1].min()), float(h[:, 1].max())] if len(h) else None)
+                   dt_range=[float(h[:, 1].min()), float(h[:, 1].max())] if len(h) else None,
+                   time_error=(result.checks.get("time_error") or {}).get("value"))
     elif kind == "settles":
         out.update(kind="settles", model=model, **evidence)
     elif kind in ("collapse", "oscillation"):
@@ -188,7 +208,7 @@ def _unstable_or_failure(model, evidence, result):
     'unstable'; otherwise the diagnosis is a solver failure."""
     from .strategies.newton import Newton
 
-    found = Newton(initial="current", fallback=False, stability=True).run(model, check=False)
+    found = Newton(initial="current", fallback=False, stability=True, ptc_from_current=True).run(model, check=False)
     stable, growth, oscillatory = stability_facts(found.stability)
     if found.found and stable is False:
         return {"kind": "unstable", "growth_rate": float(growth), "oscillatory": bool(oscillatory), **evidence}
@@ -218,7 +238,11 @@ def in_words(diagnosis):
             (" (oscillatory)" if diagnosis.get("oscillatory") else "")
     if kind == "step_too_large":
         lo, hi = diagnosis["dt_range"]
-        return f"the step is too large: adaptive BDF2 reaches T with dT from {lo:.2g} to {hi:.2g}"
+        err = diagnosis.get("time_error")
+        return (f"the step is too large: adaptive BDF2 (rtol {diagnosis.get('probe_rtol', PROBE_RTOL):.2g}) reaches "
+                f"T with dT from {lo:.2g} to {hi:.2g}" +
+                ("" if err is None else f" (its summed error estimate {100 * err:.2g} %"
+                 f"{'' if err <= TIME_ERROR else ': its own answer is not certified'})"))
     if kind == "settles":
         when = f"the time loop settles at T = {diagnosis['t_settled']:.3g}" if "t_settled" in diagnosis else \
             diagnosis.get("how", "")
@@ -233,7 +257,7 @@ def rescue(model, probe, tol):
     own mesh (the state moved across), else on the probe's. The Model holding it, or None."""
     from .strategies.newton import Newton
 
-    newton = Newton(tol=tol, initial="current", fallback=False, stability=False)
+    newton = Newton(tol=tol, initial="current", fallback=False, stability=False, ptc_from_current=True)
     if model.geometry.transfer(probe, model):
         model.solve_velocity()
         if newton.run(model, check=False).found:

@@ -64,7 +64,7 @@ def refine(model, result, tol=1e-10, stability=False, finer=None, ptc_max_cells=
         fine.solve_velocity()
         fallback = ptc_max_cells is None or cells <= ptc_max_cells
         newton = Newton(tol=tol, initial="current" if moved else "uniform", fallback=fallback,
-                        stability=stability, **({"pseudo_time_steps": 0} if moved else {}))
+                        stability=stability, ptc_from_current=moved, **({"pseudo_time_steps": 0} if moved else {}))
         attempt = newton.run(fine)
         if not attempt.found:
             result.add_message(f"at {cells} cells no steady state was found ({attempt.status})")

@@ -63,6 +63,9 @@ class Newton(Strategy):
     globalisation: tuple | None = None
     dt0: float | None = None
     centre_regime: bool = True  # the inner end's traction follows the solved centre's regime
+    #: from the given state, PTC from it when Newton from it fails (a state moved to a finer mesh,
+    #: a probe's settled state: near a solution that plain Newton misses)
+    ptc_from_current: bool = False
 
     @classmethod
     def from_case(cls, case, model, start="uniform", dt=None):
@@ -99,6 +102,9 @@ class Newton(Strategy):
                 converged, its, norm = solver.solve(*tols)
                 result.iterations += its
                 how.append(f"Newton from the given state, {its} iterations")
+                if not converged and self.ptc_from_current:
+                    converged, norm, words = self._ptc(model, tols, ref, result, observers, t0, step0, start="current")
+                    how.append(words + ("" if converged else f" (relative residual {norm / ref:.2g})"))
             if not converged and (self.fallback or self.initial != "current"):
                 for method in methods:
                     if method == "deepen":
@@ -192,10 +198,12 @@ class Newton(Strategy):
         system.load()
         return True, norm, f"the myosin law at the inner end failed ({its} iterations): the stagnation law kept"
 
-    def _ptc(self, model, tols, ref, result, observers, t0, step0):
-        """PTC from the uniform state, then Newton from its best iterate."""
+    def _ptc(self, model, tols, ref, result, observers, t0, step0, start="uniform"):
+        """PTC from the uniform state (or, ``start`` 'current', the model's), then Newton
+        from its best iterate."""
         system = model.steady_system()
-        model.set_initial_state()
+        if start == "uniform":
+            model.set_initial_state()
         system.load()
         dt0 = self.dt0 or PTC_DT0 / max(1.0, float(model.c.Gamma.value))
 
@@ -205,7 +213,7 @@ class Newton(Strategy):
         converged, steps, norm = system.solver.ptc(tols[0], dt0, max_steps=self.max_ptc, observer=heard,
                                                    floor_atol=tols[1])
         result.iterations += steps
-        words = f"PTC from the uniform state, {steps} steps"
+        words = f"PTC from the {'uniform' if start == 'uniform' else 'given'} state, {steps} steps"
         if not converged and np.isfinite(norm):
             converged, its, norm = system.solver.solve(*tols)
             result.iterations += its
