@@ -69,3 +69,91 @@ def test_a_law_that_the_fit_does_not_follow_is_not_agreed():
     c = centre_report(profile, Parameters(**MYOSIN), 1)
     assert c["regime"] == "myosin" and c["singular"] and not c["law_agrees"]
     assert abs(c["law_disagreement"] - 0.5) < 1e-3  # |-1 - (-1/2)| / max(1, 1/2)
+
+
+# -- meshes that follow the solution, and the probe on them ------------------------
+def test_the_focused_and_edge_graded_radial_meshes_halve_with_the_cells():
+    """The focused mesh starts at R = 0 with a cell FOCUS_CELL_AT_40 * 40 / cells; a
+    graded or focused mesh for a thin layer ends at R = 1 with a cell
+    min(1, w / EDGE_RESOLUTION) / cells; neighbouring cells differ by at most the
+    grading (and the last by at most a factor of two); twice the cells halve both ends."""
+    from types import SimpleNamespace
+
+    from dolfinx_halo.geometry.radial import EDGE_GRADING, EDGE_RESOLUTION, FOCUS_CELL_AT_40, GRADING, SPHERE
+
+    thin = SimpleNamespace(V0=0.01, Gamma=10.0)  # a layer w = 1e-3
+    for mesh in ("focused", "graded"):
+        g = SPHERE.meshed(mesh).resolving_layer(thin)
+        for cells in (40, 80):
+            x = g.nodes(cells)
+            h = np.diff(x)
+            assert np.all(h > 0) and x[-1] == 1.0
+            assert np.isclose(h[-1], 1e-3 / EDGE_RESOLUTION / cells, rtol=0.6)  # the last cell: 0.5-1.5 of its size
+            assert g.h_boundary(cells) == pytest.approx(1e-3 / EDGE_RESOLUTION / cells)
+            assert np.max(h) <= 1.0 / cells * (1 + 1e-9)
+            ratios = h[1:] / h[:-1]
+            assert np.all(ratios[:-1] <= max(GRADING, EDGE_GRADING) + 1e-9)
+            assert np.all(ratios[:-1] >= 2 - EDGE_GRADING - 1e-9)  # toward R = 1: h(x + h) / h(x) = 2 - q_edge
+            if mesh == "focused":
+                assert x[0] == 0.0 and h[0] == pytest.approx(FOCUS_CELL_AT_40 * 40 / cells)
+    assert SPHERE.meshed("focused").resolving_layer(SimpleNamespace(V0=1.0, Gamma=1.0)).h_boundary(40) == 1 / 40
+
+
+def test_bdf2_on_the_focused_mesh_follows_the_exact_centre():
+    """alpha = 0, M = 0, sphere, Gamma = V0 = 1 from A = 1: inside the front from R = 1
+    (at R = exp(-T)) A stays uniform, A(0, T) = exp((3 V0 - Gamma) T). On the focused
+    mesh (first cell 1e-6) to T = 2: within 1 % (measured 0.38 %; the chord iterations
+    used to reuse the Jacobian of the first, 3e-8 long step: A 108 and -103 at T = 1)."""
+    from dolfinx_halo.driver.strategies import BDF2
+    from dolfinx_halo.evaluation import radial_profile
+    from dolfinx_halo.geometry import get_geometry
+    from dolfinx_halo.model import Model
+    from mpi4py import MPI
+
+    p = Parameters(alpha=0.0, M=0.0, Gamma=1.0, V0=1.0, B=0.0)
+    model = Model(get_geometry("sphere").meshed("focused"), p, 40, comm=MPI.COMM_SELF)
+    model.set_initial_state()
+    result = BDF2(T=2.0, rtol=1e-4).run(model)
+    assert result.status == "completed", result.message
+    prof = radial_profile({"A": model.A})
+    assert abs(prof["A"][0] / np.exp(4.0) - 1) < 0.01
+    assert np.min(prof["A"]) > 0.99
+
+
+@pytest.mark.one_process(reason="COMM_SELF models: a serial sweep")
+def test_a_sweep_point_no_solver_certifies_is_certified_from_where_the_probe_settles():
+    """demo_phase's alpha = 1 panel at (Gamma, V0) = (0.1374, 1.863): continuation and
+    PTC miss the state (the uniform mesh's balances fail by 30-50 %); the probe's time
+    loop settles at T = 648 on its focused mesh and Newton certifies it there, every
+    check passed (63 such points in the panel: 7 left uncertified, was 63)."""
+    from mpi4py import MPI
+
+    from dolfinx_halo.geometry import get_geometry
+    from dolfinx_halo.model import Model
+    from dolfinx_halo.studies.sweep import solve_point
+
+    p = Parameters(alpha=1.0, M=0.0, B=0.0, nu=1.0, Gamma=0.1374, V0=1.863)
+    model = Model(get_geometry("sphere").meshed("uniform"), p, 40, comm=MPI.COMM_SELF)
+    plain = solve_point(model, p, stability=False, probe=False, finer={})
+    assert not plain.steady
+    probed = solve_point(model, p, stability=False, probe=True, finer={})
+    assert probed.steady and probed.diagnosis == "settles" and probed.location == "centre", probed.how
+    assert "settles" in probed.why and not probed.failed_checks
+
+
+@pytest.mark.one_process(reason="a COMM_SELF run of one case")
+def test_a_fixed_step_run_whose_probe_needs_a_tighter_rtol_is_told_its_step_is_too_large():
+    """Stress case 7 (`stress --points 100 --seed 5`): dT = 1.38 on the cylinder does
+    not resolve the transient; the probe at rtol 1e-3 reached T with a summed error
+    above 2 % (was: 'solver failure'); at the rtol its bound asks it says the step is
+    too large, with the steps it took."""
+    from mpi4py import MPI
+
+    p = Parameters(alpha=1.0708949613728647, Gamma=5.965362341824467, V0=1.2515000903233784, M=7.530250511753844,
+                   B=3.9926167290305274, nu=1.0, e_b=0.05971753929900371)
+    case = Case(geometry="cylinder", params=p, cells=40, dt=1.379664826323121, T=9.490912269932116,
+                output_interval=9.490912269932116)
+    result = run(case, comm=MPI.COMM_SELF, log=lambda *a, **k: None)
+    d = result.summary["diagnosis"]
+    assert result.status == "unresolved" and d["kind"] == "step_too_large", d
+    assert d["probe_rtol"] < 1e-3 and d["dt_range"][1] < 1.38

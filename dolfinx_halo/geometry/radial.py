@@ -61,7 +61,7 @@ def graded_nodes(r_min, q, h_far, h_edge=None, q_edge=EDGE_GRADING):
     if h_edge is None:
         tail = np.linspace(x[-1], 1.0, max(1, int(np.ceil((1.0 - x[-1]) / h_far - 1e-9))) + 1)
         return np.concatenate([x[:-1], tail])
-    return marched_nodes(x[:-1], lambda r: min(h_far, (q - 1.0) * r, h_edge + (q_edge - 1.0) * (1.0 - r)))
+    return marched_nodes([r_min], lambda r: min(h_far, (q - 1.0) * r, h_edge + (q_edge - 1.0) * (1.0 - r)))
 
 
 def focused_nodes(h0, q, h_far, h_edge=None, q_edge=EDGE_GRADING):

@@ -52,7 +52,7 @@ def run_phase(case, out, alphas, gammas, v0s, points=(), comm=None, log=print, m
         f"{case.cells} cells")
     options = {"solver": solver, "cfl": case.cfl or 16.0, "tol": case.tol, "newton_tol": case.newton_tol,
                "T_max": case.T_max, "max_steps": max_steps, "stability": case.stability,
-               "refine": policy(case.refine, geometry, True)}
+               "refine": policy(case.refine, geometry, True), "probe": True}
     visited = sweep(geometry, case.cells, [params[i] for i in order], comm=comm, log=log, chunks=chunks, **options)
     results = [None] * len(params)
     for i, r in zip(order, visited):
@@ -111,11 +111,14 @@ def _panel(results, alpha, d, cells):
     panel["unstable"] = sum(r.stable is False for r in mine)
     panel["oscillatory_unstable"] = sum(r.stable is False and bool(r.oscillatory) for r in mine)
     panel["stability_unknown"] = sum(r.steady and r.stable is None for r in mine)
-    panel["not_steady_reasons"] = {f"Gamma={r.params['Gamma']:.4g},V0={r.params['V0']:.4g}": r.error or r.status
-                                   for r in mine if r.location == "not steady"}
+    panel["not_steady_reasons"] = {f"Gamma={r.params['Gamma']:.4g},V0={r.params['V0']:.4g}":
+                                   r.why or r.error or r.status for r in mine if r.location == "not steady"}
     panel["unresolved_checks"] = {f"Gamma={r.params['Gamma']:.4g},V0={r.params['V0']:.4g}":
-                                  f"{', '.join(r.failed_checks)} at {r.cells} cells"
+                                  f"{', '.join(r.failed_checks)} at {r.cells} cells" + (f"; {r.why}" if r.why else "")
                                   for r in mine if r.location == "unresolved"}
+    panel["diagnoses"] = {k: sum(r.diagnosis == k for r in mine if not r.steady)
+                          for k in sorted({r.diagnosis for r in mine if r.diagnosis and not r.steady})}
+    panel["found_by_probe"] = sum(bool(r.diagnosis) and r.steady for r in mine)
     panel["refined"] = sum(r.cells != cells and r.steady for r in mine)
     panel["max_cells"] = max(r.cells for r in mine)
     if alpha == 0.0:

@@ -22,7 +22,9 @@ from mpi4py import MPI
 
 from ..centre import centre_report
 from ..driver.refinement import refine as refine_state
-from ..driver.strategies import Continuation, PseudoTime
+from ..driver.probe import diagnose
+from ..driver.probe import in_words as diagnosis_in_words
+from ..driver.strategies import Continuation, Newton, PseudoTime
 from ..driver.strategies.continuation import distance
 from ..evaluation import radial_profile
 from ..model import Model
@@ -67,6 +69,8 @@ class PointResult:
     failed_checks: tuple = ()
     centre_exponent: float = float("nan")  # A ~ r^p at the centre, fitted (dolfinx_halo.centre)
     centre_exponent_predicted: float = float("nan")  # ... and predicted from the flow there
+    diagnosis: str = ""  # the probe's kind for a point the steady search left uncertified (dolfinx_halo.driver.probe)
+    why: str = ""  # ... in words
 
 
 def classify(r, A, margin=1e-3):
@@ -86,7 +90,7 @@ def classify(r, A, margin=1e-3):
 
 def solve_point(model, params, solver="newton", starts=(), cfl=16.0, tol=1e-6, newton_tol=1e-10,
                  T_max=200.0, max_steps=20_000, stability=True, pseudo_time_steps=0, refine="auto",
-                 finer=None):
+                 finer=None, probe=False):
     """Steady state of ``model`` at ``params``. For newton, ``starts`` are
     converged neighbours (Parameters, state arrays (A, e, V)) to continue
     from (the 'continuation' strategy: the first with its halvings, the others with one);
@@ -98,7 +102,9 @@ def solve_point(model, params, solver="newton", starts=(), cfl=16.0, tol=1e-6, n
     again from it on twice the cells (dolfinx_halo.driver.refinement), on Models
     kept in ``finer`` (cells -> Model), until its checks pass or the cap; the
     point is reported on the mesh it ended on, while ``model`` keeps the
-    coarse state for the continuation of the next point."""
+    coarse state for the continuation of the next point. With ``probe``, a point still
+    uncertified is probed (:func:`_probed`): certified from where its time loop settles,
+    else reported with the diagnosis."""
     wall0 = time.perf_counter()
     model.update_parameters(params)
     if solver in CONTINUED:
@@ -113,6 +119,10 @@ def solve_point(model, params, solver="newton", starts=(), cfl=16.0, tol=1e-6, n
     if refine == "auto":
         result, solved, _ = refine_state(model, result, tol=newton_tol, stability=stability, finer=finer,
                                          ptc_max_cells=PTC_MAX_CELLS)
+    diagnosis = {}
+    if probe and not result.steady and model.geometry.probe_cells(model.cells) is not None:
+        result, solved, diagnosis = _probed(model, result, solved, newton_tol, stability)
+        found = found or (result.steady and solved is model)
     profile = _profile(solved)
     r, A = profile["r"], profile["A"]
     centre = centre_report(profile, solved.params, solved.geometry.dim)
@@ -131,7 +141,35 @@ def solve_point(model, params, solver="newton", starts=(), cfl=16.0, tol=1e-6, n
                         wall_s=time.perf_counter() - wall0, how=result.message,
                         error="" if result.steady else result.message, found=found, cells=solved.cells,
                         failed_checks=tuple(result.failed_checks), centre_exponent=centre["A_exponent"],
-                        centre_exponent_predicted=_number(centre["A_exponent_predicted"]))
+                        centre_exponent_predicted=_number(centre["A_exponent_predicted"]),
+                        diagnosis=diagnosis.get("kind", ""),
+                        why="" if not diagnosis else diagnosis_in_words(diagnosis)[:300])
+
+
+def _probed(model, result, solved, tol, stability):
+    """A point that continuation, PTC and refinement leave uncertified, probed
+    (dolfinx_halo.driver.probe: the model's own dynamics from the uniform state, on
+    the geometry's probe mesh): where its time loop settles, Newton certifies the
+    state it reached, its checks passed (on the sweep's mesh, else the probe's).
+    (result, Model, diagnosis)."""
+    diagnosis = diagnose(model.geometry, model.params, model.cells, model.comm)
+    probe = diagnosis.pop("model", None)
+    if probe is None:
+        return result, solved, diagnosis
+    newton = Newton(tol=tol, initial="current", fallback=False, stability=stability, ptc_from_current=True)
+    for held in (model, probe):
+        if held is model:
+            if not model.geometry.transfer(probe, model):
+                continue
+            model.solve_velocity()
+        again = newton.run(held)
+        if held is probe and not again.steady:  # the probe's mesh, refined where a check asks
+            again, held, _ = refine_state(probe, again, tol=tol, stability=stability, ptc_max_cells=PTC_MAX_CELLS)
+        if again.steady:
+            again.message = (f"{result.message}; then {diagnosis_in_words(diagnosis)}, and Newton from it on "
+                             f"the {'probe' if held is probe else 'sweep'}'s mesh")
+            return again, held, diagnosis
+    return result, solved, diagnosis
 
 
 def _number(x):
@@ -192,7 +230,7 @@ def _second_pass(geometry, cells, points, results, states, comm, options):
     found = {}
     for part in comm.allgather(states):
         found.update(part)
-    missing = [i for i in range(len(points)) if not results[i].found]
+    missing = [i for i in range(len(points)) if not results[i].found and not results[i].steady]
     if not missing or not found:
         return
     mine = missing[comm.rank::comm.size]
@@ -203,8 +241,8 @@ def _second_pass(geometry, cells, points, results, states, comm, options):
         for i in mine:
             near = sorted(found, key=lambda j: distance(points[j], points[i]))[:MORE_NEIGHBOURS + 1]
             r = solve_point(model, points[i], starts=[(points[j], found[j]) for j in near], finer=finer,
-                             **options)
-            if r.found:
+                             **{**options, "probe": False})  # probed in the first pass
+            if r.steady or (r.found and not results[i].diagnosis):  # a probe's diagnosis outranks an unresolved state
                 r.how = f"second pass: {r.how}"
                 redone[i] = r
     for part in comm.allgather(redone):
