@@ -6,6 +6,7 @@ where it differs (then the test pins what the model does, so a change shows).
 """
 
 import dataclasses
+import json
 import os
 
 import numpy as np
@@ -108,12 +109,14 @@ def test_total_stress_is_constant_and_switches_at_the_peak(tmp_out):
 @pytest.mark.one_process(reason="a radial family on all ranks, as test_scenes_radial's (6x the serial wall)")
 def test_myosin_scene_reports_every_variant(tmp_out):
     """Fig. 5A (demo_myosin --quick, 60 cells): M = 0, 1, 2 are linearly
-    stable steady halos (Newton) with inward flow that speeds up with M; for
-    M = 5 and 10 (a sharp, unresolved ridge at the edge: round-off decides which
-    state the search ends in, A = 938 or 19117 at M = 10 on 1 or 2 ranks) no steady
-    state is found at 60 cells, and the scene says why: M = 5 is 'unresolved' (a state
-    exists, with grid-scale extrema, and none at 480 cells), M = 10 'not_steady'
-    (measured alike on 1 and 2 ranks)."""
+    stable steady halos (Newton) with inward flow that speeds up with M. M = 5 (a
+    sharp ridge near the edge) was 'unresolved' at 60 cells (grid-scale extrema, no
+    state at 480); the probe's time loop now settles on its focused mesh and Newton
+    certifies the state, refined to 3840 graded cells: a shell with the exact means
+    (d V0 + B) / Gamma = 1.2 and 1 + d V0 e_b = 4 (measured 1.2000002, 4.0000008); its
+    growth rates on the uniform mesh are not found (stable is None, said in the
+    summary). M = 10 stays 'not_steady' (round-off decides which state the search
+    ends in, A = 938 or 19117 on 1 or 2 ranks; measured alike on 1 and 2 ranks)."""
     verdict = run_scene("demo_myosin", os.path.join(tmp_out, "myosin"), quick=True, log=lambda *a: None)
     v = verdict["variants"]
     for M in (0, 1, 2):
@@ -121,8 +124,12 @@ def test_myosin_scene_reports_every_variant(tmp_out):
         assert v[f"M{M}"]["max_outward_V"] < 1e-6
     assert v["M0"]["mean_speed"] < v["M1"]["mean_speed"] < v["M2"]["mean_speed"]
     m5, m10 = v["M5"], v["M10"]
-    assert not m5["steady"] and m5["status"] == "unresolved" and m5["stable"] is None, m5
-    assert "oscillation" in m5["reason"] and "at 480 cells no steady state was found" in m5["reason"], m5
+    assert m5["steady"] and m5["status"] == "steady" and m5["location"] == "shell" and m5["stable"] is None, m5
+    with open(os.path.join(tmp_out, "myosin", "M5", "summary.json")) as f:
+        s5 = json.load(f)
+    assert s5["found_by_probe"]["kind"] == "settles" and all(c["ok"] for c in s5["checks"].values())
+    assert abs(s5["mean_A"] / 1.2 - 1) < 1e-5 and abs(s5["mean_e"] / 4.0 - 1) < 1e-5
+    assert s5["stability"]["computed"] is False and s5["stability"]["reason"]
     assert not m10["steady"] and m10["status"] == "not_steady" and "above tol 1e-10" in m10["reason"], m10
 
 
