@@ -162,9 +162,11 @@ class Radial(Geometry):
     @property
     def newton_globalisation(self):
         """Uniform: PTC from the uniform state first (a factorisation costs little). Graded:
-        the inner end moved in a decade at a time ('deepen': PTC on [1e-2, 1], then Newton on
-        each deeper mesh from the coarser state's power laws), then PTC on the mesh itself."""
-        return ("deepen", "ptc") if self.mesh_kind == "graded" else ("ptc", "pseudo-time")
+        the uniform mesh's state at an eighth of the cells moved across and Newton from it
+        ('via-uniform': a regular centre), else the inner end moved in a decade at a time
+        ('deepen': PTC on [1e-2, 1], then Newton on each deeper mesh from the coarser state's
+        power laws), then PTC on the mesh itself."""
+        return ("via-uniform", "deepen", "ptc") if self.mesh_kind == "graded" else ("ptc", "pseudo-time")
 
     def growth_rates_on(self):
         """Growth rates of a graded state are computed on the uniform mesh (deep graded

@@ -96,13 +96,14 @@ class Model:
             self._steady = SteadySystem(self)
         return self._steady
 
-    def companion(self, geometry):
-        """A Model of this one's cells, degrees and parameters on another mesh of its
-        geometry (``geometry``: e.g. the uniform mesh growth rates are computed on),
-        built on first use and kept: a sweep builds and compiles it once."""
-        key = geometry.identity()
+    def companion(self, geometry, cells=None):
+        """A Model of this one's cells (or ``cells``), degrees and parameters on another
+        mesh of its geometry (``geometry``: e.g. the uniform mesh growth rates are computed
+        on), built on first use and kept: a sweep builds and compiles it once."""
+        cells = self.cells if cells is None else cells
+        key = (geometry.identity(), cells)
         if key not in self._companions:
-            self._companions[key] = Model(geometry, self.params, self.cells, self.degree, self.vdegree, self.comm)
+            self._companions[key] = Model(geometry, self.params, cells, self.degree, self.vdegree, self.comm)
         other = self._companions[key]
         other.update_parameters(self.params)
         return other

@@ -38,6 +38,9 @@ PTC_DT0 = 0.2
 WARM_TOL = 1e-2
 #: a relative residual below this that stalls is tested for the rounding floor
 FLOOR_TOL = 1e-7
+#: 'via-uniform': the uniform mesh's cells, as a fraction of the graded mesh's (sphere halo, 256
+#: cells: 1 -> 0.096 s, 8 -> 0.065 s, against 0.142 s deepening and 0.038 s on the uniform mesh)
+VIA_UNIFORM_COARSENING = 8
 #: the inner ends a graded mesh is deepened through ('deepen'), outside in
 DEEPEN = (1e-2, 1e-3, 1e-4, 1e-5, 1e-6)
 
@@ -107,7 +110,9 @@ class Newton(Strategy):
                     how.append(words + ("" if converged else f" (relative residual {norm / ref:.2g})"))
             if not converged and (self.fallback or self.initial != "current"):
                 for method in methods:
-                    if method == "deepen":
+                    if method == "via-uniform":
+                        converged, norm, words = self._via_uniform(model, tols, result)
+                    elif method == "deepen":
                         converged, norm, words = self._deepen(model, tols, result)
                     elif method == "ptc":
                         converged, norm, words = self._ptc(model, tols, ref, result, observers, t0, step0)
@@ -173,6 +178,23 @@ class Newton(Strategy):
         system = model.steady_system()
         return True, system.solver.residual_norm(), f"deepening the inner end to {target:g} ({', '.join(words)} " \
                                                       f"iterations)"
+
+    def _via_uniform(self, model, tols, result):
+        """A graded mesh's state from the uniform mesh's at 1 / VIA_UNIFORM_COARSENING of
+        its cells (PTC there costs little), moved across (Geometry.transfer) and solved
+        by Newton: a regular centre needs no deepening."""
+        uniform = model.companion(model.geometry.meshed("uniform"), max(1, model.cells // VIA_UNIFORM_COARSENING))
+        found = Newton(tol=self.tol, stability=False, centre_regime=False, pseudo_time_steps=0).solve(uniform)
+        result.iterations += found.iterations
+        if found.status != "steady":
+            return False, np.inf, f"the uniform mesh's state ({found.status})"
+        model.geometry.transfer(uniform, model)
+        model.solve_velocity()
+        system = model.steady_system()
+        system.load()
+        converged, its, norm = system.solver.solve(*tols)
+        result.iterations += its
+        return converged, norm, f"from the uniform mesh's state ({found.iterations} iterations), {its} iterations"
 
     def _centre_regime(self, model, tols, result, norm):
         """The inner end's traction follows the centre's regime: where the solved
