@@ -157,3 +157,33 @@ def test_a_fixed_step_run_whose_probe_needs_a_tighter_rtol_is_told_its_step_is_t
     d = result.summary["diagnosis"]
     assert result.status == "unresolved" and d["kind"] == "step_too_large", d
     assert d["probe_rtol"] < 1e-3 and d["dt_range"][1] < 1.38
+
+
+@pytest.mark.one_process(reason="numpy only: the probe's time loop replaced by blow-ups of known times")
+def test_a_collapse_is_confirmed_on_the_first_two_neighbouring_meshes_that_agree(monkeypatch):
+    """The ladder n, 2n, 4n: blow-up times 3.951, 3.775, 3.784 (stress seed 5 case 42,
+    measured on 160, 320, 640 focused cells) agree within 2 % only from 2n to 4n, so
+    the collapse is confirmed there; 2.305, 7.854, 4.478 (case 88) never agree: a
+    solver failure naming every level."""
+    from dolfinx_halo.driver import probe
+
+    def ladder(times):
+        def fake(geometry, params, cells, comm, T=None, steps=None, rtol=None):
+            t_star = times[cells]
+            t = np.linspace(0.0, 0.9999 * t_star, 600)
+            n = len(t)
+            h = np.column_stack([t, np.full(n, 1e-3), (1.0 - t / t_star) ** -1.5, np.zeros(n), np.zeros(n),
+                                 np.ones(n), np.ones(n)])
+            return None, h, None
+        return fake
+
+    monkeypatch.setattr(probe, "run_probe", ladder({160: 3.951, 320: 3.775, 640: 3.784}))
+    kind, ev = probe.classify(probe.run_probe(None, None, 160, None)[1])
+    d = probe._confirmed(None, None, 160, None, None, kind, ev)
+    assert d["kind"] == "collapse" and d["confirmed_cells"] == 640 and d["coarse"]["cells"] == 320, d
+    assert abs(d["blow_up_time"] - 3.784) < 0.01 and "640 cells" in probe.in_words(d)
+    monkeypatch.setattr(probe, "run_probe", ladder({160: 2.305, 320: 7.854, 640: 4.478}))
+    kind, ev = probe.classify(probe.run_probe(None, None, 160, None)[1])
+    d = probe._confirmed(None, None, 160, None, None, kind, ev)
+    assert d["kind"] == "solver_failure" and [c for c, _, _ in d["ladder"]] == [160, 320, 640], d
+    assert "within 2 %" in d["reason"] and "640 cells: collapse" in d["reason"]

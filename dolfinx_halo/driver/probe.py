@@ -17,9 +17,10 @@ mean rates |dA/dT|, |de/dT|. Its history is classified (:func:`classify`):
                    with a growth rate > 0 is ``unstable`` (its rate), else the
                    diagnosis is ``solver_failure`` with what was tried.
 
-A collapse or an oscillation is an event on the mesh: it is confirmed on twice
-the probe's cells (t_growth or the period within AGREE), else it is the mesh's,
-not the model's (``solver_failure``, both numbers given). See docs/numerics.md,
+A collapse or an oscillation is an event on the mesh: it is confirmed on a ladder
+of finer meshes (2n, then 4n: two neighbouring levels agreeing within AGREE in
+t_growth or the period), else it is the mesh's, not the model's
+(``solver_failure``, every level's number given). See docs/numerics.md,
 "Runs without an answer".
 """
 
@@ -43,8 +44,9 @@ COLLAPSE_GROWTH, TOP_GROWTH = 100.0, 1e6
 #: an oscillation: at least this many maxima of max A in the second half, their spacing regular
 #: (coefficient of variation below REGULAR), their amplitude sustained (last / first above SUSTAINED)
 MIN_CYCLES, REGULAR, SUSTAINED, AMPLITUDE = 3, 0.25, 0.5, 1e-3
-#: the confirmation on the finer mesh: relative agreement of T* or the period
-AGREE = 0.15
+#: the confirmation on finer meshes: relative agreement of the growth time (or the period) on two
+#: neighbouring levels of the ladder n, 2n, 4n (CONFIRM_LEVELS meshes at most)
+AGREE, CONFIRM_LEVELS = 0.02, 3
 #: what a diagnosis can be ('not_probed': a 3D mesh, where no probe runs)
 KINDS = ("settles", "collapse", "oscillation", "unstable", "step_too_large", "solver_failure", "not_probed")
 
@@ -180,18 +182,7 @@ def diagnose(geometry, params, cells, comm, T=None, transient=False):
     elif kind == "settles":
         out.update(kind="settles", model=model, **evidence)
     elif kind in ("collapse", "oscillation"):
-        fine_model, fine_h, fine_result = run_probe(geometry, params, 2 * n, comm, T=T)
-        fine_kind, fine_evidence = classify(fine_h)
-        key = "t_growth" if kind == "collapse" else "period"
-        a, b = evidence.get(key), fine_evidence.get(key)
-        if fine_kind == "settles":
-            out.update(kind="settles", model=fine_model, probe_cells=2 * n, coarse=kind, **fine_evidence)
-        elif fine_kind == kind and b is not None and abs(a - b) <= AGREE * abs(b):
-            out.update(kind=kind, **fine_evidence, coarse={key: a, "cells": n}, confirmed_cells=2 * n)
-        else:
-            out.update(kind="solver_failure", reason=f"the probe's {kind} on {n} cells ({key} {a:.4g}) is not "
-                       f"the same on {2 * n} ({fine_kind or 'no event'}{'' if b is None else f', {b:.4g}'}): "
-                       f"the mesh's, not the model's", coarse=evidence, fine=fine_evidence)
+        out.update(_confirmed(geometry, params, n, comm, T, kind, evidence))
     else:
         out.update(_unstable_or_failure(model, evidence, result))
         if transient and out["kind"] == "settles":  # a state exists, but the transient to T is unresolved
@@ -201,6 +192,38 @@ def diagnose(geometry, params, cells, comm, T=None, transient=False):
                        f"transient to T")
     out["wall_s"] = time.perf_counter() - wall0
     return out
+
+
+def _confirmed(geometry, params, n, comm, T, kind, evidence):
+    """A collapse or oscillation seen on n cells, confirmed on a ladder of meshes: 2n,
+    then (if the two disagree) 4n, ... up to CONFIRM_LEVELS meshes; confirmed where two
+    neighbouring levels agree within AGREE in the growth time (the period); T* is kept
+    only where it agrees there too (its fit scatters more: 8.10 against 8.54 where the
+    growth times were 2.064 and 2.070). A level that settles settles the case."""
+    key = "t_growth" if kind == "collapse" else "period"
+    levels = [(n, kind, evidence)]
+    for k in range(1, CONFIRM_LEVELS):
+        cells = n * 2 ** k
+        model, h, _ = run_probe(geometry, params, cells, comm, T=T)
+        fine_kind, fine_evidence = classify(h)
+        if fine_kind == "settles":
+            return {"kind": "settles", "model": model, "probe_cells": cells, "coarse": kind, **fine_evidence}
+        levels.append((cells, fine_kind, fine_evidence))
+        (_, k0, e0), (_, k1, e1) = levels[-2:]
+        a, b = e0.get(key), e1.get(key)
+        if k0 == k1 == kind and a is not None and b is not None and abs(a - b) <= AGREE * abs(b):
+            out = {"kind": kind, **e1, "coarse": {key: a, "cells": levels[-2][0]}, "confirmed_cells": cells,
+                   "ladder": [(c, kd, ev.get(key)) for c, kd, ev in levels]}
+            if kind == "collapse":
+                t0, t1 = e0.get("blow_up_time"), e1.get("blow_up_time")
+                if t0 is None or t1 is None or abs(t0 - t1) > AGREE * abs(t1):
+                    out.update(blow_up_time=None, blow_up_times=[t0, t1])
+            return out
+    words = ", ".join(f"{c} cells: {kd or 'no event'}" + ("" if ev.get(key) is None else f" {ev[key]:.4g}")
+                      for c, kd, ev in levels)
+    return {"kind": "solver_failure", "reason": f"the probe's {kind} is not the same on two neighbouring meshes "
+            f"within {100 * AGREE:g} % ({words}): the mesh's, not the model's", "coarse": evidence,
+            "fine": levels[-1][2], "ladder": [(c, kd, ev.get(key)) for c, kd, ev in levels]}
 
 
 def _unstable_or_failure(model, evidence, result):
@@ -223,8 +246,10 @@ def in_words(diagnosis):
     kind = diagnosis.get("kind")
     if kind == "collapse":
         when = diagnosis.get("blow_up_time")
-        at = f"blows up at T* = {when:.3g} (exponent {diagnosis['exponent']:.2g})" if when is not None else \
-            f"grows at rate {diagnosis['growth_rate']:.3g}"
+        fits = [t for t in diagnosis.get("blow_up_times") or () if t is not None]
+        at = (f"blows up at T* = {when:.3g} (exponent {diagnosis['exponent']:.2g})" if when is not None else
+              f"grows at rate {diagnosis['growth_rate']:.3g} (the T* fits, {', '.join(f'{t:.3g}' for t in fits)}, "
+              f"do not agree)" if fits else f"grows at rate {diagnosis['growth_rate']:.3g}")
         return (f"collapse: max A grows {COLLAPSE_GROWTH:g}-fold by T = {diagnosis['t_growth']:.3g} (on "
                 f"{diagnosis['confirmed_cells']} cells; {diagnosis['coarse']['t_growth']:.3g} on "
                 f"{diagnosis['coarse']['cells']}), reaches {diagnosis['max_A']:.3g} at T = {diagnosis['t_end']:.3g} "
