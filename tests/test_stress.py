@@ -10,7 +10,7 @@ from mpi4py import MPI
 from conftest import run_main
 
 from dolfinx_halo.io.files import write_csv, write_json
-from dolfinx_halo.studies.stress import judge, run_stress
+from dolfinx_halo.studies.stress import in_paper_box, judge, run_stress
 
 
 @pytest.mark.slow
@@ -27,8 +27,19 @@ def test_quick_stress_has_no_silent_failures(tmp_out):
     # every run without an answer carries a diagnosis; no plain steady state goes below -2 % of its peak
     assert summary["undiagnosed"] == 0 and summary["negative_steady"] == 0, summary
     assert summary["diagnoses"]["settles"] == 0  # a probe that settles gives the answer, or says why not
+    box = summary["paper_box"]  # the paper's own box, counted apart
+    assert sum(box["counts"].values()) == box["points"] > 0
+    if MPI.COMM_WORLD.rank == 0:  # rank 0 writes the table
+        assert box["points"] == sum(in_paper_box(r) for r in _rows(tmp_out))
     if MPI.COMM_WORLD.rank == 0:
         assert os.path.exists(os.path.join(tmp_out, "stress", "stress.csv"))
+
+
+def _rows(tmp_out):
+    import csv
+
+    with open(os.path.join(tmp_out, "stress", "stress.csv")) as f:
+        return list(csv.DictReader(f))
 
 
 @pytest.mark.one_process(reason="rank 0 judges files alone")

@@ -102,7 +102,7 @@ def _run(args, case, comm, log, parser):
         if args.command == "stress":
             from ..studies.stress import run_stress
 
-            result = run_stress(args.out, args.points, args.seed, args.quick, comm=comm, log=log)
+            result = run_stress(args.out, args.points, args.seed, args.quick, comm=comm, log=log, box=args.box)
             return 3 if result["silent_failures"] else 0
         if args.command == "boundaries":
             from ..studies.boundaries import run_boundaries

@@ -158,6 +158,9 @@ def build_parser(argv=None):
     stress.add_argument("--points", type=positive_int, default=500, help="number of cases (default 500)")
     stress.add_argument("--seed", type=non_negative_int, default=0, help="random seed (default 0)")
     stress.add_argument("--quick", action="store_true", help="40 cases on coarser meshes")
+    stress.add_argument("--box", choices=("cli", "paper"), default="cli",
+                        help="the parameter box: the one the CLI documents (default), or the paper's own "
+                             "(alpha <= 1, M <= 10, Gamma and V0 in 0.1-10)")
     _add_output_folder(stress)
 
     bench = sub.add_parser("bench", help="run time against error (steady solvers, time integrators)",

@@ -2,7 +2,8 @@
 
 Random cases from the box the CLI documents (alpha 0-10, Gamma 0.05-50, V0
 0.01-20, M 0-20, B 0-5, nu in {0, 1, 7/5, 11/5, 5/2}, both relaxation laws,
-e_b 0.01-100; log-uniform where the range spans decades), three kinds:
+e_b 0.01-100; log-uniform where the range spans decades), or (``--box paper``)
+the paper's own (alpha 0-1, M 0-10, Gamma and V0 0.1-10), three kinds:
 
 * ``steady``  a radial steady state (strip, cylinder or sphere; Newton, the default
               refinement);
@@ -24,7 +25,7 @@ runs the case again with a 4x smaller step and compares the peak of A. A
 rejects. The judge's tolerances are JUDGE_MARGIN times the checks' own.
 
 Writes stress.csv (one row a case), summary.json (counts per status, silent
-failures) and prints the table.
+failures, and the same for the cases inside the paper's box) and prints the table.
 """
 
 import csv
@@ -65,16 +66,23 @@ def _log_uniform(rng, lo, hi):
     return float(np.exp(rng.uniform(np.log(lo), np.log(hi))))
 
 
-def sample(n, seed=0, cells=40, square_cells=16):
-    """``n`` cases (index, kind, Case), reproducible from ``seed``."""
+#: the boxes cases are drawn from: (alpha, M) uniform, (Gamma, V0) log-uniform; the CLI's and the paper's
+BOXES = {"cli": {"alpha": (0, 10), "M": (0, 20), "Gamma": (0.05, 50), "V0": (0.01, 20)},
+         "paper": {"alpha": (0, 1), "M": (0, 10), "Gamma": (0.1, 10), "V0": (0.1, 10)}}
+
+
+def sample(n, seed=0, cells=40, square_cells=16, box="cli"):
+    """``n`` cases (index, kind, Case) from the box ``box`` (BOXES), reproducible from ``seed``."""
     rng = np.random.default_rng(seed)
+    b = BOXES[box]
     cases = []
     for i in range(n):
         u = rng.uniform()
         kind = "steady" if u < 0.6 else "fixed" if u < 0.9 else "square"
         params = Parameters(
-            alpha=float(rng.uniform(0, 10)), Gamma=_log_uniform(rng, 0.05, 50), V0=_log_uniform(rng, 0.01, 20),
-            M=float(rng.uniform(0, 20)), B=float(rng.uniform(0, 5)), nu=float(rng.choice(NUS)),
+            alpha=float(rng.uniform(*b["alpha"])), Gamma=_log_uniform(rng, *b["Gamma"]),
+            V0=_log_uniform(rng, *b["V0"]), M=float(rng.uniform(*b["M"])), B=float(rng.uniform(0, 5)),
+            nu=float(rng.choice(NUS)),
             e_b=_log_uniform(rng, 0.01, 100), relaxation=str(rng.choice(["linear", "quadratic"])))
         if kind == "steady":
             case = Case(geometry=str(rng.choice(RADIAL)), params=params, cells=cells, steady=True,
@@ -90,6 +98,19 @@ def sample(n, seed=0, cells=40, square_cells=16):
                         cfl=None if by_dt else _log_uniform(rng, 0.5, 100), output_interval=T)
         cases.append((i, kind, case))
     return cases
+
+
+def in_paper_box(row):
+    """True when a case's parameters lie in the paper's box (BOXES['paper'])."""
+    return all(lo <= float(row[k]) <= hi for k, (lo, hi) in BOXES["paper"].items())
+
+
+def box_counts(rows):
+    """Points, statuses and no-answer diagnoses of the rows in the paper's box."""
+    mine = [r for r in rows if in_paper_box(r)]
+    return {"points": len(mine), "counts": {st: sum(r["status"] == st for r in mine) for st in (*STATUSES, "invalid")},
+            "diagnoses": {k: sum(r["diagnosis"] == k for r in mine) for k in KINDS},
+            "solver_failures": [r["index"] for r in mine if r["diagnosis"] == "solver_failure"]}
 
 
 def run_one(index, kind, case, out):
@@ -223,11 +244,11 @@ def _time_accuracy(folder, s):
     return "ok", ""
 
 
-def run_stress(out, points=500, seed=0, quick=False, comm=MPI.COMM_WORLD, log=print):
-    """Run the suite into ``out``; returns its summary (every rank)."""
+def run_stress(out, points=500, seed=0, quick=False, comm=MPI.COMM_WORLD, log=print, box="cli"):
+    """Run the suite into ``out`` on cases from ``box`` (BOXES); returns its summary (every rank)."""
     if quick:
         points = min(points, 40)
-    cases = sample(points, seed, cells=30 if quick else 40, square_cells=8 if quick else 16)
+    cases = sample(points, seed, cells=30 if quick else 40, square_cells=8 if quick else 16, box=box)
     mine = cases[comm.rank::comm.size]
     if comm.rank == 0:
         os.makedirs(out, exist_ok=True)
@@ -247,7 +268,7 @@ def run_stress(out, points=500, seed=0, quick=False, comm=MPI.COMM_WORLD, log=pr
     by_kind = {k: {st: sum(r["status"] == st and r["kind"] == k for r in rows) for st in (*STATUSES, "invalid")}
                for k in ("steady", "fixed", "square")}
     silent = [r for r in rows if r["silent"]]
-    summary = {"points": len(rows), "seed": seed, "ranks": comm.size, "quick": quick, "counts": counts,
+    summary = {"points": len(rows), "seed": seed, "box": box, "ranks": comm.size, "quick": quick, "counts": counts,
                "by_kind": by_kind, "silent_failures": len(silent),
                "silent": [{k: r[k] for k in ("index", "kind", "geometry", "status", "judge_reason", "folder")}
                           for r in silent],
@@ -258,6 +279,7 @@ def run_stress(out, points=500, seed=0, quick=False, comm=MPI.COMM_WORLD, log=pr
                "undiagnosed": sum(r["status"] in ("not_steady", "diverged", "unresolved") and not r["diagnosis"]
                                   for r in rows),
                "negative_steady": sum(r["negative_steady"] for r in rows),
+               "paper_box": box_counts(rows),
                "wall_s": time.perf_counter() - wall0}
     if comm.rank == 0:
         _write_table(os.path.join(out, "stress.csv"), rows)
@@ -285,6 +307,12 @@ def table(summary):
                  f", undiagnosed {summary['undiagnosed']}; answers found by the probe's time loop: "
                  f"{summary['found_by_probe']}; plain steady states with min A < -{100 * NEGATIVE:g} % of the peak: "
                  f"{summary['negative_steady']}")
+    box = summary.get("paper_box")
+    if box:
+        lines.append(f"the paper's box (alpha <= 1, M <= 10, Gamma and V0 in 0.1-10): {box['points']} points, "
+                     f"{box['counts']['steady'] + box['counts']['completed']} answered, solver failures "
+                     f"{box['diagnoses']['solver_failure']}" +
+                     (f" (cases {', '.join(map(str, box['solver_failures']))})" if box["solver_failures"] else ""))
     lines.append(f"silent failures (reported steady/completed, rejected by the judge): "
                  f"{summary['silent_failures']} of {summary['points']}; refined: {summary['refined']}; "
                  f"{summary['wall_s']:.0f} s on {summary['ranks']} rank(s)")
