@@ -94,7 +94,7 @@ def test_the_judge_integrates_a_nonlinear_law_of_a_p1_field():
     """The mean of law(u) for P1 u on triangles: the vertex rule is exact for u only
     (two triangles, u = x, law u^2: vertex rule 1/2, exact 1/3)."""
     from dolfinx_halo.geometry import get_geometry
-    from dolfinx_halo.studies.stress import domain_mean
+    from dolfinx_halo.studies.judge import domain_mean
 
     x = np.array([[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [1.0, 1.0, 0.0], [0.0, 1.0, 0.0]])
     cells = np.array([[0, 1, 2], [0, 2, 3]])

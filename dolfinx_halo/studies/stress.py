@@ -14,7 +14,7 @@ the paper's own (alpha 0-1, M 0-10, Gamma and V0 0.1-10), three kinds:
 Each case is run by :func:`dolfinx_halo.simulation.run` into its own
 folder; the cases are dealt to the MPI ranks (one COMM_SELF model each).
 
-Then an independent judge (:func:`judge`) reads only the written files
+Then an independent judge (:func:`dolfinx_halo.studies.judge.judge`) reads only the written files
 (summary.json's status, and the fields as the run's geometry reads them back:
 profile.csv or fields.h5) and recomputes positivity and, for steady states, the
 exact balances Gamma mean A = B + q and mean k(e)(1 - e) = -q e_b, q the
@@ -29,33 +29,24 @@ failures, and the same for the cases inside the paper's box) and prints the tabl
 """
 
 import csv
-import json
-import math
 import os
 import time
-from dataclasses import replace
 
 import numpy as np
 from mpi4py import MPI
 
 from ..case import Case
-from ..driver.checks import BALANCE, POSITIVITY, POSITIVITY_CORE_CELLS
 from ..driver.probe import KINDS
 from ..driver.probe import in_words as diagnosis_in_words
 from ..driver.result import STATUSES
-from ..geometry import get_geometry
 from ..io.files import write_json
 from ..parameters import Parameters
 from ..simulation import run
 from ..solvers import SolverError
+from .judge import judge
 
 NUS = (0.0, 1.0, 1.4, 2.2, 2.5)
 RADIAL = ("strip", "cylinder", "sphere")
-JUDGE_MARGIN = 2.0
-#: alpha = 0 steady profiles: the accuracy the default (graded) radial mesh gives for r >= EXACT_FROM
-EXACT_ACCURACY, EXACT_FROM = 1e-3, 1e-3
-#: a completed fixed-step run agrees with the 4x finer step to this (peak of A)
-TIME_ACCURACY = 0.05
 #: a plain steady state whose min A is below -NEGATIVE of its peak is counted (the issue's bar)
 NEGATIVE = 0.02
 #: pseudo-time steps a steady case may spend (its --max-steps)
@@ -138,110 +129,6 @@ def run_one(index, kind, case, out):
                    found_by_probe=False, diagnosis="", why="", negative_steady=False)
     row["wall_s"] = time.perf_counter() - wall0
     return row
-
-
-# -- the judge: only the written files --------------------------------------------
-def judge(folder, rerun=True):
-    """(verdict, reason) of the judge for one run folder: 'ok', or 'bad' with the
-    reason, recomputed from summary.json and the fields the run wrote (its
-    geometry reads them: Geometry.read_fields)."""
-    with open(os.path.join(folder, "summary.json")) as f:
-        s = json.load(f)
-    if s["status"] not in ("steady", "completed"):
-        return "n/a", s["status"]
-    p = s["params"]
-    extent = (s.get("case") or {}).get("extent")
-    geometry = get_geometry(s["geometry"])
-    geometry = (geometry.with_extent(extent) if extent else geometry).meshed(s.get("mesh") or "uniform")
-    fields = geometry.read_fields(folder)
-    x, cells, A, e = fields["x"], fields["cells"], fields["A"], fields["e"]
-    if not (np.all(np.isfinite(A)) and np.all(np.isfinite(e))):
-        return "bad", "non-finite values"
-    r = geometry.distance_from_centre(x)
-    outside = r >= geometry.core_radius(s["cells"], POSITIVITY_CORE_CELLS - 0.5) - 1e-12  # the checks' core
-    lo, hi = A[outside].min(), A[outside].max()
-    if lo < -JUDGE_MARGIN * POSITIVITY * hi:
-        return "bad", f"positivity: min A {lo:.3g}, max A {hi:.3g}"
-    exact = geometry.exact_density(p, r) if s["status"] == "steady" else None
-    if exact is not None:  # alpha = 0: the profile against the closed form, where it is resolved
-        far = r >= EXACT_FROM
-        worst = float(np.max(np.abs(A[far] / exact[far] - 1)))
-        if worst > JUDGE_MARGIN * EXACT_ACCURACY:
-            return "bad", f"alpha = 0: A off the exact solution by {worst:.2g} (relative) at r >= {EXACT_FROM:g}"
-    if s["status"] == "steady":
-        tol = JUDGE_MARGIN * BALANCE
-        mean_A = domain_mean(geometry, x, cells, A)
-        mean_relax = domain_mean(geometry, x, cells, e, lambda u: _relaxation(u, p["relaxation"]))
-        influx = geometry.mean_influx(p["V0"])  # per volume, of a unit boundary density
-        supply_A, influx_e = p["B"] + influx, influx * p["e_b"]
-        out_A, out_e = geometry.outflux_per_volume(fields, A), geometry.outflux_per_volume(fields, e)
-        dA = abs(p["Gamma"] * mean_A + out_A - supply_A) / supply_A
-        if dA > tol:
-            return "bad", f"balance of A: Gamma mean A = {p['Gamma'] * mean_A:.4g} against {supply_A:.4g}"
-        de = abs(mean_relax + influx_e - out_e) / max(influx_e, abs(mean_relax))
-        if de > tol:
-            return "bad", f"balance of e: mean k(e)(1 - e) = {mean_relax:.4g} against {-influx_e:.4g}"
-    elif rerun and geometry.reruns_for_time_accuracy:
-        return _time_accuracy(folder, s)
-    return "ok", ""
-
-
-def _relaxation(e, law):
-    """k(e)(1 - e) of the strain law: linear 1 - e, quadratic (1 - e)|1 - e|."""
-    return (1 - e) if law == "linear" else (1 - e) * np.abs(1 - e)
-
-
-def domain_mean(geometry, x, cells, u, law=None):
-    """Mean over the domain of law(u) for the P1 field u at the nodes x of
-    ``cells``, with the geometry's volume weight: on intervals 3-point
-    Gauss-Legendre in each cell (exact for u R^(d-1), d <= 3; the trapezoidal
-    rule was off by 15 % next to a singular centre), on triangles the centroids
-    of TRIANGLE_SPLIT^2 equal subtriangles (exact for P1 u; a nonlinear law of
-    it converges: the vertex rule gave -15.08 for the quadratic law's mean where
-    this gives -11.73, the P1 field of stress case c0099 through a layer), on
-    tetrahedra the vertex rule (exact for P1)."""
-    law = law or (lambda v: v)
-    if cells.shape[1] == 2:
-        g, wg = np.polynomial.legendre.leggauss(3)
-        a, b = x[cells[:, 0], :1], x[cells[:, 1], :1]
-        t = 0.5 * (1 + g[None, :])
-        points = a + (b - a) * t
-        values = u[cells[:, 0], None] * (1 - t) + u[cells[:, 1], None] * t
-        w = 0.5 * np.abs(b - a) * wg[None, :]
-        weight = geometry.volume_weight(np.column_stack([points.ravel(), np.zeros((points.size, 2))]))
-        w = w * weight.reshape(points.shape)
-        return float(np.sum(w * law(values)) / np.sum(w))
-    corners = x[cells][:, :, : cells.shape[1] - 1]
-    edges = corners[:, 1:] - corners[:, :1]
-    volumes = np.abs(np.linalg.det(edges)) / math.factorial(cells.shape[1] - 1)
-    values = u[cells] @ _subtriangle_centroids(TRIANGLE_SPLIT).T if cells.shape[1] == 3 else u[cells]
-    return float(np.sum(volumes * law(values).mean(axis=1)) / np.sum(volumes))
-
-
-#: subtriangles per edge of the judge's rule on triangles
-TRIANGLE_SPLIT = 8
-
-
-def _subtriangle_centroids(n):
-    """Barycentric coordinates (n^2, 3) of the centroids of the n^2 equal subtriangles."""
-    b = [((i + 1 / 3) / n, (j + 1 / 3) / n) for i in range(n) for j in range(n - i)]
-    b += [((i + 2 / 3) / n, (j + 2 / 3) / n) for i in range(n) for j in range(n - i - 1)]
-    b = np.array(b)
-    return np.column_stack([1 - b.sum(axis=1), b])
-
-
-def _time_accuracy(folder, s):
-    """Run a completed fixed-step case again with a 4x smaller step; compare the peak of A."""
-    with open(os.path.join(folder, "case.json")) as f:
-        case = Case.from_dict(json.load(f))
-    finer = replace(case, dt=s["dt"] / 4, cfl=None, output_interval=case.T)
-    again = run(finer, os.path.join(folder, "judge_dt4"), comm=MPI.COMM_SELF, log=lambda *a, **k: None).summary
-    if again["status"] != "completed":
-        return "bad", f"the 4x smaller step gives status {again['status']}"
-    rel = abs(again["peak_A"] - s["peak_A"]) / max(abs(again["peak_A"]), 1e-300)
-    if rel > TIME_ACCURACY:
-        return "bad", f"time step: peak A {s['peak_A']:.4g}, with dT / 4 {again['peak_A']:.4g}"
-    return "ok", ""
 
 
 def run_stress(out, points=500, seed=0, quick=False, comm=MPI.COMM_WORLD, log=print, box="cli"):
