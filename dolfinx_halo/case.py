@@ -91,6 +91,9 @@ class Case:
             raise ValueError("give exactly one of --T or --steady")
         if self.T is not None and not (np.isfinite(self.T) and self.T > 0):
             raise ValueError(f"T must be finite and > 0, got {self.T}")
+        if self.mesh == "focused" and not self.steady and self.rtol is None and self.dt is None:
+            raise ValueError("--mesh focused has cells of 1e-6 at R = 0: a Courant step there is ~1e-6 "
+                             "(a run to T = 1 took 539124 steps); give --rtol (adaptive BDF2) or --dt")
         if self.refine is not None and self.refine not in REFINE_POLICIES:
             raise ValueError(f"refine must be one of {', '.join(REFINE_POLICIES)}, not {self.refine!r}")
         if self.solver is not None and self.solver not in STEADY_SOLVERS:

@@ -187,3 +187,11 @@ def test_a_collapse_is_confirmed_on_the_first_two_neighbouring_meshes_that_agree
     d = probe._confirmed(None, None, 160, None, None, kind, ev)
     assert d["kind"] == "solver_failure" and [c for c, _, _ in d["ladder"]] == [160, 320, 640], d
     assert "within 2 %" in d["reason"] and "640 cells: collapse" in d["reason"]
+
+
+@pytest.mark.one_process(reason="validation only")
+def test_a_courant_step_run_on_the_focused_mesh_is_refused():
+    """Its first cell is 1e-6: a Courant-limited run to T = 1 took 539124 steps."""
+    with pytest.raises(ValueError, match="--rtol"):
+        Case(geometry="sphere", mesh="focused", cells=40, T=1.0).validate()
+    Case(geometry="sphere", mesh="focused", cells=40, T=1.0, rtol=1e-3).validate()
