@@ -1,6 +1,7 @@
 """The stress suite (dolfinx_halo.stress): its quick run has no silent
 failure, and its judge is not blind."""
 
+import json
 import os
 
 import numpy as np
@@ -76,6 +77,29 @@ def test_the_judge_rejects_planted_failures(tmp_path):
     # ... and with alpha > 0 (no exact answer) the balance of A still catches a wrong mass
     verdict, reason = judge(folder("mass", 1.5 * A, alpha=0.1))
     assert verdict == "bad" and "balance of A" in reason
+
+
+@pytest.mark.one_process(reason="rank 0 judges files alone")
+def test_the_judge_times_a_fixed_step_run_against_bdf2(tmp_path):
+    """Paper-box case 16 (a strip, 7 fixed steps of 1.59 to T = 11.4): its peak
+    of A, 2.3604, is within 0.2 % of BDF2 at rtol 1e-4 (2.3633), so the judge
+    accepts it (its old dT / 4 reference stopped at the step guard and called it
+    a silent failure); the same folder with the peak 10 % off is rejected."""
+    if MPI.COMM_WORLD.rank != 0:
+        return
+    status, _, err = run_main(
+        "solve", "--geometry", "strip", "--cells", "40", "--T", "11.373973358189993", "--dt", "1.587710742419931",
+        "--alpha=0.29500644280551946", "--Gamma=3.4478115470135697", "--V0=1.1252759741720897",
+        "--M=1.4904802337071255", "--B=4.824838719898679", "--nu=1.4", "--e-b=0.4041521519196493",
+        "--relaxation", "quadratic", "--out", tmp_path / "c16")
+    assert status == 0, err
+    assert judge(str(tmp_path / "c16")) == ("ok", "")
+    path = tmp_path / "c16" / "summary.json"
+    s = json.loads(path.read_text())
+    s["peak_A"] *= 1.1
+    path.write_text(json.dumps(s))
+    verdict, reason = judge(str(tmp_path / "c16"))
+    assert verdict == "bad" and "time step" in reason, reason
 
 
 @pytest.mark.serial

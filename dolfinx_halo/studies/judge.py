@@ -1,8 +1,9 @@
 """The stress suite's independent judge: it reads only what a run wrote
 (summary.json, case.json and the fields as the run's geometry reads them back)
 and recomputes positivity, the alpha = 0 profile, the exact balances of a
-steady state and, for a completed fixed-step run, the peak of A at a 4x smaller
-step. Its tolerances are JUDGE_MARGIN times the checks' own."""
+steady state and, for a completed fixed-step run, the peak of A against the
+same case under BDF2's error control (another scheme, its step chosen by
+JUDGE_RTOL). Its tolerances are JUDGE_MARGIN times the checks' own."""
 
 import json
 import math
@@ -20,8 +21,8 @@ from ..simulation import run
 JUDGE_MARGIN = 2.0
 #: alpha = 0 steady profiles: the accuracy the default (graded) radial mesh gives for r >= EXACT_FROM
 EXACT_ACCURACY, EXACT_FROM = 1e-3, 1e-3
-#: a completed fixed-step run agrees with the 4x finer step to this (peak of A)
-TIME_ACCURACY = 0.05
+#: a completed fixed-step run agrees with the error-controlled BDF2 run at JUDGE_RTOL to this (peak of A)
+TIME_ACCURACY, JUDGE_RTOL = 0.05, 1e-4
 
 
 def judge(folder, rerun=True):
@@ -114,14 +115,17 @@ def _subtriangle_centroids(n):
 
 
 def _time_accuracy(folder, s):
-    """Run a completed fixed-step case again with a 4x smaller step; compare the peak of A."""
+    """Run a completed fixed-step case again with BDF2 under error control
+    (rtol JUDGE_RTOL); compare the peak of A at T. A fixed step of dT / 4 was
+    no reference: its step guard stops where the run's first steps, exempt
+    from it, stepped over the transient (stress paper-box case 16)."""
     with open(os.path.join(folder, "case.json")) as f:
         case = Case.from_dict(json.load(f))
-    finer = replace(case, dt=s["dt"] / 4, cfl=None, output_interval=case.T)
-    again = run(finer, os.path.join(folder, "judge_dt4"), comm=MPI.COMM_SELF, log=lambda *a, **k: None).summary
+    finer = replace(case, dt=None, cfl=None, rtol=JUDGE_RTOL, output_interval=case.T)
+    again = run(finer, os.path.join(folder, "judge_bdf2"), comm=MPI.COMM_SELF, log=lambda *a, **k: None).summary
     if again["status"] != "completed":
-        return "bad", f"the 4x smaller step gives status {again['status']}"
+        return "bad", f"BDF2 at rtol {JUDGE_RTOL:g} gives status {again['status']}"
     rel = abs(again["peak_A"] - s["peak_A"]) / max(abs(again["peak_A"]), 1e-300)
     if rel > TIME_ACCURACY:
-        return "bad", f"time step: peak A {s['peak_A']:.4g}, with dT / 4 {again['peak_A']:.4g}"
+        return "bad", f"time step: peak A {s['peak_A']:.4g}, with BDF2 at rtol {JUDGE_RTOL:g} {again['peak_A']:.4g}"
     return "ok", ""

@@ -20,7 +20,7 @@ profile.csv or fields.h5) and recomputes positivity and, for steady states, the
 exact balances Gamma mean A = B + q and mean k(e)(1 - e) = -q e_b, q the
 geometry's closed-form boundary influx per volume (d V0 in the unit ball,
 V0 4 asinh(1) / L on a square of edge L); for completed fixed-step runs it
-runs the case again with a 4x smaller step and compares the peak of A. A
+runs the case again under BDF2's error control and compares the peak of A. A
 **silent failure** is a case reported 'steady' or 'completed' that the judge
 rejects. The judge's tolerances are JUDGE_MARGIN times the checks' own.
 
