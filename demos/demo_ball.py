@@ -12,8 +12,9 @@ import os
 import numpy as np
 from mpi4py import MPI
 
-from dolfinx_halo import Case, Parameters
-from dolfinx_halo import run as run_case
+from dolfinx_halo.case import Case
+from dolfinx_halo.parameters import Parameters
+from dolfinx_halo.simulation import run as run_case
 from dolfinx_halo.io.files import write_json
 
 SCENE = Case(
@@ -33,9 +34,9 @@ def run(case, out, comm=MPI.COMM_WORLD, log=print):
     sphere_run = run_case(sphere_case, os.path.join(out, "sphere"), comm=comm, log=log)
     ball, sphere = ball_run.summary, sphere_run.summary
     comparison = {
-        "ball": {k: ball[k] for k in ("peak_r", "peak_A", "center_A", "cells", "dofs", "steady", "status",
+        "ball": {k: ball[k] for k in ("peak_r", "peak_A", "centre_A", "cells", "dofs", "steady", "status",
                                         "failed_checks", "found")},
-        "sphere": {k: sphere[k] for k in ("peak_r", "peak_A", "center_A", "cells", "dofs", "steady", "status",
+        "sphere": {k: sphere[k] for k in ("peak_r", "peak_A", "centre_A", "cells", "dofs", "steady", "status",
                                           "failed_checks", "found")},
         "peak_r_difference": ball["peak_r"] - sphere["peak_r"],
         "peak_A_difference": ball["peak_A"] - sphere["peak_A"],

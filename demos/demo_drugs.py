@@ -15,7 +15,8 @@ import os
 import numpy as np
 from mpi4py import MPI
 
-from dolfinx_halo import Case, Parameters
+from dolfinx_halo.case import Case
+from dolfinx_halo.parameters import Parameters
 from dolfinx_halo.io.files import write_csv
 from dolfinx_halo.studies.family import publish_verdict, run_family, with_params
 

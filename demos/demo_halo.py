@@ -6,7 +6,8 @@ density peaks on an interior shell. Writes the usual run files and
 profile.png (A, e and V against R).
 """
 
-from dolfinx_halo import Case, Parameters
+from dolfinx_halo.case import Case
+from dolfinx_halo.parameters import Parameters
 
 SCENE = Case(
     geometry="sphere",

@@ -21,7 +21,8 @@ other runs).
 
 from mpi4py import MPI
 
-from dolfinx_halo.studies.merge import MERGE_CASE, QUICK_MERGE, in_words, merge_scene  # noqa: F401 (in_words)
+from dolfinx_halo.studies.merge import MERGE_CASE, QUICK_MERGE, merge_scene
+from dolfinx_halo.studies.merge import merge_in_words as summary_in_words  # noqa: F401 (the scene's sentence)
 
 SCENE = MERGE_CASE
 QUICK = QUICK_MERGE

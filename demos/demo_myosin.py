@@ -24,7 +24,8 @@ import os
 import numpy as np
 from mpi4py import MPI
 
-from dolfinx_halo import Case, Parameters
+from dolfinx_halo.case import Case
+from dolfinx_halo.parameters import Parameters
 from dolfinx_halo.studies.family import publish_verdict, run_family, with_params
 
 SCENE = Case(geometry="sphere", params=Parameters(alpha=0.1, Gamma=2.5, V0=1.0, B=0.0, nu=1.0), cells=100,

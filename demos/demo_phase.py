@@ -19,7 +19,8 @@ with the exact alpha = 0 rule) and phase.png (one panel per alpha, the points
 
 import numpy as np
 
-from dolfinx_halo import Case, Parameters
+from dolfinx_halo.case import Case
+from dolfinx_halo.parameters import Parameters
 from dolfinx_halo.studies.phase import run_phase
 
 #: the uniform mesh: the phase diagram classifies where the maximum lies, and the graded mesh

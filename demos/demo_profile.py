@@ -14,7 +14,8 @@ import os
 
 from mpi4py import MPI
 
-from dolfinx_halo import Case, Parameters
+from dolfinx_halo.case import Case
+from dolfinx_halo.parameters import Parameters
 from dolfinx_halo.studies.family import publish_verdict, run_family, with_params
 from dolfinx_halo.units import DISCUSSION
 
@@ -34,7 +35,7 @@ def run(case, out, comm=MPI.COMM_WORLD, log=print):
     if comm.rank == 0:
         from dolfinx_halo.io.plotting import plot_family
 
-        verdict = {r["label"]: {k: r[k] for k in ("location", "peak_r", "peak_A", "center_A", "steady")}
+        verdict = {r["label"]: {k: r[k] for k in ("location", "peak_r", "peak_A", "centre_A", "steady")}
                    for r in rows}
         verdict["caption_gives_halo"] = verdict["caption"]["location"] == "shell"
         plot_family(profiles, [("A", "F-actin density A"), ("V", "radial velocity V (< 0 inward)")],

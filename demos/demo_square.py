@@ -8,7 +8,8 @@ image A_T*.png at the start and the end, and profile.csv along the ray y = 1/2,
 x > 1/2.
 """
 
-from dolfinx_halo import Case, Parameters
+from dolfinx_halo.case import Case
+from dolfinx_halo.parameters import Parameters
 
 SCENE = Case(
     geometry="square",

@@ -6,21 +6,14 @@ The public API, for scripts and notebooks::
     from dolfinx_halo import Case, Parameters, run
     result = run(Case(geometry="sphere", cells=200, steady=True, params=Parameters(alpha=0.1, Gamma=2.5)))
     result.status, result.summary["peak_A"], result.profile["r"], result.profile["A"]
+    open_run("results/halo")        # a run folder read back into a Result
+    sweep(case, Gamma=[2, 2.5, 3])  # the studies: sweep, phase, boundaries, merge, stress, bench
 
-The house, from the top floor down (each layer imports only from those below):
+Case and Parameters are frozen (vary them with dataclasses.replace).
 
-  cli/, scenes.py, demos/   what a user types
-  studies/        many runs: sweep, phase, family, stress, bench, merge
-  simulation.py   one run of a Case: model, strategy, refinement, files (run, resume)
-  case.py, report.py   what defines a run; what it reports (summary, profile, words)
-  driver/         strategies (transient, bdf2, pseudo-time, newton, continuation),
-                  checks and judge, trackers, refinement, Result
-  model/          spaces and state, the time step, functionals, the steady system
-  io/             field series, frames, checkpoints, files, run folders, signals, progress
-  geometry/       radial (strip, cylinder, sphere), box, gmsh (disk, ball), ellipse
-  solvers/        linear (KSP), newton (SNES, PTC), stability (SLEPc)
-  forms/ (dolfinx_halo.forms)   the physics as pure UFL
-  evaluation.py, convergence.py, parameters.py, units.py, exact.py, compat.py
+The map of the code, top floor first, is README.md's 'Where things are'; the
+layers it follows are tests/test_architecture.py's LAYERS (each imports only
+from those below), and a test holds the map to them.
 """
 
 import os as _os
@@ -41,4 +34,15 @@ from .geometry import GEOMETRIES  # noqa: E402
 from .parameters import Parameters  # noqa: E402
 from .simulation import resume, run  # noqa: E402
 
-__all__ = ["GEOMETRIES", "Case", "Parameters", "Result", "__version__", "resume", "run"]
+#: the functions of dolfinx_halo.api, imported when first used (the studies load more than a run needs)
+STUDIES = ("open_run", "sweep", "phase", "boundaries", "merge", "stress", "bench")
+
+__all__ = ["GEOMETRIES", "Case", "Parameters", "Result", "__version__", "resume", "run", *STUDIES]
+
+
+def __getattr__(name):
+    if name in STUDIES:
+        from . import api
+
+        return getattr(api, name)
+    raise AttributeError(f"module 'dolfinx_halo' has no attribute {name!r}")

@@ -28,9 +28,9 @@ def available_memory():
     return None
 
 
-@dataclass
+@dataclass(frozen=True)
 class Case:
-    """Everything that defines a run."""
+    """Everything that defines a run; frozen (vary it with dataclasses.replace)."""
 
     geometry: str = "sphere"
     params: Parameters = field(default_factory=Parameters)

@@ -15,9 +15,10 @@ NUMBERS = ("alpha", "Gamma", "V0", "M", "B", "nu", "eta", "eta_prime", "e_b")
 MAX_MAGNITUDE = 1e6
 
 
-@dataclass
+@dataclass(frozen=True)
 class Parameters:
-    """Nondimensional parameters (lengths / droplet radius, times * lambda).
+    """Nondimensional parameters (lengths / droplet radius, times * lambda);
+    frozen (vary them with dataclasses.replace).
 
     alpha   elastic / viscous stress, g / (eta lambda)
     Gamma   disassembly / strain relaxation rate, gamma / lambda

@@ -6,7 +6,7 @@ from mpi4py import MPI
 
 from .centre import centre_report, resolved_peak
 from .compat import DOLFINX_VERSION
-from .driver.probe import in_words as diagnosis_in_words
+from .driver.probe import diagnosis_in_words
 from .evaluation import global_extremum
 from .geometry import get_geometry
 
@@ -46,7 +46,7 @@ def summarize(model, case, result, dt, profile):
         # at a singular centre
         centre["A_at_centre"] = None if centre["singular"] else float(profile["A"][0])
     centre = model.comm.bcast(centre, root=0)
-    center_A = centre.pop("A_at_centre")
+    centre_A = centre.pop("A_at_centre")
     if centre["singular"]:
         peak_A, peak_r = centre["peak_A"], centre["peak_r"]
     core = core_content(diag, centre, profile, geometry.dim, model.comm)
@@ -74,7 +74,7 @@ def summarize(model, case, result, dt, profile):
         "peak_A": peak_A,
         "centre": centre,
         "singular_centre": centre if centre["singular"] else None,
-        "center_A": center_A,
+        "centre_A": centre_A,
         "min_A": min_A,
         "max_e": max_e,
         "mass": diag["mass"],
@@ -113,7 +113,7 @@ def failure_line(result):
     return None
 
 
-def in_words(summary, folder):
+def run_in_words(summary, folder):
     """The answer of a run (summary.json's dict) in one line."""
     status = summary.get("status")
     name = get_geometry(summary["geometry"]).coordinate_field or "r" if "geometry" in summary else "r"

@@ -48,14 +48,14 @@ def scene_case(module, quick=False, params=None, **overrides):
     return case.validate()
 
 
-def in_words(name, summary, folder):
-    """The closing sentence of scene ``name``: the scene's own ``in_words(summary)``
+def scene_in_words(name, summary, folder):
+    """The closing sentence of scene ``name``: the scene's own ``summary_in_words(summary)``
     if it has one, else that of a single run, else where its results are."""
     module = load(name)
-    if hasattr(module, "in_words"):
-        return f"{name}: {module.in_words(summary)} - {folder}"
+    if hasattr(module, "summary_in_words"):
+        return f"{name}: {module.summary_in_words(summary)} - {folder}"
     if summary and "peak_A" in summary and "status" in summary:
-        from .report import in_words as run_in_words
+        from .report import run_in_words
 
         return f"{name}: {run_in_words(summary, folder)}"
     return f"{name}: finished - its figures, tables and summary.json are in {folder}"

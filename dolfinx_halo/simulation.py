@@ -17,7 +17,7 @@ from mpi4py import MPI
 
 from .case import read_case
 from .driver.probe import diagnose, rescue
-from .driver.probe import in_words as diagnosis_in_words
+from .driver.probe import diagnosis_in_words
 from .driver.refinement import policy, refine, wants_refinement
 from .io.checkpoint import CheckpointWriter, checkpoint_identity, identity, latest_checkpoint, read_checkpoint
 from .io.files import write_csv, write_json
@@ -139,7 +139,7 @@ def resume(out, comm=MPI.COMM_WORLD, T=None, observers=(), log=print):
     case = read_case(os.path.join(out, "case.json"))
     finished = _finished(out, comm)
     if T is not None:
-        case.T, case.steady = T, False
+        case = replace(case, T=T, steady=False)
     try:
         case.validate()
     except ValueError as err:

@@ -10,7 +10,7 @@ from mpi4py import MPI
 from dolfinx_halo import GEOMETRIES, Case, Parameters, Result, run
 from dolfinx_halo.geometry.ellipse import Ellipse
 from dolfinx_halo.geometry.radial import R_MIN
-from dolfinx_halo.studies.stress import judge
+from dolfinx_halo.studies.judge import judge_folder
 
 HALO = Parameters(alpha=0.1, Gamma=2.5, V0=1.0, M=0.0, B=0.0, nu=1.0)
 
@@ -62,4 +62,77 @@ def test_steady_state_on_the_ellipse_passes_its_checks_and_the_judge(tmp_out):
     assert abs(s["mean_A"] / (influx / HALO.Gamma) - 1) < 4e-3
     assert s["geometry"] == "ellipse" and 0.1 < s["peak_r"] < 0.9
     if MPI.COMM_WORLD.rank == 0:
-        assert judge(out) == ("ok", "")
+        assert judge_folder(out) == ("ok", "")
+
+
+@pytest.mark.one_process(reason="no run")
+def test_cases_and_parameters_are_frozen_and_the_studies_are_importable():
+    import dataclasses
+
+    from dolfinx_halo import bench, boundaries, merge, open_run, phase, stress, sweep  # noqa: F401
+
+    case = Case(geometry="sphere", cells=40, steady=True, params=HALO)
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        case.cells = 3
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        case.params.Gamma = 3.0
+    varied = dataclasses.replace(case, params=dataclasses.replace(case.params, Gamma=3.0))
+    assert varied.params.Gamma == 3.0 and case.params.Gamma == 2.5
+    with pytest.raises(ImportError):
+        from dolfinx_halo import no_such_function  # noqa: F401
+
+
+def test_open_run_reads_a_run_folder_back_into_its_result(tmp_out):
+    import json
+
+    from dolfinx_halo import open_run
+
+    out = os.path.join(tmp_out, "open")
+    result = run(Case(geometry="sphere", cells=40, steady=True, params=HALO, stability=False), out,
+                 log=lambda *a: None)
+    again = open_run(out)
+    with open(os.path.join(out, "summary.json")) as f:
+        assert again.summary == json.load(f)
+    assert again.summary["peak_A"] == result.summary["peak_A"] and again.summary["cells"] == result.summary["cells"]
+    assert again.status == result.status == "steady" and again.case == result.case
+    assert again.residual == result.residual and again.checks == result.checks
+    if MPI.COMM_WORLD.rank == 0:
+        assert set(again.profile) == set(result.profile)
+        assert np.array_equal(again.profile["A"], result.profile["A"])  # written with 17 digits
+
+
+@pytest.mark.one_process(reason="the README's example runs on one process")
+def test_the_readme_python_example_runs_as_written(tmp_path, monkeypatch):
+    """The code block of README.md's 'From Python' section, executed as it is written."""
+    from conftest import ROOT
+
+    text = open(os.path.join(ROOT, "README.md")).read()
+    section = text[text.index("## From Python"):]
+    code = section[section.index("```python") + len("```python"):]
+    code = code[:code.index("```")]
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.setenv("MPLBACKEND", "Agg")
+    import matplotlib
+
+    matplotlib.use("Agg")
+    namespace = {}
+    exec(compile(code, "README.md: From Python", "exec"), namespace)
+    points = namespace["points"]
+    assert [p.params["Gamma"] for p in points] == [1.5, 2.0, 2.5, 3.0]
+    assert all(p.steady for p in points), [(p.status, p.how) for p in points]
+    # mean A = 3 V0 / Gamma in every steady state: the halo peaks rise as Gamma falls
+    peaks = [p.peak_A for p in points]
+    assert peaks == sorted(peaks, reverse=True)
+    assert (tmp_path / "sweep.png").stat().st_size > 0 and (tmp_path / "results" / "halo" / "summary.json").exists()
+
+
+@pytest.mark.one_process(reason="no run")
+def test_open_run_reads_an_older_folder_under_todays_key_names(tmp_path):
+    """summary.json had 'center_A' before the one spelling of centre: open_run gives 'centre_A'."""
+    import json
+
+    from dolfinx_halo import open_run
+
+    (tmp_path / "summary.json").write_text(json.dumps({"status": "steady", "center_A": 1.25, "peak_A": 1.5}))
+    again = open_run(str(tmp_path))
+    assert again.summary["centre_A"] == 1.25 and "center_A" not in again.summary and again.profile is None

@@ -23,9 +23,9 @@ LAYERS = (
     ("dolfinx_halo.driver",),
     ("dolfinx_halo.case", "dolfinx_halo.report"),
     ("dolfinx_halo.simulation",),
-    ("dolfinx_halo",),  # the package's face: the public API (Case, Parameters, run, resume, Result)
     ("dolfinx_halo.studies",),
     ("dolfinx_halo.scenes", "dolfinx_halo.demos"),
+    ("dolfinx_halo",),  # the package's face, the public API: Case, Parameters, run, resume, Result, api.py
     ("dolfinx_halo.cli", "dolfinx_halo.__main__"),
 )
 #: where the source of each package lives (pyproject's package-dir)
@@ -142,3 +142,50 @@ def test_the_layers_name_every_package():
     """Every module has a layer (a new package must be placed in the house)."""
     for name in modules():
         layer(name)
+
+
+def _functions(path):
+    """(name, lines) of every function in the file at ``path``."""
+    tree = ast.parse(open(path).read())
+    return [(n.name, n.end_lineno - n.lineno + 1) for n in ast.walk(tree)
+            if isinstance(n, (ast.FunctionDef, ast.AsyncFunctionDef))]
+
+
+def test_the_command_line_is_a_table_of_short_functions():
+    """cli/: one Command a command (dolfinx_halo.cli.commands), no function over 60 lines,
+    and main never branches on a command's name."""
+    long = [f"{name}.{f}: {n} lines" for name, path in modules().items() if name.startswith("dolfinx_halo.cli")
+            for f, n in _functions(path) if n > 60]
+    assert not long, long
+    source = open(os.path.join(ROOT, "dolfinx_halo", "cli", "__init__.py")).read()
+    assert not re.search(r"args\.command (==|in) ", source), "main branches on the command's name"
+
+
+def _module_of(path):
+    """The module name a README map path stands for (None: not package source)."""
+    for package, folder in sorted(TREES.items(), key=lambda kv: -len(kv[1])):
+        if path == folder or path.startswith(folder + "/"):
+            rel = path[len(folder):].strip("/").removesuffix(".py").removesuffix("/__init__")
+            rel = "" if rel == "__init__" else rel
+            return package + ("." + rel.replace("/", ".") if rel else "")
+    return None
+
+
+def test_the_readme_map_follows_the_layers():
+    """README.md's 'Where things are' table names paths that exist, top floor first in
+    the order of LAYERS, and every layer's packages and modules have a row."""
+    text = open(os.path.join(ROOT, "README.md")).read()
+    section = text[text.index("## Where things are"):]
+    section = section[:section.index("\n## ", 4)]
+    paths = re.findall(r"^\| `([^`]+)` \|", section, flags=re.M)
+    assert len(paths) >= 20, paths
+    missing = [p for p in paths if not os.path.exists(os.path.join(ROOT, p.rstrip("/")))]
+    assert not missing, f"the map names paths that do not exist: {missing}"
+    named = [(p, _module_of(p.rstrip("/"))) for p in paths]
+    floors = [(p, layer(m)) for p, m in named if m is not None]
+    down = [f"{a} ({la}) above {b} ({lb})" for (a, la), (b, lb) in zip(floors, floors[1:]) if lb > la]
+    assert not down, "the map is not top floor first: " + "; ".join(down)
+    modules_named = {m for _, m in named if m}
+    unnamed = [p for prefixes in LAYERS for p in prefixes if p not in modules_named
+               and p not in ("dolfinx_halo.__main__",)]
+    assert not unnamed, f"layers without a row in the README map: {unnamed}"

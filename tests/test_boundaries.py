@@ -1,4 +1,4 @@
-"""Phase boundaries traced as curves (issue 21): the arclength tracer on known curves,
+"""Phase boundaries traced as curves: the arclength tracer on known curves,
 the exact alpha = 0 rule, every alpha = 0.1 point confirmed by Newton solves from the
 uniform state across it, and the curves converged in the cells."""
 

@@ -13,7 +13,7 @@ from dolfinx_halo.io.xdmf import read_index
 pytestmark = pytest.mark.serial
 
 SUMMARY_KEYS = {"params", "geometry", "cells", "dofs", "ranks", "wall_s", "steps", "t_end", "steady",
-                "residual", "peak_r", "peak_A", "center_A", "min_A", "max_e", "mass", "dolfinx_version"}
+                "residual", "peak_r", "peak_A", "centre_A", "min_A", "max_e", "mass", "dolfinx_version"}
 PROFILE_COLUMNS = ["r", "A", "e", "V", "sigma_viscous", "sigma_elastic", "sigma_myosin", "sigma_total", "core"]
 
 

@@ -1,4 +1,4 @@
-"""Crash safety (issue 10): killed runs resume to the uninterrupted answer and
+"""Crash safety: killed runs resume to the uninterrupted answer and
 keep their frames, SIGTERM checkpoints and says how to resume, one run per
 folder, `resume` validates what it reads, and bad input is one line, exit 2,
 before any work or output."""

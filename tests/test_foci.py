@@ -1,4 +1,4 @@
-"""Foci (issue 27): what a singular centre holds, counted in the whole-droplet
+"""Foci: what a singular centre holds, counted in the whole-droplet
 numbers; the centre's regime and its local law against the fitted exponents."""
 
 import numpy as np
@@ -181,7 +181,7 @@ def test_a_collapse_is_confirmed_on_the_first_two_neighbouring_meshes_that_agree
     kind, ev = probe.classify(probe.run_probe(None, None, 160, None)[1])
     d = probe._confirmed(None, None, 160, None, None, kind, ev)
     assert d["kind"] == "collapse" and d["confirmed_cells"] == 640 and d["coarse"]["cells"] == 320, d
-    assert abs(d["blow_up_time"] - 3.784) < 0.01 and "640 cells" in probe.in_words(d)
+    assert abs(d["blow_up_time"] - 3.784) < 0.01 and "640 cells" in probe.diagnosis_in_words(d)
     monkeypatch.setattr(probe, "run_probe", ladder({160: 2.305, 320: 7.854, 640: 4.478}))
     kind, ev = probe.classify(probe.run_probe(None, None, 160, None)[1])
     d = probe._confirmed(None, None, 160, None, None, kind, ev)

@@ -42,7 +42,7 @@ def test_a_converged_centre_family_gives_the_ridge_time_and_an_answer():
     assert summary["status"] == "completed" and summary["ridge_merge_status"] == "completed"
     assert abs(summary["ridge_merge_time"] - 5.95) < 1e-12 and summary["ridge_merge_failed_runs"] == []
     assert abs(summary["merge_time"] - 0.95) < 1e-12
-    assert "their middle ridge vanished at T = 5.950" in merge.in_words(summary)
+    assert "their middle ridge vanished at T = 5.950" in merge.merge_in_words(summary)
 
 
 @pytest.mark.one_process(reason="summaries of stand-in rows")
@@ -52,7 +52,7 @@ def test_a_centre_family_without_a_limit_is_said_so():
     summary = merge.summarize_families(merge.MERGE_CASE, relax_family() + centre)
     assert summary["ridge_merge_status"] == "no_limit" and summary["ridge_merge_time"] is None
     assert summary["status"] == "completed"  # the merge time is the scene's answer
-    assert "their middle ridge's time has no limit over the levels (5.91, 5.983, 5.948)" in merge.in_words(summary)
+    assert "their middle ridge's time has no limit over the levels (5.91, 5.983, 5.948)" in merge.merge_in_words(summary)
 
 
 @pytest.mark.one_process(reason="summaries of stand-in rows")
@@ -62,7 +62,7 @@ def test_a_centre_run_that_ends_unresolved_fails_the_scene():
     summary = merge.summarize_families(merge.MERGE_CASE, relax_family() + centre)
     assert summary["status"] == "unresolved" and summary["ridge_merge_status"] == "failed"
     assert [r["name"] for r in summary["ridge_merge_failed_runs"]] == ["centre_level2"]
-    assert "the middle ridge's time FAILED (centre_level2: unresolved" in merge.in_words(summary)
+    assert "the middle ridge's time FAILED (centre_level2: unresolved" in merge.merge_in_words(summary)
 
 
 def test_a_failing_centre_run_is_reported_by_the_command_with_exit_status_3(monkeypatch, capsys, tmp_out):

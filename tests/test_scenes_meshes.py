@@ -19,7 +19,7 @@ def test_demo_square_has_a_closed_ridge(tmp_path):
     assert summary["steady"] and summary["geometry"] == "square"
     # the maximum of A is neither at the centre nor on the boundary ...
     assert 0.05 < summary["peak_r"] < 0.45 and summary["peak_A"] > 1.5
-    assert summary["center_A"] < 0.5
+    assert summary["centre_A"] < 0.5
     # ... and the profile along the ray from the centre rises to a ridge and falls to the edge
     profile = read_csv(out / "profile.csv")
     i = int(np.argmax(profile["A"]))

@@ -1,4 +1,4 @@
-"""Singular centres (issue 20): the graded radial mesh resolves A ~ r^p, the
+"""Singular centres: the graded radial mesh resolves A ~ r^p, the
 summary says the centre is singular and never shows a node value there, and the
 probe tells a collapse, an oscillation and a settling run apart."""
 
@@ -26,7 +26,7 @@ def test_default_settings_resolve_the_alpha0_singular_centre(geometry, d, ratio)
     predicted = Gamma / p.V0 - d
     sc = s["singular_centre"]
     assert sc is not None and abs(sc["A_exponent"] - predicted) < 1e-3 * (1 + abs(predicted)), sc
-    assert sc["resolved_to"] < 1e-3 and s["center_A"] is None
+    assert sc["resolved_to"] < 1e-3 and s["centre_A"] is None
     if MPI.COMM_WORLD.rank == 0:
         r, A = result.profile["r"], result.profile["A"]
         far = r >= 1e-3
@@ -39,7 +39,7 @@ def test_default_settings_resolve_the_alpha0_singular_centre(geometry, d, ratio)
 def test_a_regular_centre_is_not_called_singular():
     p = Parameters(alpha=0.0, M=0.0, B=0.0, Gamma=2.0, V0=0.2, nu=1.0)  # exponent 10 - 3 = 7
     s = run(Case(geometry="sphere", cells=80, steady=True, params=p, stability=False), **QUIET).summary
-    assert s["singular_centre"] is None and not s["centre"]["singular"] and s["center_A"] is not None
+    assert s["singular_centre"] is None and not s["centre"]["singular"] and s["centre_A"] is not None
 
 
 def _history(t, top, rates):

@@ -11,7 +11,8 @@ from mpi4py import MPI
 from conftest import run_main
 
 from dolfinx_halo.io.files import write_csv, write_json
-from dolfinx_halo.studies.stress import in_paper_box, judge, run_stress
+from dolfinx_halo.studies.judge import judge_folder as judge
+from dolfinx_halo.studies.stress import in_paper_box, run_stress
 
 
 @pytest.mark.slow

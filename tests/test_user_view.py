@@ -1,4 +1,4 @@
-"""The user's view (issue 12): --version, progress lines and the closing
+"""The user's view: --version, progress lines and the closing
 sentence, -q, cases as files (--config, TOML and case.json, options on top),
 scene parameters (--set)."""
 
@@ -9,7 +9,7 @@ import pytest
 
 from conftest import run_cli, run_main
 from dolfinx_halo.io.progress import Progress
-from dolfinx_halo.report import in_words
+from dolfinx_halo.report import run_in_words
 from dolfinx_halo.driver import RunState
 
 
@@ -67,7 +67,7 @@ def test_progress_line_of_a_newton_run_names_its_residual():
     finally:
         progress.configure(0)
     assert stream.getvalue().startswith("newton: step 7  residual 3.20e-05")
-    words = in_words({"status": "unresolved", "failed_checks": ["positivity"], "radial": True, "peak_r": 0.1,
+    words = run_in_words({"status": "unresolved", "failed_checks": ["positivity"], "radial": True, "peak_r": 0.1,
                       "peak_A": 2.0}, "out")
     assert words.startswith("no answer: unresolved (failed checks: positivity)")
 
@@ -184,7 +184,7 @@ def test_paraview_renders_a_run_and_plot_over_line_sees_the_fields(tmp_path, rad
         with open(out / "A_line.csv") as f:
             rows = list(csv.DictReader(f))
         A = np.array([float(r["A"]) for r in rows])
-        assert len(A) > 100 and not any(math.isnan(v) for v in A)  # real data, no NaN (issue 12)
+        assert len(A) > 100 and not any(math.isnan(v) for v in A)  # real data, no NaN
         summary = json.loads((folder / "summary.json").read_text())
         assert abs(A.max() - summary["peak_A"]) < 0.01 * summary["peak_A"]
         assert ("V:0" in rows[0]) == (name == "square")  # V a 3-vector on the mesh, a scalar when radial

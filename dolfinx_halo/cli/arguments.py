@@ -6,7 +6,7 @@ from dataclasses import fields, replace
 from ..case import Case, case_from_file
 from ..geometry import get_geometry
 from ..parameters import Parameters
-from .parser import MODEL_OPTIONS, UsageError
+from .options import MODEL_OPTIONS, UsageError
 
 
 #: Case fields that `solve` options set directly (option dest == field)
@@ -17,20 +17,18 @@ CASE_OPTIONS = ("cells", "mesh", "degree", "vdegree", "dt", "rtol", "cfl", "solv
 def case_from_args(args, ranks=1):
     """The Case of `solve`: --config's (or the defaults), then every option given."""
     case = case_from_file(args.config) if args.config else Case(geometry=None)
-    case = replace(case, params=replace(case.params, **model_changes(args)))
-    for name in CASE_OPTIONS:
-        if getattr(args, name) is not None:
-            setattr(case, name, getattr(args, name))
+    changes = {name: getattr(args, name) for name in CASE_OPTIONS if getattr(args, name) is not None}
     if args.geometry is not None:
-        case.geometry = args.geometry
+        changes["geometry"] = args.geometry
     if args.no_stability:
-        case.stability = False
+        changes["stability"] = False
     if args.no_diagnose:
-        case.diagnose = False
+        changes["diagnose"] = False
     if args.T is not None:
-        case.T, case.steady = args.T, False
+        changes.update(T=args.T, steady=False)
     elif args.steady:
-        case.T, case.steady = None, True
+        changes.update(T=None, steady=True)
+    case = replace(case, params=replace(case.params, **model_changes(args)), **changes)
     if case.geometry is None:
         raise UsageError("--geometry is required (or a --config that names one)")
     if case.T is None and not case.steady:

@@ -65,7 +65,7 @@ def _finite_or_none(x):
     return x if np.isfinite(x) else None
 
 
-def judge(model, result, residual_limit=PSEUDO_TIME_RESIDUAL, measured_residual=None, assess_state=True):
+def apply_checks(model, result, residual_limit=PSEUDO_TIME_RESIDUAL, measured_residual=None, assess_state=True):
     """Attach the checks of the model's state (with ``assess_state``) to
     ``result``, after those the strategy made, and set its status: a found
     answer that fails a check, or a run a tracker stopped on a failed check

@@ -241,7 +241,7 @@ def _unstable_or_failure(model, evidence, result):
             f"settled, collapsed nor oscillated, and Newton from its last state failed", **evidence}
 
 
-def in_words(diagnosis):
+def diagnosis_in_words(diagnosis):
     """One phrase for a diagnosis."""
     kind = diagnosis.get("kind")
     if kind == "collapse":

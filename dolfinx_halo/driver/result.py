@@ -4,7 +4,7 @@ every step (:class:`RunState`)."""
 from dataclasses import dataclass, field
 
 #: every status a run can end with ('stopped' is internal: a tracker ended the run on a
-#: failed check, and dolfinx_halo.driver.checks.judge makes it 'unresolved')
+#: failed check, and dolfinx_halo.driver.checks.apply_checks makes it 'unresolved')
 STATUSES = ("steady", "completed", "unresolved", "not_steady", "diverged")
 
 

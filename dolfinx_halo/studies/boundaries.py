@@ -1,4 +1,4 @@
-"""Phase boundaries in (Gamma, V0) traced as curves (issue 21).
+"""Phase boundaries in (Gamma, V0) traced as curves.
 
 A radial steady state's class comes from two test functions, each a smooth
 function of the state:

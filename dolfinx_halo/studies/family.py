@@ -15,7 +15,7 @@ from ..solvers.stability import stability_facts
 from .sweep import classify
 
 #: summary.json keys copied into table.csv
-TABLE_KEYS = ("peak_r", "peak_A", "center_A", "min_A", "max_e", "mean_A", "mean_e", "t_end", "steps",
+TABLE_KEYS = ("peak_r", "peak_A", "centre_A", "min_A", "max_e", "mean_A", "mean_e", "t_end", "steps",
               "steady", "status", "solver", "residual", "message", "wall_s")
 
 

@@ -25,7 +25,7 @@ EXACT_ACCURACY, EXACT_FROM = 1e-3, 1e-3
 TIME_ACCURACY, JUDGE_RTOL = 0.05, 1e-4
 
 
-def judge(folder, rerun=True):
+def judge_folder(folder, rerun=True):
     """(verdict, reason) of the judge for one run folder: 'ok', or 'bad' with the
     reason, recomputed from summary.json and the fields the run wrote (its
     geometry reads them: Geometry.read_fields)."""

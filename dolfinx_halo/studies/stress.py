@@ -14,7 +14,7 @@ the paper's own (alpha 0-1, M 0-10, Gamma and V0 0.1-10), three kinds:
 Each case is run by :func:`dolfinx_halo.simulation.run` into its own
 folder; the cases are dealt to the MPI ranks (one COMM_SELF model each).
 
-Then an independent judge (:func:`dolfinx_halo.studies.judge.judge`) reads only the written files
+Then an independent judge (:func:`dolfinx_halo.studies.judge.judge_folder`) reads only the written files
 (summary.json's status, and the fields as the run's geometry reads them back:
 profile.csv or fields.h5) and recomputes positivity and, for steady states, the
 exact balances Gamma mean A = B + q and mean k(e)(1 - e) = -q e_b, q the
@@ -37,13 +37,13 @@ from mpi4py import MPI
 
 from ..case import Case
 from ..driver.probe import KINDS
-from ..driver.probe import in_words as diagnosis_in_words
+from ..driver.probe import diagnosis_in_words
 from ..driver.result import STATUSES
 from ..io.files import write_json
 from ..parameters import Parameters
 from ..simulation import run
 from ..solvers import SolverError
-from .judge import judge
+from .judge import judge_folder
 
 NUS = (0.0, 1.0, 1.4, 2.2, 2.5)
 RADIAL = ("strip", "cylinder", "sphere")
@@ -146,7 +146,7 @@ def run_stress(out, points=500, seed=0, quick=False, comm=MPI.COMM_WORLD, log=pr
     for index, kind, case in mine:
         row = run_one(index, kind, case, out)
         written = os.path.exists(os.path.join(row["folder"], "summary.json"))  # not if a solve raised
-        verdict, reason = judge(row["folder"]) if written else ("n/a", row["status"])
+        verdict, reason = judge_folder(row["folder"]) if written else ("n/a", row["status"])
         row.update(judge=verdict, judge_reason=reason,
                    silent=bool(verdict == "bad" and row["status"] in ("steady", "completed")))
         rows.append(row)

@@ -23,7 +23,7 @@ from mpi4py import MPI
 from ..centre import centre_report
 from ..driver.refinement import refine as refine_state
 from ..driver.probe import diagnose
-from ..driver.probe import in_words as diagnosis_in_words
+from ..driver.probe import diagnosis_in_words
 from ..driver.strategies import Continuation, Newton, PseudoTime
 from ..driver.strategies.continuation import distance
 from ..evaluation import radial_profile
@@ -71,6 +71,7 @@ class PointResult:
     centre_exponent_predicted: float = float("nan")  # ... and predicted from the flow there
     diagnosis: str = ""  # the probe's kind for a point the steady search left uncertified (dolfinx_halo.driver.probe)
     why: str = ""  # ... in words
+    profile: dict | None = None  # the radial profile of the state reported: r, A, e, V
 
 
 def classify(r, A, margin=1e-3):
@@ -143,7 +144,7 @@ def solve_point(model, params, solver="newton", starts=(), cfl=16.0, tol=1e-6, n
                         failed_checks=tuple(result.failed_checks), centre_exponent=centre["A_exponent"],
                         centre_exponent_predicted=_number(centre["A_exponent_predicted"]),
                         diagnosis=diagnosis.get("kind", ""),
-                        why="" if not diagnosis else diagnosis_in_words(diagnosis)[:300])
+                        why="" if not diagnosis else diagnosis_in_words(diagnosis)[:300], profile=profile)
 
 
 def _probed(model, result, solved, tol, stability):

@@ -2,7 +2,7 @@
 declares (its dataclass fields) and the checks it owns.
 
 ``strategy.run(model, observers, t0, step0)`` solves (:meth:`Strategy.solve`,
-each strategy's own), then :func:`~dolfinx_halo.driver.checks.judge` sets the
+each strategy's own), then :func:`~dolfinx_halo.driver.checks.apply_checks` sets the
 status from the checks, then :meth:`Strategy.finish` adds what a judged answer
 earns (the newton strategy: its linear stability). Observers are called as
 ``obs(model, state)`` with a RunState after every step (``state.final`` once
@@ -14,7 +14,7 @@ from dataclasses import dataclass
 from typing import ClassVar
 
 from ...io import signals
-from ..checks import PSEUDO_TIME_RESIDUAL, judge
+from ..checks import PSEUDO_TIME_RESIDUAL, apply_checks
 
 
 @dataclass
@@ -60,6 +60,6 @@ class Strategy:
         finally:  # however the run ended, a signal now stops at once
             signals.disarm()
         result.found = result.status in ("steady", "completed")
-        judge(model, result, self.residual_limit(result), self.measured_residual(result), assess_state=check)
+        apply_checks(model, result, self.residual_limit(result), self.measured_residual(result), assess_state=check)
         self.finish(model, result)
         return result

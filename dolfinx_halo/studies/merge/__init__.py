@@ -149,7 +149,7 @@ def merge_scene(case, out, comm=MPI.COMM_WORLD, log=print):
     summary["ranks"] = comm.size
     summary["frames"] = sorted(f for f in os.listdir(out) if f.endswith(".png")) if comm.rank == 0 else None
     write_json(os.path.join(out, "summary.json"), summary, comm)
-    log(f"demo_merge: {in_words(summary)}")
+    log(f"demo_merge: {merge_in_words(summary)}")
     return summary
 
 
@@ -205,7 +205,7 @@ def summarize_families(case, rows):
         ridge_count_merge_times={r["name"]: r["ridge_count"] for r in [*relax, *centre]},
         merge_status="completed" if limit is not None and total is not None else "unresolved",
         steady_state={k: steady.get(k) for k in ("status", "solver", "residual", "newton_iterations", "peak_r",
-                                                 "peak_A", "center_A", "min_A", "message", "solve_wall_s",
+                                                 "peak_A", "centre_A", "min_A", "message", "solve_wall_s",
                                                  "failed_checks")})
     # an answer when the merge time is backed, the merged state found and no centre run failed (exit
     # status 0; a centre family whose runs all completed without a limit is said so in words)
@@ -214,7 +214,7 @@ def summarize_families(case, rows):
     return summary
 
 
-def in_words(summary):
+def merge_in_words(summary):
     """The scene's answer in one line."""
     t, bar = summary.get("merge_time"), summary.get("merge_time_error")
     if t is None or bar is None:

@@ -1,0 +1,138 @@
+"""The public functions beyond one run, for scripts and notebooks: a run folder
+read back (:func:`open_run`) and the studies as functions of Cases (sweep,
+phase, boundaries, merge, stress, bench). Each returns plain results (a list of
+PointResult, or the summary dict its summary.json holds) and leaves files only
+where it is given ``out``; a study that needs a folder for its work uses a
+temporary one, removed afterwards.
+"""
+
+import contextlib
+import json
+import os
+import shutil
+import tempfile
+
+from mpi4py import MPI
+
+from .case import read_case
+from .driver import Result
+from .io.files import read_csv, write_csv
+from .studies.sweep import grid
+from .studies.sweep import sweep as _sweep
+
+#: summary.json keys renamed since (old: new), read under their new name by open_run
+RENAMED_KEYS = {"center_A": "centre_A"}
+#: the PointResult columns a sweep's sweep.csv holds (besides the parameters)
+SWEEP_COLUMNS = ("status", "location", "peak_r", "peak_A", "centre_A", "min_A", "residual", "cells", "wall_s")
+
+
+def open_run(folder):
+    """The Result of the run written in ``folder``: status and run facts from
+    summary.json (``summary`` is that file's dict), ``profile`` the columns of
+    profile.csv (radial runs; None where there is none), ``case`` from
+    case.json (keys renamed since are read under today's name: RENAMED_KEYS).
+    No model: the fields are in the folder's XDMF files."""
+    with open(os.path.join(folder, "summary.json")) as f:
+        summary = json.load(f)
+    for old, key in RENAMED_KEYS.items():  # a folder written before a key was renamed reads as today's
+        if old in summary and key not in summary:
+            summary[key] = summary.pop(old)
+    path = os.path.join(folder, "profile.csv")
+    profile = read_csv(path) if os.path.exists(path) else None
+    case_path = os.path.join(folder, "case.json")
+    case = read_case(case_path) if os.path.exists(case_path) else None
+    number = (lambda v, default: default if v is None else v)
+    return Result(strategy=summary.get("solver", ""), status=summary.get("status", "not_steady"),
+                  t_end=number(summary.get("t_end"), 0.0), steps=number(summary.get("steps"), 0),
+                  dt=number(summary.get("dt_final"), 0.0), residual=number(summary.get("residual"), float("inf")),
+                  residual_abs=summary.get("residual_abs"), newton_iterations=summary.get("newton_iterations"),
+                  wall_s=number(summary.get("solve_wall_s"), 0.0), message=summary.get("message", ""),
+                  stability=summary.get("stability"), diagnosis=summary.get("diagnosis"),
+                  found=bool(summary.get("found")), checks=summary.get("checks") or {},
+                  summary=summary, profile=profile, case=case)
+
+
+def sweep(case, points=None, out=None, comm=MPI.COMM_WORLD, log=None, **axes):
+    """Steady states of ``case``'s discretisation at each Parameters of
+    ``points``, or at every combination of ``axes`` (name -> values, the first
+    slowest; the other parameters ``case``'s), each continued from its
+    neighbours (dolfinx_halo.studies.sweep). Returns the PointResults in order
+    (each with its radial ``profile``); with ``out``, also out/sweep.csv."""
+    points = list(points) if points is not None else grid(case.params, **axes)
+    if not points:
+        raise ValueError("sweep: give points or at least one axis of values")
+    results = _sweep(case.geometry_object(), case.cells, points, comm=comm, log=log,
+                     newton_tol=case.newton_tol, stability=case.stability)
+    if out is not None:
+        if comm.rank == 0:
+            os.makedirs(out, exist_ok=True)
+        names = [n for n in results[0].params if isinstance(results[0].params[n], float)]
+        columns = {n: [r.params[n] for r in results] for n in names}
+        columns.update({k: [getattr(r, k) for r in results] for k in SWEEP_COLUMNS})
+        write_csv(os.path.join(out, "sweep.csv"), columns, comm)
+    return results
+
+
+@contextlib.contextmanager
+def _folder(out, comm):
+    """``out``, or a temporary folder (the same on every rank) removed afterwards."""
+    if out is not None:
+        yield out
+        return
+    path = comm.bcast(tempfile.mkdtemp(prefix="dolfinx_halo_") if comm.rank == 0 else None, root=0)
+    try:
+        yield path
+    finally:
+        comm.barrier()
+        if comm.rank == 0:
+            shutil.rmtree(path, ignore_errors=True)
+
+
+def phase(case, alphas, gammas, v0s, out=None, comm=MPI.COMM_WORLD, log=print, **options):
+    """The phase diagram of ``case`` over alphas x gammas x v0s
+    (dolfinx_halo.studies.phase.run_phase); returns its summary."""
+    from .studies.phase import run_phase
+
+    with _folder(out, comm) as folder:
+        return run_phase(case, folder, alphas, gammas, v0s, comm=comm, log=log, **options)
+
+
+def boundaries(case, box=None, grid_points=None, finer=None, out=None, comm=MPI.COMM_WORLD, log=print):
+    """The phase boundaries of ``case``'s alpha in the (Gamma, V0) ``box``, traced
+    as curves on its graded mesh (dolfinx_halo.studies.boundaries); returns
+    (summary, rows)."""
+    from .studies import boundaries as b
+
+    geometry = case.geometry_object().meshed("graded")
+    with _folder(out, comm) as folder:
+        return b.run_boundaries(geometry, case.cells, case.params, folder, box=box or b.BOX,
+                                n=grid_points or b.GRID, finer=finer, comm=comm, log=log)
+
+
+def merge(case=None, quick=False, out=None, comm=MPI.COMM_WORLD, log=print):
+    """The merge of two halos (demo_merge's families and extrapolated merge time)
+    from ``case`` (default: the scene's own, quick or not); returns the summary."""
+    from .scenes import load, scene_case
+    from .studies.merge import merge_scene
+
+    case = case or scene_case(load("demo_merge"), quick)
+    with _folder(out, comm) as folder:
+        return merge_scene(case, folder, comm=comm, log=log)
+
+
+def stress(points=500, seed=0, quick=False, box="cli", out=None, comm=MPI.COMM_WORLD, log=print):
+    """The stress suite (dolfinx_halo.studies.stress): random cases over ``box``
+    judged from their files; returns the summary (counts, silent failures)."""
+    from .studies.stress import run_stress
+
+    with _folder(out, comm) as folder:
+        return run_stress(folder, points, seed, quick, comm=comm, log=log, box=box)
+
+
+def bench(quick=False, out=None, comm=MPI.COMM_WORLD, log=print):
+    """Run time against error of every method (dolfinx_halo.studies.bench); returns the summary."""
+    from .studies.bench import run_bench
+
+    with _folder(out, comm) as folder:
+        return run_bench(folder, quick, comm=comm, log=log)
+
