@@ -36,7 +36,7 @@ class Case:
     params: Parameters = field(default_factory=Parameters)
     extent: tuple | None = None  # (Lx, Ly) of a box geometry, if not its default
     mesh: str | None = None  # 'uniform' | 'graded' (radial); None: the geometry's default for the case
-    cells: int = 200
+    cells: int = 200  # cells per unit length, 1 / h (Geometry.create_mesh)
     degree: int = 1
     vdegree: int | None = None
     dt: float | None = None  # None: dT = cfl h / V0
@@ -82,7 +82,6 @@ class Case:
 
     def validate(self):
         self.geometry_object()
-        self.params.validate()
         if self.cells < 2:
             raise ValueError(f"cells must be >= 2, got {self.cells}")
         if self.degree < 1 or (self.vdegree is not None and self.vdegree < 1):

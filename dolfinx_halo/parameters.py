@@ -43,6 +43,9 @@ class Parameters:
     e_b: float = 1.0
     relaxation: str = "linear"
 
+    def __post_init__(self):
+        self.validate()  # validated once, at construction (replace() constructs anew)
+
     def validate(self):
         """Raise ValueError for values the model is not defined for (each
         number finite and within MAX_MAGNITUDE, signs, a well-posed force balance)."""
@@ -82,7 +85,6 @@ class Constants:
         self.update(params)
 
     def update(self, params):
-        params.validate()
         for name in self.names:
             getattr(self, name).value = getattr(params, name)
         self.q.value = 1.0 if params.relaxation == "quadratic" else 0.0

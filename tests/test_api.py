@@ -76,6 +76,8 @@ def test_cases_and_parameters_are_frozen_and_the_studies_are_importable():
         case.cells = 3
     with pytest.raises(dataclasses.FrozenInstanceError):
         case.params.Gamma = 3.0
+    with pytest.raises(ValueError, match="V0 must be > 0"):  # validated at construction, replace() too
+        dataclasses.replace(case.params, V0=-1.0)
     varied = dataclasses.replace(case, params=dataclasses.replace(case.params, Gamma=3.0))
     assert varied.params.Gamma == 3.0 and case.params.Gamma == 2.5
     with pytest.raises(ImportError):

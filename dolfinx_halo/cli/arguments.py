@@ -73,8 +73,7 @@ def boundaries_setup(args):
     for name, (lo, hi) in (("--Gamma-range", args.Gamma_range), ("--V0-range", args.V0_range)):
         if not 0 < lo < hi:
             raise UsageError(f"{name} {lo:g} {hi:g}: give 0 < LO < HI")
-    base = replace(Parameters(), **model_changes(args))
-    base.validate()  # ValueError: one line, exit 2
+    base = replace(Parameters(), **model_changes(args))  # validated (ValueError: one line, exit 2)
     return get_geometry(args.geometry).meshed("graded"), base, (tuple(args.Gamma_range), tuple(args.V0_range))
 
 

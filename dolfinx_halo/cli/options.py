@@ -60,7 +60,8 @@ def add_model_options(p):
 def add_discretisation_options(p, required=True):
     g = p.add_argument_group("discretisation and time stepping")
     g.add_argument("--cells", type=positive_int, default=None,
-                   help="cells across the unit radius" + ("" if required else " (a scene: its own)"))
+                   help="cells per unit length, 1 / h (the unit radius of a droplet, the unit side of the square; "
+                        "a graded mesh's largest cell)" + ("" if required else " (a scene: its own)"))
     g.add_argument("--degree", type=positive_int, default=None, help="Lagrange degree of A and e (default 1)")
     g.add_argument("--vdegree", type=positive_int, default=None,
                    help="Lagrange degree of V (default degree + 1)")

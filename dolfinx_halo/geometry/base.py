@@ -59,7 +59,9 @@ class Geometry:
 
     # -- the domain ------------------------------------------------------------
     def create_mesh(self, comm, cells):
-        """Mesh with ``cells`` cells across the unit length."""
+        """Mesh with ``cells`` cells per unit length: ``cells`` is 1 / h everywhere in
+        this package (the unit radius of a droplet, the unit side of a box; a graded
+        radial mesh's largest cell is 1 / cells)."""
         raise NotImplementedError
 
     @property

@@ -25,7 +25,7 @@ from .timestep import TimeStep
 class Model:
     """Unknowns V (velocity), A (F-actin density), e (strain measure) on ``geometry``.
 
-    cells    cells across the unit length of the geometry's mesh
+    cells    cells per unit length, 1 / h (Geometry.create_mesh)
     degree   Lagrange degree of A and e (default 1)
     vdegree  Lagrange degree of V (default degree + 1, so that div V, which drives
              compression in the transport equations, lies in the space of A and e)
@@ -35,7 +35,7 @@ class Model:
 
     def __init__(self, geometry, params, cells, degree=1, vdegree=None, comm=MPI.COMM_WORLD, mesh=None):
         self.geometry, self.cells, self.comm = geometry, int(cells), comm
-        self.params = Parameters(**params.as_dict()).validate()
+        self.params = Parameters(**params.as_dict())
         self.degree = int(degree)
         self.vdegree = int(vdegree) if vdegree is not None else self.degree + 1
         self.mesh = mesh = geometry.create_mesh(comm, cells) if mesh is None else mesh
@@ -119,7 +119,7 @@ class Model:
     def update_parameters(self, params):
         """Change parameter values (no recompilation): continuation starts here."""
         old = self.params
-        self.params = Parameters(**params.as_dict()).validate()
+        self.params = Parameters(**params.as_dict())
         self.c.update(self.params)
         self.set_boundary_velocity()
         if (old.eta, old.eta_prime) != (self.params.eta, self.params.eta_prime):
