@@ -11,6 +11,7 @@ import json
 import os
 import shutil
 import tempfile
+from dataclasses import replace
 
 from mpi4py import MPI
 
@@ -61,8 +62,7 @@ def sweep(case, points=None, out=None, comm=MPI.COMM_WORLD, log=None, **axes):
     points = list(points) if points is not None else grid(case.params, **axes)
     if not points:
         raise ValueError("sweep: give points or at least one axis of values")
-    results = _sweep(case.geometry_object(), case.cells, points, comm=comm, log=log,
-                     newton_tol=case.newton_tol, stability=case.stability)
+    results = _sweep(replace(case, steady=True, T=None), points, comm=comm, log=log)
     if out is not None:
         if comm.rank == 0:
             os.makedirs(out, exist_ok=True)

@@ -7,7 +7,7 @@ from dataclasses import asdict, dataclass, field, fields
 import numpy as np
 
 from .driver.refinement import REFINE_POLICIES
-from .driver.strategies import STEADY_SOLVERS, STRATEGIES
+from .driver.strategies import STEADY_SOLVERS, STRATEGIES, Continuation
 from .geometry import get_geometry
 from .io.runfolder import FolderError
 from .parameters import Parameters
@@ -76,8 +76,12 @@ class Case:
             return "bdf2" if self.rtol is not None else "transient"
         return self.solver or get_geometry(self.geometry).steady_solver
 
-    def strategy_for(self, model, start="uniform", dt=None):
-        """The Strategy of this case on ``model`` (see Strategy.from_case)."""
+    def strategy_for(self, model, start="uniform", dt=None, starts=None):
+        """The Strategy of this case on ``model`` (see Strategy.from_case); with
+        ``starts`` (a sweep's converged neighbours, maybe none yet) a Newton search
+        is the 'continuation' from them."""
+        if starts is not None and self.strategy == "newton":
+            return Continuation.from_case(self, model, start, dt, starts=starts)
         return STRATEGIES[self.strategy].from_case(self, model, start, dt)
 
     def validate(self):

@@ -88,3 +88,13 @@ class Constants:
         for name in self.names:
             getattr(self, name).value = getattr(params, name)
         self.q.value = 1.0 if params.relaxation == "quadratic" else 0.0
+
+
+#: the parameters continuation moves (geometrically where positive at both ends)
+CONTINUED = ("alpha", "Gamma", "V0", "M", "B", "nu", "e_b")
+
+
+def distance(p, q):
+    """How far apart two parameter sets are (log scale, 1e-3 as the zero): a sweep
+    continues from its nearest converged neighbours."""
+    return sum(abs(math.log((getattr(p, n) + 1e-3) / (getattr(q, n) + 1e-3))) for n in CONTINUED)

@@ -18,7 +18,7 @@ from mpi4py import MPI
 from .case import read_case
 from .driver.probe import diagnose, rescue
 from .driver.probe import diagnosis_in_words
-from .driver.refinement import policy, refine, wants_refinement
+from .driver.refinement import PTC_MAX_CELLS, policy, refine, wants_refinement
 from .io.checkpoint import CheckpointWriter, checkpoint_identity, identity, latest_checkpoint, read_checkpoint
 from .io.files import write_csv, write_json
 from .io.progress import Progress
@@ -29,7 +29,8 @@ from .model import Model
 from .report import failure_line, profile_columns, summarize
 
 
-def run(case, out=None, comm=MPI.COMM_WORLD, observers=(), log=print, initial_state=None, model=None, mesh=None):
+def run(case, out=None, comm=MPI.COMM_WORLD, observers=(), log=print, initial_state=None, model=None, mesh=None,
+        starts=None, finer=None):
     """Run ``case``; with ``out``, write its files there. Returns the Result
     with ``summary`` (summary.json's dict), ``profile`` (the profile columns,
     rank 0), ``model`` (holding the final state) and ``case`` (the case as
@@ -37,8 +38,15 @@ def run(case, out=None, comm=MPI.COMM_WORLD, observers=(), log=print, initial_st
     replaces the uniform initial state (a steady search then starts from it);
     ``model``, a Model of this case's discretisation, goes on from the state it
     holds (the end of an earlier run), at the case's parameters: nothing is
-    built or compiled again; ``mesh``, a mesh of the case's geometry to use
-    instead of its own (a locally refined one)."""
+    built or compiled again (its mesh serves every case of its family:
+    Geometry.family); ``mesh``, a mesh of the case's geometry to use
+    instead of its own (a locally refined one). The studies go this one road:
+    ``starts``, converged neighbours [(Parameters, state of ``model``)], nearest
+    first (maybe none yet), make a steady search the continuation from them;
+    ``finer`` (cells -> Model) keeps refinement's finer Models for the next case,
+    whose PTC from the uniform state then stops at PTC_MAX_CELLS.
+    ``Result.found_first``: the search found its state on ``model`` itself
+    (before refinement: a sweep continues from it)."""
     case.validate()
     wall0 = time.perf_counter()
     if out is not None and comm.rank == 0:
@@ -47,8 +55,8 @@ def run(case, out=None, comm=MPI.COMM_WORLD, observers=(), log=print, initial_st
     if not given:
         model = Model(case.geometry_object(), case.params, case.cells, case.degree, case.vdegree, comm, mesh=mesh)
     else:
-        mine = (model.geometry, model.cells, model.degree, model.vdegree)
-        asked = (case.geometry_object(), case.cells, case.degree, case.vdegree or case.degree + 1)
+        mine = (model.geometry.family(), model.cells, model.degree, model.vdegree)
+        asked = (case.geometry_object().family(), case.cells, case.degree, case.vdegree or case.degree + 1)
         if mine != asked:
             raise ValueError(f"the given model {mine} is not this case's discretisation {asked}")
         model.update_parameters(case.params)
@@ -57,22 +65,25 @@ def run(case, out=None, comm=MPI.COMM_WORLD, observers=(), log=print, initial_st
         initial_state(model)
         model.solve_velocity()
     start = "current" if initial_state is not None or given else "uniform"
-    result = _advance(case, out, model, 0.0, 0, False, observers, start)
+    result = _advance(case, out, model, 0.0, 0, False, observers, start, starts=starts)
+    found_first = result.found
     asked = case.cells
-    case, result = _refined(case, out, model, result, observers, log)
+    case, result = _refined(case, out, model, result, observers, log, finer)
     if case.diagnose and result.status in NO_ANSWER:
         result = _diagnosed(case, out, result, observers, log, asked)
     result.summary["cells_asked"] = asked
+    result.found_first = found_first or (result.found and result.model is model)
     _finish(out, result, comm, log, wall0)
     return result
 
 
-def _refined(case, out, model, result, observers, log):
+def _refined(case, out, model, result, observers, log, finer=None):
     """(case, result) after the refinement policy: the same when it does not refine,
     else the finer mesh's (its cells in the case, its files written)."""
     if not (policy(case.refine, model.geometry, case.steady) == "auto" and wants_refinement(result)):
         return case, result
-    refined, fine, levels = refine(model, result, tol=case.newton_tol)
+    study = {} if finer is None else {"finer": finer, "ptc_max_cells": PTC_MAX_CELLS}
+    refined, fine, levels = refine(model, result, tol=case.newton_tol, **study)
     if fine is not model:  # the run's files and facts from the finer state (already solved)
         log(f"refine: {model.cells} -> {fine.cells} cells ({', '.join(levels[0]['failed_checks'])} failed)")
         case = replace(case, cells=fine.cells)
@@ -190,11 +201,11 @@ def _finished(out, comm):
     return comm.bcast(facts, root=0)
 
 
-def _advance(case, out, model, t0, step0, append, observers, start, dt=None):
+def _advance(case, out, model, t0, step0, append, observers, start, dt=None, starts=None):
     """Run the case's strategy on ``model`` with the run's observers (field
     series, checkpoints, progress: only with ``out``); the Result with its
     summary and profile."""
-    strategy = case.strategy_for(model, start, dt)
+    strategy = case.strategy_for(model, start, dt, starts)
     files = []
     if out is not None:
         # a steady search writes only its answer unless frames of the search are asked for (a

@@ -189,3 +189,16 @@ def test_the_readme_map_follows_the_layers():
     unnamed = [p for prefixes in LAYERS for p in prefixes if p not in modules_named
                and p not in ("dolfinx_halo.__main__",)]
     assert not unnamed, f"layers without a row in the README map: {unnamed}"
+
+
+def test_one_road_every_study_runs_cases(graph):
+    """The studies reach a steady state or a time run only through
+    dolfinx_halo.simulation.run (one road: its tolerance, checks, peak and profile):
+    none imports a strategy or a solver (the solvers package's SolverError, an
+    exception, excepted)."""
+    banned = ("dolfinx_halo.driver.strategies", "dolfinx_halo.solvers.")
+    direct = [f"{a} -> {b}" for a, targets in graph.items() if a.startswith("dolfinx_halo.studies")
+              for b in targets if b.startswith(banned)]
+    assert not direct, "studies that bypass run():\n" + "\n".join(sorted(direct))
+    source = {name: open(path).read() for name, path in modules().items() if name.startswith("dolfinx_halo.studies")}
+    assert not [n for n, text in source.items() if "run_strategy" in text], "run_strategy in a study"

@@ -1,6 +1,8 @@
 """Foci: what a singular centre holds, counted in the whole-droplet
 numbers; the centre's regime and its local law against the fitted exponents."""
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
@@ -134,9 +136,10 @@ def test_a_sweep_point_no_solver_certifies_is_certified_from_where_the_probe_set
 
     p = Parameters(alpha=1.0, M=0.0, B=0.0, nu=1.0, Gamma=0.1374, V0=1.863)
     model = Model(get_geometry("sphere").meshed("uniform"), p, 40, comm=MPI.COMM_SELF)
-    plain = solve_point(model, p, stability=False, probe=False, finer={})
+    case = Case(geometry="sphere", mesh="uniform", cells=40, steady=True, params=p, stability=False)
+    plain = solve_point(replace(case, diagnose=False), model, p, finer={})
     assert not plain.steady
-    probed = solve_point(model, p, stability=False, probe=True, finer={})
+    probed = solve_point(case, model, p, finer={})
     assert probed.steady and probed.diagnosis == "settles" and probed.location == "centre", probed.how
     assert "settles" in probed.why and not probed.failed_checks
 

@@ -5,6 +5,7 @@ import numpy as np
 import pytest
 from mpi4py import MPI
 
+from dolfinx_halo.case import Case
 from dolfinx_halo.driver import run_strategy
 from dolfinx_halo.evaluation import radial_profile
 from dolfinx_halo.geometry import get_geometry
@@ -63,7 +64,8 @@ def test_continuation_sweep_equals_fresh_solves():
     states that fresh solves from the uniform state give."""
     geometry = get_geometry("sphere")
     points = [Parameters(alpha=0.1, Gamma=2.5, V0=V) for V in (0.8, 1.0, 1.25, 1.5)]
-    swept = sweep(geometry, 40, points, comm=MPI.COMM_SELF)
+    case = Case(geometry="sphere", mesh=geometry.mesh_kind, cells=40, steady=True, params=points[0], diagnose=False)
+    swept = sweep(case, points, comm=MPI.COMM_SELF)
     assert all(r.steady for r in swept)
     assert any("continuation" in r.how for r in swept[1:])
     for p, r in zip(points, swept):
@@ -92,7 +94,9 @@ def test_stability_of_the_halo_and_of_a_refined_state():
     coarse = run_strategy(model.__class__(model.geometry, Parameters(alpha=1.0, Gamma=0.3728, V0=1.554), 30,
                                  comm=MPI.COMM_SELF), "newton", pseudo_time_steps=0)
     assert coarse.status == "unresolved" and "balance_e" in coarse.failed_checks and coarse.stability is None
-    unstable = solve_point(model, Parameters(alpha=1.0, Gamma=0.3728, V0=1.554))
+    case = Case(geometry="sphere", mesh=model.geometry.mesh_kind, cells=30, steady=True, params=model.params,
+                diagnose=False)
+    unstable = solve_point(case, model, Parameters(alpha=1.0, Gamma=0.3728, V0=1.554))
     assert unstable.steady and unstable.cells > 30 and unstable.residual < 1e-10
     # refined until its checks pass, the state is linearly stable: the instability found at 30 cells
     # (growth rate > 1) belonged to the under-resolved state
@@ -187,10 +191,11 @@ def test_second_pass_retries_a_missed_point_from_a_state_found_elsewhere():
     geometry = get_geometry("sphere")
     points = [Parameters(alpha=0.1, Gamma=2.5, V0=1.0), Parameters(alpha=0.1, Gamma=2.5, V0=1.2)]
     model = Model(geometry, points[0], 40, comm=MPI.COMM_SELF)
-    first = solve_point(model, points[0], stability=False)
+    case = Case(geometry="sphere", mesh=geometry.mesh_kind, cells=40, steady=True, params=points[0], stability=False)
+    first = solve_point(case, model, points[0])
     missed = replace(first, found=False, steady=False, status="not_steady", params=points[1].as_dict())
     results = {0: first, 1: missed}
-    _second_pass(geometry, 40, points, results, {0: model.snapshot()}, MPI.COMM_SELF, {"stability": False})
+    _second_pass(case, points, results, {0: model.snapshot()}, MPI.COMM_SELF)
     assert results[1].found and results[1].steady and results[1].how.startswith("second pass: continuation")
 
 

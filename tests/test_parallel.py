@@ -7,6 +7,7 @@ import pytest
 from mpi4py import MPI
 
 from conftest import cli_profiles
+from dolfinx_halo.case import Case
 from dolfinx_halo.evaluation import radial_profile
 from dolfinx_halo.geometry import get_geometry
 from dolfinx_halo.model import Model
@@ -74,9 +75,10 @@ def test_sweep_split_across_ranks_equals_serial():
     from dolfinx_halo.studies.sweep import sweep
 
     points = [Parameters(alpha=0.1, Gamma=G, V0=1.0) for G in (0.4, 1.0, 2.5, 10.0, 0.7)]
-    geometry = get_geometry("sphere")
-    split = sweep(geometry, 30, points, comm=MPI.COMM_WORLD)
-    alone = sweep(geometry, 30, points, comm=MPI.COMM_SELF)
+    case = Case(geometry="sphere", mesh=get_geometry("sphere").mesh_kind, cells=30, steady=True, params=points[0],
+                diagnose=False)
+    split = sweep(case, points, comm=MPI.COMM_WORLD)
+    alone = sweep(case, points, comm=MPI.COMM_SELF)
     assert [r.params for r in split] == [p.as_dict() for p in points]
     for a, b in zip(split, alone):
         assert a.steady and b.steady and a.location == b.location

@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 from mpi4py import MPI
 
+from dolfinx_halo.case import Case
 from dolfinx_halo import exact
 from dolfinx_halo.geometry import get_geometry
 from dolfinx_halo.parameters import Parameters
@@ -23,7 +24,8 @@ SPHERE = get_geometry("sphere")
 
 
 def steady(points, cells=40, **options):
-    results = sweep(SPHERE, cells, points, **options)
+    case = Case(geometry="sphere", mesh=SPHERE.mesh_kind, cells=cells, steady=True, params=points[0], diagnose=False)
+    results = sweep(dataclasses.replace(case, **options), points)
     for r in results:
         assert r.steady, f"not certified: {r}"
     return results

@@ -29,8 +29,8 @@ import time
 import numpy as np
 
 from ..evaluation import global_extremum
-from ..solvers.stability import stability_facts
 from .checks import TIME_ERROR
+from .result import stability_facts
 from .trackers import Tracker
 
 PROBE_TIME = 100.0

@@ -41,6 +41,11 @@ def wants_refinement(result):
     return result.status == "unresolved" and result.found and bool(failed) and failed <= RESOLUTION_CHECKS
 
 
+#: a study's refined point falls back on PTC from the uniform state only up to this many cells
+#: (PTC at 6400 cells cost ~3 s a point in demo_phase)
+PTC_MAX_CELLS = 500
+
+
 def refine(model, result, tol=1e-10, stability=False, finer=None, ptc_max_cells=None):
     """Solve again on finer meshes while ``result`` (of ``model``) fails only
     resolution checks: Newton from the coarser state moved across (then PTC

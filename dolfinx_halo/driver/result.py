@@ -67,6 +67,7 @@ class Result:
     profile: dict | None = None
     model: object = None
     case: object = None
+    found_first: bool = False  # run(): the search found its state on the given model (before refinement)
 
     @property
     def steady(self):
@@ -98,3 +99,11 @@ def notify(observers, model, state, start=False):
                 obs.start(model, state)
         else:
             obs(model, state)
+
+
+def stability_facts(report):
+    """(stable, max_real, oscillatory) of a stability report, each None where
+    none was computed (no report, or a failed eigenvalue solve)."""
+    if not (report or {}).get("computed"):
+        return None, None, None
+    return report["stable"], report["max_real"], report["oscillatory"]

@@ -45,8 +45,13 @@ class Geometry:
     reruns_for_time_accuracy = False
 
     def identity(self):
-        """What makes two geometries the same (a checkpoint or a given Model must match it)."""
+        """What makes two geometries the same (a checkpoint must match it)."""
         return (type(self).__name__, self.name)
+
+    def family(self):
+        """The identity without what a case's parameters set (a radial mesh's layer
+        grading): a given Model serves every case of its family (a sweep's points)."""
+        return self.identity()
 
     def __eq__(self, other):
         return isinstance(other, Geometry) and self.identity() == other.identity()

@@ -102,6 +102,9 @@ class Radial(Geometry):
         graded = {"graded": (self.r_min, self.layer), "focused": (self.layer,)}.get(self.mesh_kind, ())
         return (*super().identity(), self.mesh_kind) + graded
 
+    def family(self):
+        return (*super().identity(), self.mesh_kind) + ((self.r_min,) if self.mesh_kind == "graded" else ())
+
     def meshed(self, mesh_kind):
         return Radial(self.name, self.dim, self.description, mesh_kind, self.r_min, self.layer)
 

@@ -9,6 +9,7 @@ The CLI sets the verbosity once (:func:`configure`); every run of a Case then
 adds a Progress (dolfinx_halo.simulation). The answer in words: dolfinx_halo.report.
 """
 
+import contextlib
 import sys
 import time
 
@@ -27,6 +28,17 @@ def configure(verbosity, stream=None):
 
 def verbosity():
     return _settings["verbosity"]
+
+
+@contextlib.contextmanager
+def silenced():
+    """No progress lines within (a study's many short runs on every rank)."""
+    said = verbosity()
+    configure(0)
+    try:
+        yield
+    finally:
+        configure(said)
 
 
 class Progress:

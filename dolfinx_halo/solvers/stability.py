@@ -126,14 +126,6 @@ def _krylov_schur(J, M, nev, prefix, banded=False):
     minus_J.destroy()
     return mus
 
-def stability_facts(report):
-    """(stable, max_real, oscillatory) of a stability report, each None where
-    none was computed (no report, or a failed eigenvalue solve)."""
-    if not (report or {}).get("computed"):
-        return None, None, None
-    return report["stable"], report["max_real"], report["oscillatory"]
-
-
 def stability_report(sigma, method, tol=1e-8):
     """The summary.json 'stability' entry: max Re sigma, the leading
     eigenvalues, stable / unstable, and oscillatory if the leading one has an

@@ -34,12 +34,13 @@ import numpy as np
 from mpi4py import MPI
 
 from ..centre import centre_report, resolved_peak
-from ..driver.strategies import Continuation
-from ..driver.strategies.continuation import distance
-from ..evaluation import radial_profile
+from ..case import Case
+from ..driver.result import stability_facts
+from ..io import progress
 from ..io.files import write_csv, write_json
 from ..model import Model
-from ..solvers.stability import stability_facts
+from ..parameters import distance
+from ..simulation import run
 from .arclength import bisect, crosses, secant_root, tangent, trace
 
 TESTS = ("centre", "edge", "growth")
@@ -87,11 +88,14 @@ class Solver:
         model = self.models[k]
         self.solves += 1
         starts = sorted(self.found[k], key=lambda s: distance(s[0], p))[:3]
-        result = Continuation(target=p, starts=starts, tol=1e-10, stability=stability).run(model)
+        case = Case(geometry=self.geometry.name, mesh=self.geometry.mesh_kind, cells=model.cells, steady=True,
+                    params=p, stability=stability, refine="off", diagnose=False)
+        with progress.silenced():
+            result = run(case, comm=MPI.COMM_SELF, log=lambda *a, **k: None, model=model, starts=starts)
         if not result.steady:
             return None, result
         self.found[k].append((p, model.snapshot()))
-        return radial_profile({"A": model.A, "e": model.e, "V": model.velocity_in_Q()}), result
+        return result.profile, result
 
     def facts(self, x, stability=False):
         p = self.params(x)

@@ -11,7 +11,7 @@ from mpi4py import MPI
 from ..case import Case
 from ..io.files import write_json
 from ..simulation import run
-from ..solvers.stability import stability_facts
+from ..driver.result import stability_facts
 from .sweep import classify
 
 #: summary.json keys copied into table.csv

@@ -50,10 +50,9 @@ def run_phase(case, out, alphas, gammas, v0s, points=(), comm=None, log=print, m
     solver = case.solver or "newton"
     log(f"phase: {len(params)} steady states ({solver}) on {comm.size} rank(s), {case.geometry}, "
         f"{case.cells} cells")
-    options = {"solver": solver, "cfl": case.cfl or 16.0, "tol": case.tol, "newton_tol": case.newton_tol,
-               "T_max": case.T_max, "max_steps": max_steps, "stability": case.stability,
-               "refine": policy(case.refine, geometry, True), "probe": True}
-    visited = sweep(geometry, case.cells, [params[i] for i in order], comm=comm, log=log, chunks=chunks, **options)
+    each = replace(case, solver=solver, cfl=case.cfl or 16.0, max_steps=max_steps, steady=True, T=None,
+                   refine=policy(case.refine, geometry, True), diagnose=True)  # every point: a run of this
+    visited = sweep(each, [params[i] for i in order], comm=comm, log=log, chunks=chunks)
     results = [None] * len(params)
     for i, r in zip(order, visited):
         results[i] = r
@@ -72,9 +71,7 @@ def run_phase(case, out, alphas, gammas, v0s, points=(), comm=None, log=print, m
         summary["panels"][f"{float(a):g}"] = _panel(results, float(a), d, case.cells)
     marked = {}
     if points:
-        extra = sweep(geometry, case.cells,
-                      [replace(case.params, alpha=a, Gamma=G, V0=V) for _, a, G, V in points],
-                      comm=comm, **options)
+        extra = sweep(each, [replace(case.params, alpha=a, Gamma=G, V0=V) for _, a, G, V in points], comm=comm)
         marked = {label: asdict(r) for (label, *_), r in zip(points, extra)}
         summary["marked_points"] = {k: {key: v[key] for key in ("params", "location", "peak_r", "peak_A", "steady",
                                                                 "stable", "max_growth")}

@@ -1,13 +1,14 @@
 """Many steady states of one discretisation: parameter sweeps on one Model
 whose fem.Constants change between points (nothing is recompiled).
 
-Each point is solved by the driver: Newton (default) by continuation from the
-converged states of earlier points (the caller orders the points so that
-neighbours are near, e.g. :func:`dolfinx_halo.studies.phase.dealt_rows`; the
-'continuation' strategy), or the certified pseudo-time loop from the uniform
-state; a state that fails a resolution check is refined
-(:func:`dolfinx_halo.driver.refinement.refine`). A point with no steady state
-is reported with the reason, never coloured as a phase. Sweeps split their
+Each point is one run of the sweep's Case at its parameters, by the one road
+(:func:`dolfinx_halo.simulation.run` on the sweep's Model): Newton (default)
+by continuation from the converged states of earlier points (the caller orders
+the points so that neighbours are near, e.g.
+:func:`dolfinx_halo.studies.phase.dealt_rows`), or the certified pseudo-time
+loop from the uniform state; refinement, the probe (the Case's ``diagnose``),
+the checks, the peak and the profile are the run's. A point with no steady
+state is reported with the reason, never coloured as a phase. Sweeps split their
 points across the ranks of a communicator (each rank its own Model on
 COMM_SELF), gather the results in the order of the points, and on more than
 one rank retry in a second pass each point no rank found from the nearest
@@ -20,22 +21,14 @@ from dataclasses import dataclass, replace
 import numpy as np
 from mpi4py import MPI
 
-from ..centre import centre_report
-from ..driver.refinement import refine as refine_state
-from ..driver.probe import diagnose
 from ..driver.probe import diagnosis_in_words
-from ..driver.strategies import Continuation, Newton, PseudoTime
-from ..driver.strategies.continuation import distance
-from ..evaluation import radial_profile
+from ..io import progress
 from ..model import Model
-from ..model.timestep import step_size
-from ..solvers.stability import stability_facts
+from ..parameters import distance
+from ..simulation import run
 
 #: where the maximum of A lies
 LOCATIONS = ("centre", "shell", "edge")
-#: a refined point falls back on PTC from the uniform state only up to this many cells
-#: (PTC at 6400 cells cost ~3 s a point in demo_phase)
-PTC_MAX_CELLS = 500
 #: the steady solvers a sweep continues from converged neighbours (the others start afresh)
 CONTINUED = ("newton",)
 #: how many more converged states (nearest in parameters) a failed point starts from
@@ -89,106 +82,60 @@ def classify(r, A, margin=1e-3):
     return "shell"
 
 
-def solve_point(model, params, solver="newton", starts=(), cfl=16.0, tol=1e-6, newton_tol=1e-10,
-                 T_max=200.0, max_steps=20_000, stability=True, pseudo_time_steps=0, refine="auto",
-                 finer=None, probe=False):
-    """Steady state of ``model`` at ``params``. For newton, ``starts`` are
-    converged neighbours (Parameters, state arrays (A, e, V)) to continue
-    from (the 'continuation' strategy: the first with its halvings, the others with one);
-    without any, PTC from the uniform state; ``pseudo_time_steps`` is the
-    budget of the last resort (the newton strategy's time loop), off by default: over
-    the 900 points of demo_phase's alpha = 1 panel, 2000 such steps found no
-    steady state that continuation and PTC had missed, and cost 28 s.
-    With ``refine`` 'auto', a state that fails a resolution check is solved
-    again from it on twice the cells (dolfinx_halo.driver.refinement), on Models
-    kept in ``finer`` (cells -> Model), until its checks pass or the cap; the
-    point is reported on the mesh it ended on, while ``model`` keeps the
-    coarse state for the continuation of the next point. With ``probe``, a point still
-    uncertified is probed (:func:`_probed`): certified from where its time loop settles,
-    else reported with the diagnosis."""
+def solve_point(case, model, params, starts=(), finer=None):
+    """The steady state of ``case`` at ``params`` on ``model`` (the run of the
+    one road): Newton continued from ``starts``, converged neighbours
+    [(Parameters, state of ``model``)] nearest first (none: PTC from the uniform
+    state); another solver from the uniform state. A state that fails a
+    resolution check is refined on Models kept in ``finer`` (cells -> Model):
+    the point is reported on the mesh it ended on, while ``model`` keeps the
+    coarse state for the continuation of the next point. A PointResult."""
     wall0 = time.perf_counter()
-    model.update_parameters(params)
-    if solver in CONTINUED:
-        strategy = Continuation(target=params, starts=list(starts), tol=newton_tol, stability=stability,
-                                pseudo_time_steps=pseudo_time_steps)
-    else:
-        model.set_initial_state()
-        strategy = PseudoTime(dt=step_size(model, cfl), tol=tol, T_max=T_max, max_steps=max_steps)
-    result = strategy.run(model)
-    found = result.found
-    solved = model
-    if refine == "auto":
-        result, solved, _ = refine_state(model, result, tol=newton_tol, stability=stability, finer=finer,
-                                         ptc_max_cells=PTC_MAX_CELLS)
-    diagnosis = {}
-    if probe and not result.steady and model.geometry.probe_cells(model.cells) is not None:
-        result, solved, diagnosis = _probed(model, result, solved, newton_tol, stability)
-        found = found or (result.steady and solved is model)
-    profile = _profile(solved)
+    point = replace(case, params=params)
+    continued = (case.solver or "newton") in CONTINUED
+    result = run(point, comm=MPI.COMM_SELF, log=lambda *a, **k: None, model=model,
+                 starts=list(starts) if continued else None, finer=finer,
+                 initial_state=None if continued else (lambda m: m.set_initial_state()))
+    return point_result(result, params, case.solver or "newton", time.perf_counter() - wall0)
+
+
+def point_result(result, params, solver, wall_s):
+    """The PointResult of one run of a sweep (its summary's peak, centre and stability)."""
+    s, profile = result.summary, result.profile
     r, A = profile["r"], profile["A"]
-    centre = centre_report(profile, solved.params, solved.geometry.dim)
-    singular = centre["singular"]  # no node value at a singular centre is a peak or a centre value
+    centre = s["centre"]
+    stab = s.get("stability") or {}
+    computed = bool(stab.get("computed"))
     rates = result.check_rates if result.check_rates else result.rates
-    i = int(np.argmax(np.where(r >= centre["resolved_to"], A, -np.inf))) if singular else int(np.argmax(A))
-    stable, max_growth, oscillatory = stability_facts(result.stability)
+    diagnosis = result.diagnosis or s.get("found_by_probe") or {}  # why no answer, or how the probe found it
     return PointResult(params=params.as_dict(), steady=result.steady, status=result.status, solver=solver,
                         t_end=result.t_end, steps=result.steps, residual=float(result.residual),
-                        rate_A=float(rates[0]), rate_e=float(rates[1]), peak_r=float(r[i]), peak_A=float(A[i]),
-                        centre_A=float("nan") if singular else float(A[0]), min_A=float(np.min(A)),
+                        rate_A=float(rates[0]), rate_e=float(rates[1]), peak_r=float(s["peak_r"]),
+                        peak_A=float(s["peak_A"]), centre_A=_number(s["centre_A"]), min_A=float(np.min(A)),
                         location=(classify(r, A) if result.steady else
                                   "unresolved" if result.status == "unresolved" else "not steady"),
-                        stable=stable, max_growth=float("nan") if max_growth is None else max_growth,
-                        oscillatory=oscillatory,
-                        wall_s=time.perf_counter() - wall0, how=result.message,
-                        error="" if result.steady else result.message, found=found, cells=solved.cells,
-                        failed_checks=tuple(result.failed_checks), centre_exponent=centre["A_exponent"],
+                        stable=stab.get("stable") if computed else None,
+                        max_growth=_number(stab.get("max_real")) if computed else float("nan"),
+                        oscillatory=stab.get("oscillatory") if computed else None,
+                        wall_s=wall_s, how=result.message, error="" if result.steady else result.message,
+                        found=result.found_first, cells=result.model.cells,
+                        failed_checks=tuple(result.failed_checks), centre_exponent=_number(centre["A_exponent"]),
                         centre_exponent_predicted=_number(centre["A_exponent_predicted"]),
                         diagnosis=diagnosis.get("kind", ""),
                         why="" if not diagnosis else diagnosis_in_words(diagnosis)[:300], profile=profile)
-
-
-def _probed(model, result, solved, tol, stability):
-    """A point that continuation, PTC and refinement leave uncertified, probed
-    (dolfinx_halo.driver.probe: the model's own dynamics from the uniform state, on
-    the geometry's probe mesh): where its time loop settles, Newton certifies the
-    state it reached, its checks passed (on the sweep's mesh, else the probe's).
-    (result, Model, diagnosis)."""
-    diagnosis = diagnose(model.geometry, model.params, model.cells, model.comm)
-    probe = diagnosis.pop("model", None)
-    if probe is None:
-        return result, solved, diagnosis
-    newton = Newton(tol=tol, initial="current", fallback=False, stability=stability, ptc_from_current=True)
-    for held in (model, probe):
-        if held is model:
-            if not model.geometry.transfer(probe, model):
-                continue
-            model.solve_velocity()
-        again = newton.run(held)
-        if held is probe and not again.steady:  # the probe's mesh, refined where a check asks
-            again, held, _ = refine_state(probe, again, tol=tol, stability=stability, ptc_max_cells=PTC_MAX_CELLS)
-        if again.steady:
-            again.message = (f"{result.message}; then {diagnosis_in_words(diagnosis)}, and Newton from it on "
-                             f"the {'probe' if held is probe else 'sweep'}'s mesh")
-            return again, held, diagnosis
-    return result, solved, diagnosis
 
 
 def _number(x):
     return float("nan") if x is None else float(x)
 
 
-def _profile(model):
-    """{r, A, e, V} on every rank."""
-    columns = radial_profile({"A": model.A, "e": model.e, "V": model.velocity_in_Q()})
-    return model.comm.bcast(columns, root=0)
-
-
-def sweep(geometry, cells, points, comm=MPI.COMM_WORLD, log=None, solver="newton", chunks=None, **options):
-    """Steady states at each Parameters of ``points`` (see the module
-    docstring); returns the SteadyResults in the order of ``points`` on every
+def sweep(case, points, comm=MPI.COMM_WORLD, log=None, chunks=None):
+    """Steady states of ``case`` (its geometry, cells, solver, tolerances,
+    refinement and probe) at each Parameters of ``points`` (see the module
+    docstring); returns the PointResults in the order of ``points`` on every
     rank. ``chunks``, if given, lists the indices each rank solves, in order
     (default: contiguous runs of equal length). ``log`` (if given) hears of
-    the progress ten times a rank."""
+    the progress ten times a rank; the runs themselves print nothing."""
     points = list(points)
     if chunks is None:
         bounds = np.linspace(0, len(points), comm.size + 1).round().astype(int)
@@ -196,35 +143,38 @@ def sweep(geometry, cells, points, comm=MPI.COMM_WORLD, log=None, solver="newton
     mine = list(chunks[comm.rank])
     results = {}
     states = {}  # point index -> state found on this rank's coarse Model (for the second pass)
-    if mine:
-        model = Model(geometry, points[mine[0]], cells, comm=MPI.COMM_SELF)
-        wall0 = time.perf_counter()
-        every = max(1, len(mine) // 10)
-        converged = []  # (Parameters, state) of this rank's solved states on ``model``, newest last
-        finer = {}  # refined Models, by cells
-        for k, i in enumerate(mine):
-            p = points[i]
-            starts = []
-            if solver in CONTINUED and converged:
-                last = converged[-1] if results[mine[k - 1]].found else None
-                others = sorted((c for c in converged if c is not last), key=lambda c: distance(c[0], p))
-                starts = ([last] if last else []) + others[:MORE_NEIGHBOURS]
-            results[i] = solve_point(model, p, solver=solver, starts=starts, finer=finer, **options)
-            if results[i].found:
-                converged.append((p, model.snapshot()))
-                states[i] = converged[-1][1]
-            if log is not None and ((k + 1) % every == 0 or k + 1 == len(mine)):
-                log(f"sweep: rank {comm.rank} has done {k + 1} of its {len(mine)} points "
-                    f"({time.perf_counter() - wall0:.1f} s)")
-    gathered = {}
-    for part in comm.allgather(results):
-        gathered.update(part)
-    if solver in CONTINUED and comm.size > 1:
-        _second_pass(geometry, cells, points, gathered, states, comm, options)
+    continued = (case.solver or "newton") in CONTINUED
+    with progress.silenced():
+        if mine:
+            model = Model(case.geometry_object(), points[mine[0]], case.cells, case.degree, case.vdegree,
+                          comm=MPI.COMM_SELF)
+            wall0 = time.perf_counter()
+            every = max(1, len(mine) // 10)
+            converged = []  # (Parameters, state) of this rank's solved states on ``model``, newest last
+            finer = {}  # refined Models, by cells
+            for k, i in enumerate(mine):
+                p = points[i]
+                starts = []
+                if continued and converged:
+                    last = converged[-1] if results[mine[k - 1]].found else None
+                    others = sorted((c for c in converged if c is not last), key=lambda c: distance(c[0], p))
+                    starts = ([last] if last else []) + others[:MORE_NEIGHBOURS]
+                results[i] = solve_point(case, model, p, starts=starts, finer=finer)
+                if results[i].found:
+                    converged.append((p, model.snapshot()))
+                    states[i] = converged[-1][1]
+                if log is not None and ((k + 1) % every == 0 or k + 1 == len(mine)):
+                    log(f"sweep: rank {comm.rank} has done {k + 1} of its {len(mine)} points "
+                        f"({time.perf_counter() - wall0:.1f} s)")
+        gathered = {}
+        for part in comm.allgather(results):
+            gathered.update(part)
+        if continued and comm.size > 1:
+            _second_pass(case, points, gathered, states, comm)
     return [gathered[i] for i in range(len(points))]
 
 
-def _second_pass(geometry, cells, points, results, states, comm, options):
+def _second_pass(case, points, results, states, comm):
     """Points no rank found a steady state for, again from the nearest states
     found by any rank (a rank's own continuation path sees only its share of
     the grid), dealt to the ranks in turn; ``results`` is updated in place."""
@@ -237,12 +187,13 @@ def _second_pass(geometry, cells, points, results, states, comm, options):
     mine = missing[comm.rank::comm.size]
     redone = {}
     if mine:
-        model = Model(geometry, points[mine[0]], cells, comm=MPI.COMM_SELF)
+        model = Model(case.geometry_object(), points[mine[0]], case.cells, case.degree, case.vdegree,
+                      comm=MPI.COMM_SELF)
         finer = {}
+        again = replace(case, diagnose=False)  # probed in the first pass
         for i in mine:
             near = sorted(found, key=lambda j: distance(points[j], points[i]))[:MORE_NEIGHBOURS + 1]
-            r = solve_point(model, points[i], starts=[(points[j], found[j]) for j in near], finer=finer,
-                             **{**options, "probe": False})  # probed in the first pass
+            r = solve_point(again, model, points[i], starts=[(points[j], found[j]) for j in near], finer=finer)
             if r.steady or (r.found and not results[i].diagnosis):  # a probe's diagnosis outranks an unresolved state
                 r.how = f"second pass: {r.how}"
                 redone[i] = r

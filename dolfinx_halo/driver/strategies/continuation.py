@@ -7,13 +7,11 @@ other start with one halving; last of all Newton (PTC) from the uniform state.
 
 from dataclasses import dataclass, field, replace
 
-import numpy as np
 
+
+from ...parameters import CONTINUED
 from .base import Strategy
 from .newton import Newton
-
-#: the parameters continuation moves (geometrically where positive at both ends)
-CONTINUED = ("alpha", "Gamma", "V0", "M", "B", "nu", "e_b")
 
 
 @dataclass
@@ -29,6 +27,13 @@ class Continuation(Strategy):
     stability: bool = True
     pseudo_time_steps: int = 0
     halvings: int = 3
+
+    @classmethod
+    def from_case(cls, case, model, start="uniform", dt=None, starts=()):
+        """A sweep's point: from ``starts`` (nearest first), else PTC from the uniform
+        state; no time loop as the last resort (over demo_phase's alpha = 1 panel, 2000
+        such steps found nothing continuation and PTC had missed, and cost 28 s)."""
+        return cls(target=case.params, starts=list(starts), tol=case.newton_tol, stability=case.stability)
 
     def run(self, model, observers=(), t0=0.0, step0=0, check=True):
         """Each Newton solve is judged on its own (the last of a path with every
@@ -51,11 +56,6 @@ class Continuation(Strategy):
         model.update_parameters(self.target)
         return Newton(tol=self.tol, initial="uniform", stability=self.stability,
                       pseudo_time_steps=self.pseudo_time_steps).run(model, observers, t0, step0, check=check)
-
-
-def distance(p, q):
-    """How far apart two parameter sets are (log scale, 1e-3 as the zero)."""
-    return sum(abs(np.log((getattr(p, n) + 1e-3) / (getattr(q, n) + 1e-3))) for n in CONTINUED)
 
 
 def parameter_path(start, end, n):

@@ -8,28 +8,18 @@ from dolfinx import fem
 from mpi4py import MPI
 
 from ... import exact
-from ...driver import run_strategy
-from ...driver.strategies import Newton, PseudoTime
+from ...case import Case
 from ...evaluation import radial_profile
 from ...geometry import get_geometry
-from ...model import Model
-from ...model.timestep import step_size
 from ...parameters import Parameters
+from ...simulation import run
 
 #: the closed-form case: a smooth A = c + (1 - c) R^(Gamma/V0 - d) with B > 0
 PARAMS = Parameters(alpha=0.0, M=0.0, Gamma=1.5, V0=0.2, B=0.5)
 
 
-def newton(model, tol):
-    return Newton(stability=False)
-
-
-def pseudo_time(model, tol):
-    return PseudoTime(dt=step_size(model, model.geometry.pseudo_time_cfl), tol=tol, T_max=300)
-
-
-#: (label, the strategy of a model and a pseudo-time tol, degree of A and e)
-METHODS = (("newton P1", newton, 1), ("newton P2", newton, 2), ("pseudo-time P1", pseudo_time, 1))
+#: (label, the steady solver, degree of A and e); pseudo-time at its geometry's Courant number, to T_max 300
+METHODS = (("newton P1", "newton", 1), ("newton P2", "newton", 2), ("pseudo-time P1", "pseudo-time", 1))
 CELLS, QUICK_CELLS = (20, 40, 80, 160, 320, 640), (20, 40, 80)
 #: the closed form: (geometry, methods, cells, quick cells, pseudo-time tol); on the gmsh meshes
 #: cells = 1/h, the ball by the pseudo-time loop (its default: a factorisation of the 3D
@@ -41,6 +31,17 @@ SERIES = tuple((g, METHODS, CELLS, QUICK_CELLS, 1e-10) for g in ("strip", "cylin
 HALO = Parameters(alpha=0.1, Gamma=2.5, V0=1.0, M=0.0, B=0.0, nu=1.0)
 HALO_METHODS = (("newton P1", 1, None), ("newton P2", 2, None), ("newton P1 mumps", 1, "mumps"))
 REFERENCE_CELLS, QUICK_REFERENCE_CELLS = 2560, 640
+
+
+def _case(geometry, params, cells, degree, solver, **options):
+    """The bench's Case of one method: its geometry's own (uniform) mesh, no refinement,
+    probe or eigenvalues (the method alone is timed; solve_s is its solve)."""
+    return Case(geometry=geometry, mesh=get_geometry(geometry).mesh_kind, params=params, cells=cells, degree=degree,
+                steady=True, solver=solver, stability=False, refine="off", diagnose=False, **options)
+
+
+def _quiet(*args, **kwargs):
+    pass
 
 
 def relative_l2_error(model, exact_A):
@@ -55,11 +56,12 @@ def relative_l2_error(model, exact_A):
 def measure(geometry, method, cells, tol=1e-10, comm=MPI.COMM_SELF):
     """One row: the closed-form case solved by ``method`` on ``cells`` cells
     (a pseudo-time search to mean rates ``tol``)."""
-    label, strategy, degree = method
+    label, solver, degree = method
     start = time.perf_counter()
-    model = Model(get_geometry(geometry), PARAMS, cells, degree, comm=comm)
-    result = strategy(model, tol).run(model)
+    result = run(_case(geometry, PARAMS, cells, degree, solver, tol=tol, T_max=300.0,
+                       cfl=get_geometry(geometry).pseudo_time_cfl), comm=comm, log=_quiet)
     wall = time.perf_counter() - start
+    model = result.model
     r = model.geometry.distance_expression(model.ops)
     error = relative_l2_error(model, exact.density_alpha0(r, PARAMS.Gamma, PARAMS.V0, PARAMS.B, model.geometry.dim))
     return {"case": f"alpha0 {geometry}", "method": label, "cells": cells, "wall_s": wall,
@@ -78,9 +80,9 @@ def radial_state(geometry, params, cells, degree, factorisation=None, comm=MPI.C
             PETSc.Options()[key] = factorisation
     try:
         start = time.perf_counter()
-        model = Model(get_geometry(geometry), params, cells, degree, comm=comm)
-        result = run_strategy(model, "newton", stability=False)
+        result = run(_case(geometry, params, cells, degree, "newton"), comm=comm, log=_quiet)
         wall = time.perf_counter() - start
+        model = result.model
     finally:
         for key in keys:
             PETSc.Options().delValue(key)

@@ -32,11 +32,10 @@ from mpi4py import MPI
 from ...case import Case
 from ...convergence import richardson
 from ...driver.refinement import graded
-from ...driver.strategies import Newton
 from ...io import progress
 from ...io.files import write_json
 from ...io.frames import FrameWriter
-from ...model import Model
+from ... import simulation  # simulation.run: the name run is this package's module .run
 from ...parameters import Parameters
 from ...solvers import SolverError
 from .observables import CENTRE_LEVEL, RELAX_LEVEL
@@ -104,10 +103,13 @@ def _relax(name, case, out, comm, log, finest):
 
 def _centre(case, out, comm, log):
     """The centre-event family on meshes graded toward the centre by the merged state."""
-    base = Model(case.geometry_object(), case.params, case.cells, case.degree, case.vdegree, comm)
-    Newton(stability=False).run(base)  # the merged halo is the steady state of the domain
-    levels = int(np.ceil(np.log2((1.0 / case.cells) / CENTRE_H_MIN)))
-    models = graded(base, levels, THETA, lambda m: Newton(initial="current", stability=False).run(m))
+    steady = replace(case, T=None, rtol=None, dt=None, steady=True, stability=False, refine="off", diagnose=False,
+                     output_interval=None, checkpoint_interval=None)  # the merged halo: the domain's steady state
+    quiet = lambda *a, **k: None  # noqa: E731
+    with progress.silenced():
+        base = simulation.run(steady, comm=comm, log=quiet).model
+        levels = int(np.ceil(np.log2((1.0 / case.cells) / CENTRE_H_MIN)))
+        models = graded(base, levels, THETA, lambda m: simulation.run(steady, comm=comm, log=quiet, model=m))
     rows = []
     runs = [(level, case) for level in range(len(models) - CENTRE_LEVELS, len(models))]
     runs.append((len(models) - 1, replace(case, rtol=case.rtol * RTOL_FACTOR)))  # the time bar
