@@ -50,6 +50,8 @@ class Model:
         self.e, self.e_old = fem.Function(self.Q, name="e"), fem.Function(self.Q)
         self.V = fem.Function(self.W, name="V")
         self.V_b = fem.Function(self.W)  # boundary velocity V0 * inward direction
+        self.inward = fem.Function(self.W)  # the geometry's inward direction, interpolated once
+        self.inward.interpolate(geometry.inward)
         self._steady = self._time_step = None  # built on first use
         self._companions = {}  # Models of this discretisation on other meshes of the geometry
         self.set_boundary_velocity()
@@ -110,9 +112,10 @@ class Model:
 
     # -- state ----------------------------------------------------------------
     def set_boundary_velocity(self):
-        """V_b = V0 times the geometry's inward direction."""
-        V0 = float(self.c.V0.value)
-        self.V_b.interpolate(lambda x: V0 * self.geometry.inward(x))
+        """V_b = V0 times the geometry's inward direction (an update of V0 costs no
+        interpolation: a Python callable's costs 2 ms on dolfinx 0.5, whose first try
+        formats the cells array into a TypeError)."""
+        self.V_b.x.array[:] = float(self.c.V0.value) * self.inward.x.array
         if self._steady is not None:
             self._steady.V_b.interpolate(self.V_b)
 
