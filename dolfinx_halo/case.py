@@ -7,7 +7,7 @@ from dataclasses import asdict, dataclass, field, fields
 import numpy as np
 
 from .driver.refinement import REFINE_POLICIES
-from .driver.strategies import STEADY_SOLVERS, STRATEGIES, Continuation
+from .driver.strategies import STEADY_SOLVERS, STRATEGIES, Continuation, Options
 from .geometry import get_geometry
 from .io.runfolder import FolderError
 from .parameters import Parameters
@@ -76,13 +76,19 @@ class Case:
             return "bdf2" if self.rtol is not None else "transient"
         return self.solver or get_geometry(self.geometry).steady_solver
 
+    def options(self):
+        """The strategies' Options of this case (the one object they read)."""
+        return Options(params=self.params, T=self.T, dt=self.dt, cfl=self.cfl, rtol=self.rtol, tol=self.tol,
+                       newton_tol=self.newton_tol, T_max=self.T_max, max_steps=self.max_steps,
+                       stability=self.stability)
+
     def strategy_for(self, model, start="uniform", dt=None, starts=None):
-        """The Strategy of this case on ``model`` (see Strategy.from_case); with
+        """The Strategy of this case on ``model`` (see Strategy.from_options); with
         ``starts`` (a sweep's converged neighbours, maybe none yet) a Newton search
         is the 'continuation' from them."""
         if starts is not None and self.strategy == "newton":
-            return Continuation.from_case(self, model, start, dt, starts=starts)
-        return STRATEGIES[self.strategy].from_case(self, model, start, dt)
+            return Continuation.from_options(self.options(), model, start, dt, starts=starts)
+        return STRATEGIES[self.strategy].from_options(self.options(), model, start, dt)
 
     def validate(self):
         self.geometry_object()

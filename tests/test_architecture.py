@@ -202,3 +202,16 @@ def test_one_road_every_study_runs_cases(graph):
     assert not direct, "studies that bypass run():\n" + "\n".join(sorted(direct))
     source = {name: open(path).read() for name, path in modules().items() if name.startswith("dolfinx_halo.studies")}
     assert not [n for n, text in source.items() if "run_strategy" in text], "run_strategy in a study"
+
+
+def test_strategies_are_configured_from_one_options_object():
+    """Each strategy is built from the Case's Options (Case.options), never from the Case."""
+    from dolfinx_halo.case import Case
+    from dolfinx_halo.driver.strategies import STRATEGIES, Continuation, Options
+
+    for cls in [*STRATEGIES.values(), Continuation]:
+        assert "from_options" in vars(cls), cls
+    options = Case(geometry="sphere", steady=True).options()
+    assert isinstance(options, Options) and options.newton_tol == 1e-10
+    driver = [p for n, p in modules().items() if n.startswith("dolfinx_halo.driver")]
+    assert not [p for p in driver if re.search(r"\bcase\.[a-z_]+\b(?! ?=)", open(p).read().split('"""', 2)[-1])]

@@ -1,6 +1,6 @@
 """How to step, chosen by name. A new strategy is one file and a line here."""
 
-from .base import Strategy
+from .base import Options, Strategy
 from .bdf2 import BDF2
 from .continuation import Continuation
 from .newton import Newton
@@ -12,4 +12,4 @@ STRATEGIES = {s.name: s for s in (Transient, BDF2, PseudoTime, Newton)}
 #: the steady ones, for --solver
 STEADY_SOLVERS = tuple(name for name, s in STRATEGIES.items() if s.seeks_steady)
 
-__all__ = ["BDF2", "Continuation", "Newton", "PseudoTime", "STEADY_SOLVERS", "STRATEGIES", "Strategy", "Transient"]
+__all__ = ["BDF2", "Continuation", "Newton", "Options", "PseudoTime", "STEADY_SOLVERS", "STRATEGIES", "Strategy", "Transient"]

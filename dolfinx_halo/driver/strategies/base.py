@@ -17,6 +17,26 @@ from ...io import signals
 from ..checks import PSEUDO_TIME_RESIDUAL, apply_checks
 
 
+@dataclass(frozen=True)
+class Options:
+    """What the strategies take from a Case (``Case.options()`` builds it): the
+    one object a strategy is configured from. T: a time run's end; dt, cfl: its
+    step (cfl h / V0 when dt is None); rtol: adaptive BDF2's local error; tol,
+    T_max, max_steps: a pseudo-time search; newton_tol: Newton's relative
+    residual; stability: the eigenvalues of a steady state."""
+
+    params: object = None
+    T: float | None = None
+    dt: float | None = None
+    cfl: float | None = None
+    rtol: float | None = None
+    tol: float = 1e-6
+    newton_tol: float = 1e-10
+    T_max: float = 200.0
+    max_steps: int | None = None
+    stability: bool = True
+
+
 @dataclass
 class Strategy:
     #: the name a Case, the command line and summary.json use
@@ -30,8 +50,8 @@ class Strategy:
     resolves_centre: ClassVar[bool] = False
 
     @classmethod
-    def from_case(cls, case, model, start="uniform", dt=None):
-        """The strategy a Case asks for, on ``model``: ``start`` is the state a
+    def from_options(cls, options, model, start="uniform", dt=None):
+        """The strategy of a Case's :class:`Options`, on ``model``: ``start`` is the state a
         steady search starts from ('uniform'; 'current', the model's; 'solved',
         the model's, an answer already: certify it), ``dt`` the step in use of a
         run that goes on (resume)."""

@@ -85,8 +85,8 @@ class BDF2(Strategy):
     guard: bool = True
 
     @classmethod
-    def from_case(cls, case, model, start="uniform", dt=None):
-        return cls(T=case.T, rtol=case.rtol, dt=case.dt)  # its own steps: --dt is the largest
+    def from_options(cls, options, model, start="uniform", dt=None):
+        return cls(T=options.T, rtol=options.rtol, dt=options.dt)  # its own steps: --dt is the largest
 
     def solve(self, model, observers=(), t0=0.0, step0=0):
         start = time.perf_counter()

@@ -29,11 +29,11 @@ class Continuation(Strategy):
     halvings: int = 3
 
     @classmethod
-    def from_case(cls, case, model, start="uniform", dt=None, starts=()):
+    def from_options(cls, options, model, start="uniform", dt=None, starts=()):
         """A sweep's point: from ``starts`` (nearest first), else PTC from the uniform
         state; no time loop as the last resort (over demo_phase's alpha = 1 panel, 2000
         such steps found nothing continuation and PTC had missed, and cost 28 s)."""
-        return cls(target=case.params, starts=list(starts), tol=case.newton_tol, stability=case.stability)
+        return cls(target=options.params, starts=list(starts), tol=options.newton_tol, stability=options.stability)
 
     def run(self, model, observers=(), t0=0.0, step0=0, check=True):
         """Each Newton solve is judged on its own (the last of a path with every

@@ -71,11 +71,11 @@ class Newton(Strategy):
     ptc_from_current: bool = False
 
     @classmethod
-    def from_case(cls, case, model, start="uniform", dt=None):
+    def from_options(cls, options, model, start="uniform", dt=None):
         # a solved state (a refinement's) is certified by Newton from it: no time loop to fall back on
-        steps = 0 if start == "solved" else 20_000 if case.max_steps is None else case.max_steps
-        return cls(tol=case.newton_tol, initial="uniform" if start == "uniform" else "current",
-                   stability=case.stability, cfl=case.cfl, pseudo_time_steps=steps)
+        steps = 0 if start == "solved" else 20_000 if options.max_steps is None else options.max_steps
+        return cls(tol=options.newton_tol, initial="uniform" if start == "uniform" else "current",
+                   stability=options.stability, cfl=options.cfl, pseudo_time_steps=steps)
 
     def residual_limit(self, result):
         return max(self.tol, result.residual_limit or 0.0)

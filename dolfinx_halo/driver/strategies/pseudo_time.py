@@ -49,9 +49,9 @@ class PseudoTime(Strategy):
     retries: int = 2
 
     @classmethod
-    def from_case(cls, case, model, start="uniform", dt=None):
-        return cls(dt=dt or case.dt or step_size(model, case.cfl or CFL), tol=case.tol, T_max=case.T_max,
-                   max_steps=case.max_steps)
+    def from_options(cls, options, model, start="uniform", dt=None):
+        return cls(dt=dt or options.dt or step_size(model, options.cfl or CFL), tol=options.tol, T_max=options.T_max,
+                   max_steps=options.max_steps)
 
     def solve(self, model, observers=(), t0=0.0, step0=0):
         start = time.perf_counter()

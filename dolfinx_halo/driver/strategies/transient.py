@@ -43,8 +43,8 @@ class Transient(Strategy):
     time_accuracy: bool = True
 
     @classmethod
-    def from_case(cls, case, model, start="uniform", dt=None):
-        return cls(dt=dt or case.dt or step_size(model, case.cfl or CFL), T=case.T)
+    def from_options(cls, options, model, start="uniform", dt=None):
+        return cls(dt=dt or options.dt or step_size(model, options.cfl or CFL), T=options.T)
 
     def solve(self, model, observers=(), t0=0.0, step0=0):
         start_state = model.snapshot() if self.time_accuracy and model.geometry.reruns_for_time_accuracy else None
