@@ -7,6 +7,7 @@ from mpi4py import MPI
 from .centre import centre_report, resolved_peak
 from .compat import DOLFINX_VERSION
 from .driver.probe import diagnosis_in_words
+from .driver.result import NO_ANSWER
 from .evaluation import global_extremum
 from .geometry import get_geometry
 
@@ -107,7 +108,7 @@ def core_content(diag, centre, profile, d, comm):
 
 def failure_line(result):
     """The line a run that gave no answer prints (None for an answer)."""
-    if result.status in ("not_steady", "diverged", "unresolved"):
+    if result.status in NO_ANSWER:
         why = f" - why: {diagnosis_in_words(result.diagnosis)}" if result.diagnosis else ""
         return f"{result.status.upper().replace('_', ' ')} ({result.strategy}): {result.message}{why}"
     return None

@@ -19,6 +19,7 @@ from .case import read_case
 from .driver.probe import diagnose, rescue
 from .driver.probe import diagnosis_in_words
 from .driver.refinement import PTC_MAX_CELLS, policy, refine, wants_refinement
+from .driver.result import NO_ANSWER
 from .io.checkpoint import CheckpointWriter, checkpoint_identity, identity, latest_checkpoint, read_checkpoint
 from .io.files import write_csv, write_json
 from .io.progress import Progress
@@ -94,10 +95,6 @@ def _refined(case, out, model, result, observers, log, finer=None):
     result.message = result.summary["message"] = refined.message
     result.summary["refinements"] = levels
     return case, result
-
-
-#: the statuses of a run without an answer
-NO_ANSWER = ("not_steady", "diverged", "unresolved")
 
 
 def _diagnosed(case, out, result, observers, log, asked):

@@ -12,7 +12,8 @@ from ..geometry import GEOMETRIES
 from ..io import progress
 from ..io.files import json_line
 from ..report import run_in_words
-from ..simulation import NO_ANSWER, resume, run
+from ..driver.result import NO_ANSWER
+from ..simulation import resume, run
 from .arguments import boundaries_setup, case_from_args, discretisation_overrides, parameter_settings
 from .options import (add_discretisation_options, add_model_options, add_output_folder, add_verbosity,
                       non_negative_int, positive_int)

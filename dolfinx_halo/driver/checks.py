@@ -156,7 +156,7 @@ def centre_law(model):
     """(steady, graded) A singular centre's fitted exponents of A, e and the flow
     against its regime's local law (dolfinx_halo.centre): a gap beyond AGREE means
     the centre is not resolved, whatever the balances say."""
-    profile = model.geometry.profile({"A": model.A, "e": model.e, "V": model.velocity_in_Q()})
+    profile = model.geometry.profile(model.state())
     gap, regime = 0.0, None
     if model.comm.rank == 0:
         report = centre_report(profile, model.params, model.geometry.dim)

@@ -6,6 +6,8 @@ from dataclasses import dataclass, field
 #: every status a run can end with ('stopped' is internal: a tracker ended the run on a
 #: failed check, and dolfinx_halo.driver.checks.apply_checks makes it 'unresolved')
 STATUSES = ("steady", "completed", "unresolved", "not_steady", "diverged")
+#: the statuses of a run without an answer (exit status 3)
+NO_ANSWER = ("not_steady", "diverged", "unresolved")
 
 
 @dataclass

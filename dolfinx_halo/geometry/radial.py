@@ -264,7 +264,7 @@ class Radial(Geometry):
         """Linear interpolation in R of the source's state (collective); below the
         source's first node (a mesh reaching deeper) the local power laws of its two
         innermost nodes, A, e ~ r^s and V ~ r."""
-        columns = radial_profile({"A": source.A, "e": source.e, "V": source.velocity_in_Q()})
+        columns = radial_profile(source.state())
         columns = source.comm.bcast(columns, root=0)
         r = columns["r"]
         for u, name in ((target.A, "A"), (target.e, "e"), (target.V, "V")):

@@ -156,6 +156,10 @@ class Model:
         self.velocity.solve()
         return self.V
 
+    def state(self):
+        """{A, e, V} of the state (V in the space of A): what a profile samples."""
+        return {"A": self.A, "e": self.e, "V": self.velocity_in_Q()}
+
     def velocity_in_Q(self):
         """V in the space of A (radial V, a scalar: so that profiles share A's
         dofs); on meshes V itself."""

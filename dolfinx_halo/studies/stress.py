@@ -38,7 +38,7 @@ from mpi4py import MPI
 from ..case import Case
 from ..driver.probe import KINDS
 from ..driver.probe import diagnosis_in_words
-from ..driver.result import STATUSES
+from ..driver.result import NO_ANSWER, STATUSES
 from ..io.files import write_json
 from ..parameters import Parameters
 from ..simulation import run
@@ -161,9 +161,9 @@ def run_stress(out, points=500, seed=0, quick=False, comm=MPI.COMM_WORLD, log=pr
                           for r in silent],
                "refined": sum(r["cells_used"] != r["cells"] for r in rows),
                "found_by_probe": sum(r["found_by_probe"] for r in rows),
-               "no_answer": sum(r["status"] in ("not_steady", "diverged", "unresolved") for r in rows),
+               "no_answer": sum(r["status"] in NO_ANSWER for r in rows),
                "diagnoses": {k: sum(r["diagnosis"] == k for r in rows) for k in KINDS},
-               "undiagnosed": sum(r["status"] in ("not_steady", "diverged", "unresolved") and not r["diagnosis"]
+               "undiagnosed": sum(r["status"] in NO_ANSWER and not r["diagnosis"]
                                   for r in rows),
                "negative_steady": sum(r["negative_steady"] for r in rows),
                "paper_box": box_counts(rows),

@@ -204,7 +204,7 @@ class Newton(Strategy):
         system, c, d = model.steady_system(), model.c, model.geometry.dim
         system.store()  # the solved state into the model's fields, also the one restored on failure
         regime = None
-        profile = model.geometry.profile({"A": model.A, "e": model.e, "V": model.velocity_in_Q()})
+        profile = model.geometry.profile(model.state())
         if model.comm.rank == 0:
             regime = centre_report(profile, model.params, d)["regime"]
         wanted = 1.0 - d / 2.0 if model.comm.bcast(regime, root=0) == "myosin" else 1.0
