@@ -55,6 +55,9 @@ class Case:
     refine: str | None = None  # "auto" | "off"; None: the geometry's default
     diagnose: bool = True  # a run without an answer is probed for why (dolfinx_halo.driver.probe)
 
+    def __post_init__(self):
+        self.validate()  # validated once, at construction (replace() constructs anew)
+
     def to_dict(self):
         return asdict(self)
 
@@ -91,6 +94,7 @@ class Case:
         return STRATEGIES[self.strategy].from_options(self.options(), model, start, dt)
 
     def validate(self):
+        """Raise ValueError for a case that cannot run (called at construction)."""
         self.geometry_object()
         if self.cells < 2:
             raise ValueError(f"cells must be >= 2, got {self.cells}")
@@ -191,15 +195,16 @@ def read_case(path):
         raise FolderError(f"{path}: {err}") from None
 
 
-def case_from_file(path):
-    """The Case of a file: TOML (``*.toml``) or JSON (e.g. the case.json a run
-    wrote), with the keys of case.json, any but 'geometry' left out (the Case
-    default applies) and ``params`` a table of Parameters fields. ValueError
-    (naming the key) for an unknown key or a wrong type."""
+def case_data_from_file(path):
+    """The keys of a case file: TOML (``*.toml``) or JSON (e.g. the case.json a run
+    wrote), those of case.json, any but 'geometry' left out (the Case default
+    applies) and ``params`` a table of Parameters fields: (Case fields, params),
+    to be made a Case with the options given on top. ValueError (naming the key)
+    for an unknown key or a wrong type."""
     data = dict(_case_data(path, ValueError, ["geometry"]))
     params = dict(data.pop("params", {}))
     if data.get("extent") is not None:
         data["extent"] = tuple(data["extent"])
-    return Case(params=Parameters(**params), **data)
+    return data, params
 
 

@@ -45,7 +45,7 @@ def scene_case(module, quick=False, params=None, **overrides):
     case = dataclasses.replace(module.SCENE, **changes)
     if params:
         case = dataclasses.replace(case, params=dataclasses.replace(case.params, **params))
-    return case.validate()
+    return case
 
 
 def scene_in_words(name, summary, folder):

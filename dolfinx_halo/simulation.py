@@ -48,7 +48,6 @@ def run(case, out=None, comm=MPI.COMM_WORLD, observers=(), log=print, initial_st
     whose PTC from the uniform state then stops at PTC_MAX_CELLS.
     ``Result.found_first``: the search found its state on ``model`` itself
     (before refinement: a sweep continues from it)."""
-    case.validate()
     wall0 = time.perf_counter()
     if out is not None and comm.rank == 0:
         os.makedirs(out, exist_ok=True)
@@ -146,10 +145,8 @@ def resume(out, comm=MPI.COMM_WORLD, T=None, observers=(), log=print):
     wall0 = time.perf_counter()
     case = read_case(os.path.join(out, "case.json"))
     finished = _finished(out, comm)
-    if T is not None:
-        case = replace(case, T=T, steady=False)
     try:
-        case.validate()
+        case = case if T is None else replace(case, T=T, steady=False)  # validated
     except ValueError as err:
         raise FolderError(f"{out}/case.json: {err}") from None
     warnings = []

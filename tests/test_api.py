@@ -76,6 +76,10 @@ def test_cases_and_parameters_are_frozen_and_the_studies_are_importable():
         case.cells = 3
     with pytest.raises(dataclasses.FrozenInstanceError):
         case.params.Gamma = 3.0
+    with pytest.raises(ValueError, match="exactly one of --T or --steady"):  # a Case is validated when made
+        Case(geometry="sphere", cells=40)
+    with pytest.raises(ValueError, match="cells must be >= 2"):
+        dataclasses.replace(case, cells=1)
     with pytest.raises(ValueError, match="V0 must be > 0"):  # validated at construction, replace() too
         dataclasses.replace(case.params, V0=-1.0)
     varied = dataclasses.replace(case, params=dataclasses.replace(case.params, Gamma=3.0))

@@ -3,7 +3,7 @@ and its --set NAME=VALUE parameters."""
 
 from dataclasses import fields, replace
 
-from ..case import Case, case_from_file
+from ..case import Case, case_data_from_file
 from ..geometry import get_geometry
 from ..parameters import Parameters
 from .options import MODEL_OPTIONS, UsageError
@@ -16,7 +16,7 @@ CASE_OPTIONS = ("cells", "mesh", "degree", "vdegree", "dt", "rtol", "cfl", "solv
 
 def case_from_args(args, ranks=1):
     """The Case of `solve`: --config's (or the defaults), then every option given."""
-    case = case_from_file(args.config) if args.config else Case(geometry=None)
+    fields_, params = case_data_from_file(args.config) if args.config else ({}, {})
     changes = {name: getattr(args, name) for name in CASE_OPTIONS if getattr(args, name) is not None}
     if args.geometry is not None:
         changes["geometry"] = args.geometry
@@ -28,15 +28,16 @@ def case_from_args(args, ranks=1):
         changes.update(T=args.T, steady=False)
     elif args.steady:
         changes.update(T=None, steady=True)
-    case = replace(case, params=replace(case.params, **model_changes(args)), **changes)
-    if case.geometry is None:
+    given = {**fields_, **changes}
+    if given.get("geometry") is None:
         raise UsageError("--geometry is required (or a --config that names one)")
-    if case.T is None and not case.steady:
+    if given.get("T") is None and not given.get("steady"):
         raise UsageError("one of --T or --steady is required (or a --config that gives one)")
+    case = Case(params=Parameters(**{**params, **model_changes(args)}), **given)  # validated: ValueError, exit 2
     most = case.geometry_object().max_ranks(case.cells)
     if most is not None and ranks > most:
         raise UsageError(f"{case.cells} cells cannot be shared by {ranks} ranks: use more --cells or fewer ranks")
-    return case.validate()
+    return case
 
 
 def discretisation_overrides(args):
