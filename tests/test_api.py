@@ -142,3 +142,24 @@ def test_open_run_reads_an_older_folder_under_todays_key_names(tmp_path):
     (tmp_path / "summary.json").write_text(json.dumps({"status": "steady", "center_A": 1.25, "peak_A": 1.5}))
     again = open_run(str(tmp_path))
     assert again.summary["centre_A"] == 1.25 and "center_A" not in again.summary and again.profile is None
+
+
+@pytest.mark.slow  # 18 s: the quick tier keeps the sweep and open_run
+@pytest.mark.one_process(reason="COMM_SELF studies")
+def test_the_studies_are_functions_of_cases_that_leave_no_files(tmp_path, monkeypatch):
+    """stress, phase and boundaries from Python return their summaries; given no folder
+    they leave none (their work folder is temporary)."""
+    import tempfile
+
+    from dolfinx_halo import boundaries, phase, stress
+
+    monkeypatch.setattr(tempfile, "tempdir", str(tmp_path))  # where the temporary folders go
+    quiet = lambda *a, **k: None  # noqa: E731
+    case = Case(geometry="sphere", cells=30, steady=True, params=HALO, stability=False)
+    s = stress(points=2, seed=2, comm=MPI.COMM_SELF, log=quiet)
+    assert s["points"] == 2 and sum(s["counts"].values()) == 2 and s["silent_failures"] == 0
+    s = phase(case, [0.1], [1.0, 2.5], [0.5, 1.0], comm=MPI.COMM_SELF, log=quiet)
+    assert s["points"] == 4 and s["panels"]["0.1"]["shell"] >= 1  # (Gamma, V0) = (2.5, 1): the halo
+    s, rows = boundaries(case, box=((1.0, 4.0), (0.3, 2.0)), grid_points=3, finer=0, comm=MPI.COMM_SELF, log=quiet)
+    assert s["points"] == len(rows) > 0 and s["curves"]
+    assert list(tmp_path.iterdir()) == []  # every temporary folder removed
