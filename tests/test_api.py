@@ -153,7 +153,8 @@ def test_the_studies_are_functions_of_cases_that_leave_no_files(tmp_path, monkey
 
     from dolfinx_halo import boundaries, phase, stress
 
-    monkeypatch.setattr(tempfile, "tempdir", str(tmp_path))  # where the temporary folders go
+    made, mkdtemp = [], tempfile.mkdtemp
+    monkeypatch.setattr(tempfile, "mkdtemp", lambda **kw: made.append(mkdtemp(dir=str(tmp_path), **kw)) or made[-1])
     quiet = lambda *a, **k: None  # noqa: E731
     case = Case(geometry="sphere", cells=30, steady=True, params=HALO, stability=False)
     s = stress(points=2, seed=2, comm=MPI.COMM_SELF, log=quiet)
@@ -162,4 +163,5 @@ def test_the_studies_are_functions_of_cases_that_leave_no_files(tmp_path, monkey
     assert s["points"] == 4 and s["panels"]["0.1"]["shell"] >= 1  # (Gamma, V0) = (2.5, 1): the halo
     s, rows = boundaries(case, box=((1.0, 4.0), (0.3, 2.0)), grid_points=3, finer=0, comm=MPI.COMM_SELF, log=quiet)
     assert s["points"] == len(rows) > 0 and s["curves"]
-    assert list(tmp_path.iterdir()) == []  # every temporary folder removed
+    assert len(made) == 3 and all(m.startswith(str(tmp_path)) for m in made)  # each worked in one ...
+    assert list(tmp_path.iterdir()) == []  # ... and removed it
