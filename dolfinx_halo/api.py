@@ -42,15 +42,7 @@ def open_run(folder):
     profile = read_csv(path) if os.path.exists(path) else None
     case_path = os.path.join(folder, "case.json")
     case = read_case(case_path) if os.path.exists(case_path) else None
-    number = (lambda v, default: default if v is None else v)
-    return Result(strategy=summary.get("solver", ""), status=summary.get("status", "not_steady"),
-                  t_end=number(summary.get("t_end"), 0.0), steps=number(summary.get("steps"), 0),
-                  dt=number(summary.get("dt_final"), 0.0), residual=number(summary.get("residual"), float("inf")),
-                  residual_abs=summary.get("residual_abs"), newton_iterations=summary.get("newton_iterations"),
-                  wall_s=number(summary.get("solve_wall_s"), 0.0), message=summary.get("message", ""),
-                  stability=summary.get("stability"), diagnosis=summary.get("diagnosis"),
-                  found=bool(summary.get("found")), checks=summary.get("checks") or {},
-                  summary=summary, profile=profile, case=case)
+    return Result.from_facts(summary, profile=profile, case=case)
 
 
 def sweep(case, points=None, out=None, comm=MPI.COMM_WORLD, log=None, **axes):

@@ -92,6 +92,23 @@ class Result:
                 "solve_wall_s": self.wall_s, "message": self.message, "stability": self.stability,
                 "found": self.found, "checks": self.checks, "failed_checks": self.failed_checks}
 
+    @classmethod
+    def from_facts(cls, summary, **more):
+        """The Result whose :meth:`facts` a summary.json holds (non-finite numbers were
+        written as null); ``more``: profile, case, ... ."""
+        def number(key, default):
+            return default if summary.get(key) is None else summary[key]
+
+        rates = (number("rate_A", float("inf")), number("rate_e", float("inf")))
+        return cls(strategy=summary.get("solver", ""), status=summary.get("status", "not_steady"),
+                   t_end=number("t_end", 0.0), steps=number("steps", 0), dt=number("dt_final", 0.0),
+                   residual=number("residual", float("inf")), residual_abs=summary.get("residual_abs"),
+                   newton_iterations=summary.get("newton_iterations"), rates=rates,
+                   check_rates=tuple(summary["check_rates"]) if summary.get("check_rates") else None,
+                   wall_s=number("solve_wall_s", 0.0), message=summary.get("message", ""),
+                   stability=summary.get("stability"), diagnosis=summary.get("diagnosis"),
+                   found=bool(summary.get("found")), checks=summary.get("checks") or {}, summary=summary, **more)
+
 
 def notify(observers, model, state, start=False):
     """Call every observer with ``state`` (its ``start`` method when ``start``)."""

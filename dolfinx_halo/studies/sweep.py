@@ -22,6 +22,7 @@ import numpy as np
 from mpi4py import MPI
 
 from ..driver.probe import diagnosis_in_words
+from ..driver.result import stability_facts
 from ..io import progress
 from ..model import Model
 from ..parameters import distance
@@ -104,8 +105,7 @@ def point_result(result, params, solver, wall_s):
     s, profile = result.summary, result.profile
     r, A = profile["r"], profile["A"]
     centre = s["centre"]
-    stab = s.get("stability") or {}
-    computed = bool(stab.get("computed"))
+    stable, max_growth, oscillatory = stability_facts(s.get("stability"))
     rates = result.check_rates if result.check_rates else result.rates
     diagnosis = result.diagnosis or s.get("found_by_probe") or {}  # why no answer, or how the probe found it
     return PointResult(params=params.as_dict(), steady=result.steady, status=result.status, solver=solver,
@@ -114,9 +114,7 @@ def point_result(result, params, solver, wall_s):
                         peak_A=float(s["peak_A"]), centre_A=_number(s["centre_A"]), min_A=float(np.min(A)),
                         location=(classify(r, A) if result.steady else
                                   "unresolved" if result.status == "unresolved" else "not steady"),
-                        stable=stab.get("stable") if computed else None,
-                        max_growth=_number(stab.get("max_real")) if computed else float("nan"),
-                        oscillatory=stab.get("oscillatory") if computed else None,
+                        stable=stable, max_growth=_number(max_growth), oscillatory=oscillatory,
                         wall_s=wall_s, how=result.message, error="" if result.steady else result.message,
                         found=result.found_first, cells=result.model.cells,
                         failed_checks=tuple(result.failed_checks), centre_exponent=_number(centre["A_exponent"]),
