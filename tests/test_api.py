@@ -102,7 +102,9 @@ def test_open_run_reads_a_run_folder_back_into_its_result(tmp_out):
     assert again.summary["peak_A"] == result.summary["peak_A"] and again.summary["cells"] == result.summary["cells"]
     assert again.status == result.status == "steady" and again.case == result.case
     assert again.residual == result.residual and again.checks == result.checks
-    assert again.facts() == {**result.facts(), "stability": again.stability}  # the facts summary.json holds
+    # the facts summary.json holds (rank 0's: another rank's solve clock differs)
+    mine = {k: v for k, v in result.facts().items() if k != "solve_wall_s"}
+    assert {k: v for k, v in again.facts().items() if k != "solve_wall_s"} == mine
     if MPI.COMM_WORLD.rank == 0:
         assert set(again.profile) == set(result.profile)
         assert np.array_equal(again.profile["A"], result.profile["A"])  # written with 17 digits
