@@ -1,8 +1,10 @@
 """demo_ball: the 3D ball at the demo_halo parameters against the sphere reduction.
 
-alpha = 0.1, Gamma = 2.5, V0 = 1, M = B = 0, nu = 1 on the unit ball (gmsh
+alpha = 0.1, Gamma = 2.5, V0 = 1, M = B = 0, nu = 1 on the unit ball (graded gmsh
 mesh, boundary velocity -V0 n), run to steady state; then the same parameters
-in the radial sphere reduction at 400 cells. Writes the ball's run files,
+in the radial sphere reduction at 400 cells. The ball's peak is the maximum of
+the spherical mean of A (Geometry.peak); the largest node value is reported
+beside it (measured convergence in docs/validation.md). Writes the ball's run files,
 sphere/ (the reduction's), comparison.json (peak position and height of both,
 and their differences) and profile.png with both profiles of A along the radius.
 """
@@ -20,12 +22,13 @@ from dolfinx_halo.io.files import write_json
 SCENE = Case(
     geometry="ball",
     params=Parameters(alpha=0.1, Gamma=2.5, V0=1.0, M=0.0, B=0.0, nu=1.0),
-    cells=8,  # mesh size 1/8
+    cells=12,  # h = 1/12, graded to 1/24 at the boundary and 1/48 at the centre; V in P1 (the 3D default)
     steady=True,
-    tol=1e-6,
+    tol=5e-7,  # the rates at which the steady residual passes its check (1e-5) up to 12 cells
+    cfl=8.0,  # pseudo-time steps twice the default: settled at 8 to 20 cells
 )
 
-QUICK = {"cells": 5, "tol": 1e-5}
+QUICK = {"cells": 8}
 
 
 def run(case, out, comm=MPI.COMM_WORLD, log=print):
@@ -34,8 +37,8 @@ def run(case, out, comm=MPI.COMM_WORLD, log=print):
     sphere_run = run_case(sphere_case, os.path.join(out, "sphere"), comm=comm, log=log)
     ball, sphere = ball_run.summary, sphere_run.summary
     comparison = {
-        "ball": {k: ball[k] for k in ("peak_r", "peak_A", "centre_A", "cells", "dofs", "steady", "status",
-                                        "failed_checks", "found")},
+        "ball": {k: ball[k] for k in ("peak_r", "peak_A", "peak_node", "peak_definition", "centre_A", "cells", "dofs",
+                                        "steady", "status", "failed_checks", "found")},
         "sphere": {k: sphere[k] for k in ("peak_r", "peak_A", "centre_A", "cells", "dofs", "steady", "status",
                                           "failed_checks", "found")},
         "peak_r_difference": ball["peak_r"] - sphere["peak_r"],

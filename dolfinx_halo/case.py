@@ -130,7 +130,11 @@ class Case:
     def estimated_unknowns(self):
         """An upper estimate of the unknowns of this case's discretisation (V, A, e),
         for the memory check before any work."""
-        return self.geometry_object().estimated_unknowns(self.cells, self.degree, self.vdegree or self.degree + 1)
+        return self.geometry_object().estimated_unknowns(self.cells, self.degree, self.velocity_degree())
+
+    def velocity_degree(self):
+        """The Lagrange degree of V: the case's, else its geometry's default."""
+        return self.vdegree or self.geometry_object().velocity_degree(self.degree)
 
 
 #: the type(s) each case.json entry must have (None allowed where the Case default is None)

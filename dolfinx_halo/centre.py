@@ -13,7 +13,8 @@ myosin      M A singular and dominant: div V ~ -M A, V ~ -k r^(1 - d/2),
             centre, which holds point masses F_A / Gamma and F_e (steady).
 
 The regime is read from the computed flow (the fitted exponent of -V: 1 or
-1 - d/2); kappa is -V / r at the radius the profile is resolved to.
+1 - d/2); kappa is -V / r at the radius the profile is resolved to (where no power law is
+resolved, the least-squares slope of -V against r over r <= REACH).
 
 The exponents are fitted from the profile over its innermost resolved window:
 the innermost [r, WINDOW r], r <= REACH, with at least MIN_NODES nodes over which
@@ -84,7 +85,13 @@ def centre_report(profile, params, d):
     r_V, p_V = fit_window(r, -V)
     resolved = r_A if np.isfinite(r_A) else (r_e if np.isfinite(r_e) else float(r[r > 0][0]))
     inside = r > 0
-    kappa = float(np.interp(resolved, r[inside], -V[inside] / r[inside]))
+    if np.isfinite(r_A) or np.isfinite(r_e):
+        kappa = float(np.interp(resolved, r[inside], -V[inside] / r[inside]))
+    else:  # no power law resolved (a uniform or 2D/3D mesh): V ~ -kappa r fitted over r <= REACH, where
+        # -V / r at the first sample is the innermost cell's error (ball, h = 1/32 there: 0.84 against 0.59)
+        near = inside & (r <= REACH)
+        kappa = float(np.sum(-V[near] * r[near]) / np.sum(r[near] ** 2)) if near.sum() >= 2 else \
+            float(np.interp(resolved, r[inside], -V[inside] / r[inside]))
     linear = params.relaxation == "linear"
     myosin = params.M > 0 and np.isfinite(p_V) and abs(p_V - (1.0 - d / 2.0)) <= REGIME_TOL
     if myosin:

@@ -155,5 +155,41 @@ def evaluate(functions, points):
     return PointEvaluator(mesh, points)(functions)
 
 
+def sphere_directions(dim, n):
+    """``n`` unit vectors (n, 3) spread evenly over the circle (dim 2, in the x-y plane) or the
+    sphere (dim 3, a Fibonacci lattice)."""
+    k = np.arange(n) + 0.5
+    if dim == 2:
+        t = 2 * np.pi * k / n
+        return np.stack([np.cos(t), np.sin(t), np.zeros(n)], axis=1)
+    polar, azimuth = np.arccos(1 - 2 * k / n), np.pi * (1 + 5 ** 0.5) * k
+    return np.stack([np.cos(azimuth) * np.sin(polar), np.sin(azimuth) * np.sin(polar), np.cos(polar)], axis=1)
+
+
+def shell_means(u, centre, radii, directions):
+    """The mean of scalar ``u`` over each circle (sphere) of radius ``radii`` about ``centre``,
+    sampled along ``directions`` (every rank; points outside the mesh left out)."""
+    points = centre[None, None, :] + radii[:, None, None] * directions[None, :, :]
+    values = evaluate({"u": u}, points.reshape(-1, 3))["u"][:, 0].reshape(len(radii), len(directions))
+    return np.nanmean(values, axis=1)
+
+
+def smoothed_maximum(r, m, window):
+    """(max, where) of the sampled profile m(r): the largest sample, refined by the maximum of
+    the quartic least-squares fit of the samples within ``window`` of it (a maximum at either
+    end of r, or a fit whose maximum leaves the window, keeps the sample)."""
+    i = int(np.argmax(m))
+    near = np.abs(r - r[i]) <= window
+    if i in (0, len(r) - 1) or near.sum() < 7:
+        return float(m[i]), float(r[i])
+    fit = np.polynomial.Polynomial.fit(r[near], m[near], 4)
+    fine = np.linspace(r[near][0], r[near][-1], 2001)
+    j = int(np.argmax(fit(fine)))
+    if j in (0, len(fine) - 1):
+        return float(m[i]), float(r[i])
+    return float(fit(fine[j])), float(fine[j])
+
+
 __all__ = ["gather_dofs", "gather_triangles", "gathered_p1", "radial_profile", "global_extremum", "evaluate",
-           "transfer_p1", "triangle_interpolator", "PointEvaluator"]
+           "transfer_p1", "triangle_interpolator", "PointEvaluator", "sphere_directions", "shell_means",
+           "smoothed_maximum"]

@@ -35,8 +35,8 @@ def summarize(model, case, result, dt, profile):
     a 'core' column is added: 1 where r is below the resolved radius of a singular centre)."""
     geometry = model.geometry
     diag = model.functionals.diagnostics()
-    peak_A, peak_x = global_extremum(model.A, "max")
-    peak_r = float(geometry.distance_from_centre(np.asarray(peak_x)[None, :])[0])
+    peak = geometry.peak(model.A)
+    peak_A, peak_r = peak["peak_A"], peak["peak_r"]
     centre = None
     if model.comm.rank == 0:
         centre = centre_report(profile, case.params, geometry.dim)
@@ -50,6 +50,7 @@ def summarize(model, case, result, dt, profile):
     centre_A = centre.pop("A_at_centre")
     if centre["singular"]:
         peak_A, peak_r = centre["peak_A"], centre["peak_r"]
+        peak["peak_definition"] = "largest resolved"
     core = core_content(diag, centre, profile, geometry.dim, model.comm)
     min_A, _ = global_extremum(model.A, "min")
     max_e, _ = global_extremum(model.e, "max")
@@ -73,6 +74,8 @@ def summarize(model, case, result, dt, profile):
         "steady_tol": result.tolerance if case.steady else None,
         "peak_r": peak_r,
         "peak_A": peak_A,
+        "peak_node": {"A": peak["peak_A_node"], "r": peak["peak_r_node"]},
+        "peak_definition": peak["peak_definition"],
         "centre": centre,
         "singular_centre": centre if centre["singular"] else None,
         "centre_A": centre_A,

@@ -56,7 +56,7 @@ def run(case, out=None, comm=MPI.COMM_WORLD, observers=(), log=print, initial_st
         model = Model(case.geometry_object(), case.params, case.cells, case.degree, case.vdegree, comm, mesh=mesh)
     else:
         mine = (model.geometry.family(), model.cells, model.degree, model.vdegree)
-        asked = (case.geometry_object().family(), case.cells, case.degree, case.vdegree or case.degree + 1)
+        asked = (case.geometry_object().family(), case.cells, case.degree, case.velocity_degree())
         if mine != asked:
             raise ValueError(f"the given model {mine} is not this case's discretisation {asked}")
         model.update_parameters(case.params)

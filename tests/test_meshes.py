@@ -85,3 +85,36 @@ def test_compiling_a_form_changes_no_argument_made_before(tmp_path):
         after = ufl.TestFunction(V)
         assert hash(before) == hash(after) and repr(before) == repr(after)
         fem.form((before + after) * ufl.dx(domain=mesh))  # one argument, not two
+
+
+def test_smoothed_maximum_finds_a_peak_between_samples():
+    from dolfinx_halo.evaluation import smoothed_maximum
+
+    r = np.linspace(0.0, 1.0, 201)
+    m = 1.49 - 11.7 * (r - 0.5213) ** 2 + 3.0 * (r - 0.5213) ** 3
+    value, where = smoothed_maximum(r, m, 0.1)
+    assert abs(where - 0.5213) < 1e-4 and abs(value - 1.49) < 1e-7
+    assert smoothed_maximum(r, -r, 0.1) == (0.0, 0.0)  # a maximum at an end is the sample
+
+
+def test_round_droplet_peak_is_the_shell_mean_maximum():
+    """The disk's peak is the maximum of the circular mean of A (it converges in h), the
+    largest node value beside it; both agree with a radial field sampled on the mesh."""
+    model = Model(get_geometry("disk"), Parameters(), 16)
+    x = model.Q.tabulate_dof_coordinates()
+    r = np.linalg.norm(x[:, :2], axis=1)
+    model.A.x.array[:] = 1.0 + np.exp(-((r - 0.5) / 0.2) ** 2)
+    peak = model.geometry.peak(model.A)
+    assert peak["peak_definition"] == "shell mean"
+    assert abs(peak["peak_r"] - 0.5) < 5e-3 and abs(peak["peak_A"] - 2.0) < 2e-2  # P1 interpolation: h^2 A'' / 8
+    assert peak["peak_A_node"] >= peak["peak_A"]
+    square = Model(get_geometry("square"), Parameters(), 8).geometry.peak(model.A)
+    assert square["peak_definition"] == "node" and square["peak_A"] == square["peak_A_node"]
+
+
+def test_the_ball_takes_p1_velocity_by_default_and_the_disk_p2():
+    from dolfinx_halo.case import Case
+
+    assert Case(geometry="ball", cells=4, steady=True).velocity_degree() == 1
+    assert Case(geometry="disk", cells=4, steady=True).velocity_degree() == 2
+    assert Case(geometry="ball", cells=4, steady=True, vdegree=2).velocity_degree() == 2

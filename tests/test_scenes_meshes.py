@@ -92,17 +92,29 @@ def test_the_quarter_square_gives_the_whole_square_s_merge(tmp_path):
     assert abs(times["quarter_square"] - times["square"]) < 1e-4 * times["square"], times
 
 
-def test_demo_ball_agrees_with_the_sphere_reduction(tmp_path):
+def ball_against_sphere(tmp_path, *options):
     out = tmp_path / "ball"
-    proc = run_cli("demo_ball", "--quick", "--out", out)
-    # the quick ball (5 cells) is found but unresolved: its strain balance is 6.6 % off (limit 1 %; the
-    # pseudo-time residual, 2.4e-5 against 1e-5, may fail too), exit status 3, said so, and still close
-    assert proc.returncode == 3, proc.stderr
-    assert "no answer: unresolved (failed checks: " in proc.stdout.strip().splitlines()[-1]
+    proc = run_cli("demo_ball", *options, "--out", out)
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    assert proc.stdout.strip().splitlines()[-1].startswith("demo_ball: steady state (pseudo-time)")
     comparison = json.loads((out / "comparison.json").read_text())
-    assert comparison["sphere"]["steady"] and comparison["ball"]["found"] and not comparison["ball"]["steady"]
-    assert "balance_e" in comparison["ball"]["failed_checks"]
-    # against the radial reduction (the sphere): measured 0.009 in R and 2.6 % in A
-    assert abs(comparison["peak_r_difference"]) < 0.03  # a halo at the same radius ...
-    assert abs(comparison["peak_A_relative_difference"]) < 0.1  # ... of nearly the same height
+    assert comparison["sphere"]["steady"] and comparison["ball"]["steady"] and not comparison["ball"]["failed_checks"]
+    assert comparison["ball"]["peak_definition"] == "shell mean"
     assert (out / "profile.png").exists()
+    return comparison
+
+
+def test_demo_ball_quick_is_certified_near_the_sphere_reduction(tmp_path):
+    # 8 cells: every check passes (strain balance 0.84 %); the shell mean's peak measured 0.76 % low in A and
+    # 0.3 % out in R against the sphere's; the largest node value 3 % above it (not the peak: it does not converge)
+    comparison = ball_against_sphere(tmp_path, "--quick")
+    assert abs(comparison["peak_A_relative_difference"]) < 0.015
+    assert abs(comparison["peak_r_difference"]) < 0.015 * comparison["sphere"]["peak_r"]
+    assert comparison["ball"]["peak_node"]["A"] > comparison["ball"]["peak_A"]
+
+
+def test_demo_ball_default_is_within_one_percent_of_the_sphere_reduction(tmp_path):
+    # the default (12 cells): measured 0.30 % in A, 0.12 % in R, 29 s on 2 ranks
+    comparison = ball_against_sphere(tmp_path)
+    assert abs(comparison["peak_A_relative_difference"]) < 0.01
+    assert abs(comparison["peak_r_difference"]) < 0.01 * comparison["sphere"]["peak_r"]

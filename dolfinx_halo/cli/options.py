@@ -64,7 +64,7 @@ def add_discretisation_options(p, required=True):
                         "a graded mesh's largest cell)" + ("" if required else " (a scene: its own)"))
     g.add_argument("--degree", type=positive_int, default=None, help="Lagrange degree of A and e (default 1)")
     g.add_argument("--vdegree", type=positive_int, default=None,
-                   help="Lagrange degree of V (default degree + 1)")
+                   help="Lagrange degree of V (default degree + 1; degree on the 3D ball)")
     g.add_argument("--mesh", choices=("uniform", "graded", "focused"), default=None,
                    help="radial geometries: graded (the default for steady states: cells growing from r = 1e-4, "
                         "the singular centre resolved), uniform ([0, 1] in --cells cells; the default in time) or "

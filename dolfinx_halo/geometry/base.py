@@ -10,7 +10,7 @@ import os
 import numpy as np
 import ufl
 
-from ..evaluation import evaluate, transfer_p1
+from ..evaluation import evaluate, global_extremum, transfer_p1
 from ..io.xdmf import read_frame
 from ..forms import Cartesian
 
@@ -151,6 +151,11 @@ class Geometry:
         quadrature exact for products of degree ``degree`` fields."""
         return Cartesian(mesh, quadrature_degree=2 * degree + 1)
 
+    def velocity_degree(self, degree):
+        """The Lagrange degree of V when a case does not say: degree + 1, so that div V, which
+        drives compression in the transport equations, lies in the space of A and e."""
+        return degree + 1
+
     def velocity_shape(self, mesh):
         """Value shape of V: a vector of the mesh's dimension."""
         return (mesh.geometry.dim,)
@@ -211,6 +216,14 @@ class Geometry:
         values = evaluate(functions, points)
         comm = next(iter(functions.values())).function_space.mesh.comm
         return {"r": r, **{name: v[:, 0] for name, v in values.items()}} if comm.rank == 0 else None
+
+    def peak(self, A):
+        """{'peak_A', 'peak_r', 'peak_A_node', 'peak_r_node', 'peak_definition'} of the
+        density ``A`` (collective): here the largest node value and its distance from the
+        centre (round droplets: the maximum of the shell mean, which converges in h)."""
+        value, point = global_extremum(A, "max")
+        r = float(self.distance_from_centre(np.asarray(point)[None, :])[0])
+        return {"peak_A": value, "peak_r": r, "peak_A_node": value, "peak_r_node": r, "peak_definition": "node"}
 
     def read_fields(self, folder):
         """{x (n, 3), cells (m, k) node indices, A, e} at the nodes of the last

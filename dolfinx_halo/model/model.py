@@ -27,8 +27,7 @@ class Model:
 
     cells    cells per unit length, 1 / h (Geometry.create_mesh)
     degree   Lagrange degree of A and e (default 1)
-    vdegree  Lagrange degree of V (default degree + 1, so that div V, which drives
-             compression in the transport equations, lies in the space of A and e)
+    vdegree  Lagrange degree of V (default: Geometry.velocity_degree)
     mesh     a mesh of the geometry to use instead of its own at ``cells`` (a
              locally refined one, dolfinx_halo.driver.refinement)
     """
@@ -37,7 +36,7 @@ class Model:
         self.geometry, self.cells, self.comm = geometry, int(cells), comm
         self.params = Parameters(**params.as_dict())
         self.degree = int(degree)
-        self.vdegree = int(vdegree) if vdegree is not None else self.degree + 1
+        self.vdegree = int(vdegree) if vdegree is not None else geometry.velocity_degree(self.degree)
         self.mesh = mesh = geometry.create_mesh(comm, cells) if mesh is None else mesh
         tdim = mesh.topology.dim
         self.ops = geometry.operators(mesh, max(self.degree, self.vdegree))
