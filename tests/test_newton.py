@@ -211,3 +211,22 @@ def test_fine_radial_meshes_converge_at_their_rounding_floor():
     assert result.iterations < 60  # PTC stops at the floor instead of wandering there
     if result.residual > 1e-10:
         assert "converged to rounding" in result.message and result.checks["residual"]["ok"]
+
+
+def test_a_square_state_from_the_coarser_meshes_is_the_time_loops():
+    """Grid sequencing (the 'coarse' globalisation, first on 2D meshes): the square at 64
+    cells from the 32-cell state moved across, Newton-certified; the same state as the
+    pseudo-time warm start from the uniform state gives (to Newton's tolerance)."""
+    from dolfinx_halo.driver.strategies import Newton
+
+    p = Parameters(alpha=0.1, Gamma=2.5, V0=1.0)
+    fast = Model(get_geometry("square"), p, 64)
+    found = Newton(stability=False).run(fast)
+    assert found.status == "steady" and found.message.startswith("from the state on 32 cells"), found.message
+    slow = Model(get_geometry("square"), p, 64, mesh=fast.mesh)  # one mesh: comparable arrays on every rank
+    plain = Newton(stability=False, globalisation=("pseudo-time", "ptc")).run(slow)
+    assert plain.status == "steady" and "from the state on" not in plain.message
+    assert found.steps < plain.steps  # the time loop runs on the 32-cell mesh only
+    for u, v in ((fast.A, slow.A), (fast.e, slow.e)):
+        gap = fast.comm.allreduce(np.max(np.abs(u.x.array - v.x.array)), op=MPI.MAX)
+        assert gap < 1e-6 * fast.comm.allreduce(np.max(np.abs(v.x.array)), op=MPI.MAX)

@@ -38,7 +38,7 @@ class Geometry:
     #: Jacobian costs ~20 time steps (unit square, 82k unknowns: 1.7 s against 70 ms), so the
     #: time loop first, then pseudo-transient continuation
     steady_solver = "newton"
-    newton_globalisation = ("pseudo-time", "ptc")
+    newton_globalisation = ("coarse", "pseudo-time", "ptc")
     #: Courant number of pseudo-time steps (16 did not settle on the square)
     pseudo_time_cfl = 4.0
     #: a time-accurate run is judged by the same run at 2 dT (costs half the run again: not on meshes)
@@ -252,12 +252,16 @@ class Geometry:
         state of ``source``: A and e interpolated (P1 on triangles; the caller
         solves for V); returns False when it is not moved (tetrahedra: the
         target keeps its uniform initial state)."""
-        if source.mesh.topology.dim != 2 or source.degree != 1 or target.degree != 1:
+        if not (self.moves_states(source) and self.moves_states(target)):
             return False
         transfer_p1(source.A, target.A)
         transfer_p1(source.e, target.e)
         target.commit()
         return True
+
+    def moves_states(self, model):
+        """Whether :meth:`transfer` moves a state from or to ``model`` (P1 on triangles)."""
+        return model.mesh.topology.dim == 2 and model.degree == 1
 
     def estimated_unknowns(self, cells, degree, vdegree):
         """An upper estimate of the unknowns (V, A, e), for the memory check."""

@@ -6,7 +6,9 @@ square at alpha 0.1, 23.7 and 25.0 iterations a solve at 16 and 64 cells, agains
 convergence asserted like every solve. Radial (banded) and small systems keep the direct solve
 (:func:`.linear.direct`); above COUPLED_ITERATIVE unknowns (by dimension) a mesh takes this one.
 Options under the solver's prefix win, e.g. ``-halo_snes_pc_type lu`` for LU at
-any size, or ``-halo_snes_pc_type fieldsplit`` for this one at any size.
+any size, or this one at any size with ``-halo_snes_ksp_type gmres -halo_snes_pc_type
+fieldsplit -halo_snes_pc_fieldsplit_type multiplicative`` (the pc alone leaves the direct
+default's preonly KSP: one sweep of the split as the Newton step).
 """
 
 import numpy as np
@@ -15,9 +17,13 @@ from petsc4py import PETSc
 from .linear import direct
 
 #: unknowns of a mesh's coupled system above which it is solved iteratively, by the mesh's
-#: dimension (2 ranks, steady Newton, alpha 0.1: the square at 330k unknowns 41.5 s with MUMPS,
-#: 50.7 s with this; the ball at 55k 27.5 s and 1.67 GB a rank with MUMPS, 21.9 s and 1.05 GB)
-COUPLED_ITERATIVE = {2: 500_000, 3: 50_000}
+#: dimension (2 ranks, steady Newton from the coarse meshes' states, alpha 0.1, 2026-12-18: the
+#: square at 329k unknowns 15 s with MUMPS, 24 s with this (30.3 GMRES iterations a solve); at
+#: 1.31M 77 s and 4.3 GB a rank with MUMPS, 126 s and 3.4 GB with this (36.0 iterations; 29.0 at
+#: 83k). BoomerAMG with AIR restriction on the A and e blocks: 35.0 iterations at 329k, 27 s;
+#: block-Jacobi ILU there: 206, 103 s. The ball at 55k 27.5 s and 1.67 GB a rank with MUMPS,
+#: 21.9 s and 1.05 GB with this)
+COUPLED_ITERATIVE = {2: 1_500_000, 3: 50_000}
 #: the split's fields, in the order of the mixed space
 FIELDS = ("V", "A", "e")
 ITERATIVE = {"ksp_type": "gmres", "ksp_gmres_restart": 200, "ksp_rtol": 1e-10, "ksp_atol": 1e-14,

@@ -8,9 +8,12 @@ Globalisation. From the current state (a converged neighbour, a checkpoint)
 plain Newton with a backtracking line search is tried first; if it fails, or
 from the uniform state, the geometry's globalisation methods in turn:
 'ptc' (pseudo-transient continuation from the uniform state, then Newton from
-its best iterate) and 'pseudo-time' (the certified time loop from the uniform
+its best iterate), 'pseudo-time' (the certified time loop from the uniform
 state to rates WARM_TOL when it comes first, as on meshes; to 1e-6 as the last
-resort of the radial case, where PTC can miss a sharp ridge; then Newton).
+resort of the radial case, where PTC can miss a sharp ridge; then Newton) and
+'coarse' (grid sequencing on 2D meshes: the steady state of the mesh of
+1 / COARSENING of the cells, found by these same methods, moved across and
+solved by Newton; not below COARSE_CELLS): :mod:`.sequencing`.
 
 A state is certified by Newton's residual, never by the rates. Where the
 residual stalls at its rounding floor above tol but below FLOOR_TOL (fine radial
@@ -28,6 +31,7 @@ from ...model.timestep import step_size
 from ...solvers import SolverError
 from ...solvers.stability import growth_rates, stability_report
 from ..result import Result, RunState, notify
+from . import sequencing
 from .base import Strategy
 from .pseudo_time import PseudoTime
 
@@ -38,11 +42,6 @@ PTC_DT0 = 0.2
 WARM_TOL = 1e-2
 #: a relative residual below this that stalls is tested for the rounding floor
 FLOOR_TOL = 1e-7
-#: 'via-uniform': the uniform mesh's cells, as a fraction of the graded mesh's (sphere halo, 256
-#: cells: 1 -> 0.096 s, 8 -> 0.065 s, against 0.142 s deepening and 0.038 s on the uniform mesh)
-VIA_UNIFORM_COARSENING = 8
-#: the inner ends a graded mesh is deepened through ('deepen'), outside in
-DEEPEN = (1e-2, 1e-3, 1e-4, 1e-5, 1e-6)
 
 
 @dataclass
@@ -110,14 +109,19 @@ class Newton(Strategy):
                     how.append(words + ("" if converged else f" (relative residual {norm / ref:.2g})"))
             if not converged and (self.fallback or self.initial != "current"):
                 for method in methods:
-                    if method == "via-uniform":
-                        converged, norm, words = self._via_uniform(model, tols, result)
+                    if method == "coarse":
+                        if not sequencing.coarse_applies(model):
+                            continue
+                        converged, norm, words = sequencing.coarse(self, model, tols, result)
+                    elif method == "via-uniform":
+                        converged, norm, words = sequencing.via_uniform(self, model, tols, result)
                     elif method == "deepen":
-                        converged, norm, words = self._deepen(model, tols, result)
+                        converged, norm, words = sequencing.deepen(self, model, tols, result)
                     elif method == "ptc":
                         converged, norm, words = self._ptc(model, tols, ref, result, observers, t0, step0)
                     elif self.pseudo_time_steps:
-                        tol = WARM_TOL if method == methods[0] else 1e-6
+                        # a warm start, unless PTC failed before it (the radial last resort)
+                        tol = 1e-6 if "ptc" in methods[:methods.index(method)] else WARM_TOL
                         converged, norm, words = self._after_pseudo_time(model, tols, tol, result, observers)
                     else:
                         continue
@@ -151,50 +155,6 @@ class Newton(Strategy):
                 system.store()  # the last iterate, for inspection; the status says what it is
         notify(observers, model, RunState(t0, result.steps, 0.0, residual=result.residual, final=True))
         return result
-
-    def _deepen(self, model, tols, result):
-        """A mesh that leaves out a singular centre, reached from outside in: PTC on the
-        mesh ending at DEEPEN[0], then Newton on each mesh reaching a decade deeper from
-        the coarser state's power laws (Geometry.transfer), last on the model's own."""
-        geometry, target = model.geometry, model.geometry.inner_end
-        ends = [r for r in DEEPEN if r > target * (1 + 1e-9)]
-        if not ends:
-            return False, np.inf, "no shallower mesh to start from"
-        previous, words = None, []
-        for r_min in [*ends, target]:
-            last = r_min == target
-            step = model if last else model.companion(geometry.with_inner_end(r_min))
-            if previous is None:
-                found = Newton(tol=self.tol, globalisation=("ptc",), stability=False, centre_regime=False).solve(step)
-            else:
-                geometry.transfer(previous, step)
-                found = Newton(tol=self.tol, initial="current", fallback=False, stability=False,
-                               centre_regime=False).solve(step)
-            result.iterations += found.iterations
-            words.append(f"{r_min:g}: {found.iterations}")
-            if found.status != "steady":
-                return False, found.residual_abs or np.inf, f"deepening the inner end ({', '.join(words)}) failed"
-            previous = step
-        system = model.steady_system()
-        return True, system.solver.residual_norm(), f"deepening the inner end to {target:g} ({', '.join(words)} " \
-                                                      f"iterations)"
-
-    def _via_uniform(self, model, tols, result):
-        """A graded mesh's state from the uniform mesh's at 1 / VIA_UNIFORM_COARSENING of
-        its cells (PTC there costs little), moved across (Geometry.transfer) and solved
-        by Newton: a regular centre needs no deepening."""
-        uniform = model.companion(model.geometry.meshed("uniform"), max(1, model.cells // VIA_UNIFORM_COARSENING))
-        found = Newton(tol=self.tol, stability=False, centre_regime=False, pseudo_time_steps=0).solve(uniform)
-        result.iterations += found.iterations
-        if found.status != "steady":
-            return False, np.inf, f"the uniform mesh's state ({found.status})"
-        model.geometry.transfer(uniform, model)
-        model.solve_velocity()
-        system = model.steady_system()
-        system.load()
-        converged, its, norm = system.solver.solve(*tols)
-        result.iterations += its
-        return converged, norm, f"from the uniform mesh's state ({found.iterations} iterations), {its} iterations"
 
     def _centre_regime(self, model, tols, result, norm):
         """The inner end's traction follows the centre's regime: where the solved
