@@ -52,8 +52,9 @@ def test_quick_bench_writes_its_table_and_the_orders_hold(tmp_path):
         assert row["status"] == "steady", row  # every number comes from a certified state
         assert float(row["error"]) > 0 and float(row["solve_s"]) > 0
         if row["order"]:
-            # SUPG P1: 2; P2: 3 (the unstructured disk: 1.87 from h = 1/8 to 1/16)
-            low = 2.8 if row["method"].endswith("P2") else (1.8 if row["case"] == "alpha0 disk" else 1.9)
+            # SUPG P1: 2; P2: 3 (the graded unstructured disk: 1.74 from h = 1/8 to 1/16, error 1.1e-3 at
+            # 1/16; the uniform one was 1.87, 2.6e-3)
+            low = 2.8 if row["method"].endswith("P2") else (1.65 if row["case"] == "alpha0 disk" else 1.9)
             assert float(row["order"]) > low, row
     # the factorisation changes the time, never the answer
     halo = {(r["method"], r["cells"]): float(r["error"]) for r in steady if r["case"] == "halo sphere"}

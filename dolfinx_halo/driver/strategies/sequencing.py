@@ -51,13 +51,9 @@ def via_uniform(newton, model, tols, result):
     result.iterations += found.iterations
     if found.status != "steady":
         return False, np.inf, f"the uniform mesh's state ({found.status})"
-    model.geometry.transfer(uniform, model)
-    model.solve_velocity()
-    system = model.steady_system()
-    system.load()
-    converged, its, norm = system.solver.solve(*tols)
-    result.iterations += its
+    converged, its, norm = moved_and_solved(uniform, model, tols, result)
     return converged, norm, f"from the uniform mesh's state ({found.iterations} iterations), {its} iterations"
+
 
 def coarse_applies(model):
     """Whether 'coarse' has a coarser mesh to start from: COARSE_CELLS or more there, and
@@ -71,15 +67,22 @@ def coarse(newton, model, tols, result):
     (Geometry.transfer) and solved by Newton."""
     coarse = model.companion(model.geometry, model.cells // COARSENING)
     found = type(newton)(tol=newton.tol, stability=False, cfl=newton.cfl, pseudo_time_steps=newton.pseudo_time_steps,
-                   globalisation=newton.globalisation).solve(coarse)
+                         globalisation=newton.globalisation).solve(coarse)
     result.iterations += found.iterations
     result.steps += found.steps - found.iterations
     if found.status != "steady":
         return False, np.inf, f"the state on {coarse.cells} cells ({found.status})"
-    model.geometry.transfer(coarse, model)
+    converged, its, norm = moved_and_solved(coarse, model, tols, result)
+    return converged, norm, f"from the state on {coarse.cells} cells ({found.message}), {its} iterations"
+
+
+def moved_and_solved(source, model, tols, result):
+    """The state of ``source`` moved to ``model`` (Geometry.transfer, V solved), then
+    Newton there: (converged, iterations, |F|)."""
+    model.geometry.transfer(source, model)
     model.solve_velocity()
     system = model.steady_system()
     system.load()
     converged, its, norm = system.solver.solve(*tols)
     result.iterations += its
-    return converged, norm, f"from the state on {coarse.cells} cells ({found.message}), {its} iterations"
+    return converged, its, norm
