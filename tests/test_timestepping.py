@@ -112,3 +112,31 @@ def test_every_retry_failing_is_diverged():
     model = BlowsUp()
     result = pseudo_time(model, 1e4 * check_step(model), tol=1e-6, T_max=1e6, retries=2)
     assert result.status == "diverged" and "non-finite" in result.message
+
+
+class ResidualModel(FakeModel):
+    """A steady residual ``ratio`` times the true rate (the ratio grows with a mesh's cells)."""
+
+    def __init__(self, ratio):
+        super().__init__()
+        self.ratio = ratio
+
+    def steady_system(self):
+        return SimpleNamespace(relative_residual=lambda: self.ratio * self.residual)
+
+
+def test_a_case_search_tightens_its_rates_until_the_steady_residual_passes():
+    """Rates certified at 1e-6 with a residual 20x larger (2e-5 > 1e-5): the rate
+    tolerance is quartered until the residual is below the limit (once: rates to 2.5e-7,
+    residual 5e-6), and said so; a search without the limit stops at the rates."""
+    model = ResidualModel(20.0)
+    result = pseudo_time(model, check_step(model), tol=1e-6, T_max=1e6, steady_residual=1e-5)
+    assert result.steady and model.ratio * model.residual <= 1e-5
+    assert "steady residual" in result.message and "rates to 2.5e-07" in result.message
+    plain = ResidualModel(20.0)
+    assert pseudo_time(plain, check_step(plain), tol=1e-6, T_max=1e6).steady
+    assert plain.ratio * plain.residual > 1e-5
+    # never more than TIGHTENINGS quarterings: a residual 1e6 times the rates stays above the limit
+    hopeless = ResidualModel(1e6)
+    result = pseudo_time(hopeless, check_step(hopeless), tol=1e-6, T_max=1e6, steady_residual=1e-5)
+    assert result.steady and result.message.count("rates to") == 3
