@@ -103,10 +103,31 @@ def gathered_p1(u):
 
 
 def transfer_p1(source, target):
-    """target <- the P1 Function ``source`` (2D, another mesh of the same domain) at
-    target's dofs (collective): exact for nested meshes."""
-    vertices, triangles, values = gathered_p1(source)
-    target.x.array[:] = triangle_interpolator(vertices, triangles, values)(target.function_space.tabulate_dof_coordinates())
+    """target <- the P1 Function ``source`` (another mesh of the same domain) at target's
+    dofs (collective): each point evaluated by a rank that owns a source cell holding it
+    (exact for nested meshes; any partition of either mesh); a point outside the source
+    mesh (a curved boundary's facets differ between meshes) takes its value at the point
+    moved a tenth of the way toward the nearest source dof (further if still outside, else
+    the nearest dof's value). (It interpolated in matplotlib's triangulation of the gathered cells, which
+    found a centre-graded merge mesh shared by two ranks 'invalid'.)"""
+    comm = target.function_space.mesh.comm
+    mine = target.function_space.tabulate_dof_coordinates()
+    points = np.concatenate(comm.allgather(mine))
+    values = evaluate({"u": source}, points)["u"][:, 0]
+    outside = np.flatnonzero(~np.isfinite(values))  # the same on every rank
+    if outside.size:
+        x, v = gather_dofs(source, root=0)
+        x, v = comm.bcast(x, root=0), comm.bcast(v, root=0)
+        near = np.array([int(np.argmin(np.linalg.norm(x - points[i], axis=1))) for i in outside])
+        for step in (0.1, 0.3):  # moved toward the nearest source dof until inside
+            moved = evaluate({"u": source}, points[outside] + step * (x[near] - points[outside]))["u"][:, 0]
+            found = np.isfinite(moved)
+            values[outside[found]] = moved[found]
+            outside, near = outside[~found], near[~found]
+        # the cell search misses some points on a refined mesh's straight boundary: the nearest dof
+        values[outside] = v[near]
+    first = sum(comm.allgather(len(mine))[: comm.rank])
+    target.x.array[:] = values[first:first + len(mine)]
     target.x.scatter_forward()
 
 

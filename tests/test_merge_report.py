@@ -109,3 +109,20 @@ def test_the_small_square_is_cached_by_its_case_and_never_with_the_cache_off(mon
     again = small_square_state(case, os.path.join(tmp_out, "again"), MPI.COMM_WORLD, said.append)
     assert again == os.path.join(xdg, "dolfinx_halo", entry) and entry.startswith("small_square_")
     assert any("from the cache" in line for line in said) and not any("computing" in line for line in said)
+
+
+def test_the_merge_families_are_dealt_to_groups_sized_by_their_work():
+    """demo_merge's five runs (relative costs 64, 40, 8, 4.8, 1): on 2 ranks one each way (the
+    128-cell run alone, the rest on the other rank); with ranks to spare the costly runs get
+    groups of several ranks; every rank is in one group, every run in one."""
+    from dolfinx_halo.studies.merge import MERGE_CASE, family, plan
+
+    weights = [job[3] for job in family(MERGE_CASE)]
+    assert weights[0] == max(weights)
+    assert plan(weights, 1) == ([1], [0] * 5)
+    assert plan(weights, 2) == ([1, 1], [0, 1, 1, 1, 1])
+    for size in (4, 8, 16):
+        sizes, where = plan(weights, size)
+        assert sum(sizes) == size and sorted(set(where)) == list(range(len(sizes)))
+        assert sizes[where[0]] >= 2  # the 128-cell run shares its mesh
+        assert where.count(where[0]) == 1  # ... and runs alone

@@ -118,3 +118,26 @@ def test_the_ball_takes_p1_velocity_by_default_and_the_disk_p2():
     assert Case(geometry="ball", cells=4, steady=True).velocity_degree() == 1
     assert Case(geometry="disk", cells=4, steady=True).velocity_degree() == 2
     assert Case(geometry="ball", cells=4, steady=True, vdegree=2).velocity_degree() == 2
+
+
+def test_a_p1_state_moves_exactly_between_square_meshes_on_any_partition():
+    """transfer_p1 by point evaluation: a linear field moves from 16 to 32 cells, and onto a mesh
+    refined toward a mirror corner (whose boundary points the cell search can miss), exactly."""
+    from dolfinx_halo.compat import refine_cells
+    from dolfinx_halo.evaluation import transfer_p1
+
+    coarse = Model(get_geometry("quarter_square"), Parameters(), 16)
+    x = coarse.Q.tabulate_dof_coordinates()
+    coarse.A.x.array[:] = 1.0 + 2.0 * x[:, 0] - 3.0 * x[:, 1]
+    mesh = coarse.mesh
+    for _ in range(6):  # refined toward the corner (1/2, 1/2), where the mirror lines meet
+        n = mesh.topology.index_map(2).size_local
+        from dolfinx import mesh as dmesh
+        mid = dmesh.compute_midpoints(mesh, 2, np.arange(n, dtype=np.int32))
+        mesh = refine_cells(mesh, np.flatnonzero(np.linalg.norm(mid[:, :2] - 0.5, axis=1) < 0.1))
+    for target in (Model(get_geometry("quarter_square"), Parameters(), 32),
+                   Model(get_geometry("quarter_square"), Parameters(), 16, mesh=mesh)):
+        transfer_p1(coarse.A, target.A)
+        y = target.Q.tabulate_dof_coordinates()
+        gap = np.max(np.abs(target.A.x.array - (1.0 + 2.0 * y[:, 0] - 3.0 * y[:, 1])), initial=0.0)
+        assert target.comm.allreduce(gap, op=MPI.MAX) < 1e-12

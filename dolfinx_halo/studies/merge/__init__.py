@@ -72,19 +72,40 @@ def family(case):
     return sorted(jobs, key=lambda j: -j[3])
 
 
+#: a run on p ranks is p^SCALING times faster (strong scaling 1 -> 2 ranks on the 128-cell square: 1.65x)
+SCALING = 0.72
+
+
+def plan(weights, size):
+    """(group sizes, the group of each job) for jobs of relative cost ``weights``
+    (costliest first) on ``size`` ranks: for each number of groups g up to
+    min(size, jobs), the jobs dealt to g groups longest first, each to the least
+    loaded, and the spare ranks one by one to the group that would finish last
+    (a group of p ranks runs p^SCALING times faster); the g whose last group
+    finishes first (ties: more groups)."""
+    best = None
+    for g in range(1, min(size, len(weights)) + 1):
+        load, where = [0.0] * g, []
+        for w in weights:
+            i = min(range(g), key=lambda k: load[k])
+            load[i] += w
+            where.append(i)
+        sizes = [1] * g
+        for _ in range(size - g):
+            sizes[max(range(g), key=lambda k: load[k] / sizes[k] ** SCALING)] += 1
+        finish = max(load[k] / sizes[k] ** SCALING for k in range(g))
+        if best is None or finish <= best[0] * (1 + 1e-12):
+            best = (finish, sizes, where)
+    return best[1], best[2]
+
+
 def deal(jobs, comm):
-    """(my group's communicator, my jobs): the ranks split into min(size, jobs)
-    groups (the first groups one rank larger), the jobs dealt to them longest
-    first, each to the group with the least work so far (per rank)."""
-    groups = min(comm.size, len(jobs))
-    sizes = [comm.size // groups + (g < comm.size % groups) for g in range(groups)]
-    mine = np.searchsorted(np.cumsum(sizes), comm.rank, side="right")
-    load, dealt = [0.0] * groups, [[] for _ in range(groups)]
-    for job in jobs:
-        g = min(range(groups), key=lambda i: (load[i] + job[3]) / sizes[i])
-        load[g] += job[3]
-        dealt[g].append(job)
-    return comm.Split(int(mine), comm.rank), dealt[mine], int(mine)
+    """(my group's communicator, my jobs, my group): the ranks split into groups by
+    :func:`plan` (a costly run shares its mesh over several ranks when there are
+    ranks to spare)."""
+    sizes, where = plan([job[3] for job in jobs], comm.size)
+    mine = int(np.searchsorted(np.cumsum(sizes), comm.rank, side="right"))
+    return comm.Split(mine, comm.rank), [job for job, g in zip(jobs, where) if g == mine], mine
 
 
 def _relax(name, case, out, comm, log, finest):
