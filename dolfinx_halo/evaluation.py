@@ -176,6 +176,41 @@ def evaluate(functions, points):
     return PointEvaluator(mesh, points)(functions)
 
 
+def local_maximum(u, point, nodes=13):
+    """(value, where) of the maximum of the quadratic least-squares fit of scalar ``u`` at
+    its ``nodes`` dofs nearest ``point`` (its largest dof; every rank), or None where the
+    fit has no maximum within the distance from ``point`` to its nearest other dof
+    (a maximum on the boundary, or too flat to place)."""
+    V = u.function_space
+    n = V.dofmap.index_map.size_local
+    x, values = V.tabulate_dof_coordinates()[:n], u.x.array[:n]
+    comm = V.mesh.comm
+    order = np.argsort(np.linalg.norm(x - point, axis=1))[:nodes]
+    xs = np.concatenate(comm.allgather(x[order]))
+    vs = np.concatenate(comm.allgather(values[order]))
+    near = np.argsort(np.linalg.norm(xs - point, axis=1))[:nodes]
+    dim = V.mesh.topology.dim
+    d, v = (xs[near] - point)[:, :dim], vs[near]
+    spacing = np.sort(np.linalg.norm(d, axis=1))[1]
+    pairs = [(i, j) for i in range(dim) for j in range(i, dim)]
+    basis = np.column_stack([np.ones(len(d)), d, *[d[:, i] * d[:, j] for i, j in pairs]])
+    if len(d) < basis.shape[1] + 3:
+        return None
+    c = np.linalg.lstsq(basis, v, rcond=None)[0]
+    g, H = c[1:dim + 1], np.zeros((dim, dim))
+    for (i, j), cij in zip(pairs, c[dim + 1:]):
+        H[i, j] += cij if i != j else 2 * cij
+        H[j, i] = H[i, j]
+    if np.any(np.linalg.eigvalsh(H) >= 0):
+        return None
+    s = -np.linalg.solve(H, g)
+    if np.linalg.norm(s) > spacing:
+        return None
+    where = np.array(point, dtype=float)
+    where[:dim] += s
+    return float(c[0] + g @ s + 0.5 * s @ H @ s), where
+
+
 def sphere_directions(dim, n):
     """``n`` unit vectors (n, 3) spread evenly over the circle (dim 2, in the x-y plane) or the
     sphere (dim 3, a Fibonacci lattice)."""
@@ -212,5 +247,5 @@ def smoothed_maximum(r, m, window):
 
 
 __all__ = ["gather_dofs", "gather_triangles", "gathered_p1", "radial_profile", "global_extremum", "evaluate",
-           "transfer_p1", "triangle_interpolator", "PointEvaluator", "sphere_directions", "shell_means",
+           "transfer_p1", "triangle_interpolator", "PointEvaluator", "local_maximum", "sphere_directions", "shell_means",
            "smoothed_maximum"]

@@ -108,8 +108,23 @@ def test_round_droplet_peak_is_the_shell_mean_maximum():
     assert peak["peak_definition"] == "shell mean"
     assert abs(peak["peak_r"] - 0.5) < 5e-3 and abs(peak["peak_A"] - 2.0) < 2e-2  # P1 interpolation: h^2 A'' / 8
     assert peak["peak_A_node"] >= peak["peak_A"]
-    square = Model(get_geometry("square"), Parameters(), 8).geometry.peak(model.A)
-    assert square["peak_definition"] == "node" and square["peak_A"] == square["peak_A_node"]
+
+
+def test_a_mesh_peak_is_the_local_fit_and_converges_where_the_node_maximum_does_not():
+    """A Gaussian bump (height 1 above 1, at r = 0.19805 from the square's centre): the local
+    quadratic fit's peak converges in h (measured: A off 8.7e-3, 6.8e-4, 3.4e-5 and R 3.3e-4,
+    4.6e-5, 6e-6 at 16, 32, 64 cells); the largest node's R is off by 8e-3 at 32 cells."""
+    centre = np.array([0.5 + 0.1937, 0.5 + 0.0413])
+    errors = []
+    for cells in (16, 32, 64):
+        model = Model(get_geometry("square"), Parameters(), cells)
+        x = model.Q.tabulate_dof_coordinates()
+        model.A.x.array[:] = 1 + np.exp(-((x[:, 0] - centre[0]) ** 2 / 0.02 + (x[:, 1] - centre[1]) ** 2 / 0.05))
+        peak = model.geometry.peak(model.A)
+        assert peak["peak_definition"] == "local fit"
+        errors.append((abs(peak["peak_A"] - 2.0), abs(peak["peak_r"] - np.hypot(*(centre - 0.5)))))
+    assert errors[2][0] < 1e-4 and errors[2][1] < 2e-5
+    assert errors[0][0] > errors[1][0] > errors[2][0] and errors[0][1] > errors[1][1] > errors[2][1]
 
 
 def test_the_ball_takes_p1_velocity_by_default_and_the_disk_p2():

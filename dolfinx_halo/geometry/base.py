@@ -10,7 +10,7 @@ import os
 import numpy as np
 import ufl
 
-from ..evaluation import evaluate, global_extremum, transfer_p1
+from ..evaluation import evaluate, global_extremum, local_maximum, transfer_p1
 from ..io.xdmf import read_frame
 from ..forms import Cartesian
 
@@ -219,11 +219,21 @@ class Geometry:
 
     def peak(self, A):
         """{'peak_A', 'peak_r', 'peak_A_node', 'peak_r_node', 'peak_definition'} of the
-        density ``A`` (collective): here the largest node value and its distance from the
-        centre (round droplets: the maximum of the shell mean, which converges in h)."""
+        density ``A`` (collective): on a 2D/3D mesh the maximum of the quadratic fitted to
+        the nodes near the largest node value ('local fit', evaluation.local_maximum; the
+        node value where the fit finds no maximum within half a node spacing of that node),
+        the largest node value beside it; radial: the largest node value (round droplets
+        override this: the maximum of the shell mean)."""
         value, point = global_extremum(A, "max")
         r = float(self.distance_from_centre(np.asarray(point)[None, :])[0])
-        return {"peak_A": value, "peak_r": r, "peak_A_node": value, "peak_r_node": r, "peak_definition": "node"}
+        out = {"peak_A": value, "peak_r": r, "peak_A_node": value, "peak_r_node": r, "peak_definition": "node"}
+        if A.function_space.mesh.topology.dim >= 2:
+            fitted = local_maximum(A, np.asarray(point))
+            if fitted is not None:
+                out["peak_A"], where = fitted
+                out["peak_r"] = float(self.distance_from_centre(where[None, :])[0])
+                out["peak_definition"] = "local fit"
+        return out
 
     def read_fields(self, folder):
         """{x (n, 3), cells (m, k) node indices, A, e} at the nodes of the last
