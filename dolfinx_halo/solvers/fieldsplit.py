@@ -48,6 +48,9 @@ def block_defaults(prefix):
             full = f"{prefix}fieldsplit_{name}_{key}"
             if not opts.hasName(full):
                 opts[full] = value
+                # queried once, so that a solver whose split is never set up (a residual check
+                # only: demo_ball's steady system) leaves no "Option left" lines at exit (PETSc 3.22)
+                opts.getString(full)
 
 
 def set_fields(ksp, Z):

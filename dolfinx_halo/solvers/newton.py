@@ -84,7 +84,7 @@ class NewtonSolver:
                 PETSc.Options().delValue(key)
         self.ksp = self.snes.getKSP()
         self.iterative = set_fields(self.ksp, Z)  # a fieldsplit preconditioner: its fields
-        if self.iterative:  # its blocks' options only then (unused options are reported at exit)
+        if self.iterative:  # its blocks' options only then (marked used: no "Option left" at exit)
             block_defaults(prefix)
         self.tolerances = self.snes.getTolerances()  # (rtol, atol, stol, max_it): defaults + the user's
         self.iterations = 0  # Newton and PTC steps, all solves
