@@ -222,12 +222,17 @@ def sphere_directions(dim, n):
     return np.stack([np.cos(azimuth) * np.sin(polar), np.sin(azimuth) * np.sin(polar), np.cos(polar)], axis=1)
 
 
-def shell_means(u, centre, radii, directions):
+def shell_means(u, centre, radii, directions, weights=None):
     """The mean of scalar ``u`` over each circle (sphere) of radius ``radii`` about ``centre``,
-    sampled along ``directions`` (every rank; points outside the mesh left out)."""
+    sampled along ``directions`` with ``weights`` (default equal; every rank; points outside
+    the mesh left out)."""
     points = centre[None, None, :] + radii[:, None, None] * directions[None, :, :]
     values = evaluate({"u": u}, points.reshape(-1, 3))["u"][:, 0].reshape(len(radii), len(directions))
-    return np.nanmean(values, axis=1)
+    w = np.broadcast_to(np.ones(len(directions)) if weights is None else np.asarray(weights), values.shape)
+    inside = np.isfinite(values)
+    total = np.where(inside, w, 0.0).sum(axis=1)
+    with np.errstate(invalid="ignore", divide="ignore"):  # a shell with no point inside: NaN
+        return np.where(inside, values * w, 0.0).sum(axis=1) / np.where(total > 0, total, np.nan)
 
 
 def smoothed_maximum(r, m, window):

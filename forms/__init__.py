@@ -13,11 +13,11 @@ Nothing here knows about meshes beyond UFL, solvers, files or the command line.
 
 from .force_balance import (compression_response, effective_viscous_stress, elastic_stress, force_balance,
                             isotropic_stress, myosin_stress, viscous_stress)
-from .operators import SPHERE_AREA, Cartesian, Radial
+from .operators import SPHERE_AREA, Axisymmetric, Cartesian, Radial
 from .transport import (advection_reaction, boundary_influx, boundary_outflux, integral, rate_l1,
                         strain_relaxation, supg_tau)
 
-__all__ = ["Cartesian", "Radial", "SPHERE_AREA", "advection_reaction", "boundary_influx", "boundary_outflux",
+__all__ = ["Axisymmetric", "Cartesian", "Radial", "SPHERE_AREA", "advection_reaction", "boundary_influx", "boundary_outflux",
            "compression_response",
            "effective_viscous_stress", "elastic_stress", "force_balance", "integral",
            "isotropic_stress", "myosin_stress", "rate_l1", "strain_relaxation", "supg_tau",

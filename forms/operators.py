@@ -1,4 +1,4 @@
-"""Differential operators and volume element for the two kinds of geometry.
+"""Differential operators and volume element for the three kinds of geometry.
 
 Every form in this package is written once, in terms of an ``ops`` object:
 
@@ -26,6 +26,15 @@ interval mesh [0, 1]: the velocity is V(R) e_R, and in d dimensions
 
 with omega_d the area of the unit sphere S^(d-1) (2, 2 pi, 4 pi), so
 integrals are over the whole strip [-1, 1], disk or ball.
+
+:class:`Axisymmetric` is the 3D calculus for fields symmetric about an axis,
+without swirl, on the meridian half-plane (z, rho) = (x[0], x[1]), rho >= 0 the
+distance from the axis (the x axis of the mesh): V = (V_z, V_rho) and
+
+    grad V = [[dV_z/dz, dV_z/drho, 0], [dV_rho/dz, dV_rho/drho, 0], [0, 0, V_rho/rho]]
+    div V  = dV_z/dz + dV_rho/drho + V_rho/rho,      dV = 2 pi rho dz drho,
+
+so that integrals are over the solid of revolution (V_rho = 0 on the axis).
 """
 
 import math
@@ -94,3 +103,21 @@ class Radial(Cartesian):
     def div(self, V):
         d = self.radial_dim
         return V.dx(0) + (d - 1) * V / self.r if d > 1 else V.dx(0)
+
+
+class Axisymmetric(Cartesian):
+    """Operators for 3D fields symmetric about the mesh's x axis (no swirl) on the
+    meridian half-plane x[1] >= 0: V = (V_z, V_rho), the volume element 2 pi rho."""
+
+    def __init__(self, mesh, quadrature_degree=None):
+        super().__init__(mesh, quadrature_degree)
+        self.dim = 3
+        self.rho = self.x[1]
+        self.J = 2.0 * math.pi * self.rho
+
+    def grad_vec(self, V):
+        g = ufl.grad(V)
+        return ufl.as_matrix([[g[0, 0], g[0, 1], 0.0], [g[1, 0], g[1, 1], 0.0], [0.0, 0.0, V[1] / self.rho]])
+
+    def div(self, V):
+        return ufl.div(V) + V[1] / self.rho

@@ -4,11 +4,13 @@ one class in one file and a line in GEOMETRIES."""
 from .base import Geometry
 from .box import RECTANGLE, SQUARE
 from .ellipse import ELLIPSE
-from .gmsh import BALL, DISK
+from .gmsh import BALL, DISK, QUARTER_DISK
+from .meridian import BALL_AXISYMMETRIC, HALF_BALL_AXISYMMETRIC
 from .quarter import QUARTER_SQUARE
 from .radial import CYLINDER, SPHERE, STRIP
 
-GEOMETRIES = {g.name: g for g in (STRIP, CYLINDER, SPHERE, SQUARE, RECTANGLE, QUARTER_SQUARE, DISK, BALL, ELLIPSE)}
+GEOMETRIES = {g.name: g for g in (STRIP, CYLINDER, SPHERE, SQUARE, RECTANGLE, QUARTER_SQUARE, DISK, QUARTER_DISK, BALL,
+                                     BALL_AXISYMMETRIC, HALF_BALL_AXISYMMETRIC, ELLIPSE)}
 
 
 def get_geometry(name):

@@ -5,26 +5,30 @@ profile along a radius is sampled, how a state moves to a finer mesh, and the
 closed-form facts the independent judge checks. Nothing outside this package
 asks what kind of geometry a run has."""
 
-import os
-
 import numpy as np
 import ufl
+from dolfinx import mesh as dmesh
 
-from ..evaluation import evaluate, global_extremum, local_maximum, transfer_p1
-from ..io.xdmf import read_frame
+from ..evaluation import transfer_p1
 from ..forms import Cartesian
+from .output import Output
 
 #: a mesh geometry (2D/3D) is refined at most this many doublings beyond the cells asked for
 MAX_MESH_DOUBLINGS = 1
 
 
-class Geometry:
+class Geometry(Output):
     """A droplet shape on a 2D or 3D mesh (the base behaviour); the radial
     reductions override what differs. Subclasses give ``name``, ``dim``,
     ``description`` and :meth:`create_mesh`."""
 
     name = ""
     dim = 2  # dimension of the physical droplet
+
+    @property
+    def mesh_dim(self):
+        """Dimension of the mesh (the physical one but for an axisymmetric meridian)."""
+        return self.dim
     description = ""
     #: the fields live on the interval [0, 1] in the distance R from the centre
     #: (written to summary.json and checkpoints; never branched on outside this package)
@@ -139,7 +143,7 @@ class Geometry:
         (dolfinx_halo.driver.probe): the run's own (then twice that to confirm; a 2D time
         loop of thousands of steps on twice a square's cells took minutes). None on a 3D
         mesh: not probed (demo_ball --quick: 6 s to its answer, the probe over 10 minutes)."""
-        return int(cells) if self.dim < 3 else None
+        return int(cells) if self.mesh_dim < 3 else None
 
     def h_boundary(self, cells):
         """Cell size at the assembling boundary (the meshes are uniform)."""
@@ -174,11 +178,21 @@ class Geometry:
         e = e_b): the whole boundary."""
         return np.full(x.shape[1], True)
 
+    def assembling_facets(self, mesh):
+        """The (local) boundary facets where actin assembles: those whose vertices the
+        marker finds, less those on a mirror line (a facet of a refined curved boundary
+        need not lie on the curve, so a sector's arc is what its mirror lines leave)."""
+        fdim = mesh.topology.dim - 1
+        facets = dmesh.locate_entities_boundary(mesh, fdim, self.assembling_boundary)
+        for _, marker in self.symmetry_conditions():
+            facets = np.setdiff1d(facets, dmesh.locate_entities_boundary(mesh, fdim, marker))
+        return facets.astype(np.int32)
+
     def inward(self, x):
         """Unit direction of the boundary velocity at points x (shape (3, n)):
         towards the centre (the supplement's Eq. 33 read as 'radially inward';
         -n on a sphere)."""
-        d = self.centre_point[: self.dim, None] - x[: self.dim]
+        d = self.centre_point[: self.mesh_dim, None] - x[: self.mesh_dim]
         norm = np.linalg.norm(d, axis=0)
         return d / np.where(norm > 0, norm, 1.0)
 
@@ -192,65 +206,16 @@ class Geometry:
         supply of a unit boundary density per volume (the steady balances)."""
         raise NotImplementedError
 
-    # -- output ---------------------------------------------------------------------
-    @property
-    def draws_frames(self):
-        """Whether scenes draw PNG frames of A (2D meshes)."""
-        return self.dim == 2
-
-    #: whether scenes draw profile.png (A, e, V against R)
-    draws_profile = False
-
-    def unfold(self, coords):
-        """Copies of the (n, 3, 2) triangle coordinates of a picture that tile the
-        whole droplet from the part computed (the part itself, here)."""
-        return [coords]
-
-    def profile(self, functions, samples=201):
-        """{'r': ..., name: ...} along the ray from the centre along +x, sorted by
-        r, at ``samples`` points, the x component of vectors (the radial one on
-        that ray); rank 0, None elsewhere (collective)."""
-        r = np.linspace(0.0, self.radius(), samples)
-        points = self.centre_point[None, :] + r[:, None] * np.array([1.0, 0.0, 0.0])
-        points[-1, 0] -= 1e-12  # on the boundary, not just outside it
-        values = evaluate(functions, points)
-        comm = next(iter(functions.values())).function_space.mesh.comm
-        return {"r": r, **{name: v[:, 0] for name, v in values.items()}} if comm.rank == 0 else None
-
-    def peak(self, A):
-        """{'peak_A', 'peak_r', 'peak_A_node', 'peak_r_node', 'peak_definition'} of the
-        density ``A`` (collective): on a 2D/3D mesh the maximum of the quadratic fitted to
-        the nodes near the largest node value ('local fit', evaluation.local_maximum; the
-        node value where the fit finds no maximum within half a node spacing of that node),
-        the largest node value beside it; radial: the largest node value (round droplets
-        override this: the maximum of the shell mean)."""
-        value, point = global_extremum(A, "max")
-        r = float(self.distance_from_centre(np.asarray(point)[None, :])[0])
-        out = {"peak_A": value, "peak_r": r, "peak_A_node": value, "peak_r_node": r, "peak_definition": "node"}
-        if A.function_space.mesh.topology.dim >= 2:
-            fitted = local_maximum(A, np.asarray(point))
-            if fitted is not None:
-                out["peak_A"], where = fitted
-                out["peak_r"] = float(self.distance_from_centre(where[None, :])[0])
-                out["peak_definition"] = "local fit"
-        return out
-
-    def read_fields(self, folder):
-        """{x (n, 3), cells (m, k) node indices, A, e} at the nodes of the last
-        frame a run wrote in ``folder`` (its fields.xdmf series, P1 on the mesh):
-        what the independent judge of the stress suite reads."""
-        return read_frame(os.path.join(folder, "fields.xdmf"), ("A", "e"))
-
-    def outflux_per_volume(self, fields, u):
-        """The flux of u out of the domain per volume, from what a run wrote: none (the
-        whole boundary assembles, and mirror lines carry no flow)."""
-        return 0.0
-
     # -- resolution -----------------------------------------------------------------
     def default_refinement(self, steady):
         """'auto' or 'off' (dolfinx_halo.driver.refinement) when a run does not say:
         off on meshes (a doubling is 4x the unknowns in 2D, 8x in 3D)."""
         return "off"
+
+    def family_mesh(self, comm, cells, doublings):
+        """The mesh of a family of resolutions (cells * 2^doublings) whose error falls
+        smoothly, for an extrapolation: create_mesh's (structured meshes nest)."""
+        return self.create_mesh(comm, cells * 2 ** doublings)
 
     def finer_cells(self, cells, asked):
         """The next resolution when a state fails a resolution check: twice
@@ -273,10 +238,28 @@ class Geometry:
         """Whether :meth:`transfer` moves a state from or to ``model`` (P1 on triangles)."""
         return model.mesh.topology.dim == 2 and model.degree == 1
 
+    # -- demo_merge's two halos ---------------------------------------------------------
+    def two_halos(self):
+        """How demo_merge lays out its two halos in this droplet: {'geometry', 'extent'}
+        of the small droplet whose steady halo is copied, 'centres' (two points, 3
+        coordinates) its copies' centres go to, and 'cells' of the small state (None:
+        the merge's own, on the same grid). None: the geometry has no such layout."""
+        return None
+
+    def holds(self, x):
+        """Whether the points x (n, 3) lie in the (closed) droplet."""
+        raise NotImplementedError
+
+    def field_reader(self, data, name):
+        """points (n, 3) -> the field ``name`` of a checkpoint of this geometry (the
+        io.checkpoint.read_fields ``data``)."""
+        raise NotImplementedError
+
     def estimated_unknowns(self, cells, degree, vdegree):
         """An upper estimate of the unknowns (V, A, e), for the memory check."""
         span = 2.0 * cells  # cells across a domain of diameter at most 2
-        return self.dim * (vdegree * span) ** self.dim + 2 * (degree * span) ** self.dim
+        n = self.mesh_dim
+        return n * (vdegree * span) ** n + 2 * (degree * span) ** n
 
     def max_ranks(self, cells):
         """The most MPI ranks a mesh of ``cells`` can be shared by, or None (no limit)."""

@@ -5,6 +5,8 @@ import numpy as np
 from dolfinx import mesh as dmesh
 
 from ..compat import settle_coordinate_element
+from ..evaluation import triangle_interpolator
+from ..io.checkpoint import lookup
 from .base import Geometry
 
 
@@ -32,6 +34,31 @@ class Box(Geometry):
 
     def radius(self):
         return self.extent[0] / 2
+
+    def two_halos(self):
+        """The box of half the edges, its copies side by side along x (the paper's Fig. 6)."""
+        Lx, Ly = self.extent
+        return {"geometry": "square", "extent": (Lx / 2, Ly / 2), "cells": None,
+                "centres": ((Lx / 4, Ly / 2, 0.0), (3 * Lx / 4, Ly / 2, 0.0))}
+
+    def holds(self, x):
+        eps = 1e-12
+        return np.all((x[:, :2] >= -eps) & (x[:, :2] <= np.array(self.extent) + eps), axis=1)
+
+    def field_reader(self, data, name):
+        """The stored dof values where the points are the checkpoint's dofs (the same crossed
+        grid: exact on any partition), else its P1 field on its triangles."""
+        x_stored, values = data[name]
+        vertices, cells = data["mesh"]
+
+        def field(points):
+            try:
+                return lookup(x_stored, values, points)[:, 0]
+            except ValueError:  # not the stored nodes: a refined or another mesh
+                at_vertices = lookup(x_stored, values, vertices)[:, 0]
+                return triangle_interpolator(vertices, cells, at_vertices)(points)
+
+        return field
 
     def mean_influx(self, V0):
         """A side of length a at distance b/2 from the centre takes in

@@ -30,6 +30,7 @@ from ..forms import SPHERE_AREA
 from ..forms import Radial as RadialOperators
 from ..io.files import read_csv
 from .base import Geometry
+from .radial_nodes import focused_nodes, graded_nodes
 
 #: the finest radial mesh refinement goes to
 MAX_RADIAL_CELLS = 6400
@@ -51,36 +52,6 @@ MESHES = ("uniform", "graded", "focused")
 PROBE_CELLS = 160
 
 
-def graded_nodes(r_min, q, h_far, h_edge=None, q_edge=EDGE_GRADING):
-    """[r_min, 1]: nodes r_min q^k while a cell (q - 1) r is below h_far, then uniform cells of
-    at most h_far; with ``h_edge`` < h_far, the cells shrink toward R = 1 to h_edge there (see
-    :func:`marched_nodes`)."""
-    x = [r_min]
-    while (q - 1.0) * x[-1] < h_far and x[-1] * q < 1.0:
-        x.append(x[-1] * q)
-    if h_edge is None:
-        tail = np.linspace(x[-1], 1.0, max(1, int(np.ceil((1.0 - x[-1]) / h_far - 1e-9))) + 1)
-        return np.concatenate([x[:-1], tail])
-    return marched_nodes([r_min], lambda r: min(h_far, (q - 1.0) * r, h_edge + (q_edge - 1.0) * (1.0 - r)))
-
-
-def focused_nodes(h0, q, h_far, h_edge=None, q_edge=EDGE_GRADING):
-    """[0, 1]: cells h0 from R = 0 until a cell (q - 1) r is larger, then growing by q until
-    h_far, then uniform; with ``h_edge``, shrinking toward R = 1 as in :func:`graded_nodes`."""
-    edge = (lambda r: h_edge + (q_edge - 1.0) * (1.0 - r)) if h_edge is not None else (lambda r: np.inf)
-    return marched_nodes([0.0], lambda r: min(h_far, max(h0, (q - 1.0) * r), edge(r)))
-
-
-def marched_nodes(start, size):
-    """``start`` (sorted nodes), then nodes x + size(x) until R = 1 (the last cell between
-    half and one and a half of its size)."""
-    x = list(start)
-    while x[-1] + 1.5 * size(x[-1]) < 1.0:
-        x.append(x[-1] + size(x[-1]))
-    x.append(1.0)
-    return np.array(x)
-
-
 class Radial(Geometry):
     """The d-dimensional ball reduced to R in [0, 1]."""
 
@@ -92,25 +63,37 @@ class Radial(Geometry):
     pseudo_time_cfl = 16.0
     reruns_for_time_accuracy = True
 
-    def __init__(self, name, dim, description, mesh_kind="uniform", r_min=R_MIN, layer=None):
+    def __init__(self, name, dim, description, mesh_kind="uniform", r_min=R_MIN, layer=None, radius=1.0):
         if mesh_kind not in MESHES:
             raise ValueError(f"a radial mesh is one of {', '.join(MESHES)}, not {mesh_kind!r}")
         self.name, self.dim, self.description = name, dim, description
-        self.mesh_kind, self.r_min, self.layer = mesh_kind, r_min, layer
+        self.mesh_kind, self.r_min, self.layer, self.size = mesh_kind, r_min, layer, float(radius)
+
+    def _with(self, **changes):
+        args = {"mesh_kind": self.mesh_kind, "r_min": self.r_min, "layer": self.layer, "radius": self.size}
+        return Radial(self.name, self.dim, self.description, **{**args, **changes})
 
     def identity(self):
         graded = {"graded": (self.r_min, self.layer), "focused": (self.layer,)}.get(self.mesh_kind, ())
-        return (*super().identity(), self.mesh_kind) + graded
+        return (*super().identity(), self.mesh_kind) + graded + ((self.size,) if self.size != 1.0 else ())
 
     def family(self):
-        return (*super().identity(), self.mesh_kind) + ((self.r_min,) if self.mesh_kind == "graded" else ())
+        return (*super().identity(), self.mesh_kind) + ((self.r_min,) if self.mesh_kind == "graded" else ()) + (
+            (self.size,) if self.size != 1.0 else ())
 
     def meshed(self, mesh_kind):
-        return Radial(self.name, self.dim, self.description, mesh_kind, self.r_min, self.layer)
+        return self._with(mesh_kind=mesh_kind)
 
     def with_inner_end(self, r_min):
-        """The graded mesh reaching in to ``r_min``."""
-        return Radial(self.name, self.dim, self.description, "graded", r_min, self.layer)
+        """The graded mesh reaching in to ``r_min`` (of the unit radius)."""
+        return self._with(mesh_kind="graded", r_min=r_min)
+
+    def with_extent(self, extent):
+        """The droplet of radius ``extent[0]`` (its mesh the unit droplet's, scaled)."""
+        return self._with(radius=float(extent[0]))
+
+    def radius(self):
+        return self.size
 
     def resolving_layer(self, params):
         """The graded mesh also graded toward R = 1 for the boundary layer of width
@@ -118,39 +101,39 @@ class Radial(Geometry):
         cells need; the uniform mesh is returned as it is)."""
         if self.mesh_kind == "uniform":
             return self
-        return Radial(self.name, self.dim, self.description, self.mesh_kind, self.r_min,
-                      float(params.V0 / max(1.0, params.Gamma)))
+        return self._with(layer=float(params.V0 / max(1.0, params.Gamma)))
 
     def _edge_cell(self, cells):
         if self.mesh_kind == "uniform" or self.layer is None:
             return 1.0 / cells
-        return min(1.0, self.layer / EDGE_RESOLUTION) / cells
+        return min(1.0, self.layer / self.size / EDGE_RESOLUTION) / cells
 
     def default_mesh(self, resolves_centre):
         return "graded" if resolves_centre else "uniform"
 
     @property
     def inner_end(self):
-        """r_min of a graded mesh (None: the uniform mesh reaches the centre)."""
-        return self.r_min if self.mesh_kind == "graded" else None
+        """r_min (times the radius) of a graded mesh (None: the uniform mesh reaches the centre)."""
+        return self.r_min * self.size if self.mesh_kind == "graded" else None
 
     def nodes(self, cells):
+        """The mesh's nodes: the unit droplet's, times its radius (``cells`` per radius)."""
         if self.mesh_kind == "uniform":
-            return np.linspace(0.0, 1.0, int(cells) + 1)
+            return self.size * np.linspace(0.0, 1.0, int(cells) + 1)
         h_edge = self._edge_cell(cells)
         h_edge = h_edge if h_edge < 1.0 / cells else None
         if self.mesh_kind == "focused":
-            return focused_nodes(FOCUS_CELL_AT_40 * 40.0 / cells, GRADING, 1.0 / cells, h_edge)
-        return graded_nodes(self.r_min, GRADING, 1.0 / cells, h_edge)
+            return self.size * focused_nodes(FOCUS_CELL_AT_40 * 40.0 / cells, GRADING, 1.0 / cells, h_edge, EDGE_GRADING)
+        return self.size * graded_nodes(self.r_min, GRADING, 1.0 / cells, h_edge, EDGE_GRADING)
 
     def h_boundary(self, cells):
-        """The cell at R = 1."""
-        return self._edge_cell(cells)
+        """The cell at the boundary."""
+        return self.size * self._edge_cell(cells)
 
     def create_mesh(self, comm, cells):
         if self.mesh_kind != "uniform":
             return interval_mesh(comm, self.nodes(cells))
-        return settle_coordinate_element(dmesh.create_interval(comm, int(cells), [0.0, 1.0]))
+        return settle_coordinate_element(dmesh.create_interval(comm, int(cells), [0.0, self.size]))
 
     def core_radius(self, cells, core_cells):
         """None left out on the graded mesh (it resolves the centre to r_min); ``core_cells``
@@ -158,7 +141,7 @@ class Radial(Geometry):
         if self.mesh_kind == "graded":
             return 0.0
         if self.mesh_kind == "uniform":
-            return core_cells / cells
+            return self.size * core_cells / cells
         nodes = self.nodes(cells)
         return float(np.interp(core_cells, np.arange(len(nodes)), nodes))
 
@@ -210,19 +193,19 @@ class Radial(Geometry):
         return None if self.mesh_kind == "graded" else (lambda x: np.isclose(x[0], 0.0, rtol=0.0, atol=1e-14))
 
     def assembling_boundary(self, x):
-        """R = 1."""
-        return np.isclose(x[0], 1.0)
+        """R = the radius."""
+        return np.isclose(x[0], self.size)
 
     def inward(self, x):
         """-1: the radial component of the boundary velocity."""
         return -np.ones(x.shape[1])
 
     def mean_influx(self, V0):
-        """d V0: the boundary R = 1 of the unit ball has |dOmega| / |Omega| = d."""
-        return self.dim * V0
+        """d V0 / radius: the boundary of the ball of radius R has |dOmega| / |Omega| = d / R."""
+        return self.dim * V0 / self.size
 
     def exact_density(self, params, r):
-        if params["alpha"] != 0 or params["M"] != 0 or params["Gamma"] == self.dim * params["V0"]:
+        if self.size != 1.0 or params["alpha"] != 0 or params["M"] != 0 or params["Gamma"] == self.dim * params["V0"]:
             return None
         return density_alpha0(np.asarray(r), params["Gamma"], params["V0"], params["B"], self.dim)
 
@@ -245,13 +228,24 @@ class Radial(Geometry):
         cells = np.column_stack([np.arange(len(r) - 1), np.arange(1, len(r))])
         return {"x": x, "cells": cells, "A": prof["A"], "e": prof["e"], "V": prof["V"]}
 
+    def holds(self, x):
+        return self.distance_from_centre(x) <= self.size + 1e-12
+
+    def field_reader(self, data, name):
+        """points -> the stored profile interpolated linearly at their distance from the centre."""
+        x_stored, values = data[name]
+        order = np.argsort(x_stored[:, 0])
+        r, v = x_stored[order, 0], values[order, 0]
+        return lambda points: np.interp(self.distance_from_centre(points), r, v)
+
     def outflux_per_volume(self, fields, u):
         """The flux of u into the centre a graded mesh leaves out, -V u J at r_min, per volume
-        of the unit ball (0 on the uniform mesh: V = 0 at R = 0)."""
+        of the droplet (0 on the uniform mesh: V = 0 at R = 0)."""
         r0 = fields["x"][0, 0]
         if r0 <= 0:
             return 0.0
-        return -fields["V"][0] * u[0] * SPHERE_AREA[self.dim] * r0 ** (self.dim - 1) / (SPHERE_AREA[self.dim] / self.dim)
+        volume = SPHERE_AREA[self.dim] * self.size ** self.dim / self.dim
+        return -fields["V"][0] * u[0] * SPHERE_AREA[self.dim] * r0 ** (self.dim - 1) / volume
 
     def default_refinement(self, steady):
         """Steady radial states refine by default: a doubling costs milliseconds."""

@@ -54,7 +54,7 @@ class Functionals:
         mesh_mass, mesh_e = self.integrate("mass"), self.integrate("strain_integral")
         inner = model.geometry.inner_end
         out_A, out_e = (self.integrate("outflux_A"), self.integrate("outflux_e")) if inner else (0.0, 0.0)
-        droplet = self.volume / (1.0 - inner ** model.geometry.dim) if inner else self.volume
+        droplet = self.volume / (1.0 - (inner / model.geometry.radius()) ** model.geometry.dim) if inner else self.volume
         core = droplet - self.volume
         gamma = max(float(model.c.Gamma.value), 1e-300)
         content = {"volume": core, "A": (out_A + float(model.c.B.value) * core) / gamma,

@@ -16,7 +16,7 @@ from .. import forms
 from ..compat import cell_geometry_dofs, function_space
 from ..parameters import Constants, Parameters
 from ..solvers import ELLIPTIC, LinearSolver, direct
-from .boundary import locate_facets, velocity_bcs
+from .boundary import velocity_bcs
 from .functionals import Functionals
 from .steady import SteadySystem
 from .timestep import TimeStep
@@ -58,7 +58,7 @@ class Model:
         # Dirichlet data: V on the assembling boundary (and V = 0 where the geometry
         # pins it); A = 1 and e = e_b on the assembling boundary, which is all inflow.
         mesh.topology.create_connectivity(tdim - 1, tdim)
-        self.outer_facets = locate_facets(mesh, geometry.assembling_boundary)
+        self.outer_facets = geometry.assembling_facets(mesh)
         self.bcs_V = velocity_bcs(geometry, self.W, self.V_b, self.outer_facets)
         Q_dofs = fem.locate_dofs_topological(self.Q, tdim - 1, self.outer_facets)
         self.A_boundary = fem.Constant(mesh, PETSc.ScalarType(1.0))
