@@ -17,12 +17,19 @@ graded toward the centre. --cells is the coarsest resolution (the families:
 cells, 2 cells, 4 cells; graded from cells). Writes summary.json, the finest
 run's fields, frames A_T*.png (the whole square) and steady/, and runs/ (the
 other runs).
+
+--geometry disk / ball: the merge in the unit disk / ball, two copies of the
+steady halo of the droplet of radius 1/2 (its radial reduction) centred at
+(-1/2, 0) and (1/2, 0); computed on the exact reduction of that state (the
+disk's quarter; the ball's meridian quarter, axisymmetric about the line
+through both centres), families from 32 (disk) and 24 (ball) cells per radius.
 """
 
 from mpi4py import MPI
 
 from dolfinx_halo.studies.merge import MERGE_CASE, QUICK_MERGE, merge_scene
 from dolfinx_halo.studies.merge import merge_in_words as summary_in_words  # noqa: F401 (the scene's sentence)
+from dolfinx_halo.studies.merge import round_overrides as overrides  # noqa: F401 (--geometry disk, ball)
 
 SCENE = MERGE_CASE
 QUICK = QUICK_MERGE

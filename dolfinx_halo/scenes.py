@@ -41,7 +41,10 @@ def scene_case(module, quick=False, params=None, **overrides):
     if getattr(module, "SCENE", None) is None:
         return None
     changes = dict(getattr(module, "QUICK", {})) if quick else {}
-    changes.update({k: v for k, v in overrides.items() if v is not None})
+    given = {k: v for k, v in overrides.items() if v is not None}
+    if hasattr(module, "overrides"):  # the scene's own reading of them (demo_merge: a round droplet's reduction)
+        given = module.overrides(given, quick)
+    changes.update(given)
     case = dataclasses.replace(module.SCENE, **changes)
     if params:
         case = dataclasses.replace(case, params=dataclasses.replace(case.params, **params))

@@ -39,7 +39,8 @@ from ... import simulation  # simulation.run: the name run is this package's mod
 from ...parameters import Parameters
 from ...solvers import SolverError
 from .observables import CENTRE_LEVEL, RELAX_LEVEL
-from .run import merge_run, small_square_state
+from .droplets import RTOL_FACTOR, ROUND_MERGES, round_overrides, rtol_factor, time_bar_scale  # noqa: F401
+from .run import merge_run, small_case, small_state
 
 MERGE_CASE = Case(
     geometry="quarter_square",  # the merge is mirror-symmetric: a quarter of the work (--geometry square: all of it)
@@ -51,7 +52,7 @@ MERGE_CASE = Case(
 )
 QUICK_MERGE = {"cells": 16}
 #: the relaxation family: cells times these; its time bar: the middle one at rtol times RTOL_FACTOR
-RESOLUTIONS, RTOL_FACTOR = (1, 2, 4), 10.0
+RESOLUTIONS = (1, 2, 4)
 #: the centre-event family: the indicator's threshold, the levels, the smallest cell of the finest,
 #: the largest step (the event is a value at one point, which the L1 error control does not see:
 #: without a cap the event moved by 0.2 % with rtol), the end (the event is near T = 6) and how long
@@ -65,7 +66,7 @@ def family(case):
     jobs = [(f"relax_{case.cells * k}", "relax", replace(case, cells=case.cells * k), k ** 2 * k)
             for k in RESOLUTIONS]
     middle = RESOLUTIONS[len(RESOLUTIONS) // 2]
-    jobs.append(("time_bar", "relax", replace(case, cells=case.cells * middle, rtol=case.rtol * RTOL_FACTOR),
+    jobs.append(("time_bar", "relax", replace(case, cells=case.cells * middle, rtol=case.rtol * rtol_factor(case)),
                  0.6 * middle ** 3))
     jobs.append(("centre", "centre", replace(case, dt=CENTRE_STEP, T=CENTRE_T, output_interval=CENTRE_T),
                  10.0 * (CENTRE_LEVELS + 1)))
@@ -108,13 +109,15 @@ def deal(jobs, comm):
     return comm.Split(mine, comm.rank), [job for job, g in zip(jobs, where) if g == mine], mine
 
 
-def _relax(name, case, out, comm, log, finest):
-    """One relaxation run (the finest writes the scene's files: fields, frames, steady/)."""
+def _relax(name, case, out, comm, log, finest, coarsest):
+    """One relaxation run on the family's mesh of its cells (``coarsest``: the family's first's;
+    Geometry.family_mesh), the finest writing the scene's files (fields, frames, steady/)."""
+    mesh = case.geometry_object().family_mesh(comm, coarsest, int(round(np.log2(case.cells / coarsest))))
     folder = out if finest else os.path.join(out, "runs", name)
     frames = [FrameWriter(folder, FRAMES, title="demo_merge: A")] if finest else []
     steady_frames = [FrameWriter(os.path.join(folder, "steady"), title="demo_merge: merged steady A",
                                  at_start=False, final_name="A_steady.png")] if finest else []
-    m = merge_run(case, folder, comm, log, observers=frames, steady_observers=steady_frames)
+    m = merge_run(case, folder, comm, log, mesh=mesh, observers=frames, steady_observers=steady_frames)
     return {"name": name, "cells": case.cells, "rtol": case.rtol, "value": m.relaxation_time,
             "ridge_count": m.ridge_merge_time, "status": m.status, "steady_status": m.steady_status,
             "wall_s": m.transient.summary["wall_s"], "unknowns": m.unknowns,
@@ -122,22 +125,35 @@ def _relax(name, case, out, comm, log, finest):
             "steady": m.steady.summary if finest else None}
 
 
+def _graded_levels(steady, cells, doublings, comm, h_min):
+    """Models on meshes graded toward the centre from the merged state on the family's mesh
+    of ``cells`` * 2^``doublings`` (Geometry.family_mesh), down to a smallest cell near ``h_min``."""
+    quiet = lambda *a, **k: None  # noqa: E731
+    mesh = steady.geometry_object().family_mesh(comm, cells, doublings)
+    steady = replace(steady, cells=cells * 2 ** doublings)
+    with progress.silenced():
+        base = simulation.run(steady, comm=comm, log=quiet, mesh=mesh).model
+        levels = max(0, int(np.ceil(np.log2(base.h_min() / h_min - 1e-9))))  # a gmsh mesh's centre cells are finer
+        return graded(base, levels, THETA, lambda m: simulation.run(steady, comm=comm, log=quiet, model=m))
+
+
 def _centre(case, out, comm, log):
-    """The centre-event family on meshes graded toward the centre by the merged state."""
+    """The centre-event family on meshes graded toward the centre by the merged state, its
+    time bar, and its far-field bar: the finest level's run again on levels graded from the
+    family's mesh of twice the cells (the levels refine the centre only)."""
     steady = replace(case, T=None, rtol=None, dt=None, steady=True, stability=False, refine="off", diagnose=False,
                      output_interval=None, checkpoint_interval=None)  # the merged halo: the domain's steady state
-    quiet = lambda *a, **k: None  # noqa: E731
-    with progress.silenced():
-        base = simulation.run(steady, comm=comm, log=quiet).model
-        levels = int(np.ceil(np.log2((1.0 / case.cells) / CENTRE_H_MIN)))
-        models = graded(base, levels, THETA, lambda m: simulation.run(steady, comm=comm, log=quiet, model=m))
+    models = _graded_levels(steady, case.cells, 0, comm, CENTRE_H_MIN)
+    far = _graded_levels(steady, case.cells, 1, comm, models[-1].h_min())
     rows = []
-    runs = [(level, case) for level in range(len(models) - CENTRE_LEVELS, len(models))]
-    runs.append((len(models) - 1, replace(case, rtol=case.rtol * RTOL_FACTOR)))  # the time bar
-    for level, run_case in runs:
-        name = f"centre_level{level}" + ("" if run_case is case else "_time_bar")
-        m = merge_run(run_case, os.path.join(out, "runs", name), comm, log, mesh=models[level].mesh,
-                      stop_after=CENTRE_AFTER)
+    runs = [(f"centre_level{level}", level, case, models[level]) for level in
+            range(len(models) - CENTRE_LEVELS, len(models))]
+    level = len(models) - 1
+    runs.append((f"centre_level{level}_time_bar", level, replace(case, rtol=case.rtol * rtol_factor(case)),
+                 models[level]))
+    runs.append((f"centre_level{level}_far_field", level, replace(case, cells=2 * case.cells), far[-1]))
+    for name, level, run_case, model in runs:
+        m = merge_run(run_case, os.path.join(out, "runs", name), comm, log, mesh=model.mesh, stop_after=CENTRE_AFTER)
         rows.append({"name": name, "level": level, "rtol": run_case.rtol, "h_min": m.h_min, "value": m.centre_event,
                      "ridge_count": m.ridge_merge_time, "status": m.status, "unknowns": m.unknowns,
                      "wall_s": m.transient.summary["wall_s"]})
@@ -148,8 +164,11 @@ def merge_scene(case, out, comm=MPI.COMM_WORLD, log=print):
     """demo_merge: both families, their extrapolations and error bars, summary.json."""
     jobs = family(case)
     finest = f"relax_{case.cells * max(RESOLUTIONS)}"
-    for cells in sorted({j[2].cells for j in jobs}):  # every initial state once, on all ranks (then cached)
-        small_square_state(replace(case, cells=cells), out, comm, log)
+    smalls = {}  # every initial state once, on all ranks (then cached)
+    for job in jobs:
+        smalls.setdefault(repr(small_case(job[2])), job[2])
+    for job_case in smalls.values():
+        small_state(job_case, out, comm, log)
     group, mine, _ = deal(jobs, comm)
     said = progress.verbosity()
     if comm.rank != 0:  # one rank's progress lines only
@@ -158,7 +177,7 @@ def merge_scene(case, out, comm=MPI.COMM_WORLD, log=print):
     for name, kind, job_case, _ in mine:
         try:  # a failed run is reported, and the other groups are not left waiting for this one
             if kind == "relax":
-                rows.append(_relax(name, job_case, out, group, log, name == finest))
+                rows.append(_relax(name, job_case, out, group, log, name == finest, case.cells))
             else:
                 rows += _centre(job_case, out, group, log)
         except (SolverError, RuntimeError, ValueError) as err:
@@ -191,20 +210,25 @@ def summarize_families(case, rows):
     backed = [r["value"] if r["status"] == "completed" else None for r in relax]
     limit, order, space = _extrapolate(backed)
     same = next(r for r in relax if r["cells"] == bar_run["cells"])
-    time_bar = (abs(bar_run["value"] - same["value"]) if None not in (bar_run["value"], same["value"])
+    scale = time_bar_scale(rtol_factor(case))
+    time_bar = (scale * abs(bar_run["value"] - same["value"]) if None not in (bar_run["value"], same["value"])
                 and bar_run["status"] == "completed" else None)
     c_bar_run = next((r for r in centre if r["name"].endswith("_time_bar")), None)
-    centre = [r for r in centre if r is not c_bar_run]
+    c_far_run = next((r for r in centre if r["name"].endswith("_far_field")), None)
+    checks = [r for r in (c_bar_run, c_far_run) if r is not None]
+    centre = [r for r in centre if r not in checks]
     c_backed = [r["value"] if r["status"] == "completed" else None for r in centre]
     c_limit, c_order, c_space = _extrapolate(c_backed)
-    if c_space is not None:  # its levels refine the centre only: the last level's change counts too
-        c_space += abs(c_backed[-1] - c_backed[-2])
-    c_time = (abs(c_bar_run["value"] - centre[-1]["value"]) if c_bar_run and centre and None not in
+    c_far = (abs(c_far_run["value"] - centre[-1]["value"]) if c_far_run and centre and None not in
+             (c_far_run["value"], centre[-1]["value"]) and c_far_run["status"] == "completed" else None)
+    if c_space is not None:  # its levels refine the centre only: the last level's change and the far field count
+        c_space = c_space + abs(c_backed[-1] - c_backed[-2]) + c_far if c_far is not None else None
+    c_time = (scale * abs(c_bar_run["value"] - centre[-1]["value"]) if c_bar_run and centre and None not in
               (c_bar_run["value"], centre[-1]["value"]) and c_bar_run["status"] == "completed" else None)
     c_total = c_space + c_time if None not in (c_space, c_time) else None
     # a centre run that failed (diverged, checks failed, no event by its end) is a failure of the scene
     c_failed = [{"name": r["name"], "status": r["status"], "error": r.get("error") or "no centre event"}
-                for r in [*centre, *([c_bar_run] if c_bar_run else [])] if r["status"] != "completed"
+                for r in [*centre, *checks] if r["status"] != "completed"
                 or r["value"] is None]
     c_status = "failed" if c_failed else ("completed" if c_total is not None else "no_limit")
     summary = dict(relax[-1]["summary"] or {})
@@ -218,12 +242,13 @@ def summarize_families(case, rows):
         merge_time_runs=[{k: r[k] for k in ("name", "cells", "rtol", "value", "status", "wall_s", "unknowns")}
                          for r in [*relax, bar_run]],
         ridge_merge_time=c_limit, ridge_merge_time_error=c_total, ridge_merge_time_error_space=c_space,
-        ridge_merge_time_error_time=c_time, ridge_merge_time_order=c_order,
+        ridge_merge_time_error_time=c_time, ridge_merge_time_error_far_field=c_far, ridge_merge_time_order=c_order,
         ridge_merge_time_rule=f"the middle ridge: the first T at which A at the centre < {CENTRE_LEVEL:g} max A on "
-        f"the line y = 1/2, on meshes graded toward the centre (levels "
+        f"the line through both halo centres, on meshes graded toward the centre (levels "
         f"{', '.join(str(r['level']) for r in centre)}); Richardson over the levels, the space bar the "
-        f"extrapolation's step plus the last level's change",
-        ridge_merge_time_runs=[*centre, *([c_bar_run] if c_bar_run else [])],
+        f"extrapolation's step plus the last level's change plus the far field's (the finest level's run on "
+        f"levels graded from twice the cells)",
+        ridge_merge_time_runs=[*centre, *checks],
         ridge_merge_status=c_status, ridge_merge_failed_runs=c_failed,
         ridge_count_merge_times={r["name"]: r["ridge_count"] for r in [*relax, *centre]},
         merge_status="completed" if limit is not None and total is not None else "unresolved",
@@ -255,10 +280,12 @@ def merge_in_words(summary):
         words += f"; their middle ridge vanished at T = {c:.3f} +- {cbar:.2g}"
     else:
         values = ", ".join(f"{r['value']:.4g}" for r in summary.get("ridge_merge_time_runs", [])
-                           if not r["name"].endswith("_time_bar"))
+                           if not r["name"].endswith(("_time_bar", "_far_field")))
         words += f"; their middle ridge's time has no limit over the levels ({values})"
     final = summary.get("steady_state") or {}
     if final.get("status") == "steady":
         words += (f"; the merged halo is steady (peak A = {final['peak_A']:.3g} at r = {final['peak_r']:.3f}, Newton "
                   f"residual {final['residual']:.1g})")
+    if summary.get("geometry"):
+        words += f" [computed on the {summary['geometry']}]"
     return words

@@ -1,0 +1,53 @@
+"""Which droplet demo_merge computes a merge on, at which resolutions and tolerances, and
+how its time bar is scaled: the square's scene (the defaults) and the round droplets'
+(--geometry disk, ball), each on the exact reduction of its two-halo state."""
+
+#: the time bar: the family's middle run again at rtol times this (a round merge may set its own)
+RTOL_FACTOR = 10.0
+
+#: demo_merge in a round droplet (--geometry names the droplet): the exact reduction it computes (the
+#: two-halo state's mirror lines x = 0 and y = 0; the ball's axis through both centres, and its
+#: equator), the coarsest cells of its family (nested: the gmsh mesh refined, Geometry.family_mesh)
+#: with and without --quick, and rtol. Measured (docs/numerics.md, "The merge in round droplets"):
+#: the disk's relaxation time rises from 16 to 32 cells and falls from there (a family from 16 or 24
+#: does not extrapolate); the ball's converges at order 2 from 24 cells, but only at rtol 1e-5 (at
+#: 1e-4 its time error, ~3e-4, is larger than the space differences, ~1e-4); its time bar is the middle
+#: run at 2 x rtol (at 3 x rtol A undershoots past the positivity check, -1.5 % of max A: no answer).
+#: --quick: the ball's from 16 (from 12: 0.68758, 0.69325, 0.69320, no limit); the disk's cannot start
+#: coarser than its default
+ROUND_MERGES = {
+    "disk": {"geometry": "quarter_disk", "cells": 32, "quick": 32, "rtol": 1e-4, "rtol_factor": RTOL_FACTOR},
+    "ball": {"geometry": "half_ball_axisymmetric", "cells": 24, "quick": 16, "rtol": 1e-5, "rtol_factor": 2.0},
+}
+ROUND_MERGES["ball_axisymmetric"] = ROUND_MERGES["half_ball_axisymmetric"] = ROUND_MERGES["ball"]
+ROUND_MERGES["quarter_disk"] = ROUND_MERGES["disk"]
+
+
+def round_overrides(overrides, quick=False):
+    """The Case fields demo_merge runs for the user's ``overrides`` (Case fields): a round
+    droplet's geometry replaced by its reduction, at its cells and rtol (ROUND_MERGES) unless
+    those were given (before any Case is made: the whole 3D ball at the scene's 32 cells
+    would not fit the memory check)."""
+    scene = ROUND_MERGES.get(overrides.get("geometry"))
+    if scene is None:
+        return dict(overrides)
+    out = {**overrides, "geometry": scene["geometry"]}
+    out.setdefault("cells", scene["quick" if quick else "cells"])
+    out.setdefault("rtol", scene["rtol"])
+    return out
+
+
+def rtol_factor(case):
+    """The factor of rtol of the time bars' runs: RTOL_FACTOR, or a round merge's own."""
+    return ROUND_MERGES.get(case.geometry, {}).get("rtol_factor", RTOL_FACTOR)
+
+
+#: the order in rtol of BDF2's error in a merge time (the ball's relaxation time at 48 cells: 0.6928966,
+#: 0.6929428, 0.6929749 at rtol 2e-5, 1e-5, 5e-6: 0.53)
+RTOL_ORDER = 0.5
+
+
+def time_bar_scale(factor):
+    """The time error at rtol is the difference from the run at ``factor`` x rtol times this:
+    1 / (factor^RTOL_ORDER - 1), never below 1 (at RTOL_FACTOR the difference itself)."""
+    return max(1.0, 1.0 / (factor ** RTOL_ORDER - 1.0))

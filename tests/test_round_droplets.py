@@ -1,0 +1,174 @@
+"""Round droplets beyond the whole disk and ball: the disk's quarter (mirror lines), the
+ball on its meridian (axisymmetric operators), radial droplets of another radius, and
+demo_merge's two halos laid out in them."""
+
+import pathlib
+
+import numpy as np
+import pytest
+from mpi4py import MPI
+
+from dolfinx_halo.case import Case
+from dolfinx_halo.geometry import get_geometry
+from dolfinx_halo.io.files import read_csv
+from dolfinx_halo.parameters import Parameters
+from dolfinx_halo.simulation import run
+
+HALO = Parameters(alpha=0.1, Gamma=2.5, V0=1.0, M=0.0, B=0.0, nu=1.0)
+quiet = lambda *a, **k: None  # noqa: E731
+
+
+def steady(geometry, cells, out, **fields):
+    case = Case(geometry=geometry, params=HALO, cells=cells, steady=True, stability=False, **fields)
+    return run(case, str(out), comm=MPI.COMM_WORLD, log=quiet)
+
+
+@pytest.mark.parametrize("geometry, d", [("half_ball_axisymmetric", 3), ("quarter_disk", 2)])
+def test_a_reduced_round_droplet_keeps_the_exact_volume_means(geometry, d, tmp_out):
+    """mean A = d V0 / Gamma and mean e = 1 + d V0 e_b hold for any alpha: the volume
+    element 2 pi rho of the meridian, and the mirror lines that carry no flux."""
+    s = steady(geometry, 16, tmp_out).summary
+    assert s["status"] == "steady" and s["dimension"] == d
+    assert s["mean_A"] == pytest.approx(d * 1.0 / 2.5, rel=1e-3)
+    assert s["mean_e"] == pytest.approx(1.0 + d, rel=1e-3)
+
+
+def axis_gap(ax, sphere):
+    """The L2 distance over R in [0, 1] of A along the axis between two steady runs' folders."""
+    a, s = read_csv(str(ax / "profile.csv")), read_csv(str(sphere / "profile.csv"))
+    gap = a["A"] - np.interp(a["r"], s["r"], s["A"])
+    return np.sqrt(np.trapz(gap ** 2, a["r"]))
+
+
+@pytest.mark.parametrize("cells, l2", [(32, 4e-3), pytest.param(128, 1e-3, marks=pytest.mark.slow)])
+def test_the_axisymmetric_ball_has_the_sphere_reductions_halo(cells, l2, tmp_out):
+    """The meridian's steady halo against the 1D sphere reduction (demo_ball's case): the
+    peak (shell mean) within 1e-3 in A and R, the profile of A along the axis within ``l2``
+    in L2 (measured: 16, 32, 64, 128 cells: peak A off by 1.9e-4, 3.6e-5, 2.9e-5, 1.8e-5,
+    R by 9.5e-4, 2.5e-4, 1.5e-4, 1.5e-4; L2 5.6e-3, 3.0e-3, 1.5e-3, 4.9e-4)."""
+    out = pathlib.Path(tmp_out)
+    ax = steady("half_ball_axisymmetric", cells, out / "ax")
+    sphere = steady("sphere", 400, out / "sphere")
+    assert ax.summary["peak_definition"] == "shell mean"
+    assert abs(ax.summary["peak_A"] - sphere.summary["peak_A"]) < 1e-3
+    assert abs(ax.summary["peak_r"] - sphere.summary["peak_r"]) < 1e-3
+    if MPI.COMM_WORLD.rank == 0:
+        assert axis_gap(out / "ax", out / "sphere") < l2
+
+
+def test_a_radial_droplet_of_radius_one_half(tmp_out):
+    """The sphere of radius 1/2: its mesh ends at R = 1/2, the boundary supply is d V0 / R
+    per volume, so mean A = d V0 / (R Gamma) = 2.4 and mean e = 1 + d V0 / R = 7."""
+    s = steady("sphere", 200, tmp_out, extent=(0.5,)).summary
+    assert s["status"] == "steady"
+    assert s["mean_A"] == pytest.approx(2.4, rel=1e-3) and s["mean_e"] == pytest.approx(7.0, rel=1e-3)
+    assert 0.0 < s["peak_r"] < 0.5
+
+
+def test_the_quarter_disks_arc_assembles_and_its_cut_lines_are_mirrors():
+    """Boundary facets: the arc's carry the boundary data (also after a refinement, whose
+    new nodes are moved onto the circle), the cut lines' only V.n = 0."""
+    from dolfinx_halo.compat import cell_geometry_dofs
+    from dolfinx_halo.model.model import Model
+
+    g, comm = get_geometry("quarter_disk"), MPI.COMM_WORLD
+    for doublings in (0, 1):
+        mesh = g.family_mesh(comm, 8, doublings)
+        model = Model(g, HALO, 8 * 2 ** doublings, mesh=mesh)
+        facets = model.outer_facets
+        mesh.topology.create_connectivity(2, 0)
+        mesh.topology.create_connectivity(1, 0)
+        cells = cell_geometry_dofs(mesh)  # P1: a cell's geometry nodes in the order of its vertices
+        node = np.empty(mesh.topology.index_map(0).size_local + mesh.topology.index_map(0).num_ghosts, dtype=int)
+        node[mesh.topology.connectivity(2, 0).array.reshape(len(cells), 3)] = cells
+        vertices = np.concatenate([mesh.topology.connectivity(1, 0).links(f) for f in facets] or [[]]).astype(int)
+        radii = np.linalg.norm(mesh.geometry.x[node[vertices]], axis=1)
+        on_circle = comm.allreduce(bool(np.allclose(radii, 1.0, atol=1e-12)), op=MPI.LAND)  # every rank asserts
+        assert on_circle and comm.allreduce(len(facets), op=MPI.SUM) >= 8
+
+
+def test_two_halos_in_round_droplets_are_the_small_profile_at_the_distance(tmp_out):
+    """demo_merge's initial state in the quarter disk and the meridian: A at a node inside
+    a small droplet is the small radial profile at its distance from that droplet's centre,
+    1 elsewhere."""
+    from dataclasses import replace
+
+    from dolfinx_halo.model.model import Model
+    from dolfinx_halo.studies.merge import MERGE_CASE, round_overrides
+    from dolfinx_halo.studies.merge.run import small_case, small_state, two_halos
+    from dolfinx_halo.io.checkpoint import read_fields
+
+    for geometry in ("disk", "ball"):
+        case = replace(MERGE_CASE, **round_overrides({"geometry": geometry, "cells": 8}))
+        small = small_case(case)
+        assert small.geometry == {"disk": "cylinder", "ball": "sphere"}[geometry] and small.extent == (0.5,)
+        path = small_state(case, str(pathlib.Path(tmp_out) / geometry), MPI.COMM_WORLD, quiet)
+        model = Model(case.geometry_object(), case.params, case.cells)
+        two_halos(path, case)(model)
+        data = read_fields(path, MPI.COMM_WORLD)
+        r, A = data["A"][0][:, 0], data["A"][1][:, 0]
+        x = model.Q.tabulate_dof_coordinates()
+        dist = np.linalg.norm(x - np.array([0.5, 0.0, 0.0]), axis=1)
+        inside = dist <= 0.5
+        order = np.argsort(r)
+        assert np.allclose(model.A.x.array[inside], np.interp(dist[inside], r[order], A[order]))
+        assert np.all(model.A.x.array[~inside] == 1.0)
+
+
+def test_demo_merge_takes_a_round_droplet_to_its_reduction():
+    """--geometry disk / ball name the droplet; the scene's Case is its reduction's, at the
+    reduction's cells and rtol unless given (no Case of the whole 3D ball at 32 cells is made:
+    its memory check would refuse it)."""
+    from dolfinx_halo import scenes
+    from dolfinx_halo.studies.merge import ROUND_MERGES
+
+    module = scenes.load("demo_merge")
+    disk = scenes.scene_case(module, geometry="disk")
+    assert (disk.geometry, disk.cells, disk.rtol) == ("quarter_disk", ROUND_MERGES["disk"]["cells"], 1e-4)
+    ball = scenes.scene_case(module, quick=True, geometry="ball", cells=12)
+    assert (ball.geometry, ball.cells, ball.rtol) == ("half_ball_axisymmetric", 12, 1e-5)
+    assert scenes.scene_case(module, quick=True, geometry="ball").cells == ROUND_MERGES["ball"]["quick"]
+    assert scenes.scene_case(module, geometry="square").geometry == "square"  # the whole square, as before
+    assert scenes.scene_case(module) == module.SCENE
+
+
+def test_the_meridians_shell_mean_weights_by_the_sphere(tmp_out):
+    """The mean over the sphere of radius R of z^2 is R^2 / 3 (sampled on the meridian
+    with weights sin(theta)); an equal-weight mean of the half circle would give R^2 / 2."""
+    from dolfinx import fem
+
+    from dolfinx_halo.evaluation import shell_means
+    from dolfinx_halo.model.model import Model
+
+    g = get_geometry("ball_axisymmetric")
+    model = Model(g, HALO, 16)
+    u = fem.Function(model.Q)
+    u.interpolate(lambda x: x[0] ** 2)
+    radii = np.array([0.3, 0.6, 0.9])
+    means = shell_means(u, g.centre_point, radii, *g.shell_directions())
+    assert np.allclose(means, radii ** 2 / 3, rtol=2e-2)
+
+
+@pytest.mark.slow
+@pytest.mark.one_process(reason="runs the command under mpirun itself")
+def test_demo_merge_in_the_ball_quick(tmp_path):
+    """demo_merge --geometry ball --quick on 2 ranks: computed on the meridian quarter, its
+    relaxation time converged in h within 1 % and within the bars of the default scene's
+    (24, 48, 96 cells: 0.69307 +- 0.00014; quick 16, 32, 64: measured 0.69301), the centre
+    event with its far-field part, frames of the whole meridian section."""
+    from conftest import run_cli
+
+    import json
+
+    proc = run_cli("demo_merge", "--geometry", "ball", "--quick", "--out", tmp_path / "m", ranks=2, cwd=tmp_path,
+                   env={"XDG_CACHE_HOME": str(tmp_path / "xdg")})
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    s = json.loads((tmp_path / "m" / "summary.json").read_text())
+    assert s["geometry"] == "half_ball_axisymmetric" and s["status"] == "completed"
+    assert [r["cells"] for r in s["merge_time_runs"]] == [16, 32, 64, 32]
+    t, bar = s["merge_time"], s["merge_time_error"]
+    assert 0 < bar < 0.01 * t and s["merge_time_order"] > 1.5
+    assert abs(t - 0.69307) <= bar + 0.00014, (t, bar)
+    assert s["ridge_merge_time_error_far_field"] is not None and s["ridge_merge_failed_runs"] == []
+    assert s["steady_state"]["status"] == "steady" and abs(s["steady_state"]["peak_A"] - 1.49) < 0.01
+    assert len(s["frames"]) >= 6 and "[computed on the half_ball_axisymmetric]" in proc.stdout.strip().splitlines()[-1]
