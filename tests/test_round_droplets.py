@@ -172,3 +172,24 @@ def test_demo_merge_in_the_ball_quick(tmp_path):
     assert s["ridge_merge_time_error_far_field"] is not None and s["ridge_merge_failed_runs"] == []
     assert s["steady_state"]["status"] == "steady" and abs(s["steady_state"]["peak_A"] - 1.49) < 0.01
     assert len(s["frames"]) >= 6 and "[computed on the half_ball_axisymmetric]" in proc.stdout.strip().splitlines()[-1]
+
+
+def test_one_merge_run_in_the_quarter_disk(tmp_out):
+    """The disk's merge end to end on its coarsest useful mesh (the nested family's 16 cells,
+    one run): the small cylinder's halo copied, the run and the merged steady state backed,
+    the relaxation time near the scene's 1.0295 (16 cells: 1.0264 measured), the centre event
+    found on the mirror line (the line the tracker reads: its nodes are the mesh's; 4.72 on this
+    mesh, which moves it like ln(1/h): graded meshes give 5.616)."""
+    from dataclasses import replace
+
+    from dolfinx_halo.io import progress
+    from dolfinx_halo.studies.merge import MERGE_CASE, round_overrides
+    from dolfinx_halo.studies.merge.run import merge_run
+
+    case = replace(MERGE_CASE, **round_overrides({"geometry": "disk", "cells": 16}))
+    mesh = case.geometry_object().family_mesh(MPI.COMM_WORLD, 16, 0)
+    with progress.silenced():
+        m = merge_run(case, str(pathlib.Path(tmp_out) / "merge"), MPI.COMM_WORLD, quiet, mesh=mesh)
+    assert m.status == "completed" and m.steady_status == "steady"
+    assert abs(m.relaxation_time - 1.0295) < 0.01
+    assert m.centre_event is not None and m.relaxation_time < m.centre_event < case.T
