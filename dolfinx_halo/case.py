@@ -34,7 +34,7 @@ class Case:
 
     geometry: str = "sphere"
     params: Parameters = field(default_factory=Parameters)
-    extent: tuple | None = None  # (Lx, Ly) of a box geometry, if not its default
+    extent: tuple | None = None  # (Lx, Ly) of a box geometry, (R,) of a round or radial droplet, if not its default
     mesh: str | None = None  # 'uniform' | 'graded' (radial); None: the geometry's default for the case
     cells: int = 200  # cells per unit length, 1 / h (Geometry.create_mesh)
     degree: int = 1

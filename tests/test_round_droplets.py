@@ -150,7 +150,7 @@ def test_the_meridians_shell_mean_weights_by_the_sphere(tmp_out):
 
 
 @pytest.mark.slow
-@pytest.mark.one_process(reason="runs the command under mpirun itself")
+@pytest.mark.serial
 def test_demo_merge_in_the_ball_quick(tmp_path):
     """demo_merge --geometry ball --quick on 2 ranks: computed on the meridian quarter, its
     relaxation time converged in h within 1 % and within the bars of the default scene's
@@ -193,3 +193,20 @@ def test_one_merge_run_in_the_quarter_disk(tmp_out):
     assert m.status == "completed" and m.steady_status == "steady"
     assert abs(m.relaxation_time - 1.0295) < 0.01
     assert m.centre_event is not None and m.relaxation_time < m.centre_event < case.T
+
+
+@pytest.mark.serial
+def test_solve_on_the_axisymmetric_ball_from_the_command_line(tmp_path):
+    """`solve --geometry ball_axisymmetric`: a single steady state on the meridian half disk,
+    its files for ParaView, the peak of the ball's halo (demo_ball's case: 1.49 at 0.52)."""
+    import json
+
+    from conftest import run_cli
+
+    proc = run_cli("solve", "--geometry", "ball_axisymmetric", "--alpha", "0.1", "--Gamma", "2.5", "--V0", "1",
+                   "--nu", "1", "--cells", "12", "--steady", "--no-stability", "--out", tmp_path / "ax", cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    s = json.loads((tmp_path / "ax" / "summary.json").read_text())
+    assert s["geometry"] == "ball_axisymmetric" and s["dimension"] == 3 and s["status"] == "steady"
+    assert abs(s["peak_A"] - 1.49) < 0.01 and abs(s["peak_r"] - 0.521) < 0.01
+    assert (tmp_path / "ax" / "fields.xdmf").exists() and (tmp_path / "ax" / "paraview.xdmf").exists()
