@@ -149,31 +149,6 @@ def test_the_meridians_shell_mean_weights_by_the_sphere(tmp_out):
     assert np.allclose(means, radii ** 2 / 3, rtol=2e-2)
 
 
-@pytest.mark.slow
-@pytest.mark.serial
-def test_demo_merge_in_the_ball_quick(tmp_path):
-    """demo_merge --geometry ball --quick on 2 ranks: computed on the meridian quarter, its
-    relaxation time converged in h within 1 % and within the bars of the default scene's
-    (24, 48, 96 cells: 0.69307 +- 0.00014; quick 16, 32, 64: measured 0.69301), the centre
-    event with its far-field part, frames of the whole meridian section."""
-    from conftest import run_cli
-
-    import json
-
-    proc = run_cli("demo_merge", "--geometry", "ball", "--quick", "--out", tmp_path / "m", ranks=2, cwd=tmp_path,
-                   env={"XDG_CACHE_HOME": str(tmp_path / "xdg")})
-    assert proc.returncode == 0, proc.stderr[-3000:]
-    s = json.loads((tmp_path / "m" / "summary.json").read_text())
-    assert s["geometry"] == "half_ball_axisymmetric" and s["status"] == "completed"
-    assert [r["cells"] for r in s["merge_time_runs"]] == [16, 32, 64, 32]
-    t, bar = s["merge_time"], s["merge_time_error"]
-    assert 0 < bar < 0.01 * t and s["merge_time_order"] > 1.5
-    assert abs(t - 0.69307) <= bar + 0.00014, (t, bar)
-    assert s["ridge_merge_time_error_far_field"] is not None and s["ridge_merge_failed_runs"] == []
-    assert s["steady_state"]["status"] == "steady" and abs(s["steady_state"]["peak_A"] - 1.49) < 0.01
-    assert len(s["frames"]) >= 6 and "[computed on the half_ball_axisymmetric]" in proc.stdout.strip().splitlines()[-1]
-
-
 def test_one_merge_run_in_the_quarter_disk(tmp_out):
     """The disk's merge end to end on its coarsest useful mesh (the nested family's 16 cells,
     one run): the small cylinder's halo copied, the run and the merged steady state backed,

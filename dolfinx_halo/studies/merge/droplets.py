@@ -13,11 +13,12 @@ RTOL_FACTOR = 10.0
 #: does not extrapolate); the ball's converges at order 2 from 24 cells, but only at rtol 1e-5 (at
 #: 1e-4 its time error, ~3e-4, is larger than the space differences, ~1e-4); its time bar is the middle
 #: run at 2 x rtol (at 3 x rtol A undershoots past the positivity check, -1.5 % of max A: no answer).
-#: --quick: the ball's from 16 (from 12: 0.68758, 0.69325, 0.69320, no limit); the disk's cannot start
-#: coarser than its default
+#: --quick is the default for both: the disk's family cannot start coarser, nor the ball's on every gmsh
+#: (from 16 cells: 0.690498, 0.692710, 0.692972 on Debian 12; 0.69366, 0.69372, 0.69320 on Debian 13,
+#: whose gmsh meshes differ: no limit; from 12: no limit)
 ROUND_MERGES = {
     "disk": {"geometry": "quarter_disk", "cells": 32, "quick": 32, "rtol": 1e-4, "rtol_factor": RTOL_FACTOR},
-    "ball": {"geometry": "half_ball_axisymmetric", "cells": 24, "quick": 16, "rtol": 1e-5, "rtol_factor": 2.0},
+    "ball": {"geometry": "half_ball_axisymmetric", "cells": 24, "quick": 24, "rtol": 1e-5, "rtol_factor": 2.0},
 }
 ROUND_MERGES["ball_axisymmetric"] = ROUND_MERGES["half_ball_axisymmetric"] = ROUND_MERGES["ball"]
 ROUND_MERGES["quarter_disk"] = ROUND_MERGES["disk"]
