@@ -8,6 +8,7 @@ The public API, for scripts and notebooks::
     result.status, result.summary["peak_A"], result.profile["r"], result.profile["A"]
     open_run("results/halo")        # a run folder read back into a Result
     sweep(case, Gamma=[2, 2.5, 3])  # the studies: sweep, phase, boundaries, merge, stress, bench
+    fit(["droplet.csv"], "sphere", ["Gamma", "V0", "alpha"])   # parameters from measured profiles
 
 Case and Parameters are frozen (vary them with dataclasses.replace).
 
@@ -35,7 +36,7 @@ from .parameters import Parameters  # noqa: E402
 from .simulation import resume, run  # noqa: E402
 
 #: the functions of dolfinx_halo.api, imported when first used (the studies load more than a run needs)
-STUDIES = ("open_run", "sweep", "phase", "boundaries", "merge", "stress", "bench")
+STUDIES = ("open_run", "sweep", "phase", "boundaries", "merge", "stress", "bench", "fit")
 
 __all__ = ["GEOMETRIES", "Case", "Parameters", "Result", "__version__", "resume", "run", *STUDIES]
 

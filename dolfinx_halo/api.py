@@ -1,6 +1,6 @@
 """The public functions beyond one run, for scripts and notebooks: a run folder
-read back (:func:`open_run`) and the studies as functions of Cases (sweep,
-phase, boundaries, merge, stress, bench). Each returns plain results (a list of
+read back (:func:`open_run`), the studies as functions of Cases (sweep,
+phase, boundaries, merge, stress, bench) and the fit of measured profiles (fit). Each returns plain results (a list of
 PointResult, or the summary dict its summary.json holds) and leaves files only
 where it is given ``out``; a study that needs a folder for its work uses a
 temporary one, removed afterwards.
@@ -119,6 +119,33 @@ def stress(points=500, seed=0, quick=False, box="cli", out=None, comm=MPI.COMM_W
 
     with _folder(out, comm) as folder:
         return run_stress(folder, points, seed, quick, comm=comm, log=log, box=box)
+
+
+def fit(profiles, geometry="sphere", names=("Gamma", "V0", "alpha"), fixed=None, start=None, radii=None,
+        cells=None, starts=None, bootstrap=0, out=None, comm=MPI.COMM_WORLD, log=None):
+    """The parameters ``names`` fitted to ``profiles`` (CSV paths, read with
+    ``radii`` in micrometres if given, or Profiles) over the steady states of a
+    radial ``geometry`` (dolfinx_halo.studies.fit), the other parameters
+    ``fixed`` ({name: value}, else the model's defaults), the search centred on
+    ``start`` ({name: value}); with ``bootstrap`` that many parametric refits.
+    Returns the FitResult (estimates, standard_errors, intervals, words, ...);
+    with ``out``, also fit.json, fit.png, fitted.csv, case.json there."""
+    from dataclasses import replace as _replace
+
+    from .parameters import Parameters
+    from .studies import fit as fitting
+    from .studies.fit import report
+
+    radii = list(radii) if radii is not None else [None] * len(profiles)
+    data = [p if isinstance(p, fitting.Profile) else fitting.read_profile(p, r) for p, r in zip(profiles, radii)]
+    options = {k: v for k, v in (("cells", cells), ("starts", starts)) if v is not None}
+    base = _replace(Parameters(), **(fixed or {}), **(start or {}))
+    result = fitting.fit(data, geometry, list(names), base, log=log, **options)
+    if bootstrap:
+        result.bootstrap = fitting.bootstrap(result, bootstrap)
+    if out is not None:
+        report.write(result, out, comm, result.bootstrap)
+    return result
 
 
 def bench(quick=False, out=None, comm=MPI.COMM_WORLD, log=print):

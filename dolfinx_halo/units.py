@@ -54,3 +54,9 @@ class PhysicalParameters:
 #: the paper's Discussion: lambda ~ 0.1/s, gamma ~ 1/s, eta ~ 1e3 Pa s, G ~ 10 Pa at
 #: the boundary, R0 = 25 um, v0 = 250 nm/s
 DISCUSSION = PhysicalParameters(lam=0.1, gamma=1.0, eta=1e3, g=10.0, r0=25e-6, v0=250e-9)
+
+
+def V0_at_radius(V0, radius, reference):
+    """V0 = v0 / (lambda r0) of a droplet of ``radius`` that shares v0 / lambda with
+    a droplet of radius ``reference`` whose V0 is ``V0`` (same units for both radii)."""
+    return V0 * reference / radius

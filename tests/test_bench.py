@@ -46,7 +46,7 @@ def test_quick_bench_writes_its_table_and_the_orders_hold(tmp_path):
     assert proc.returncode == 0, proc.stderr
     with open(tmp_path / "b" / "bench.csv") as f:
         rows = list(csv.DictReader(f))
-    steady = [r for r in rows if not r["case"].startswith("merge")]
+    steady = [r for r in rows if not r["case"].startswith(("merge", "fit"))]
     assert len(steady) == 3 * 3 * 3 + 2 + 3 * 3  # alpha0: geometries x methods x resolutions, disk 2; halo: 3 x 3
     for row in steady:
         assert row["status"] == "steady", row  # every number comes from a certified state
@@ -78,5 +78,9 @@ def test_quick_bench_writes_its_table_and_the_orders_hold(tmp_path):
     assert spread(bdf2) < spread(euler)
     limit = limits["backward Euler"]["extrapolated"]
     assert abs(float(bdf2[-1]["value"]) - limit) < abs(float(euler[-1]["value"]) - limit)
+    # the fit of a noise-free profile made on 800 cells: its error is the fit's mesh's, and falls with h
+    fitted = [r for r in rows if r["case"] == "fit sphere"]
+    assert [r["cells"] for r in fitted] == ["50", "100"] and all(r["status"] == "fitted" for r in fitted)
+    assert float(fitted[1]["error"]) < min(float(fitted[0]["error"]), 1e-3)
     assert os.path.getsize(tmp_path / "b" / "bench.png") > 10_000
     assert "time to error" in proc.stdout

@@ -14,6 +14,7 @@ from ..io.files import json_line
 from ..report import run_in_words
 from ..driver.result import NO_ANSWER
 from ..simulation import resume, run
+from . import fitting
 from .arguments import boundaries_setup, case_from_args, discretisation_overrides, parameter_settings
 from .options import (add_discretisation_options, add_model_options, add_output_folder, add_verbosity,
                       non_negative_int, positive_int)
@@ -207,6 +208,13 @@ COMMANDS = (
             "across it. Writes DIR/boundaries.csv, DIR/summary.json and DIR/boundaries.png (the curves over a "
             "coarse class map).",
             _boundaries_arguments, _boundaries, lambda args, comm: boundaries_setup(args)),
+    Command("fit", "fit parameters to measured radial profiles, with standard errors and verdicts",
+            "Least squares of one or more droplets' radial profiles (an intensity proportional to A, one unknown "
+            "scale per droplet) over the steady states of a radial reduction: Newton steady states with exact "
+            "sensitivities, trust-region search from the cheapest points of a coarse grid, the covariance from the "
+            "Gauss-Newton Hessian and which parameter combinations the data do not determine. Writes DIR/fit.json, "
+            "DIR/fit.png, DIR/fitted.csv and DIR/case.json (the fitted case: solve --config DIR/case.json).",
+            fitting.arguments, fitting.call, fitting.prepare),
     Command("list", "list the scenes (demos)", "List the scenes.", lambda p: None, _list, folder=None),
 )
 

@@ -8,6 +8,9 @@ the solvers on the model's own references:
   error estimated by Richardson from half the cells, in summary.json), with the
   factorisation as a method too (PETSc's LU, the default on radial meshes, and
   MUMPS);
+* 'fit sphere': the fit of a noise-free synthetic profile over the mesh it is
+  fitted on (dolfinx_halo.studies.bench.fit; the fit's targets on noisy data
+  in summary.json's 'fit_targets' unless --quick);
 * 'merge h', 'merge rtol', 'merge backward Euler': demo_merge's merge time
   (the relaxation time on the quarter square, dolfinx_halo.studies.merge) over
   h (the scene's three resolutions), over BDF2's rtol and over backward
@@ -36,6 +39,7 @@ import numpy as np
 from mpi4py import MPI
 
 from ...io.files import write_json
+from .fit import fit_rows
 from .merge import merge_rows
 from .steady import HALO, PARAMS, halo_rows, steady_rows
 
@@ -51,11 +55,15 @@ def run_bench(out, quick=False, comm=MPI.COMM_WORLD, log=print):
         rows = steady_rows(quick, log)
         halo, reference = halo_rows(quick, log)
         rows += halo
-    rows, reference = comm.bcast((rows, reference), root=0)
+        fitted, fit_targets = fit_rows(quick, log)
+        rows += fitted
+    else:
+        fit_targets = None
+    rows, reference, fit_targets = comm.bcast((rows, reference, fit_targets), root=0)
     merge, limits = merge_rows(out, quick, comm, log)
     rows += merge
     summary = {"params": PARAMS.as_dict(), "halo_params": HALO.as_dict(), "halo_reference": reference,
-               "merge_time": limits, "quick": quick, "rows": rows, "time_to_error": time_to_error(rows)}
+               "merge_time": limits, "fit_targets": fit_targets, "quick": quick, "rows": rows, "time_to_error": time_to_error(rows)}
     if comm.rank == 0:
         os.makedirs(out, exist_ok=True)
         _write_table(os.path.join(out, "bench.csv"), rows)
@@ -128,7 +136,8 @@ def _plot(rows, path):
                       label=label)
         merge = case.startswith("merge")
         ax.set(title=case, xlabel=("whole run" if merge else "solve") + " wall time (s)",
-               ylabel="relative error of the merge time" if merge else "relative L2 error of A")
+               ylabel="relative error of the merge time" if merge else
+               "largest relative error of the estimates" if case.startswith("fit") else "relative L2 error of A")
         ax.grid(True, which="both", alpha=0.3)
         ax.legend(fontsize=7)
     fig.savefig(path, dpi=120)

@@ -1,0 +1,162 @@
+"""Fit the model's parameters to measured radial profiles, with their
+uncertainties and a verdict on what the data determine.
+
+    from dolfinx_halo.studies.fit import fit, read_profile
+    result = fit([read_profile("droplet.csv")], "sphere", ["Gamma", "V0", "alpha"])
+    result.estimates, result.standard_errors, result.words
+
+The least-squares problem (:mod:`.problem`: steady states by Newton, exact
+sensitivities), its search from several starts (:mod:`.search`), the
+Gauss-Newton statistics and verdicts (:mod:`.statistics`), an optional
+parametric bootstrap of the standard errors (:func:`bootstrap`) and the files
+(:mod:`.report`). Every rank computes the same fit on its own process
+(radial problems are small); rank 0 writes.
+"""
+
+import math
+import time
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from ...parameters import Parameters
+from ...solvers import SolverError
+from . import search
+from .problem import FITTABLE, Problem
+from .profiles import Profile, read_profile, write_profile
+from .intervals import interval_width, intervals
+from .statistics import gauss_newton, in_words, verdict
+from .synthetic import droplets, synthetic_profile
+
+__all__ = ["FITTABLE", "FitResult", "Profile", "bootstrap", "droplets", "fit", "read_profile", "synthetic_profile",
+           "write_profile"]
+
+#: cells of the fit's graded radial mesh (peak A of the demo's sphere within 2e-5 of 800 cells' at 200)
+CELLS = 200
+
+
+@dataclass
+class FitResult:
+    """estimates {name: value} (the fitted parameters, V0 the first droplet's),
+    standard_errors {name: value}, scales (one per droplet), params (the
+    Parameters of each droplet), stats (statistics.gauss_newton), words (the
+    verdict), runs (every local search), grid (the coarse grid's costs),
+    intervals {name: {'low', 'high'}} (profile likelihood, None: open),
+    spreads {name: the ln-spread its verdict comes from}, bootstrap (if one was
+    made), problem (for refits)."""
+
+    estimates: dict
+    standard_errors: dict
+    scales: list
+    params: list
+    stats: dict
+    words: str
+    runs: list
+    grid: list
+    problem: Problem
+    theta: np.ndarray
+    wall_s: float
+    intervals: dict | None = None
+    spreads: dict | None = None
+    bootstrap: dict | None = None
+
+
+def check_request(profiles, names, geometry="sphere"):
+    """Raise ValueError (one line) for a fit that cannot be made: an unknown or
+    repeated parameter name, no profile, fewer points than unknowns."""
+    if not profiles:
+        raise ValueError("give at least one profile")
+    unknown = [n for n in names if n not in FITTABLE]
+    if unknown:
+        raise ValueError(f"cannot fit {', '.join(unknown)}: the parameters that can be fitted are "
+                         f"{', '.join(FITTABLE)}")
+    if not names or len(set(names)) != len(names):
+        raise ValueError("name each fitted parameter once (e.g. --fit Gamma,V0,alpha)")
+    unknowns = len(names) + len(profiles)  # the parameters and one scale per droplet
+    points = sum(int(np.count_nonzero(p.weight > 0)) for p in profiles)
+    if points <= unknowns:
+        raise ValueError(f"{points} weighted points cannot fit {unknowns} unknowns ({len(names)} parameters and "
+                         f"{len(profiles)} scale{'s' if len(profiles) > 1 else ''}): give more points")
+
+
+def fit(profiles, geometry="sphere", names=("Gamma", "V0", "alpha"), base=None, cells=CELLS, starts=search.STARTS,
+        factors=search.GRID_FACTORS, profile_intervals=True, log=None):
+    """Least squares of ``profiles`` over the parameters ``names`` of the steady
+    states of ``geometry`` (the others and the initial values from ``base``,
+    Parameters; default the model's defaults); returns a :class:`FitResult`,
+    whose verdicts come from each parameter's profile-likelihood interval
+    (:mod:`.intervals`; with ``profile_intervals=False`` from the standard
+    errors alone). SolverError if no start leads to a steady state."""
+    wall0 = time.perf_counter()
+    names = list(names)
+    check_request(profiles, names, geometry)
+    base = base or Parameters()
+    for n in names:
+        lo, hi = FITTABLE[n]
+        if not lo <= getattr(base, n) <= hi:
+            raise ValueError(f"the initial {n} = {getattr(base, n):g} is outside the fit's range [{lo:g}, {hi:g}]")
+    problem = Problem(profiles, geometry, names, base, cells)
+    theta0 = np.array([math.log(getattr(base, n)) for n in names] + [0.0] * len(profiles))
+    best, runs, grid = search.search(problem, theta0, starts, factors)
+    result = _result(problem, best["theta"], runs, grid, wall0, profile_intervals)
+    if log:
+        log(result.words)
+    return result
+
+
+def _result(problem, theta, runs, grid, wall0, profile_intervals=True):
+    J, r = problem.jacobian(theta), problem.residuals(theta)
+    labels = problem.names + [f"scale_{k}" for k in range(len(problem.profiles))]
+    stats = gauss_newton(J, r, labels, len(problem.names))
+    estimates = {n: float(math.exp(t)) for n, t in zip(problem.names, theta)}
+    rse = stats["relative_standard_errors"]
+    se = {n: rse[n] * estimates[n] for n in problem.names}
+    found, widths = None, {n: rse[n] for n in problem.names}
+    if profile_intervals and stats["dof"] > 0:
+        found = intervals(problem, theta, 0.5 * float(r @ r), stats["sigma"] ** 2, rse)
+        widths = {n: max(rse[n], interval_width(estimates[n], found[n])) for n in problem.names}
+        problem.state(theta)  # the models back at the estimate
+    return FitResult(estimates=estimates, standard_errors=se, scales=problem.scales(theta).tolist(),
+                     params=[problem.params(theta, k) for k in range(len(problem.profiles))], stats=stats,
+                     words=in_words(estimates, stats, problem.names, found, widths), runs=runs, grid=grid,
+                     problem=problem, theta=np.array(theta), wall_s=time.perf_counter() - wall0,
+                     intervals=found, spreads=widths)
+
+
+def bootstrap(result, refits=100, seed=1):
+    """The parametric bootstrap of ``result``: ``refits`` data sets made from the
+    fitted profiles plus Gaussian noise of the fit's sigma (sigma / sqrt(w) a
+    point), each refitted by one local search from the estimate. Returns
+    {'refits', 'failed', 'relative_std' {name: std of ln p}, 'ratio' {name:
+    Gauss-Newton relative standard error / bootstrap std}}; the result's
+    problem is left with its data."""
+    problem = result.problem
+    data = problem.profiles
+    fitted = [s * A for s, (A, _, _) in zip(result.scales, problem.state(result.theta))]
+    sigma = result.stats["sigma"]
+    rng = np.random.default_rng(seed)
+    thetas, failed = [], 0
+    try:
+        for _ in range(refits):
+            problem.profiles = [replace(p, intensity=f + sigma / np.sqrt(np.maximum(p.weight, 1e-300))
+                                        * rng.standard_normal(len(f)) * (p.weight > 0))
+                                for p, f in zip(data, fitted)]
+            try:
+                found = search.local(problem, result.theta)
+            except SolverError:
+                found = {"success": False}
+            if found["success"]:
+                thetas.append(found["theta"][:len(problem.names)])
+            else:
+                failed += 1
+    finally:
+        problem.profiles = data
+    thetas = np.array(thetas)
+    std = {n: float(np.std(thetas[:, j], ddof=1)) for j, n in enumerate(problem.names)} if len(thetas) > 1 else {}
+    ratio = {n: result.stats["relative_standard_errors"][n] / std[n] if std.get(n) else None for n in std}
+    return {"refits": len(thetas), "failed": failed, "relative_std": std, "ratio": ratio}
+
+
+def verdicts(result):
+    """{name: verdict} of the fitted parameters."""
+    return {n: verdict(result.spreads[n]) for n in result.problem.names}

@@ -1,0 +1,156 @@
+"""The least-squares problem of a fit: residuals and their Jacobian.
+
+For droplets k = 1..K with data (R_i, I_i, w_i) the residuals are
+
+    r_i(theta) = sqrt(w_i) (I_i - s_k A_k(R_i; p_k)),
+
+A_k the steady density (Newton, continued from the nearest state found so far)
+at the droplet's parameters p_k, s_k its scale. theta holds the logarithms of
+the fitted parameters (so every one stays positive and the Jacobian's columns
+are relative sensitivities) and of the scales. The droplets share the
+nondimensional parameters but V0: a droplet of radius r0_k has
+V0_k = V0 r_ref / r0_k (V0 = v0 / (lambda r0); dolfinx_halo.units), V0 being
+the first droplet's. The Jacobian is exact up to the solves' tolerance:
+dA/dp = -(J^-1 dF/dp)_A, one solve with the Newton Jacobian per parameter
+(dolfinx_halo.model.sensitivity). A is P1: its value at R is the linear
+interpolant of the nodes.
+"""
+
+import math
+from dataclasses import replace
+
+import numpy as np
+from mpi4py import MPI
+
+from ...case import Case
+from ...io import progress
+from ...model import Model
+from ...model.sensitivity import sensitivities
+from ...parameters import distance
+from ...simulation import run
+from ...solvers import SolverError
+from ...units import V0_at_radius
+
+#: the parameters a fit may vary, and the bounds of each (the search stays inside)
+FITTABLE = {"alpha": (1e-6, 1e3), "Gamma": (1e-2, 1e2), "V0": (1e-2, 1e2), "M": (1e-6, 1e2),
+            "B": (1e-6, 1e2), "nu": (1e-2, 5.0), "e_b": (1e-3, 1e2)}
+#: converged states kept per droplet to continue from (the nearest first)
+KEPT = 40
+
+
+class Problem:
+    """The residuals of ``profiles`` (Profiles) against the steady states of
+    ``geometry`` (a radial one) on ``cells`` cells, varying the parameters
+    ``names`` of ``base`` (Parameters)."""
+
+    def __init__(self, profiles, geometry, names, base, cells=200, comm=MPI.COMM_SELF):
+        self.profiles, self.names, self.base, self.cells = list(profiles), list(names), base, int(cells)
+        self.case = Case(geometry=geometry, cells=self.cells, steady=True, params=base, stability=False,
+                         refine="off", diagnose=False)
+        g = self.case.geometry_object()
+        radii = [p.radius_um for p in self.profiles]
+        if len(self.profiles) > 1 and any(r is None for r in radii) and any(r is not None for r in radii):
+            raise ValueError("give the radius of every droplet or of none")
+        self.ratio = [1.0 if r is None else V0_at_radius(1.0, r, radii[0]) for r in radii]  # V0_k / V0
+        self.models = [Model(g, base, self.cells, comm=comm) for _ in self.profiles]
+        if self.models[0].mesh.topology.dim != 1 or self.models[0].degree != 1:
+            raise ValueError(f"a fit needs a radial geometry (strip, cylinder, sphere) and P1, not {geometry}")
+        self.found = [[] for _ in self.profiles]
+        nodes = self.models[0].Q.tabulate_dof_coordinates()[:, 0]
+        self.P = [interpolation_matrix(nodes, p.R) for p in self.profiles]
+        self.sqrt_w = [np.sqrt(p.weight) for p in self.profiles]
+        self.solves = 0
+        self._cache = {}
+
+    # -- parameters -------------------------------------------------------------
+    @property
+    def size(self):
+        return len(self.names) + len(self.profiles)
+
+    def bounds(self):
+        lo = [math.log(FITTABLE[n][0]) for n in self.names] + [-np.inf] * len(self.profiles)
+        hi = [math.log(FITTABLE[n][1]) for n in self.names] + [np.inf] * len(self.profiles)
+        return np.array(lo), np.array(hi)
+
+    def params(self, theta, k=0):
+        """The Parameters of droplet k at theta."""
+        values = {n: float(math.exp(t)) for n, t in zip(self.names, theta)}
+        p = replace(self.base, **values)
+        return replace(p, V0=p.V0 * self.ratio[k]) if self.ratio[k] != 1.0 else p
+
+    def scales(self, theta):
+        return np.exp(np.asarray(theta)[len(self.names):])
+
+    # -- states -------------------------------------------------------------------
+    def state(self, theta):
+        """[(A at the data's radii, {name: dA/dname there}, summary) per droplet] at
+        theta (cached for the last point); SolverError where a steady state or a
+        sensitivity is not found, or a data point lies in a singular centre's core."""
+        key = np.asarray(theta, float)[:len(self.names)].tobytes()  # the scales change no state
+        if key not in self._cache:
+            self._cache = {key: [self._droplet(k, theta) for k in range(len(self.profiles))]}
+        return self._cache[key]
+
+    def _droplet(self, k, theta):
+        model, p = self.models[k], self.params(theta, k)
+        starts = sorted(self.found[k], key=lambda s: distance(s[0], p))[:3]
+        self.solves += 1
+        with progress.silenced():
+            result = run(replace(self.case, params=p), comm=model.comm, log=lambda *a, **kw: None, model=model,
+                         starts=starts)
+        if not result.steady:
+            raise SolverError(f"no steady state at {_words(p)}: {result.status}")
+        centre = result.summary.get("centre") or {}
+        if centre.get("singular") and np.any(self.profiles[k].R < centre["resolved_to"]):
+            raise SolverError(f"the centre is singular at {_words(p)}: the data's innermost point has no model value")
+        self.found[k] = ([(p, model.snapshot())] + self.found[k])[:KEPT]
+        A = self.P[k] @ model.A.x.array
+        dA = sensitivities(model, self.names)
+        # V0 is the first droplet's: droplet k's V0 is ratio_k V0, the same relative change
+        return A, {n: self.P[k] @ dA[n]["A"] for n in self.names}, result.summary
+
+    def residuals(self, theta):
+        s = self.scales(theta)
+        return np.concatenate([w * (p.intensity - s[k] * A) for k, (p, w, (A, _, _))
+                               in enumerate(zip(self.profiles, self.sqrt_w, self.state(theta)))])
+
+    def jacobian(self, theta):
+        """d residuals / d theta (n x size): theta are logarithms, so the columns are
+        -sqrt(w) s p dA/dp and -sqrt(w) s A."""
+        s, n_names = self.scales(theta), len(self.names)
+        blocks = []
+        for k, (w, (A, dA, _)) in enumerate(zip(self.sqrt_w, self.state(theta))):
+            block = np.zeros((len(A), self.size))
+            p = self.params(theta, k)
+            for j, name in enumerate(self.names):
+                block[:, j] = -w * s[k] * getattr(p, name) * dA[name]
+            block[:, n_names + k] = -w * s[k] * A
+            blocks.append(block)
+        return np.vstack(blocks)
+
+    def best_scales(self, theta):
+        """theta with each droplet's scale the least-squares one at its state:
+        s_k = sum(w I A) / sum(w A^2)."""
+        theta = np.array(theta, float)
+        for k, (p, (A, _, _)) in enumerate(zip(self.profiles, self.state(theta))):
+            s = np.sum(p.weight * p.intensity * A) / max(np.sum(p.weight * A * A), 1e-300)
+            theta[len(self.names) + k] = math.log(max(s, 1e-300))
+        return theta
+
+
+def interpolation_matrix(nodes, points):
+    """The (len(points), len(nodes)) matrix of the P1 interpolant at ``points`` of the
+    values at ``nodes`` (1D, in any order); points beyond the nodes take the nearest end."""
+    order = np.argsort(nodes)
+    x = nodes[order]
+    P = np.zeros((len(points), len(nodes)))
+    j = np.clip(np.searchsorted(x, points) - 1, 0, len(x) - 2)
+    t = np.clip((points - x[j]) / (x[j + 1] - x[j]), 0.0, 1.0)
+    rows = np.arange(len(points))
+    P[rows, order[j]] = 1.0 - t
+    P[rows, order[j + 1]] += t
+    return P
+
+
+def _words(p):
+    return ", ".join(f"{n} = {getattr(p, n):.4g}" for n in ("alpha", "Gamma", "V0", "M", "B"))
