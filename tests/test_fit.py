@@ -114,12 +114,12 @@ def test_the_bootstrap_spread_matches_the_standard_errors():
 
 
 @pytest.mark.serial
-def test_fit_from_the_command_line_writes_a_case_that_solve_reruns(tmp_path):
+def test_fit_under_mpirun_writes_a_case_that_solve_reruns(tmp_path):
     data = synthetic_profile(TRUTH, points=40, noise=0.01, scale=250.0, seed=4, cells=400, radius_um=12.0)
     write_profile(tmp_path / "droplet.csv", data)
     out = tmp_path / "fit"
     proc = run_cli("fit", "--profile", tmp_path / "droplet.csv", "--radius", "12", "--fit", "Gamma,V0,alpha",
-                   "--fix", "M=0,B=0", "--cells", "100", "--out", out)
+                   "--fix", "M=0,B=0", "--cells", "100", "--out", out, ranks=2)  # each rank fits, rank 0 writes
     assert proc.returncode == 0, proc.stderr
     summary = json.loads((out / "fit.json").read_text())
     assert set(summary["estimates"]) == {"Gamma", "V0", "alpha"}
@@ -147,6 +147,7 @@ def _profile(path, rows, header="r,intensity"):
     ([(0.1 * k, 1.0) for k in range(10)], ["--fit", "Gamma,kappa"], "cannot fit kappa"),
     ([(0.1 * k, 1.0) for k in range(10)], ["--fit", "Gamma", "--fix", "Gamma=2"], "both fitted and fixed"),
     ([(0.1 * k, 1.0) for k in range(10)], ["--radius", "10", "--radius", "20"], "one --radius per --profile"),
+    ([(0.1 * k, 1.0) for k in range(10)], ["--start", "alpha=1e-9"], "outside the fit's range"),
 ])
 def test_bad_input_is_one_line_and_exit_2(tmp_path, rows, args, words):
     path = _profile(tmp_path / "p.csv", rows)

@@ -156,3 +156,12 @@ def test_a_p1_state_moves_exactly_between_square_meshes_on_any_partition():
         y = target.Q.tabulate_dof_coordinates()
         gap = np.max(np.abs(target.A.x.array - (1.0 + 2.0 * y[:, 0] - 3.0 * y[:, 1])), initial=0.0)
         assert target.comm.allreduce(gap, op=MPI.MAX) < 1e-12
+
+
+@pytest.mark.one_process(reason="formulas only")
+@pytest.mark.parametrize("mesh", ["graded", "uniform", "focused"])
+def test_the_radial_memory_estimate_is_an_upper_one_without_making_huge_meshes(mesh):
+    g = get_geometry("sphere").meshed(mesh)
+    for cells in (1000, 150_000, 400_000):  # beyond 100 000 cells the nodes are not made
+        exact = 2 * (len(g.nodes(cells)) - 1) + 1 + 2 * (len(g.nodes(cells)) - 1 + 1)
+        assert exact <= g.estimated_unknowns(cells, 1, 2) <= 1.01 * exact

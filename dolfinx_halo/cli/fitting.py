@@ -58,8 +58,8 @@ def prepare(args, comm):
     stray = sorted(set(start) - set(names))
     if stray:
         raise UsageError(f"--start gives {', '.join(stray)}, which is not fitted (--fit {args.fit})")
-    check_request(profiles, names, args.geometry)
     base = replace(Parameters(), **fixed, **start)  # validated: ValueError is one line
+    check_request(profiles, names, base)
     return profiles, names, base
 
 

@@ -48,6 +48,8 @@ FOCUS_CELL_AT_40 = 1e-6
 MESHES = ("uniform", "graded", "focused")
 
 
+#: the largest mesh whose nodes the memory check makes (beyond, its cells are scaled)
+ESTIMATE_CELLS = 100_000
 #: the fewest cells a radial probe takes
 PROBE_CELLS = 160
 
@@ -277,7 +279,10 @@ class Radial(Geometry):
         return True
 
     def estimated_unknowns(self, cells, degree, vdegree):
-        n = len(self.nodes(cells)) - 1
+        # beyond ESTIMATE_CELLS the nodes are not made (1e9 cells took 24 s to refuse): the cells of
+        # ESTIMATE_CELLS scaled, an upper estimate (the graded and edge cells grow with log(cells))
+        n = len(self.nodes(min(cells, ESTIMATE_CELLS))) - 1
+        n = n if cells <= ESTIMATE_CELLS else int(np.ceil(n * cells / ESTIMATE_CELLS))
         return (vdegree * n + 1) + 2 * (degree * n + 1)
 
     def max_ranks(self, cells):

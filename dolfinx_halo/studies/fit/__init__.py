@@ -31,7 +31,7 @@ from .synthetic import droplets, synthetic_profile
 __all__ = ["FITTABLE", "FitResult", "Profile", "bootstrap", "droplets", "fit", "read_profile", "synthetic_profile",
            "write_profile"]
 
-#: cells of the fit's graded radial mesh (peak A of the demo's sphere within 2e-5 of 800 cells' at 200)
+#: cells of the fit's graded radial mesh (noise-free estimates of a profile made on 800 cells: within 1.8e-5 at 200)
 CELLS = 200
 
 
@@ -61,9 +61,11 @@ class FitResult:
     bootstrap: dict | None = None
 
 
-def check_request(profiles, names, geometry="sphere"):
+def check_request(profiles, names, base=None):
     """Raise ValueError (one line) for a fit that cannot be made: an unknown or
-    repeated parameter name, no profile, fewer points than unknowns."""
+    repeated parameter name, no profile, fewer points than unknowns, some
+    droplets with a radius and some without, an initial value (``base``)
+    outside the fit's range."""
     if not profiles:
         raise ValueError("give at least one profile")
     unknown = [n for n in names if n not in FITTABLE]
@@ -77,6 +79,13 @@ def check_request(profiles, names, geometry="sphere"):
     if points <= unknowns:
         raise ValueError(f"{points} weighted points cannot fit {unknowns} unknowns ({len(names)} parameters and "
                          f"{len(profiles)} scale{'s' if len(profiles) > 1 else ''}): give more points")
+    without = [p.radius_um is None for p in profiles]
+    if any(without) and not all(without):
+        raise ValueError("give the radius of every droplet or of none")
+    for n in names if base is not None else ():
+        lo, hi = FITTABLE[n]
+        if not lo <= getattr(base, n) <= hi:
+            raise ValueError(f"the initial {n} = {getattr(base, n):g} is outside the fit's range [{lo:g}, {hi:g}]")
 
 
 def fit(profiles, geometry="sphere", names=("Gamma", "V0", "alpha"), base=None, cells=CELLS, starts=search.STARTS,
@@ -89,12 +98,8 @@ def fit(profiles, geometry="sphere", names=("Gamma", "V0", "alpha"), base=None, 
     errors alone). SolverError if no start leads to a steady state."""
     wall0 = time.perf_counter()
     names = list(names)
-    check_request(profiles, names, geometry)
     base = base or Parameters()
-    for n in names:
-        lo, hi = FITTABLE[n]
-        if not lo <= getattr(base, n) <= hi:
-            raise ValueError(f"the initial {n} = {getattr(base, n):g} is outside the fit's range [{lo:g}, {hi:g}]")
+    check_request(profiles, names, base)
     problem = Problem(profiles, geometry, names, base, cells)
     theta0 = np.array([math.log(getattr(base, n)) for n in names] + [0.0] * len(profiles))
     best, runs, grid = search.search(problem, theta0, starts, factors)

@@ -48,9 +48,7 @@ class Problem:
         self.case = Case(geometry=geometry, cells=self.cells, steady=True, params=base, stability=False,
                          refine="off", diagnose=False)
         g = self.case.geometry_object()
-        radii = [p.radius_um for p in self.profiles]
-        if len(self.profiles) > 1 and any(r is None for r in radii) and any(r is not None for r in radii):
-            raise ValueError("give the radius of every droplet or of none")
+        radii = [p.radius_um for p in self.profiles]  # all given or none (check_request)
         self.ratio = [1.0 if r is None else V0_at_radius(1.0, r, radii[0]) for r in radii]  # V0_k / V0
         self.models = [Model(g, base, self.cells, comm=comm) for _ in self.profiles]
         if self.models[0].mesh.topology.dim != 1 or self.models[0].degree != 1:
