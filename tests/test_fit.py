@@ -119,9 +119,12 @@ def test_fit_under_mpirun_writes_a_case_that_solve_reruns(tmp_path):
     write_profile(tmp_path / "droplet.csv", data)
     out = tmp_path / "fit"
     proc = run_cli("fit", "--profile", tmp_path / "droplet.csv", "--radius", "12", "--fit", "Gamma,V0,alpha",
-                   "--fix", "M=0,B=0", "--cells", "100", "--out", out, ranks=2)  # each rank fits, rank 0 writes
+                   "--fix", "M=0,B=0", "--cells", "100", "--bootstrap", "5", "--out", out,
+                   ranks=2)  # each rank fits, rank 0 writes
     assert proc.returncode == 0, proc.stderr
     summary = json.loads((out / "fit.json").read_text())
+    assert summary["bootstrap"]["refits"] + summary["bootstrap"]["failed"] == 5
+    assert "bootstrap (" in proc.stdout and proc.stdout.count("Files in") == 1
     assert set(summary["estimates"]) == {"Gamma", "V0", "alpha"}
     assert np.isclose(summary["v0_over_lambda_um"], 12 * summary["estimates"]["V0"])
     assert len(summary["starts"]) == 3 and summary["verdicts"]["Gamma"] in ("determined", "poorly determined")

@@ -77,6 +77,10 @@ def call(args, prepared, comm, log):
     if progress.verbosity() > 0:
         log(result.words + f" Files in {args.out}: fit.json, fit.png, fitted.csv, case.json.")
         if boot:
-            log("bootstrap (" + f"{boot['refits']} refits): Gauss-Newton / bootstrap standard error " + ", ".join(
-                f"{n} {r:.2f}" for n, r in boot["ratio"].items() if r is not None))
+            ratios = {n: r for n, r in boot["ratio"].items() if r is not None}
+            off = [n for n, r in ratios.items() if not 0.7 <= r <= 1.3]
+            log(f"bootstrap ({boot['refits']} refits, {boot['failed']} failed): Gauss-Newton / bootstrap standard "
+                "error " + ", ".join(f"{n} {r:.2f}" for n, r in ratios.items())
+                + (f"; for {', '.join(off)} the standard errors do not describe the spread (the cost is not "
+                   "quadratic there): read the profile intervals" if off else ""))
     return 0

@@ -6,8 +6,8 @@ largest relative error of the three estimates (the mesh's), the time the whole
 fit (coarse grid, three local searches, profile intervals). The targets (not
 --quick): 3 % noise, one droplet and three (10, 15, 20 um sharing v0 / lambda),
 noise of a fixed size (3 % of the maximum) and relative noise (3 % of each
-value, weights 1 / max(I, 2 % of max)^2), over SEEDS; the bootstrap of one;
-alpha = 0.001's verdict.
+value, weights 1 / max(I, 2 % of max)^2), over SEEDS; one droplet at the paper's
+halo (alpha 0.1, Gamma 2.5, V0 1); the bootstrap of one; alpha = 0.001's verdict.
 """
 
 import time
@@ -74,6 +74,11 @@ def targets(log):
                 facts.append(_facts(fit(data, "sphere", NAMES), FIT_TRUTH))
             out[f"{label}_{noise}"] = {"seeds": facts, "summary": _summary(facts)}
             log(f"bench: fit targets, {label} droplet(s), {noise} noise: {_summary(facts)}")
+    halo = Parameters(alpha=0.1, Gamma=2.5, V0=1.0)  # the paper's halo: the issue's point has none
+    clean = synthetic_profile(halo, points=60, noise=0.0, scale=250.0, cells=SYNTHETIC_CELLS)
+    facts = [_facts(fit([_noisy(clean, seed, False)], "sphere", NAMES), halo) for seed in range(SEEDS)]
+    out["one_fixed_at_the_halo"] = {"seeds": facts, "summary": _summary(facts)}
+    log(f"bench: fit targets at the halo (0.1, 2.5, 1), one droplet, fixed noise: {_summary(facts)}")
     data = [_noisy(clean_one, 1, False)]
     result = fit(data, "sphere", NAMES)
     t = time.perf_counter()

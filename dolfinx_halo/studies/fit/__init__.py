@@ -25,7 +25,7 @@ from . import search
 from .problem import FITTABLE, Problem
 from .profiles import Profile, read_profile, write_profile
 from .intervals import interval_width, intervals
-from .statistics import gauss_newton, in_words, verdict
+from .statistics import gauss_newton, in_words
 from .synthetic import droplets, synthetic_profile
 
 __all__ = ["FITTABLE", "FitResult", "Profile", "bootstrap", "droplets", "fit", "read_profile", "synthetic_profile",
@@ -85,7 +85,8 @@ def check_request(profiles, names, base=None):
     for n in names if base is not None else ():
         lo, hi = FITTABLE[n]
         if not lo <= getattr(base, n) <= hi:
-            raise ValueError(f"the initial {n} = {getattr(base, n):g} is outside the fit's range [{lo:g}, {hi:g}]")
+            raise ValueError(f"the initial {n} = {getattr(base, n):g} is outside the fit's range [{lo:g}, {hi:g}] "
+                             f"(give one inside: --start {n}=VALUE)")
 
 
 def fit(profiles, geometry="sphere", names=("Gamma", "V0", "alpha"), base=None, cells=CELLS, starts=search.STARTS,
@@ -161,7 +162,3 @@ def bootstrap(result, refits=100, seed=1):
     ratio = {n: result.stats["relative_standard_errors"][n] / std[n] if std.get(n) else None for n in std}
     return {"refits": len(thetas), "failed": failed, "relative_std": std, "ratio": ratio}
 
-
-def verdicts(result):
-    """{name: verdict} of the fitted parameters."""
-    return {n: verdict(result.spreads[n]) for n in result.problem.names}
