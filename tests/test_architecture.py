@@ -215,3 +215,20 @@ def test_strategies_are_configured_from_one_options_object():
     assert isinstance(options, Options) and options.newton_tol == 1e-10
     driver = [p for n, p in modules().items() if n.startswith("dolfinx_halo.driver")]
     assert not [p for p in driver if re.search(r"\bcase\.[a-z_]+\b(?! ?=)", open(p).read().split('"""', 2)[-1])]
+
+
+def test_every_package_is_in_pyprojects_list():
+    """A package missing from [tool.setuptools] packages works in the editable install and is left
+    out of a wheel (dolfinx_halo.studies.fit was, at first)."""
+    import tomllib
+
+    with open(os.path.join(ROOT, "pyproject.toml"), "rb") as f:
+        listed = set(tomllib.load(f)["tool"]["setuptools"]["packages"])
+    found = set()
+    for package, folder in TREES.items():
+        base = os.path.join(ROOT, folder)
+        for dirpath, _, files in os.walk(base):
+            if "__init__.py" in files:
+                rel = os.path.relpath(dirpath, base)
+                found.add(package if rel == "." else f"{package}.{rel.replace(os.sep, '.')}")
+    assert found == listed, f"in the tree, not listed: {sorted(found - listed)}; listed, not there: {sorted(listed - found)}"
