@@ -114,6 +114,26 @@ def interval_mesh(comm, nodes):
     return settle_coordinate_element(dmesh.create_mesh(comm, cells, x, ufl.Mesh(element), **_shared_facet(dmesh)))
 
 
+def triangle_mesh(comm, x, cells):
+    """A mesh of the triangles ``cells`` (m, 3) on the nodes ``x`` (n, 2) given on rank 0
+    (the other ranks' arrays are ignored), distributed, its coordinate element settled."""
+    import numpy as np
+    import ufl
+    from dolfinx import mesh as dmesh
+
+    if comm.rank == 0:
+        x, cells = np.ascontiguousarray(x, dtype=np.float64), np.ascontiguousarray(cells, dtype=np.int64)
+    else:
+        x, cells = np.zeros((0, 2)), np.zeros((0, 3), dtype=np.int64)
+    if hasattr(ufl, "VectorElement"):  # 0.5: legacy UFL elements
+        element = ufl.VectorElement("Lagrange", ufl.triangle, 1)
+    else:
+        import basix.ufl
+
+        element = basix.ufl.element("Lagrange", "triangle", 1, shape=(2,))
+    return settle_coordinate_element(dmesh.create_mesh(comm, cells, x, ufl.Mesh(element), **_shared_facet(dmesh)))
+
+
 def _shared_facet(dmesh):
     """create_mesh's arguments for ghost cells across shared facets. 0.5 does so by default;
     0.9 defaults to no ghosts, and in 1D then takes a vertex between two ranks for an end

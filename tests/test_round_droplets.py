@@ -185,3 +185,30 @@ def test_solve_on_the_axisymmetric_ball_from_the_command_line(tmp_path):
     assert s["geometry"] == "ball_axisymmetric" and s["dimension"] == 3 and s["status"] == "steady"
     assert abs(s["peak_A"] - 1.49) < 0.01 and abs(s["peak_r"] - 0.521) < 0.01
     assert (tmp_path / "ax" / "fields.xdmf").exists() and (tmp_path / "ax" / "paraview.xdmf").exists()
+
+
+@pytest.mark.one_process(reason="COMM_SELF meshes")
+@pytest.mark.parametrize("cells", [24, 32])
+def test_the_shipped_coarse_meshes_are_the_graded_quarter_disk(cells):
+    """The round merges' families start from shipped meshes (geometry/shipped.py): both releases
+    compute on one mesh. Each is the quarter of the unit disk; with the gmsh that made it, it is
+    that gmsh's mesh (other gmsh versions make other meshes: why they are shipped)."""
+    import gmsh
+
+    from dolfinx_halo.geometry import shipped
+    from dolfinx_halo.geometry.gmsh import disk_shape, gmsh_mesh, graded_size
+
+    with np.load(shipped.path("quarter", cells)) as data:
+        x, maker = data["x"], str(data["maker"])
+    r = np.linalg.norm(x, axis=1)
+    assert np.all(x >= -1e-14) and np.all(r <= 1 + 1e-12)
+    on_arc = np.isclose(r, 1.0)
+    assert on_arc.sum() >= 0.5 * np.pi / 2 * cells / 0.5  # the boundary cells, h / 2 along the arc
+    for name in ("quarter_disk", "half_ball_axisymmetric"):
+        mesh = get_geometry(name).create_mesh(MPI.COMM_SELF, cells)
+        assert mesh.geometry.x.shape[0] == len(x), name  # the shipped mesh is the one used
+    if maker.startswith(f"gmsh {gmsh.__version__} "):
+        made = gmsh_mesh(MPI.COMM_SELF, 2, 1.0 / cells, disk_shape("quarter"), graded_size(1.0 / cells))
+        ours = np.array(sorted(map(tuple, np.round(x, 12))))
+        theirs = np.array(sorted(map(tuple, np.round(made.geometry.x[:, :2], 12))))
+        assert ours.shape == theirs.shape and np.abs(ours - theirs).max() < 1e-12

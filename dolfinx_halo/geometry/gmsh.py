@@ -17,6 +17,7 @@ import numpy as np
 from ..compat import gmsh_model_to_mesh, refine_cells, settle_coordinate_element
 from ..evaluation import shell_means, smoothed_maximum, sphere_directions
 from ..exact import density_alpha0
+from . import shipped
 from .base import Geometry
 
 
@@ -119,8 +120,12 @@ class Ball(Geometry):
         return "pseudo-time" if self.mesh_dim == 3 else "newton"
 
     def create_mesh(self, comm, cells):
-        shape = disk_shape(self.sector) if self.mesh_dim == 2 else (lambda occ: occ.addSphere(0, 0, 0, 1))
-        mesh = gmsh_mesh(comm, self.mesh_dim, 1.0 / cells, shape, graded_size(1.0 / cells))
+        """The graded gmsh mesh of ``cells``; the shipped one where there is one (shipped.py:
+        both Debian releases then compute on one mesh)."""
+        mesh = shipped.read(comm, self.mesh_dim, self.sector, cells)
+        if mesh is None:
+            shape = disk_shape(self.sector) if self.mesh_dim == 2 else (lambda occ: occ.addSphere(0, 0, 0, 1))
+            mesh = gmsh_mesh(comm, self.mesh_dim, 1.0 / cells, shape, graded_size(1.0 / cells))
         if self.size != 1.0:
             mesh.geometry.x[:] *= self.size
         return mesh
