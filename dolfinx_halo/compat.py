@@ -96,41 +96,35 @@ def interval_mesh(comm, nodes):
     """A mesh of the interval with the given sorted nodes (made on rank 0, distributed),
     its coordinate element settled."""
     import numpy as np
-    import ufl
-    from dolfinx import mesh as dmesh
 
     nodes = np.asarray(nodes, dtype=np.float64)
-    if comm.rank == 0:
-        x = nodes[:, None].copy()
-        cells = np.column_stack([np.arange(len(nodes) - 1), np.arange(1, len(nodes))]).astype(np.int64)
-    else:
-        x, cells = np.zeros((0, 1)), np.zeros((0, 2), dtype=np.int64)
-    if hasattr(ufl, "VectorElement"):  # 0.5: legacy UFL elements
-        element = ufl.VectorElement("Lagrange", ufl.interval, 1)
-    else:
-        import basix.ufl
-
-        element = basix.ufl.element("Lagrange", "interval", 1, shape=(1,))
-    return settle_coordinate_element(dmesh.create_mesh(comm, cells, x, ufl.Mesh(element), **_shared_facet(dmesh)))
+    cells = np.column_stack([np.arange(len(nodes) - 1), np.arange(1, len(nodes))])
+    return simplex_mesh(comm, nodes[:, None], cells, "interval")
 
 
 def triangle_mesh(comm, x, cells):
     """A mesh of the triangles ``cells`` (m, 3) on the nodes ``x`` (n, 2) given on rank 0
     (the other ranks' arrays are ignored), distributed, its coordinate element settled."""
+    return simplex_mesh(comm, x, cells, "triangle")
+
+
+def simplex_mesh(comm, x, cells, cell):
+    """The P1 mesh of ``cell`` ('interval', 'triangle') on rank 0's nodes ``x`` (n, gdim)
+    and ``cells``, distributed (ghosts across shared facets), its coordinate element settled."""
     import numpy as np
     import ufl
     from dolfinx import mesh as dmesh
 
-    if comm.rank == 0:
-        x, cells = np.ascontiguousarray(x, dtype=np.float64), np.ascontiguousarray(cells, dtype=np.int64)
-    else:
-        x, cells = np.zeros((0, 2)), np.zeros((0, 3), dtype=np.int64)
+    x, cells = np.asarray(x, dtype=np.float64), np.asarray(cells, dtype=np.int64)
+    if comm.rank != 0:
+        x, cells = np.zeros((0, x.shape[1])), np.zeros((0, cells.shape[1]), dtype=np.int64)
+    x, cells = np.ascontiguousarray(x), np.ascontiguousarray(cells)
     if hasattr(ufl, "VectorElement"):  # 0.5: legacy UFL elements
-        element = ufl.VectorElement("Lagrange", ufl.triangle, 1)
+        element = ufl.VectorElement("Lagrange", getattr(ufl, cell), 1)
     else:
         import basix.ufl
 
-        element = basix.ufl.element("Lagrange", "triangle", 1, shape=(2,))
+        element = basix.ufl.element("Lagrange", cell, 1, shape=(x.shape[1],))
     return settle_coordinate_element(dmesh.create_mesh(comm, cells, x, ufl.Mesh(element), **_shared_facet(dmesh)))
 
 
