@@ -129,9 +129,8 @@ def fit(profiles, geometry="sphere", names=("Gamma", "V0", "alpha"), fixed=None,
     ``fixed`` ({name: value}, else the model's defaults), the search centred on
     ``start`` ({name: value}); with ``bootstrap`` that many parametric refits.
     Returns the FitResult (estimates, standard_errors, intervals, words, ...);
-    with ``out``, also fit.json, fit.png, fitted.csv, case.json there."""
-    from dataclasses import replace as _replace
-
+    with ``out``, also fit.json (its dict: ``result.summary``), fit.png, fitted.csv,
+    case.json there."""
     from .parameters import Parameters
     from .studies import fit as fitting
     from .studies.fit import report
@@ -139,12 +138,12 @@ def fit(profiles, geometry="sphere", names=("Gamma", "V0", "alpha"), fixed=None,
     radii = list(radii) if radii is not None else [None] * len(profiles)
     data = [p if isinstance(p, fitting.Profile) else fitting.read_profile(p, r) for p, r in zip(profiles, radii)]
     options = {k: v for k, v in (("cells", cells), ("starts", starts)) if v is not None}
-    base = _replace(Parameters(), **(fixed or {}), **(start or {}))
+    base = replace(Parameters(), **(fixed or {}), **(start or {}))
     result = fitting.fit(data, geometry, list(names), base, log=log, **options)
     if bootstrap:
         result.bootstrap = fitting.bootstrap(result, bootstrap)
     if out is not None:
-        report.write(result, out, comm, result.bootstrap)
+        result.summary = report.write(result, out, comm, result.bootstrap)
     return result
 
 

@@ -43,7 +43,7 @@ def _pairs(text, option):
 
 
 def prepare(args, comm):
-    """(profiles, names, base Parameters) of the command line, each checked."""
+    """(profiles, names, {name: value} of --fix and --start) of the command line, each checked."""
     from ..studies.fit import check_request, read_profile
 
     radii = args.radius or []
@@ -58,20 +58,17 @@ def prepare(args, comm):
     stray = sorted(set(start) - set(names))
     if stray:
         raise UsageError(f"--start gives {', '.join(stray)}, which is not fitted (--fit {args.fit})")
-    base = replace(Parameters(), **fixed, **start)  # validated: ValueError is one line
-    check_request(profiles, names, base)
-    return profiles, names, base
+    check_request(profiles, names, replace(Parameters(), **fixed, **start))  # validated: ValueError is one line
+    return profiles, names, {**fixed, **start}
 
 
 def call(args, prepared, comm, log):
-    from ..studies import fit as fitting
-    from ..studies.fit import report
+    from .. import api
 
-    profiles, names, base = prepared
-    options = {k: v for k, v in (("cells", args.cells), ("starts", args.starts)) if v is not None}
-    result = fitting.fit(profiles, args.geometry, names, base, **options)
-    boot = result.bootstrap = fitting.bootstrap(result, args.bootstrap) if args.bootstrap else None
-    data = report.write(result, args.out, comm, boot)
+    profiles, names, values = prepared  # --fix and --start both set the Parameters the fit starts from
+    result = api.fit(profiles, args.geometry, names, fixed=values, cells=args.cells, starts=args.starts,
+                     bootstrap=args.bootstrap, out=args.out, comm=comm)
+    data, boot = result.summary, result.bootstrap
     log(json_line({"estimates": data["estimates"], "standard_errors": data["standard_errors"],
                    "verdicts": data["verdicts"], "residual_norm": data["residual_norm"], "wall_s": data["wall_s"]}))
     if progress.verbosity() > 0:

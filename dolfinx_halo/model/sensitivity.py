@@ -42,7 +42,7 @@ def sensitivities(model, names):
     dw = fem.Function(system.w.function_space)
     out = {}
     for name, b in rhs.items():
-        solver._linear_solve(b, petsc_vec(dw))
+        solver.linear_solve(b, petsc_vec(dw))
         reason = solver.ksp.getConvergedReason()
         if reason <= 0:
             raise SolverError(f"the sensitivity solve for {name} did not converge (reason {reason})")

@@ -125,7 +125,9 @@ class NewtonSolver:
         return self.A
 
     # -- solves -------------------------------------------------------------------
-    def _linear_solve(self, b, x):
+    def linear_solve(self, b, x):
+        """x = A^-1 b with the KSP's operator as set (e.g. :meth:`jacobian`'s), counted; the
+        caller checks the KSP's converged reason."""
         self.ksp.solve(b, x)
         self.linear_iterations += self.ksp.getIterationNumber()
         self.linear_solves += 1
@@ -138,7 +140,7 @@ class NewtonSolver:
         J = self.jacobian()
         self.ksp.setOperators(J)
         try:
-            self._linear_solve(self.b, self.dx)
+            self.linear_solve(self.b, self.dx)
         except PETSc.Error:
             return np.inf
         if self.ksp.getConvergedReason() <= 0:
@@ -174,7 +176,7 @@ class NewtonSolver:
                 self.factorisations += 1
             self._residual(None, x, self.b)
             try:
-                self._linear_solve(self.b, self.dx)
+                self.linear_solve(self.b, self.dx)
                 ok = self.ksp.getConvergedReason() > 0
             except PETSc.Error:
                 ok = False
@@ -257,7 +259,7 @@ class NewtonSolver:
             self._jacobian(None, x, self.A, self.A)
             self.ksp.setOperators(self.A)
             try:
-                self._linear_solve(F_w, self.dx)
+                self.linear_solve(F_w, self.dx)
                 ok = self.ksp.getConvergedReason() > 0
             except PETSc.Error:
                 ok = False

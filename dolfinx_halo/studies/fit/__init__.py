@@ -59,6 +59,7 @@ class FitResult:
     intervals: dict | None = None
     spreads: dict | None = None
     bootstrap: dict | None = None
+    summary: dict | None = None  # fit.json's dict, once written (report.write)
 
 
 def check_request(profiles, names, base=None):
