@@ -1,0 +1,223 @@
+"""The radial model along its characteristics: what the uniform start does.
+
+In radial symmetry the force balance integrates once, eta_bar div V + S = C(t)
+uniform in R, and the unit ball's boundary flux fixes C = <S> - d V0 eta_bar
+(<.> the volume mean). With D = div V = (C - S) / eta_bar a material parcel obeys
+
+    dA/dt = B - A (Gamma + D),   de/dt = R(e) - e D,   d(volume)/dt = D volume,
+
+local ODEs coupled only through C(t) (docs/numerics.md, "What the start does").
+The mesh is made of material cells (:mod:`.cells`): an ALE mesh moving with V,
+a cell born at the boundary every ``period`` = 1 / (cells V0) (one cell at the
+boundary speed), the material present at T = 0 one cell (it stays uniform).
+Each cell's mass obeys d(mass)/dt = B volume - Gamma mass exactly, so the march
+keeps the exact mass balance; S is taken at each cell's mean values (second order
+in the cell size). No convective term, no stabilisation, nothing to undershoot.
+A dense cell carries (mass, 1 / A, e / A), whose laws are regular through a
+blow-up (du/dt -> -M / eta_bar): the blow-up time is the root of u, not a fit.
+The march stops there (what the model says past it: docs/numerics.md).
+
+Dormand-Prince 5(4) (:mod:`.integrator`) at relative tolerance ``rtol``, the
+steps landing on the birth times.
+"""
+
+import numpy as np
+
+from .cells import Cells
+from .integrator import dp54_step, next_step, retry_step
+
+#: a cell whose 1 / A falls below U_STOP and would reach 0 within BLOW_UP_WITHIN at its rate
+#: blows up (exponential growth has u / |du/dt| fixed, a finite-time blow-up has it go to 0)
+U_STOP, BLOW_UP_WITHIN = 1e-7, 1e-4
+#: neighbouring cells together narrower than min(1 / cells, MERGE_GRADING R), their A and e within
+#: MERGE_TOL of each other (relative), are merged (the flow packs cells where it slows down);
+#: never a cell denser than MERGE_MAX_A
+MERGE_GRADING, MERGE_TOL, MERGE_MAX_A = 0.05, 1e-2, 1e3
+#: ... and only cells whose A changes by less than MERGE_RATE of itself per unit time
+MERGE_RATE = 0.1
+#: the cells inside R_FLOOR join the innermost
+R_FLOOR = 1e-6
+
+
+class Characteristics:
+    """The cell ODEs of one parameter set in dimension ``d`` (1 strip, 2 cylinder,
+    3 sphere), from the uniform start A = 1, e = e_b; R in droplet radii (a droplet
+    of radius L: the same laws with the boundary speed V0 / L)."""
+
+    def __init__(self, params, d: int, cells: int = 100, rtol: float = 1e-7, radius: float = 1.0):
+        self.p, self.d, self.cells, self.rtol = params, int(d), int(cells), float(rtol)
+        self.V0 = params.V0 / float(radius)
+        self.k = 1.0 / (2.0 * params.eta + params.eta_prime)
+        self.quadratic = params.relaxation == "quadratic"
+
+    @property
+    def period(self) -> float:
+        """The time between two cells born at the boundary."""
+        return 1.0 / (self.cells * self.V0)
+
+    def start(self) -> Cells:
+        return Cells.uniform(self.p.e_b)
+
+    # -- the laws along a characteristic ---------------------------------------------------------
+    def _S(self, A, e):
+        """S = alpha A_+^nu (1 - e) + M A."""
+        if self.p.alpha == 0.0:
+            return self.p.M * A
+        with np.errstate(over="ignore", invalid="ignore"):
+            return self.p.alpha * np.maximum(A, 1e-300) ** self.p.nu * (1.0 - e) + self.p.M * A
+
+    def _Su(self, u, eps):
+        """u S of a dense cell: alpha u^(-nu) (u - eps) + M (regular for nu = 0 or alpha = 0)."""
+        if self.p.alpha == 0.0:
+            return np.full_like(u, self.p.M)
+        with np.errstate(over="ignore", invalid="ignore"):  # (np.where evaluates it on every cell)
+            return self.p.alpha * np.maximum(u, 1e-150) ** (-self.p.nu) * (u - eps) + self.p.M
+
+    def _relax(self, e):
+        return (1.0 - e) * np.abs(1.0 - e) if self.quadratic else 1.0 - e
+
+    def rates(self, s: Cells, x, a, b):
+        """(dx, da, db, C) of the cells in the state (x, a, b)."""
+        p, k, inv = self.p, self.k, s.inverted
+        vol, A, e = Cells(s.t, x, a, b, inv, s.born).fields(p.e_b)
+        S = self._S(A, e)
+        C = float(np.sum(S * vol)) - self.d * self.V0 / k
+        D = k * (C - S)
+        dx = np.where(inv, p.B * x * a - p.Gamma * x, D * x)
+        da = np.where(inv, -p.B * a * a + a * p.Gamma + k * (a * C - self._Su(a, b)), p.B - a * (p.Gamma + D))
+        uR = a * self._relax(e) if self.quadratic else a - b  # u R(e), regular at u -> 0 (linear law)
+        db = np.where(inv, uR + b * (p.Gamma - p.B * a), self._relax(e) - e * D)
+        # the boundary cell: volume, mass and e content, with the inflow d V0 (A = 1, e = e_b)
+        inflow = self.d * self.V0
+        dx[-1] = inflow + D[-1] * vol[-1]
+        da[-1] = inflow + p.B * vol[-1] - p.Gamma * a[-1]
+        db[-1] = inflow * p.e_b + self._relax(e[-1]) * vol[-1]
+        return dx, da, db, C
+
+    def mean(self, s: Cells) -> tuple:
+        """(<A>, <e>): what the cells hold, per droplet volume."""
+        return tuple(float(m) for m in s.mass())
+
+    # -- the march -------------------------------------------------------------------------------
+    def step(self, s: Cells, dt: float):
+        n = len(s.x)
+
+        def f(y):
+            return np.concatenate(self.rates(s, y[:n], y[n:2 * n], y[2 * n:])[:3])
+
+        return dp54_step(f, np.concatenate([s.x, s.a, s.b]), dt, self.rtol)
+
+    def advance(self, s: Cells, T: float, observe=None, dt0: float = 1e-4, max_steps: int = 5_000_000):
+        """March ``s`` to T (in place). Steps land on the birth times k * period;
+        ``observe(s)`` is called there and may return a reason to stop. Returns
+        (reason, blow-up facts or None): 'T', 'blow-up', an observer's reason,
+        'step_underflow' or 'max_steps'."""
+        dt, period = dt0, self.period
+        k = int(np.floor(s.t / period + 1e-9)) + 1
+        for _ in range(max_steps):
+            if s.t >= T * (1 - 1e-14):
+                return "T", None
+            target = min(k * period, T)
+            dt = min(dt, target - s.t, self._approach(s))
+            y, err = self.step(s, dt)
+            n = len(s.x)
+            inv = s.inverted.copy()
+            inv[-1] = False
+            if inv.any() and np.min(y[n:2 * n][inv]) < 0:  # past a blow-up: step short of it
+                dt *= 0.5
+                continue
+            if not np.isfinite(err) or err > 1.0:
+                dt = retry_step(dt, err)
+                if dt < 1e-14 * max(1.0, s.t):
+                    return "step_underflow", None
+                continue
+            s.x, s.a, s.b = y[:n], y[n:2 * n], y[2 * n:]
+            landed = target - (s.t + dt) <= 1e-12 * max(1.0, target)
+            s.t = target if landed else s.t + dt
+            dt = next_step(max(dt, 1e-300), err)
+            j, u_min = lowest(s)
+            if j is not None:
+                s.growth.append((s.t, u_min, float(s.a[j])))
+            top = self._blow_up(s)
+            if top is not None:
+                return "blow-up", top
+            born = landed and target == k * period
+            if born:
+                k += 1
+                s.close_boundary_cell(self.p.e_b)
+                reason = observe(s) if observe is not None else None
+                if reason:
+                    return reason, None
+            self._reshape(s)
+        return "max_steps", None
+
+    @staticmethod
+    def _approach(s: Cells) -> float:
+        """Near a blow-up, a step goes at most half the way to where the smallest 1 / A
+        reaches 0 at its latest rate (so the root is approached, not jumped over)."""
+        if len(s.growth) < 2:
+            return np.inf
+        (t0, _, u0), (t1, _, u1) = s.growth[-2:]  # the cell's own u (its parabola's minimum may be 0 first)
+        slope = (u1 - u0) / max(t1 - t0, 1e-300)
+        return 0.5 * u1 / -slope if slope < 0 and u1 < 0.1 else np.inf
+
+    def _reshape(self, s: Cells):
+        """Between steps: forms across INVERT, cells merged where packed, the innermost
+        cells inside R_FLOOR merged (unless dense)."""
+        s.set_form()
+        self._merge_packed(s)
+        while len(s.x) > 3 and s.edges()[1] < R_FLOOR ** self.d and np.all(s.fields()[1][:2] < MERGE_MAX_A):
+            s.merge(0)  # (never a dense centre: its values are the blow-up's)
+
+    def _merge_packed(self, s: Cells):
+        n = len(s.x)
+        if n < 5:
+            return
+        vol, A, e = s.fields()
+        W = np.cumsum(vol)
+        R = np.maximum(W, 0.0) ** (1.0 / self.d)
+        j = np.arange(1, n - 2)  # pairs (j, j + 1): never the innermost, never the boundary cell
+        width = R[j + 1] - R[j - 1]
+        near = np.ones(len(j), bool)
+        for u in (A, e):
+            near &= np.abs(u[j] - u[j + 1]) <= MERGE_TOL * np.maximum(np.abs(u[j]), np.abs(u[j + 1]))
+        da = self.rates(s, s.x, s.a, s.b)[1]
+        calm = np.abs(da) < MERGE_RATE * np.maximum(np.abs(s.a), 1e-300)  # not a growing shell
+        cand = j[(width < np.minimum(1.0 / self.cells, MERGE_GRADING * R[j])) & near & calm[j] & calm[j + 1]
+                 & (A[j] < MERGE_MAX_A) & (A[j + 1] < MERGE_MAX_A)]
+        for c in cand[::-1][::2]:  # from the outside in, every other pair: no cell twice
+            s.merge(int(c))
+
+    def _blow_up(self, s: Cells):
+        """The blow-up facts when a dense cell's u is below U_STOP and would reach 0 within
+        BLOW_UP_WITHIN: the time (the root of u: t - u_min / (du/dt)), the cell, its R."""
+        if not s.growth or s.growth[-1][1] >= U_STOP:
+            return None
+        j, u_min = lowest(s)
+        da = self.rates(s, s.x, s.a, s.b)[1]
+        rate = da[j]
+        if rate >= 0 or max(u_min, 0.0) / -rate > BLOW_UP_WITHIN:
+            return None
+        return {"t_star": float(s.t - u_min / rate), "cell": j, "where": "centre" if j == 0 else "shell",
+                "R": float(s.centres(self.d)[j]),
+                "born": float(s.born[j] + (0.5 * self.period if j else 0.0)),  # the middle of its filling
+                "max_A": float(1.0 / min(v for _, _, v in s.growth if v > 0)), "du_dt": float(rate)}
+
+
+def lowest(s: Cells):
+    """(j, u_min): the dense cell of the smallest u = 1 / A, and the smallest u over the birth
+    time: on a shell the parcel that grows fastest is born between cells, so u_min is the
+    minimum of the parabola through the three cells around j (None, inf with no dense cell)."""
+    inv = s.inverted.copy()
+    inv[-1] = False
+    if not inv.any():
+        return None, np.inf
+    u = np.where(inv, s.a, np.inf)
+    j = int(np.argmin(u))
+    u_min = float(u[j])
+    tau = s.born[max(j - 1, 0):j + 2]
+    if 0 < j < len(u) - 1 and inv[j - 1] and inv[j + 1] and np.all(np.diff(tau) > 0):
+        a2, a1, a0 = np.polyfit(tau - tau[1], u[j - 1:j + 2], 2)
+        if a2 > 0:
+            u_min = min(u_min, float(a0 - a1 * a1 / (4.0 * a2)))
+    return j, u_min

@@ -1,0 +1,272 @@
+"""What the uniform start does, as a number with its convergence: the parcel
+march (:mod:`.characteristics`) on a ladder of resolutions and tolerances.
+
+:func:`follow` is one march: it stops at a blow-up (the root of a node's 1 / A),
+when the density profile on fixed radii has settled (its largest change rate
+below ``settle`` times max A), or at ``T_max``. :func:`what_the_start_does`
+runs the ladder and says 'collapse' (blow_up_time with blow_up_time_error from
+the ladder in cells AND in rtol, t_growth, where, the exponent, the largest A
+reached), 'settles' (the settled profile, t_settled), 'oscillation' (period) or
+'undecided' (why), each with every level's numbers.
+"""
+
+import numpy as np
+
+from .cells import Cells
+from .characteristics import Characteristics
+
+#: a collapse's growth: t_growth is when max A first reaches GROWTH times its start (1)
+GROWTH = 100.0
+#: settled: A and e at a fixed age since entry change by less than SETTLE of their largest value per unit time
+SETTLE = 1e-6
+#: the ladder: cells n, 2n, 4n at the tight tolerance, and the finest cells at RTOL_LOOSE
+CELLS, RTOL, RTOL_LOOSE = 100, 1e-9, 1e-7
+#: a march given a target stops once it has come nearer to it at this many samples in a row
+NEARING = 10
+#: a march gives up (undecided) after this many steps (about 10-20 s on one core)
+MAX_STEPS = 50_000
+#: the profile the settled state is compared on (R from 0 to 1)
+RADII = np.linspace(0.0, 1.0, 201)
+
+
+def profile(s: Cells, d: int, radii=RADII):
+    """(A, e) at fixed radii: linear in R between the cells' middles, the innermost
+    cell's values inside its middle, the boundary cell's outside its."""
+    R = s.centres(d)
+    _, A, e = s.fields()
+    return np.interp(radii, R, A), np.interp(radii, R, e)
+
+
+def distance(s: Cells, d: int, target) -> float:
+    """How far the cells' profile is from a target (radii, A there, _): max |A - A_target| /
+    max |A_target| at the target's radii."""
+    radii, A, _ = target
+    return float(np.max(np.abs(profile(s, d, radii)[0] - A)) / np.max(np.abs(A)))
+
+
+class Watch:
+    """Observes a march: every ``every`` time units (where a node enters) max A, where it
+    is and the settling rate (history rows (t, max A, R of max, rate)); stops when settled
+    or near the target, and records when max A first passes GROWTH.
+
+    The settling rate compares parcels of the same age: in a steady state A and e at a
+    given age since entry do not change, so rate = max |u(age, t) - u(age, t - dt)| / dt
+    over the cells whose age is held at both samples (a cell is born every ``period``
+    and the samples fall where one enters; merged cells left out), the change of what the
+    core (the material present at T = 0) holds and of C(t), each relative to the largest
+    value; settled below ``settle``.
+    No interpolation enters it, so nothing jitters."""
+
+    def __init__(self, d, every, period, C_of, settle=SETTLE, target=None):
+        self.d, self.every, self.period, self.settle, self.C_of = d, every, period, settle, C_of
+        self.rows, self.t_growth, self.last, self.next = [], None, None, every
+        #: (radii, A there, how near): stop 'near' once the profile is that near the target
+        #: (:func:`distance`) and has come nearer at each of the last NEARING samples
+        self.target, self.distances = target, []
+
+    def _by_age(self, s: Cells):
+        """(t, {age in birth periods: (A, e)} of every regular cell but the innermost and the
+        merged ones (a merged cell's values depend on when it merged), C(t), what the innermost
+        cell holds while it is the initial material (it has no partner of its age; else None),
+        and the total mass)."""
+        vol, A, e = s.fields()
+        plain = np.flatnonzero(~s.merged[1:-1]) + 1
+        ages = np.rint((s.t - s.born[plain]) / self.period).astype(np.int64)
+        held = dict(zip(ages.tolist(), zip(A[plain].tolist(), e[plain].tolist())))
+        core = np.array([A[0] * vol[0], e[0] * vol[0]]) if s.original else None
+        return s.t, held, self.C_of(s), core, s.mass()
+
+    def _rate(self, now):
+        """The largest of: the relative change per unit time of each cell's A and e at its age,
+        of C (relative to max(|C|, 1)) and of the initial material's content (relative to the
+        droplet's)."""
+        if self.last is None:
+            return np.inf
+        (t0, old, C0, core0, _), (t1, new, C1, core1, mass) = self.last, now
+        common = old.keys() & new.keys()
+        if len(common) < 4:
+            return np.inf
+        a, b = np.array([new[k] for k in common]), np.array([old[k] for k in common])
+        change = [np.max(np.abs(a - b) / np.maximum(np.maximum(np.abs(a), np.abs(b)), 1e-300)),
+                  abs(C1 - C0) / max(abs(C1), 1.0)]
+        if core0 is not None and core1 is not None:
+            change.append(np.max(np.abs(core1 - core0) / np.maximum(np.abs(mass), 1e-300)))
+        return float(max(change) / (t1 - t0))
+
+    def __call__(self, s: Cells):
+        A = s.A
+        if self.t_growth is None and A.max() >= GROWTH:
+            self.t_growth = s.t
+        if s.t < self.next * (1 - 1e-12):
+            return None
+        self.next = s.t + self.every
+        ages = self._by_age(s)
+        rate = self._rate(ages)
+        self.last = ages
+        j = int(np.argmax(A))
+        self.rows.append((s.t, float(A.max()), float(s.centres(self.d)[j]), rate))
+        if rate < self.settle:
+            return "settled"
+        if self.target is not None:
+            self.distances.append(distance(s, self.d, self.target))
+            last = self.distances[-NEARING - 1:]
+            if len(last) > NEARING and last[-1] < self.target[2] and all(b < a for a, b in zip(last[:-1], last[1:])):
+                return "near"
+        return None
+
+
+def follow(params, d: int, cells: int = CELLS, rtol: float = RTOL, T_max: float | None = None,
+           radius: float = 1.0, target=None, max_steps: int = MAX_STEPS) -> dict:
+    """One march from the uniform start (see the module docstring): a dict with
+    'kind' ('collapse', 'settles' or 'running' at T_max or a step underflow),
+    its numbers, the history and the final Cells ('state')."""
+    T_max = T_max if T_max is not None else 100.0 / min(1.0, params.Gamma)
+    march = Characteristics(params, d, cells, rtol, radius)
+    s = march.start()
+    every = march.period * max(1, round(min(0.05, 0.5 / max(params.Gamma, 1.0, params.V0)) / march.period))
+    watch = Watch(d, every, march.period, lambda s: march.rates(s, s.x, s.a, s.b)[3], target=target)
+    reason, top = march.advance(s, T_max, observe=watch, max_steps=max_steps)
+    out = {"cells": cells, "rtol": rtol, "t_end": s.t, "cells_held": len(s.x), "t_growth": watch.t_growth,
+           "history": np.array(watch.rows).reshape(-1, 4), "state": s, "stopped": reason}
+    if reason == "blow-up":
+        out.update(kind="collapse", blow_up_time=top["t_star"], where=top["where"], R=top["R"],
+                   born=top["born"], max_A=top["max_A"], exponent=1.0,
+                   du_dt=top["du_dt"])
+    elif reason in ("settled", "near"):  # near: converging to the target, within its distance
+        out.update(kind="settles", t_settled=s.t, near_target=reason == "near")
+    else:
+        out.update(kind="running")
+    return out
+
+
+def _crossing(growth, level):
+    """(t, spread): the first time the smallest 1 / A reaches ``level``, the root of the
+    parabola through the three records around the crossing (u is smooth in t; linear where
+    fewer exist), and its distance from the linear one (a bound of its own error); None."""
+    g = np.asarray(growth, dtype=float).reshape(-1, 3)[:, :2]
+    below = np.flatnonzero(g[:, 1] <= level)
+    if len(below) == 0:
+        return None, None
+    i = int(below[0])
+    if i == 0:
+        return float(g[0, 0]), 0.0
+    (t0, u0), (t1, u1) = g[i - 1], g[i]
+    linear = float(t0 + (u0 - level) / (u0 - u1) * (t1 - t0))
+    if i < 2:
+        return linear, abs(t1 - t0)
+    t, u = g[i - 2:i + 1, 0], g[i - 2:i + 1, 1]
+    c2, c1, c0 = np.polyfit(t - t1, u - level, 2)
+    roots = np.roots([c2, c1, c0]) if abs(c2) > 1e-300 else np.array([-c0 / c1])
+    real = [float(r.real) + t1 for r in roots if abs(r.imag) < 1e-12 and t0 - 1e-12 <= r.real + t1 <= t1 + 1e-12]
+    best = min(real, key=lambda r: abs(r - linear)) if real else linear
+    return best, abs(best - linear)  # the crossing, and how far the linear one is from it
+
+
+def blow_up_facts(march: dict) -> dict:
+    """t_growth (max A reaches GROWTH) and the local exponent gamma of A ~ (T* - t)^-gamma
+    between max A = 1e2 and 1e5, from the march's record of the smallest 1 / A."""
+    s, t_star = march["state"], march["blow_up_time"]
+    t_growth, spread = _crossing(s.growth, 1.0 / GROWTH)
+    t2, t5 = _crossing(s.growth, 1e-2)[0], _crossing(s.growth, 1e-5)[0]
+    exponent = None
+    if t2 is not None and t5 is not None and t_star - t5 > 0:
+        exponent = float(np.log(1e3) / np.log((t_star - t2) / (t_star - t5)))
+    return {"t_growth": t_growth, "t_growth_spread": spread, "exponent": exponent}
+
+
+def _level(m: dict) -> dict:
+    """A march's numbers (no state, no history): one rung of the ladder."""
+    keep = ("cells", "rtol", "kind", "blow_up_time", "t_growth", "where", "R", "max_A", "exponent", "t_settled",
+            "t_end", "cells_held")
+    return {k: m[k] for k in keep if k in m}
+
+
+def what_the_start_does(params, d: int, cells: int = CELLS, T_max: float | None = None, radius: float = 1.0,
+                        target=None, max_steps: int = MAX_STEPS, collapse_only: bool = False) -> dict:
+    """The uniform start's fate, as numbers with their convergence (see the module
+    docstring). A collapse (seen at ``cells``, rtol RTOL_LOOSE) is marched at 2, 4 and 8
+    times the cells (rtol RTOL) and at 8 times with RTOL_LOOSE: blow_up_time is the finest, blow_up_time_error the sum of
+    the last change in cells (an upper bound of the finest level's error when the
+    changes shrink at first order or faster) and the change in rtol; a ladder whose
+    changes do not shrink is 'undecided'. A settled start is marched again at 2 cells
+    (its profile compared), unless it came near the target. Every rung's numbers are in 'ladder'. Radii (R, profile_r)
+    are in droplet radii: a droplet of ``radius`` is the unit one with V0 / radius.
+    ``target`` (radii, A there, a distance): a march stops as settled once it comes
+    nearer to it NEARING samples in a row and is within the distance (the state it
+    converges to is that one); a settled outcome then has 'target_distance'."""
+    def follow_at(n, rtol):
+        return follow(params, d, n, rtol, T_max, radius, target, max_steps)
+
+    first = follow_at(cells, RTOL_LOOSE)
+    if first["kind"] == "collapse":
+        rungs = [follow_at(n, RTOL) for n in (2 * cells, 4 * cells, 8 * cells)]
+        loose = follow_at(8 * cells, RTOL_LOOSE)
+        ladder = [*rungs, loose]
+        for m in ladder:
+            if m["kind"] == "collapse":
+                m.update(blow_up_facts(m))
+        if any(m["kind"] != "collapse" for m in ladder):
+            return {"kind": "undecided", "reason": "the collapse is not on every rung of the ladder",
+                    "ladder": [_level(m) for m in ladder]}
+        t = [m["blow_up_time"] for m in rungs]
+        d1, d2 = t[1] - t[0], t[2] - t[1]
+        time_part = abs(loose["blow_up_time"] - t[2])
+        if abs(d2) > 0.5 * abs(d1) and abs(d2) > 10 * RTOL * abs(t[2]):  # (changes at the rtol: converged)
+            return {"kind": "undecided", "reason": f"the blow-up time does not converge in cells ({t[0]:.6g}, "
+                    f"{t[1]:.6g}, {t[2]:.6g} at {2 * cells}, {4 * cells}, {8 * cells})",
+                    "ladder": [_level(m) for m in ladder]}
+        g = [m["t_growth"] for m in rungs]
+        g_error = None if None in g else (abs(g[2] - g[1]) + abs((loose["t_growth"] or g[2]) - g[2])
+                                          + rungs[2]["t_growth_spread"])
+        best = rungs[2]
+        return {"kind": "collapse", "blow_up_time": t[2], "blow_up_time_error": abs(d2) + time_part,
+                "space_error": abs(d2), "time_error": time_part, "order": _order(d1, d2),
+                "t_growth": g[2], "t_growth_error": g_error, "where": best["where"],
+                "R": 0.0 if best["where"] == "centre" else best["R"] * radius, "born": best["born"],
+                "exponent": best["exponent"], "max_A": best["max_A"], "ladder": [_level(m) for m in ladder]}
+    if collapse_only and first["kind"] != "collapse":
+        return {"kind": "no collapse", "reason": f"no blow-up within T = {first['t_end']:.4g}",
+                "ladder": [_level(first)]}
+    if first["kind"] == "settles" and first.get("near_target"):  # converging to the target, within a
+        A, e = profile(first["state"], d)                        # quarter of its tolerance: no rerun
+        return {"kind": "settles", "t_settled": first["t_settled"], "profile_r": RADII, "profile_A": A,
+                "profile_e": e, "profile_change": None, "near_target": True,
+                "target_distance": distance(first["state"], d, target), "ladder": [_level(first)]}
+    if first["kind"] == "settles":
+        again = follow_at(2 * cells, RTOL_LOOSE)
+        ladder = [_level(first), _level(again)]
+        if again["kind"] != "settles":
+            return {"kind": "undecided", "reason": f"settles on {cells} cells, not on {2 * cells}", "ladder": ladder}
+        A1, A2 = profile(first["state"], d)[0], profile(again["state"], d)[0]
+        inner = RADII > RADII[1] * 0.5  # the centre's node value is no number of a singular state
+        near = {} if target is None else {"target_distance": distance(again["state"], d, target)}
+        return {"kind": "settles", "t_settled": again["t_settled"], "profile_r": RADII, **near,
+                "profile_A": A2, "profile_e": profile(again["state"], d)[1],
+                "profile_change": float(np.max(np.abs(A2 - A1)[inner]) / np.max(A2[inner])), "ladder": ladder}
+    oscillation = _oscillation(first["history"])
+    if oscillation is not None:
+        return {"kind": "oscillation", **oscillation, "ladder": [_level(first)]}
+    why = {"max_steps": f"its budget of {MAX_STEPS} steps", "T": f"its horizon T = {first['t_end']:.4g}"}
+    return {"kind": "undecided", "reason": f"the march neither settled nor blew up by T = {first['t_end']:.4g} "
+            f"({why.get(first['stopped'], first['stopped'])})", "ladder": [_level(first)]}
+
+
+def _order(d1, d2):
+    return float(np.log2(abs(d1 / d2))) if d2 != 0 and d1 != 0 else None
+
+
+def _oscillation(h):
+    """{'period', 'amplitude', 'cycles'} when max A (history rows) keeps oscillating
+    regularly over the second half of the march, else None."""
+    if len(h) < 20:
+        return None
+    t, top = h[:, 0], h[:, 1]
+    half = t >= 0.5 * t[-1]
+    idx = [i for i in np.flatnonzero(half)[1:-1] if top[i] > top[i - 1] and top[i] >= top[i + 1]]
+    if len(idx) < 4:
+        return None
+    spacing = np.diff(t[idx])
+    swing = float(np.ptp(top[half]) / np.mean(top[half]))
+    if np.std(spacing) > 0.25 * np.mean(spacing) or swing < 1e-3:
+        return None
+    return {"period": float(np.mean(spacing)), "amplitude": swing, "cycles": len(idx)}
