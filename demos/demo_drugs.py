@@ -6,8 +6,9 @@ factor f = 1, 0.8, 0.6, 0.4, 0.3, 0.2, each run to a certified steady state in
 the sphere. Writes one run folder per drug and factor (fields.xdmf,
 profile.csv, summary.json), drugs.csv (f, peak position and height for each
 drug), verdict.json (does the peak move toward the centre; the factor at
-which it reaches the centre or the edge) and drugs.png (peak R against f, and
-the profiles of A).
+which it reaches the centre or the edge; for each panel whether the uniform
+start settles to its steady state, reached_from_start, or what it does instead)
+and drugs.png (peak R against f, and the profiles of A).
 """
 
 import os
@@ -52,6 +53,9 @@ def run(case, out, comm=MPI.COMM_WORLD, log=print):
                 "moves_inward_first": bool(part[1]["peak_r"] < part[0]["peak_r"]),
                 "factor_at_centre": next((f for f, r in zip(FACTORS, part) if r["location"] == "centre"), None),
                 "factor_at_edge": next((f for f, r in zip(FACTORS, part) if r["location"] == "edge"), None),
+                # does the uniform start (the paper's) settle to each panel's steady state, or collapse
+                "reached_from_start": [r["reached_from_start"] for r in part],
+                "start": [r["start"] for r in part],
             }
             steady = columns[f"{drug}_steady"] > 0
             axes[0].plot(np.array(FACTORS)[steady], columns[f"{drug}_peak_r"][steady], "o-",

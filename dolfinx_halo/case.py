@@ -54,6 +54,7 @@ class Case:
     stability: bool = True  # newton: eigenvalues of the steady state
     refine: str | None = None  # "auto" | "off"; None: the geometry's default
     diagnose: bool = True  # a run without an answer is probed for why (dolfinx_halo.driver.probe)
+    from_start: bool = True  # a radial steady answer is held against what the uniform start does (driver/start.py)
 
     def __post_init__(self):
         self.validate()  # validated once, at construction (replace() constructs anew)
@@ -145,11 +146,12 @@ CASE_TYPES = {"geometry": str, "params": dict, "extent": (list, type(None)), "me
               "solver": (str, type(None)), "tol": (float, int),
               "newton_tol": (float, int), "T_max": (float, int), "max_steps": (int, type(None)),
               "output_interval": (float, int, type(None)), "checkpoint_interval": (float, int, type(None)),
-              "stability": bool, "refine": (str, type(None)), "diagnose": bool}
+              "stability": bool, "refine": (str, type(None)), "diagnose": bool,
+              "from_start": bool}
 
 
 #: keys a case.json of an earlier version may lack (their Case default applies)
-CASE_OPTIONAL = {"rtol", "mesh", "diagnose"}
+CASE_OPTIONAL = {"rtol", "mesh", "diagnose", "from_start"}
 
 
 def _case_data(path, error, required=(), all_params=False):

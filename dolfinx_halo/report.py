@@ -86,6 +86,7 @@ def summarize(model, case, result, dt, profile):
         "mean_A": diag["mean_A"],
         "mean_e": (diag["mesh_strain"] + core["e"]) / diag["droplet_volume"] if core["e"] is not None else None,
         "core_content": core,
+        "mean_e_reason": core.get("e_reason"),
         "influx_A": diag["influx_A"],
         "dolfinx_version": DOLFINX_VERSION,
         "case": {k: v for k, v in case.to_dict().items() if k != "params"},
@@ -96,16 +97,22 @@ def core_content(diag, centre, profile, d, comm):
     """What the core a graded mesh leaves out (r < r_min) holds: A and, for the
     linear law, e from the flux into it (Functionals.diagnostics); for the
     quadratic law e from the centre's power law e ~ e(r_min) (r / r_min)^p,
-    |core| d / (p + d), where the fitted p is above -d (else None: a point
+    |core| d / (p + d), where the fitted p is above -d, e(r_min) |core| where
+    no power law is resolved (e regular), else None with 'e_reason' (a point
     mass of e, whose quadratic relaxation has no meaning, and no mean_e)."""
     core = dict(diag["core_content"])
     if core["e"] is None:
-        value = None
+        value, why = None, None
         if comm.rank == 0:
             p = centre.get("e_exponent")
             if p is not None and np.isfinite(p) and p > -d:
                 value = float(profile["e"][0] * core["volume"] * d / (p + d))
-        core["e"] = comm.bcast(value, root=0)
+            elif p is None or not np.isfinite(p):  # no power law resolved: e is regular there
+                value = float(profile["e"][0] * core["volume"])
+            else:
+                why = (f"the quadratic law's e ~ r^{p:.3g} at the centre (p <= -{d}): a point mass of e, "
+                       f"whose quadratic relaxation has no meaning")
+        core["e"], core["e_reason"] = comm.bcast((value, why), root=0)
     return core
 
 

@@ -20,6 +20,7 @@ from .driver.probe import diagnose, rescue
 from .driver.probe import diagnosis_in_words
 from .driver.refinement import PTC_MAX_CELLS, policy, refine, wants_refinement
 from .driver.result import NO_ANSWER
+from .driver.start import check_start, start_in_words
 from .io.checkpoint import CheckpointWriter, checkpoint_identity, identity, latest_checkpoint, read_checkpoint
 from .io.files import write_csv, write_json
 from .io.progress import Progress
@@ -71,6 +72,7 @@ def run(case, out=None, comm=MPI.COMM_WORLD, observers=(), log=print, initial_st
     case, result = _refined(case, out, model, result, observers, log, finer)
     if case.diagnose and result.status in NO_ANSWER:
         result = _diagnosed(case, out, result, observers, log, asked)
+    _from_start(case, result)
     result.summary["cells_asked"] = asked
     result.found_first = found_first or (result.found and result.model is model)
     _finish(out, result, comm, log, wall0)
@@ -133,6 +135,30 @@ def _diagnosed(case, out, result, observers, log, asked):
                                f"{'is not certified: ' + ', '.join(result.failed_checks) if solved else 'fails'}"}
     result.diagnosis = result.summary["diagnosis"] = diagnosis
     return result
+
+
+def _from_start(case, result):
+    """summary.json's reached_from_start (dolfinx_halo.driver.start): a steady answer
+    the uniform start does not reach is no answer (the check 'reached_from_start'
+    fails; a collapse becomes the run's diagnosis)."""
+    summary = result.summary
+    if not case.steady or result.status != "steady" or not case.from_start:
+        why = ("a time-accurate run: its own march is the start's" if not case.steady else
+               "no steady answer" if result.status != "steady" else "not asked (the case's from_start is off)")
+        summary.update(reached_from_start=None, from_start=None, from_start_reason=why)
+        return
+    facts = check_start(result.model.geometry, case.params, result.profile, summary["centre"], result.model.comm)
+    summary.update(reached_from_start=facts["reached_from_start"], from_start=facts.get("from_start"),
+                   from_start_reason=facts.get("reason"))
+    if facts["reached_from_start"] is False:
+        result.checks["reached_from_start"] = {"value": False, "limit": True, "ok": False,
+                                               "fix": "none: the dynamics from the uniform start go elsewhere"}
+        result.status = "unresolved"
+        result.add_message(f"not the state the uniform start reaches: {start_in_words(facts)}")
+        fate = facts["from_start"]
+        if fate["kind"] == "collapse":
+            result.diagnosis = {"method": "characteristics", **fate}
+        summary.update(result.facts(), diagnosis=result.diagnosis)
 
 
 def resume(out, comm=MPI.COMM_WORLD, T=None, observers=(), log=print):

@@ -21,8 +21,9 @@ def test_a_myosin_focus_is_counted_in_the_means_and_follows_its_law(geometry, d)
     1 + d V0 e_b (measured 5e-5 to 4e-4); the regime is the myosin one, A, e ~ r^(-d/2),
     V ~ r^(1 - d/2), fitted within 2 % (measured 0.8 %, 0.04 %, 0.8 %)."""
     p = Parameters(**MYOSIN)
-    s = run(Case(geometry=geometry, cells=40, steady=True, params=p, stability=False, diagnose=False),
-            **QUIET).summary
+    # the steady state itself (the uniform start blows up before it: tests/test_start.py)
+    s = run(Case(geometry=geometry, cells=40, steady=True, params=p, stability=False, diagnose=False,
+                 from_start=False), **QUIET).summary
     assert s["status"] == "steady", s["message"]
     assert abs(s["mean_A"] / ((d * p.V0 + p.B) / p.Gamma) - 1) < 1e-3
     assert abs(s["mean_e"] / (1 + d * p.V0 * p.e_b) - 1) < 1e-3

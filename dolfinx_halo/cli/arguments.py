@@ -24,6 +24,8 @@ def case_from_args(args, ranks=1):
         changes["stability"] = False
     if args.no_diagnose:
         changes["diagnose"] = False
+    if args.no_from_start:
+        changes["from_start"] = False
     if args.T is not None:
         changes.update(T=args.T, steady=False)
     elif args.steady:

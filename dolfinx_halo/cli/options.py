@@ -82,6 +82,9 @@ def add_discretisation_options(p, required=True):
     g.add_argument("--newton-tol", type=float, default=None,
                    help="newton: steady when |F| / |F(uniform state)| is below this (default 1e-10)")
     g.add_argument("--no-stability", action="store_true", help="newton: skip the eigenvalues of the steady state")
+    g.add_argument("--no-from-start", action="store_true",
+                   help="a radial steady answer is not held against what the uniform start does (default: it "
+                        "is marched along its characteristics; a collapse first makes the answer unresolved)")
     g.add_argument("--no-diagnose", action="store_true",
                    help="a run without an answer ends there (default: it is probed for why: a collapse, an "
                         "oscillation, an unstable state, a step too large or a solver failure; a steady search "

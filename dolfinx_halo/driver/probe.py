@@ -31,6 +31,7 @@ import numpy as np
 from ..evaluation import global_extremum
 from .checks import TIME_ERROR
 from .result import stability_facts
+from .start import collapse_in_words, collapse_of_start
 from .trackers import Tracker
 
 PROBE_TIME = 100.0
@@ -165,6 +166,9 @@ def diagnose(geometry, params, cells, comm, T=None, transient=False):
     ``T`` (its adaptive probe completing to T, or settling before it, means its
     step was too large)."""
     wall0 = time.perf_counter()
+    fate = collapse_of_start(geometry, params, comm, T if transient else None)  # along characteristics (radial)
+    if fate is not None and fate["kind"] == "collapse" and (not transient or T is None or fate["blow_up_time"] <= T):
+        return {"method": "characteristics", **fate, "wall_s": time.perf_counter() - wall0}
     n = geometry.probe_cells(cells)
     model, h, result = run_probe(geometry, params, n, comm, T=T)
     tighter = _time_error_only(result) if transient else None
@@ -244,6 +248,8 @@ def _unstable_or_failure(model, evidence, result):
 def diagnosis_in_words(diagnosis):
     """One phrase for a diagnosis."""
     kind = diagnosis.get("kind")
+    if kind == "collapse" and diagnosis.get("method") == "characteristics":
+        return collapse_in_words(diagnosis)
     if kind == "collapse":
         when = diagnosis.get("blow_up_time")
         fits = [t for t in diagnosis.get("blow_up_times") or () if t is not None]

@@ -134,6 +134,12 @@ class Geometry(Output):
     #: 32 cells took 82 s, and no probe there settled or collapsed in 1283)
     probe_steps = 300
 
+    def start_fate(self, params, **options):
+        """What the uniform start does, marched along its characteristics
+        (dolfinx_halo.start.outcome.what_the_start_does, with its ``options``), where the
+        geometry has that reduction (radial ones); else None."""
+        return None
+
     def probe_mesh(self, params):
         """The geometry on the mesh a probe's time loop runs on (dolfinx_halo.driver.probe)."""
         return self.meshed("uniform")

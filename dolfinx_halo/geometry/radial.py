@@ -29,6 +29,7 @@ from ..exact import density_alpha0
 from ..forms import SPHERE_AREA
 from ..forms import Radial as RadialOperators
 from ..io.files import read_csv
+from ..start.outcome import what_the_start_does
 from .base import Geometry
 from .radial_nodes import focused_nodes, graded_nodes
 
@@ -162,6 +163,9 @@ class Radial(Geometry):
         return self.meshed("uniform")
 
     probe_steps = 2000
+
+    def start_fate(self, params, **options):
+        return what_the_start_does(params, self.dim, radius=self.size, **options)
 
     def probe_mesh(self, params):
         """The focused mesh (graded toward the centre, and toward R = 1 for the layer of

@@ -89,7 +89,8 @@ class Solver:
         self.solves += 1
         starts = sorted(self.found[k], key=lambda s: distance(s[0], p))[:3]
         case = Case(geometry=self.geometry.name, mesh=self.geometry.mesh_kind, cells=model.cells, steady=True,
-                    params=p, stability=stability, refine="off", diagnose=False)
+                    params=p, stability=stability, refine="off", diagnose=False,
+                    from_start=False)
         with progress.silenced():
             result = run(case, comm=MPI.COMM_SELF, log=lambda *a, **k: None, model=model, starts=starts)
         if not result.steady:

@@ -16,7 +16,7 @@ from .sweep import classify
 
 #: summary.json keys copied into table.csv
 TABLE_KEYS = ("peak_r", "peak_A", "centre_A", "min_A", "max_e", "mean_A", "mean_e", "t_end", "steps",
-              "steady", "status", "solver", "residual", "message", "wall_s")
+              "steady", "status", "solver", "residual", "message", "wall_s", "reached_from_start")
 
 
 @dataclass
@@ -60,6 +60,7 @@ def run_family(variants, out, comm=MPI.COMM_WORLD, log=print, observers=None):
         row.update({k: summary[k] for k in TABLE_KEYS})
         row["location"] = classify(profile["r"], profile["A"]) if summary["steady"] else "not steady"
         row["max_outward_V"] = float(np.max(profile["V"]))
+        row["start"] = (summary.get("from_start") or {}).get("kind")  # what the uniform start does
         row["stable"], row["max_growth"], row["oscillatory"] = stability_facts(summary.get("stability"))
         rows.append(row)
         log(f"{v.label}: {row['location']}, peak R = {row['peak_r']:.3f}, A = {row['peak_A']:.4g}, "

@@ -51,7 +51,8 @@ def run_phase(case, out, alphas, gammas, v0s, points=(), comm=None, log=print, m
     log(f"phase: {len(params)} steady states ({solver}) on {comm.size} rank(s), {case.geometry}, "
         f"{case.cells} cells")
     each = replace(case, solver=solver, cfl=case.cfl or 16.0, max_steps=max_steps, steady=True, T=None,
-                   refine=policy(case.refine, geometry, True), diagnose=True)  # every point: a run of this
+                   refine=policy(case.refine, geometry, True), diagnose=True,
+                   from_start=False)  # every point: a run of this
     visited = sweep(each, [params[i] for i in order], comm=comm, log=log, chunks=chunks)
     results = [None] * len(params)
     for i, r in zip(order, visited):

@@ -104,6 +104,17 @@ def box_counts(rows):
             "solver_failures": [r["index"] for r in mine if r["diagnosis"] == "solver_failure"]}
 
 
+def reached_counts(rows):
+    """Of the radial steady cases that found a steady state (answered, or made unresolved by what the
+    start does): how many the start reaches (true), does not (false: it collapses, settles elsewhere
+    or oscillates) and how many were not decided (null)."""
+    mine = [r for r in rows if r["kind"] == "steady" and (r["status"] == "steady" or r["from_start"])]
+    return {"true": sum(r["reached_from_start"] is True for r in mine),
+            "false": sum(r["reached_from_start"] is False for r in mine),
+            "null": sum(r["reached_from_start"] is None for r in mine),
+            "null_cases": [r["index"] for r in mine if r["reached_from_start"] is None]}
+
+
 def run_one(index, kind, case, out):
     """Run one case into out/cNNNN; returns its row (the run's facts)."""
     folder = os.path.join(out, f"c{index:04d}")
@@ -119,14 +130,16 @@ def run_one(index, kind, case, out):
                    found_by_probe=bool(summary.get("found_by_probe")), diagnosis=diagnosis.get("kind", ""),
                    why=diagnosis_in_words(diagnosis)[:300] if diagnosis else "",
                    negative_steady=bool(summary["status"] == "steady"
-                                        and summary["min_A"] < -NEGATIVE * abs(summary["peak_A"])))
+                                        and summary["min_A"] < -NEGATIVE * abs(summary["peak_A"])),
+                   reached_from_start=summary.get("reached_from_start"),
+                   from_start=(summary.get("from_start") or {}).get("kind", ""))
     except SolverError as err:  # a solve with no solution (e.g. a factorisation of non-finite entries)
         row.update(status="diverged", failed_checks="", cells_used=case.cells, message=str(err)[:300],
                    found_by_probe=False, diagnosis="solver_failure", why=f"solver failure: {err}"[:300],
-                   negative_steady=False)
+                   negative_steady=False, reached_from_start=None, from_start="")
     except ValueError as err:  # a case the model is not defined for (e.g. 2 eta + eta' <= 0)
         row.update(status="invalid", failed_checks="", cells_used=case.cells, message=str(err)[:300],
-                   found_by_probe=False, diagnosis="", why="", negative_steady=False)
+                   found_by_probe=False, diagnosis="", why="", negative_steady=False, reached_from_start=None, from_start="")
     row["wall_s"] = time.perf_counter() - wall0
     return row
 
@@ -166,6 +179,7 @@ def run_stress(out, points=500, seed=0, quick=False, comm=MPI.COMM_WORLD, log=pr
                "undiagnosed": sum(r["status"] in NO_ANSWER and not r["diagnosis"]
                                   for r in rows),
                "negative_steady": sum(r["negative_steady"] for r in rows),
+               "reached_from_start": reached_counts(rows),
                "paper_box": box_counts(rows),
                "wall_s": time.perf_counter() - wall0}
     if comm.rank == 0:
@@ -200,6 +214,10 @@ def table(summary):
                      f"{box['counts']['steady'] + box['counts']['completed']} answered, solver failures "
                      f"{box['diagnoses']['solver_failure']}" +
                      (f" (cases {', '.join(map(str, box['solver_failures']))})" if box["solver_failures"] else ""))
+    reached = summary.get("reached_from_start")
+    if reached:
+        lines.append(f"radial steady states and the uniform start: reached {reached['true']}, not reached "
+                     f"{reached['false']}, not decided {reached['null']}")
     lines.append(f"silent failures (reported steady/completed, rejected by the judge): "
                  f"{summary['silent_failures']} of {summary['points']}; refined: {summary['refined']}; "
                  f"{summary['wall_s']:.0f} s on {summary['ranks']} rank(s)")

@@ -92,7 +92,7 @@ def solve_point(case, model, params, starts=(), finer=None):
     the point is reported on the mesh it ended on, while ``model`` keeps the
     coarse state for the continuation of the next point. A PointResult."""
     wall0 = time.perf_counter()
-    point = replace(case, params=params)
+    point = replace(case, params=params, from_start=False)  # a study point: not marched (driver/start.py)
     continued = (case.solver or "newton") in CONTINUED
     result = run(point, comm=MPI.COMM_SELF, log=lambda *a, **k: None, model=model,
                  starts=list(starts) if continued else None, finer=finer,

@@ -46,7 +46,7 @@ class Problem:
     def __init__(self, profiles, geometry, names, base, cells=200, comm=MPI.COMM_SELF):
         self.profiles, self.names, self.base, self.cells = list(profiles), list(names), base, int(cells)
         self.case = Case(geometry=geometry, cells=self.cells, steady=True, params=base, stability=False,
-                         refine="off", diagnose=False)
+                         refine="off", diagnose=False, from_start=False)
         g = self.case.geometry_object()
         radii = [p.radius_um for p in self.profiles]  # all given or none (check_request)
         self.ratio = [1.0 if r is None else V0_at_radius(1.0, r, radii[0]) for r in radii]  # V0_k / V0

@@ -22,7 +22,8 @@ def synthetic_profile(params, geometry="sphere", points=60, noise=0.03, scale=1.
     ``radius_um``), intensity = scale A + noise scale max(A) N(0, 1) (noise of the
     same size at every point, seeded), weights 1; A the steady state of
     ``params`` on ``cells`` cells (V0 is the droplet's own)."""
-    case = Case(geometry=geometry, cells=cells, steady=True, params=params, stability=False, diagnose=False)
+    case = Case(geometry=geometry, cells=cells, steady=True, params=params, stability=False, diagnose=False,
+                from_start=False)
     with progress.silenced():
         result = run(case, comm=MPI.COMM_SELF, log=lambda *a, **k: None)
     if not result.steady:

@@ -1,0 +1,113 @@
+"""Does the uniform start reach the steady answer? (summary.json's
+``reached_from_start`` and ``from_start``.)
+
+In radial symmetry the start is marched along its characteristics
+(:func:`dolfinx_halo.start.outcome.what_the_start_does`, rank 0, broadcast):
+
+* it collapses (a converged blow-up time): ``reached_from_start`` false, and a
+  steady answer becomes no answer (status 'unresolved', the check
+  'reached_from_start' failed, the collapse as the run's diagnosis);
+* it settles to the answer's profile (within REACHED of max A on the resolved radii):
+  true, with the time it settles at;
+* it settles elsewhere, oscillates, or the march is undecided: false (the other
+  state's peak; the check fails) or null (the reason), respectively.
+
+Other geometries, time-accurate runs and cases with ``from_start`` off get null
+and the reason.
+"""
+
+import numpy as np
+
+
+#: the settled profile agrees with the steady answer's within this fraction of max A
+#: (or 5 times the march's own change from cells to 2 cells, if larger)
+REACHED = 0.02
+
+
+def check_start(geometry, params, profile, centre, comm) -> dict:
+    """{'reached_from_start': True/False/None, 'from_start': the march's outcome,
+    'reason': why null}; ``profile`` the steady answer's profile columns (rank 0),
+    ``centre`` its centre report (resolved_to)."""
+    out = None
+    if comm.rank == 0:
+        radius = geometry.radius()
+        fate = geometry.start_fate(params, target=_target(profile, centre, radius))
+        out = {"reached_from_start": None, "reason": f"the start is marched in radial symmetry only (the "
+               f"{geometry.name} has no such reduction)"} if fate is None else \
+            {**_verdict(fate, profile, centre, radius), "from_start": _plain(fate)}
+    return comm.bcast(out, root=0)
+
+
+#: the diagnosis of a run without an answer asks only whether the start collapses, within this many
+#: steps of the march (a few seconds: collapses come early; a later one is left to the probe)
+DIAGNOSIS_STEPS = 10_000
+
+
+def collapse_of_start(geometry, params, comm, T=None) -> dict | None:
+    """Whether (and when) the uniform start collapses by T (default: the march's horizon)
+    within DIAGNOSIS_STEPS steps (rank 0's march, broadcast; JSON-able): the outcome, or
+    None where the geometry has no march."""
+    fate = None
+    if comm.rank == 0:
+        fate = geometry.start_fate(params, T_max=T, max_steps=DIAGNOSIS_STEPS, collapse_only=True)
+        fate = None if fate is None else _plain(fate)
+    return comm.bcast(fate, root=0)
+
+
+def _compared(profile, centre, radius):
+    """(r in droplet radii, the mask of r compared): r >= 0.02 and outside a singular centre's core."""
+    r = np.asarray(profile["r"]) / radius
+    inner = max(0.02, centre.get("resolved_to", 0.0) / radius if centre.get("singular") else 0.0)
+    return r, r >= inner
+
+
+def _target(profile, centre, radius):
+    """The answer's profile where it is compared (in droplet radii), and how near counts as
+    converging to it (a quarter of REACHED)."""
+    r, keep = _compared(profile, centre, radius)
+    return r[keep], np.asarray(profile["A"])[keep], REACHED / 4
+
+
+def _verdict(fate, profile, centre, radius):
+    kind = fate["kind"]
+    if kind == "collapse":
+        return {"reached_from_start": False, "reason": "the start blows up first"}
+    if kind == "oscillation":
+        return {"reached_from_start": False, "reason": f"the start oscillates (period {fate['period']:.3g})"}
+    if kind != "settles":
+        return {"reached_from_start": None, "reason": fate["reason"]}
+    gap = fate["target_distance"]
+    limit = max(REACHED, 5.0 * (fate["profile_change"] or 0.0))
+    fate["difference"] = gap
+    if gap <= limit:
+        return {"reached_from_start": True, "difference": gap, "limit": limit}
+    j = int(np.argmax(fate["profile_A"][1:])) + 1
+    return {"reached_from_start": False, "difference": gap, "limit": limit,
+            "reason": f"the start settles to another state (peak A = {fate['profile_A'][j]:.4g} at R = "
+                      f"{fate['profile_r'][j] * radius:.3g}; {100 * gap:.2g} % of max A from this one)"}
+
+
+def _plain(fate):
+    """The outcome as JSON-able numbers (the settled profile left out: profile.csv holds the answer's)."""
+    return {k: (v.tolist() if isinstance(v, np.ndarray) else v) for k, v in fate.items()
+            if not k.startswith("profile_")}
+
+
+def collapse_in_words(fate) -> str:
+    """One phrase for a converged collapse of the start."""
+    where = "at the centre" if fate["where"] == "centre" else f"on the shell R = {fate['R']:.3g}"
+    growth = "" if fate.get("t_growth") is None else f"max A 100-fold by T = {fate['t_growth']:.5g}; "
+    law = "" if fate.get("exponent") is None else f"A ~ (T* - T)^-{fate['exponent']:.3g}; "
+    return (f"collapse: the uniform start blows up {where} at T* = {fate['blow_up_time']:.5g} +- "
+            f"{fate['blow_up_time_error']:.1g} ({growth}{law}marched along its characteristics, converged in "
+            f"cells and rtol)")
+
+
+def start_in_words(facts) -> str:
+    """One phrase: what the start does."""
+    fate = facts.get("from_start") or {}
+    if fate.get("kind") == "collapse":
+        return f"{collapse_in_words(fate)}, before any steady state"
+    if facts.get("reached_from_start"):
+        return f"the uniform start settles to it by T = {fate['t_settled']:.3g}"
+    return facts.get("reason", "")
