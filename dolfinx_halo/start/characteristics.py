@@ -78,10 +78,16 @@ class Characteristics:
 
     def rates(self, s: Cells, x, a, b):
         """(dx, da, db, C) of the cells in the state (x, a, b)."""
+        with np.errstate(all="ignore"):  # a trial stage out of range is rejected by the error control
+            return self._rates(s, x, a, b)
+
+    def _rates(self, s: Cells, x, a, b):
         p, k, inv = self.p, self.k, s.inverted
         vol, A, e = Cells(s.t, x, a, b, inv, s.born).fields(p.e_b)
         S = self._S(A, e)
-        C = float(np.sum(S * vol)) - self.d * self.V0 / k
+        # C from the boundary flux over the cells' own total volume W (= 1): with W in it the
+        # total volume is kept (without, a drift of W grows at the rate k <S> - d V0)
+        C = (float(np.sum(S * vol)) - self.d * self.V0 / k) / float(np.sum(vol))
         D = k * (C - S)
         dx = np.where(inv, p.B * x * a - p.Gamma * x, D * x)
         da = np.where(inv, -p.B * a * a + a * p.Gamma + k * (a * C - self._Su(a, b)), p.B - a * (p.Gamma + D))
@@ -182,7 +188,8 @@ class Characteristics:
         for u in (A, e):
             near &= np.abs(u[j] - u[j + 1]) <= MERGE_TOL * np.maximum(np.abs(u[j]), np.abs(u[j + 1]))
         da = self.rates(s, s.x, s.a, s.b)[1]
-        calm = np.abs(da) < MERGE_RATE * np.maximum(np.abs(s.a), 1e-300)  # not a growing shell
+        growth = np.abs(da) / np.maximum(np.abs(s.a), 1e-300)
+        calm = growth < MERGE_RATE  # not a growing shell
         cand = j[(width < np.minimum(1.0 / self.cells, MERGE_GRADING * R[j])) & near & calm[j] & calm[j + 1]
                  & (A[j] < MERGE_MAX_A) & (A[j + 1] < MERGE_MAX_A)]
         for c in cand[::-1][::2]:  # from the outside in, every other pair: no cell twice

@@ -23,8 +23,8 @@ SETTLE = 1e-6
 CELLS, RTOL, RTOL_LOOSE = 100, 1e-9, 1e-7
 #: a march given a target stops once it has come nearer to it at this many samples in a row
 NEARING = 10
-#: a march gives up (undecided) after this many steps (about 10-20 s on one core)
-MAX_STEPS = 50_000
+#: a march gives up (undecided) after this many steps (a few seconds on one core)
+MAX_STEPS = 20_000
 #: the profile the settled state is compared on (R from 0 to 1)
 RADII = np.linspace(0.0, 1.0, 201)
 
