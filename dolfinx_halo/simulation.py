@@ -155,9 +155,8 @@ def _from_start(case, result):
                                                "fix": "none: the dynamics from the uniform start go elsewhere"}
         result.status = "unresolved"
         result.add_message(f"not the state the uniform start reaches: {start_in_words(facts)}")
-        fate = facts["from_start"]
-        if fate["kind"] == "collapse":
-            result.diagnosis = {"method": "characteristics", **fate}
+        fate = facts["from_start"]  # the run's diagnosis: what the start does instead
+        result.diagnosis = {"method": "characteristics", **fate, "reason": facts.get("reason", "")}
         summary.update(result.facts(), diagnosis=result.diagnosis)
 
 

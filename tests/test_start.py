@@ -137,3 +137,15 @@ def test_the_myosin_focus_of_test_foci_is_not_what_the_start_reaches(d):
     exact = collapse_alpha0(p["Gamma"], p["V0"], p["M"], 0.0, d)
     assert fate["kind"] == "collapse" and fate["where"] == "centre"
     assert abs(fate["blow_up_time"] - exact["t_star"]) <= max(fate["blow_up_time_error"], 1e-9 * exact["t_star"])
+
+
+@formulas
+def test_a_start_that_goes_elsewhere_is_the_runs_diagnosis_in_words():
+    from dolfinx_halo.driver.probe import diagnosis_in_words
+
+    words = diagnosis_in_words({"method": "characteristics", "kind": "settles",
+                                "reason": "the start settles to another state (peak A = 2 at R = 0.3)"})
+    assert words == "what the uniform start does: the start settles to another state (peak A = 2 at R = 0.3)"
+    fate = what_the_start_does(Parameters(alpha=0.0, Gamma=0.5, V0=0.3, M=8.0), 3)
+    words = diagnosis_in_words({"method": "characteristics", **fate})
+    assert words.startswith("collapse: the uniform start blows up at the centre at T* = 0.61779 +- ")

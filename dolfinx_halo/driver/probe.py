@@ -248,8 +248,9 @@ def _unstable_or_failure(model, evidence, result):
 def diagnosis_in_words(diagnosis):
     """One phrase for a diagnosis."""
     kind = diagnosis.get("kind")
-    if kind == "collapse" and diagnosis.get("method") == "characteristics":
-        return collapse_in_words(diagnosis)
+    if diagnosis.get("method") == "characteristics":  # the march of the start (driver/start.py)
+        return collapse_in_words(diagnosis) if kind == "collapse" else \
+            f"what the uniform start does: {diagnosis['reason']}"
     if kind == "collapse":
         when = diagnosis.get("blow_up_time")
         fits = [t for t in diagnosis.get("blow_up_times") or () if t is not None]

@@ -185,12 +185,13 @@ def what_the_start_does(params, d: int, cells: int = CELLS, T_max: float | None 
                         target=None, max_steps: int = MAX_STEPS, collapse_only: bool = False) -> dict:
     """The uniform start's fate, as numbers with their convergence (see the module
     docstring). A collapse (seen at ``cells``, rtol RTOL_LOOSE) is marched at 2, 4 and 8
-    times the cells (rtol RTOL) and at 8 times with RTOL_LOOSE: blow_up_time is the finest, blow_up_time_error the sum of
-    the last change in cells (an upper bound of the finest level's error when the
-    changes shrink at first order or faster) and the change in rtol; a ladder whose
-    changes do not shrink is 'undecided'. A settled start is marched again at 2 cells
-    (its profile compared), unless it came near the target. Every rung's numbers are in 'ladder'. Radii (R, profile_r)
-    are in droplet radii: a droplet of ``radius`` is the unit one with V0 / radius.
+    times the cells (rtol RTOL) and at 8 times with RTOL_LOOSE: blow_up_time is the finest,
+    blow_up_time_error the sum of the last change in cells (an upper bound of the finest
+    level's error when the changes shrink at first order or faster) and the change in
+    rtol; a ladder whose changes do not shrink is 'undecided'. A settled start is marched
+    again at 2 cells (its profile compared), unless it came near the target. Every rung's
+    numbers are in 'ladder'. Radii (R, profile_r) are in droplet radii: a droplet of
+    ``radius`` is the unit one with V0 / radius.
     ``target`` (radii, A there, a distance): a march stops as settled once it comes
     nearer to it NEARING samples in a row and is within the distance (the state it
     converges to is that one); a settled outcome then has 'target_distance'."""
