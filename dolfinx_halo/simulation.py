@@ -201,6 +201,7 @@ def resume(out, comm=MPI.COMM_WORLD, T=None, observers=(), log=print):
         + (f", dT = {dt:.4g}" if dt > 0 else ""))
     _write_case(out, case, comm)
     result = _advance(case, out, model, t0, step0, True, observers, "current", dt if dt > 0 else None)
+    _from_start(case, result)
     _finish(out, result, comm, log, wall0)
     return result
 

@@ -129,11 +129,9 @@ class Characteristics:
             n = len(s.x)
             inv = s.inverted.copy()
             inv[-1] = False
-            if inv.any() and np.min(y[n:2 * n][inv]) < 0:  # past a blow-up: step short of it
-                dt *= 0.5
-                continue
-            if not np.isfinite(err) or err > 1.0:
-                dt = retry_step(dt, err)
+            past = inv.any() and np.min(y[n:2 * n][inv]) < 0  # past a blow-up: step short of it
+            if past or not np.isfinite(err) or err > 1.0:
+                dt = 0.5 * dt if past else retry_step(dt, err)
                 if dt < 1e-14 * max(1.0, s.t):
                     return "step_underflow", None
                 continue
