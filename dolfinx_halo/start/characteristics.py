@@ -35,8 +35,10 @@ U_STOP, BLOW_UP_WITHIN = 1e-7, 1e-4
 MERGE_GRADING, MERGE_TOL, MERGE_MAX_A = 0.05, 1e-2, 1e3
 #: ... and only cells whose A changes by less than MERGE_RATE of itself per unit time
 MERGE_RATE = 0.1
-#: the cells inside R_FLOOR join the innermost
-R_FLOOR = 1e-6
+#: the cells inside FLOOR (in w = R^d: R = 1e-12, 1e-6, 1e-6 in the strip, cylinder, sphere) join the
+#: innermost; a collapsing centre stays well outside it (its w = mass / A is above ~1e-7 mass when
+#: the march stops at 1 / A = U_STOP)
+FLOOR = {1: 1e-12, 2: 1e-12, 3: 1e-18}
 
 
 class Characteristics:
@@ -167,11 +169,11 @@ class Characteristics:
 
     def _reshape(self, s: Cells):
         """Between steps: forms across INVERT, cells merged where packed, the innermost
-        cells inside R_FLOOR merged (unless dense)."""
+        cells inside FLOOR merged."""
         s.set_form()
         self._merge_packed(s)
-        while len(s.x) > 3 and s.edges()[1] < R_FLOOR ** self.d and np.all(s.fields()[1][:2] < MERGE_MAX_A):
-            s.merge(0)  # (never a dense centre: its values are the blow-up's)
+        while len(s.x) > 3 and s.edges()[1] < FLOOR[self.d]:
+            s.merge(0)
 
     def _merge_packed(self, s: Cells):
         n = len(s.x)
