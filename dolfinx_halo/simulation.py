@@ -109,7 +109,8 @@ def _diagnosed(case, out, result, observers, log, asked):
             "kind": "not_probed", "reason": f"no probe on the {model.geometry.name}'s 3D mesh (its time loop "
                                             f"costs minutes): run the radial reduction for why"}
         return result
-    diagnosis = diagnose(model.geometry, case.params, asked, model.comm, T=case.T, transient=not case.steady)
+    diagnosis = diagnose(model.geometry, case.params, asked, model.comm, T=case.T, transient=not case.steady,
+                         march=case.from_start)
     probe = diagnosis.pop("model", None)
     if probe is not None and case.steady:
         solved = rescue(model, probe, case.newton_tol)

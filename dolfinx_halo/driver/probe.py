@@ -159,14 +159,15 @@ def _blow_up(g):
     return {"blow_up_time": float(-icpt / slope), "exponent": float(gamma)}
 
 
-def diagnose(geometry, params, cells, comm, T=None, transient=False):
+def diagnose(geometry, params, cells, comm, T=None, transient=False, march=True):
     """The diagnosis of a case with no answer (a dict with 'kind' in KINDS and
     its evidence; with kind 'settles', also 'model': the probe's Model holding
     the state it reached). ``transient``: the run was a time-accurate one to
     ``T`` (its adaptive probe completing to T, or settling before it, means its
-    step was too large)."""
+    step was too large). ``march``: first ask the march along characteristics whether
+    the start collapses (radial geometries; a study's points turn it off with from_start)."""
     wall0 = time.perf_counter()
-    fate = collapse_of_start(geometry, params, comm, T if transient else None)  # along characteristics (radial)
+    fate = collapse_of_start(geometry, params, comm, T if transient else None) if march else None  # (radial)
     if fate is not None and fate["kind"] == "collapse" and (not transient or T is None or fate["blow_up_time"] <= T):
         return {"method": "characteristics", **fate, "wall_s": time.perf_counter() - wall0}
     n = geometry.probe_cells(cells)
