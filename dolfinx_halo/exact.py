@@ -100,3 +100,16 @@ def collapse_alpha0(Gamma, V0, M, B=0.0, d=3, eta_bar=1.0, growth=100.0):
     t_growth, _ = earliest(1.0 / growth)
     return {"t_star": t_star if np.isfinite(t_star) else None, "tau": tau,
             "t_growth": t_growth if np.isfinite(t_growth) else None}
+
+
+def focusing_rate(params) -> float | None:
+    """The rate of the start's exponential focusing, G ~ A (nu = 1, alpha > 0, M > 0): dense
+    material holds the strain where its stress stays bounded, alpha (e* - 1) = M, and is
+    compressed at the rate its relaxation law keeps that strain at, -D = -R(e*) / e*, so
+    d ln A / dt -> -D - Gamma (docs/numerics.md); None for another law or a rate <= 0."""
+    if params.nu != 1.0 or params.alpha <= 0.0 or params.M <= 0.0:
+        return None
+    e = 1.0 + params.M / params.alpha
+    relax = (e - 1.0) ** 2 if params.relaxation == "quadratic" else e - 1.0
+    rate = relax / e - params.Gamma
+    return float(rate) if rate > 0 else None

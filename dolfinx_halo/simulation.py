@@ -20,7 +20,7 @@ from .driver.probe import diagnose, rescue
 from .driver.probe import diagnosis_in_words
 from .driver.refinement import PTC_MAX_CELLS, policy, refine, wants_refinement
 from .driver.result import NO_ANSWER
-from .driver.start import check_start, start_in_words
+from .driver.start import check_start, march_diagnosis, start_in_words
 from .io.checkpoint import CheckpointWriter, checkpoint_identity, identity, latest_checkpoint, read_checkpoint
 from .io.files import write_csv, write_json
 from .io.progress import Progress
@@ -104,13 +104,32 @@ def _diagnosed(case, out, result, observers, log, asked):
     certifies it); otherwise the result carries the diagnosis (summary.json's
     'diagnosis'). The probe's cells come from the ``asked`` ones, not refinement's."""
     model = result.model
+    what, found = march_diagnosis(model, case.params, case.steady, case.T, case.newton_tol) if case.from_start \
+        else (None, None)
+    if what == "diagnosis":
+        result.diagnosis = result.summary["diagnosis"] = found
+        return result
+    if what == "settled":  # Newton from the march's settled profile certified a state on the run's mesh
+        again = _advance(case, out, model, 0.0, 0, False, observers, "solved")
+        case, again = _refined(case, out, model, again, observers, log)
+        settled = found["kind"] == "settles"
+        got = f"settles by T = {found['t_settled']:.3g}" if settled else f"is at T = {found['ladder'][0]['t_end']:.3g}"
+        again.message = again.summary["message"] = (
+            f"{result.message}; then the uniform start, marched along its characteristics, {got}, and Newton "
+            f"from its profile: {again.message}")
+        if again.status not in NO_ANSWER:
+            log(f"march: the uniform start {got}; the answer is Newton's from its profile")
+            again.summary["found_by_march"], again.start_fate = True, found if settled else None
+            return again
+        result = again
     if model.geometry.probe_cells(asked) is None:
         result.diagnosis = result.summary["diagnosis"] = {
             "kind": "not_probed", "reason": f"no probe on the {model.geometry.name}'s 3D mesh (its time loop "
                                             f"costs minutes): run the radial reduction for why"}
         return result
-    diagnosis = diagnose(model.geometry, case.params, asked, model.comm, T=case.T, transient=not case.steady,
-                         march=case.from_start)
+    diagnosis = diagnose(model.geometry, case.params, asked, model.comm, T=case.T, transient=not case.steady)
+    if found is not None:  # what the march said first (no answer from it)
+        diagnosis["march"] = {"kind": found["kind"], "reason": found.get("reason", "")}
     probe = diagnosis.pop("model", None)
     if probe is not None and case.steady:
         solved = rescue(model, probe, case.newton_tol)
@@ -148,7 +167,8 @@ def _from_start(case, result):
                "no steady answer" if result.status != "steady" else "not asked (the case's from_start is off)")
         summary.update(reached_from_start=None, from_start=None, from_start_reason=why)
         return
-    facts = check_start(result.model.geometry, case.params, result.profile, summary["centre"], result.model.comm)
+    facts = check_start(result.model.geometry, case.params, result.profile, summary["centre"], result.model.comm,
+                        fate=result.start_fate)
     summary.update(reached_from_start=facts["reached_from_start"], from_start=facts.get("from_start"),
                    from_start_reason=facts.get("reason"))
     if facts["reached_from_start"] is False:

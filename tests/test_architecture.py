@@ -15,7 +15,7 @@ pytestmark = pytest.mark.one_process(reason="reads the source files")
 #: the layers, bottom first (a module's layer is that of the longest prefix it has)
 LAYERS = (
     ("dolfinx_halo.compat", "dolfinx_halo.parameters", "dolfinx_halo.units", "dolfinx_halo.exact",
-     "dolfinx_halo.convergence", "dolfinx_halo.version", "dolfinx_halo.forms"),
+     "dolfinx_halo.convergence", "dolfinx_halo.version", "dolfinx_halo.forms", "dolfinx_halo.schedule"),
     ("dolfinx_halo.evaluation", "dolfinx_halo.centre", "dolfinx_halo.solvers", "dolfinx_halo.start"),
     ("dolfinx_halo.io",),
     ("dolfinx_halo.geometry",),

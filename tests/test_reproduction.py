@@ -113,12 +113,13 @@ def test_myosin_scene_reports_every_variant(tmp_out):
     """Fig. 5A (demo_myosin --quick, 60 cells): M = 0, 1, 2 are linearly
     stable steady halos (Newton) with inward flow that speeds up with M. M = 5 (a
     sharp ridge near the edge) was 'unresolved' at 60 cells (grid-scale extrema, no
-    state at 480); the probe's time loop now settles on its focused mesh and Newton
-    certifies the state, refined to 3840 graded cells: a shell with the exact means
+    state at 480); the uniform start, marched along its characteristics to its step budget, and
+    Newton from where it got to certifies the state (before the march: from the probe's settled time
+    loop), refined to 3840 graded cells: a shell with the exact means
     (d V0 + B) / Gamma = 1.2 and 1 + d V0 e_b = 4 (measured 1.2000002, 4.0000008); its
     growth rates on the uniform mesh are not found (stable is None, said in the
-    summary). M = 10 stays 'not_steady' (round-off decides which state the search
-    ends in, A = 938 or 19117 on 1 or 2 ranks; measured alike on 1 and 2 ranks)."""
+    summary). M = 10 has no certified answer (from the march's profile a state with grid-scale
+    extrema at the cap of 3840 cells: unresolved)."""
     verdict = run_scene("demo_myosin", os.path.join(tmp_out, "myosin"), quick=True, log=lambda *a: None)
     v = verdict["variants"]
     for M in (0, 1, 2):
@@ -129,10 +130,15 @@ def test_myosin_scene_reports_every_variant(tmp_out):
     assert m5["steady"] and m5["status"] == "steady" and m5["location"] == "shell" and m5["stable"] is None, m5
     with open(os.path.join(tmp_out, "myosin", "M5", "summary.json")) as f:
         s5 = json.load(f)
-    assert s5["found_by_probe"]["kind"] == "settles" and all(c["ok"] for c in s5["checks"].values())
+    # Newton went on from where the march got to (T = 68, at its step budget: 6813 cells held, the ridge's
+    # cells not merged), so whether the start reaches it is undecided, and said
+    assert s5["found_by_march"] is True and s5["reached_from_start"] is None and "budget" in s5["from_start_reason"]
+    assert all(c["ok"] for c in s5["checks"].values())
     assert abs(s5["mean_A"] / 1.2 - 1) < 1e-5 and abs(s5["mean_e"] / 4.0 - 1) < 1e-5
     assert s5["stability"]["computed"] is False and s5["stability"]["reason"]
-    assert not m10["steady"] and m10["status"] == "not_steady" and "above tol 1e-10" in m10["reason"], m10
+    # M = 10: Newton from where the march got to (T = 13.9) finds a state, but with grid-scale extrema
+    # still at the refinement's cap of 3840 cells: unresolved (before the march: not_steady)
+    assert not m10["steady"] and m10["status"] == "unresolved" and "3840" in m10["reason"], m10
 
 
 @pytest.mark.one_process(reason="COMM_SELF models only")

@@ -31,7 +31,7 @@ import numpy as np
 from ..evaluation import global_extremum
 from .checks import TIME_ERROR
 from .result import stability_facts
-from .start import collapse_in_words, collapse_of_start
+from .start import collapse_in_words
 from .trackers import Tracker
 
 PROBE_TIME = 100.0
@@ -48,8 +48,10 @@ MIN_CYCLES, REGULAR, SUSTAINED, AMPLITUDE = 3, 0.25, 0.5, 1e-3
 #: the confirmation on finer meshes: relative agreement of the growth time (or the period) on two
 #: neighbouring levels of the ladder n, 2n, 4n (CONFIRM_LEVELS meshes at most)
 AGREE, CONFIRM_LEVELS = 0.02, 3
-#: what a diagnosis can be ('not_probed': a 3D mesh, where no probe runs)
-KINDS = ("settles", "collapse", "oscillation", "unstable", "step_too_large", "solver_failure", "not_probed")
+#: what a diagnosis can be ('focusing': the march's exponential growth, driver/start.py; 'not_probed':
+#: a 3D mesh, where no probe runs)
+KINDS = ("settles", "collapse", "focusing", "oscillation", "unstable", "step_too_large", "solver_failure",
+         "not_probed")
 
 
 class History(Tracker):
@@ -159,17 +161,13 @@ def _blow_up(g):
     return {"blow_up_time": float(-icpt / slope), "exponent": float(gamma)}
 
 
-def diagnose(geometry, params, cells, comm, T=None, transient=False, march=True):
+def diagnose(geometry, params, cells, comm, T=None, transient=False):
     """The diagnosis of a case with no answer (a dict with 'kind' in KINDS and
     its evidence; with kind 'settles', also 'model': the probe's Model holding
     the state it reached). ``transient``: the run was a time-accurate one to
     ``T`` (its adaptive probe completing to T, or settling before it, means its
-    step was too large). ``march``: first ask the march along characteristics whether
-    the start collapses (radial geometries; a study's points turn it off with from_start)."""
+    step was too large)."""
     wall0 = time.perf_counter()
-    fate = collapse_of_start(geometry, params, comm, T if transient else None) if march else None  # (radial)
-    if fate is not None and fate["kind"] == "collapse" and (not transient or T is None or fate["blow_up_time"] <= T):
-        return {"method": "characteristics", **fate, "wall_s": time.perf_counter() - wall0}
     n = geometry.probe_cells(cells)
     model, h, result = run_probe(geometry, params, n, comm, T=T)
     tighter = _time_error_only(result) if transient else None

@@ -70,6 +70,7 @@ class Result:
     model: object = None
     case: object = None
     found_first: bool = False  # run(): the search found its state on the given model (before refinement)
+    start_fate: dict | None = None  # the march whose settled profile Newton went on from (driver/start.py)
 
     @property
     def steady(self):

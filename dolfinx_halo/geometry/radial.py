@@ -31,6 +31,7 @@ from ..forms import Radial as RadialOperators
 from ..io.files import read_csv
 from ..start.outcome import what_the_start_does
 from .base import Geometry
+from .radial_fields import set_fields
 from .radial_nodes import focused_nodes, graded_nodes
 
 #: the finest radial mesh refinement goes to
@@ -261,26 +262,14 @@ class Radial(Geometry):
         return 2 * cells if 2 * cells <= MAX_RADIAL_CELLS else None
 
     def transfer(self, source, target):
-        """Linear interpolation in R of the source's state (collective); below the
-        source's first node (a mesh reaching deeper) the local power laws of its two
-        innermost nodes, A, e ~ r^s and V ~ r."""
-        columns = radial_profile(source.state())
-        columns = source.comm.bcast(columns, root=0)
-        r = columns["r"]
-        for u, name in ((target.A, "A"), (target.e, "e"), (target.V, "V")):
-            x = u.function_space.tabulate_dof_coordinates()[:, 0]
-            y = columns[name]
-            values = np.interp(x, r, y)
-            deeper = (x < r[0]) & (x > 0)  # a node at R = 0 keeps the innermost value
-            if np.any(deeper) and r[0] > 0:
-                if name == "V":
-                    values[deeper] = y[0] * x[deeper] / r[0]
-                elif y[0] > 0 and y[1] > 0:
-                    values[deeper] = y[0] * (x[deeper] / r[0]) ** (np.log(y[1] / y[0]) / np.log(r[1] / r[0]))
-            u.x.array[:] = values
-            u.x.scatter_forward()
-        target.commit()
+        """Linear interpolation in R of the source's state (collective)."""
+        columns = source.comm.bcast(radial_profile(source.state()), root=0)
+        self.set_profile(target, columns)
         return True
+
+    def set_profile(self, target, columns):
+        """Set ``target``'s fields named in ``columns`` (radial_fields.set_fields)."""
+        set_fields(target, columns)
 
     def estimated_unknowns(self, cells, degree, vdegree):
         # beyond ESTIMATE_CELLS the nodes are not made (1e9 cells took 24 s to refuse): the cells of

@@ -4,6 +4,8 @@ import os
 
 import numpy as np
 
+from ..schedule import map_jobs
+
 
 class FrameWriter:
     """PNG images of A on a 2D mesh at the given times, at the start (unless
@@ -35,13 +37,15 @@ class FrameWriter:
             self.paths.append(path)
 
     def draw(self, comm):
-        """Draw the gathered frames, dealt to the ranks in turn (collective)."""
+        """Draw the gathered frames, each on the rank that comes free first (collective)."""
         from .plotting import plot_triangle_field
 
-        jobs = comm.scatter([self._jobs[r::comm.size] for r in range(comm.size)] if comm.rank == 0 else None,
-                            root=0)
-        for path, coords, values, title in jobs:
+        jobs = comm.bcast(self._jobs if comm.rank == 0 else None, root=0)
+        def draw_one(job):
+            path, coords, values, title = job
             plot_triangle_field(coords, values, path, title, "F-actin density A", vmin=0.0, vmax=self.vmax)
+
+        map_jobs(draw_one, jobs, comm)
         self._jobs = []
         comm.barrier()
 

@@ -24,7 +24,7 @@ steps landing on the birth times.
 import numpy as np
 
 from .cells import Cells
-from .integrator import dp54_step, next_step, retry_step
+from .integrator import dp54_step, next_step, next_step_order2, retry_step, rosenbrock23_step, structured_solver
 
 #: a cell whose 1 / A falls below U_STOP and would reach 0 within BLOW_UP_WITHIN at its rate
 #: blows up (exponential growth has u / |du/dt| fixed, a finite-time blow-up has it go to 0)
@@ -39,6 +39,12 @@ MERGE_RATE = 0.1
 #: innermost; a collapsing centre stays well outside it (its w = mass / A is above ~1e-7 mass when
 #: the march stops at 1 / A = U_STOP)
 FLOOR = {1: 1e-12, 2: 1e-12, 3: 1e-18}
+#: a march whose fastest own rate times the birth period exceeds STIFF steps by the L-stable
+#: Rosenbrock triple (DP5(4)'s real stability interval is ~3.3 steps' worth)
+STIFF = 10.0
+#: the march's budget of max_steps steps is also one of WORK_CELLS * max_steps cells stepped (a step
+#: costs ~ its cells: a ridge whose cells do not merge held 6813 of them at T = 68)
+WORK_CELLS = 1000
 
 
 class Characteristics:
@@ -84,12 +90,22 @@ class Characteristics:
             return self._rates(s, x, a, b)
 
     def _rates(self, s: Cells, x, a, b):
+        C, _, _ = self._C(s, x, a, b)
+        return (*self._local(s, x, a, b, C), C)
+
+    def _C(self, s: Cells, x, a, b):
+        """(C, S vol, vol) per cell: C from the boundary flux over the cells' own total volume
+        W (= 1): with W in it the total volume is kept (without, a drift of W grows at the
+        rate k <S> - d V0)."""
+        vol, A, e = Cells(s.t, x, a, b, s.inverted, s.born).fields(self.p.e_b)
+        Svol = self._S(A, e) * vol
+        return (float(np.sum(Svol)) - self.d * self.V0 / self.k) / float(np.sum(vol)), Svol, vol
+
+    def _local(self, s: Cells, x, a, b, C):
+        """(dx, da, db) of each cell from its own (x, a, b) and C."""
         p, k, inv = self.p, self.k, s.inverted
         vol, A, e = Cells(s.t, x, a, b, inv, s.born).fields(p.e_b)
         S = self._S(A, e)
-        # C from the boundary flux over the cells' own total volume W (= 1): with W in it the
-        # total volume is kept (without, a drift of W grows at the rate k <S> - d V0)
-        C = (float(np.sum(S * vol)) - self.d * self.V0 / k) / float(np.sum(vol))
         D = k * (C - S)
         dx = np.where(inv, p.B * x * a - p.Gamma * x, D * x)
         da = np.where(inv, -p.B * a * a + a * p.Gamma + k * (a * C - self._Su(a, b)), p.B - a * (p.Gamma + D))
@@ -100,34 +116,78 @@ class Characteristics:
         dx[-1] = inflow + D[-1] * vol[-1]
         da[-1] = inflow + p.B * vol[-1] - p.Gamma * a[-1]
         db[-1] = inflow * p.e_b + self._relax(e[-1]) * vol[-1]
-        return dx, da, db, C
+        return dx, da, db
+
+    def jacobian(self, s: Cells, y):
+        """The rates' Jacobian at y = (x, a, b) as (blocks (n, 3, 3): each cell's own
+        d(rates)/d(x, a, b) at fixed C, F (3n): d(rates)/dC, c (3n): dC/dy): J = blockdiag
+        + F c^T (each cell is coupled to the others only through C)."""
+        n = len(s.x)
+        with np.errstate(all="ignore"):
+            parts = [y[:n], y[n:2 * n], y[2 * n:]]
+            C, Svol, vol = self._C(s, *parts)
+            f0 = np.stack(self._local(s, *parts, C))
+            W = float(np.sum(vol))
+            blocks, c = np.empty((n, 3, 3)), np.empty((3, n))
+            for j in range(3):
+                h = 1e-7 * np.maximum(np.abs(parts[j]), 1e-12)
+                moved = [q + h if i == j else q for i, q in enumerate(parts)]
+                blocks[:, :, j] = ((np.stack(self._local(s, *moved, C)) - f0) / h).T
+                _, Svol1, vol1 = self._C(s, *moved)
+                c[j] = ((Svol1 - Svol) - C * (vol1 - vol)) / (h * W)
+            dC = 1e-7 * max(abs(C), 1.0)
+            F = (np.stack(self._local(s, *parts, C + dC)) - f0) / dC
+        return blocks, F.reshape(-1), c.reshape(-1)
 
     def mean(self, s: Cells) -> tuple:
         """(<A>, <e>): what the cells hold, per droplet volume."""
         return tuple(float(m) for m in s.mass())
 
     # -- the march -------------------------------------------------------------------------------
-    def step(self, s: Cells, dt: float):
+    def step(self, s: Cells, dt: float, solver=None):
+        """One step: Dormand-Prince 5(4), or with ``solver`` (stiff cells: :meth:`solver`) the
+        L-stable Rosenbrock triple."""
         n = len(s.x)
 
         def f(y):
             return np.concatenate(self.rates(s, y[:n], y[n:2 * n], y[2 * n:])[:3])
 
-        return dp54_step(f, np.concatenate([s.x, s.a, s.b]), dt, self.rtol)
+        y = np.concatenate([s.x, s.a, s.b])
+        return dp54_step(f, y, dt, self.rtol) if solver is None else rosenbrock23_step(f, y, dt, self.rtol, solver)
+
+    def solver(self, s: Cells):
+        """The linear solver of the Rosenbrock step at the cells' state (its Jacobian's structure)."""
+        return structured_solver(*self.jacobian(s, np.concatenate([s.x, s.a, s.b])))
+
+    def stiff(self, s: Cells) -> bool:
+        """Whether an explicit step of a birth period is beyond its stability: the cells' fastest
+        own rate (the largest row sum of their Jacobian blocks) times the period above STIFF
+        (dense elastic material relaxes at ~ alpha e A^nu)."""
+        blocks = self.jacobian(s, np.concatenate([s.x, s.a, s.b]))[0]
+        fastest = float(np.nanmax(np.sum(np.abs(blocks), axis=2)))
+        return not np.isfinite(fastest) or fastest * self.period > STIFF
 
     def advance(self, s: Cells, T: float, observe=None, dt0: float = 1e-4, max_steps: int = 5_000_000):
         """March ``s`` to T (in place). Steps land on the birth times k * period;
-        ``observe(s)`` is called there and may return a reason to stop. Returns
-        (reason, blow-up facts or None): 'T', 'blow-up', an observer's reason,
-        'step_underflow' or 'max_steps'."""
+        ``observe(s)`` is called there and may return a reason to stop. Whether the cells
+        are stiff is asked at each birth. Returns (reason, blow-up facts or None): 'T',
+        'blow-up', an observer's reason, 'step_underflow' or 'max_steps' (steps, or cells
+        stepped beyond WORK_CELLS a step on average)."""
         dt, period = dt0, self.period
         k = int(np.floor(s.t / period + 1e-9)) + 1
+        stiff, solver = self.stiff(s), None
+        work = 0  # cells stepped (with the rejected steps'): a march that packs cells ends at its budget
         for _ in range(max_steps):
             if s.t >= T * (1 - 1e-14):
                 return "T", None
+            work += len(s.x)
+            if work > WORK_CELLS * max_steps:
+                break
             target = min(k * period, T)
             dt = min(dt, target - s.t, self._approach(s))
-            y, err = self.step(s, dt)
+            if stiff and solver is None:
+                solver = self.solver(s)
+            y, err = self.step(s, dt, solver)
             n = len(s.x)
             inv = s.inverted.copy()
             inv[-1] = False
@@ -140,7 +200,8 @@ class Characteristics:
             s.x, s.a, s.b = y[:n], y[n:2 * n], y[2 * n:]
             landed = target - (s.t + dt) <= 1e-12 * max(1.0, target)
             s.t = target if landed else s.t + dt
-            dt = next_step(max(dt, 1e-300), err)
+            dt = (next_step_order2 if stiff else next_step)(max(dt, 1e-300), err)
+            solver = None
             j, u_min = lowest(s)
             if j is not None:
                 s.growth.append((s.t, u_min, float(s.a[j])))
@@ -155,6 +216,8 @@ class Characteristics:
                 if reason:
                     return reason, None
             self._reshape(s)
+            if born:
+                stiff = self.stiff(s)
         return "max_steps", None
 
     @staticmethod

@@ -29,3 +29,49 @@ def next_step(dt: float, err: float) -> float:
 def retry_step(dt: float, err: float) -> float:
     """The step to retry with after a rejected one (at least a fifth of it)."""
     return dt * max(0.2, 0.9 * (err if np.isfinite(err) else 1e6) ** -0.2)
+
+
+#: Shampine and Reichelt's modified Rosenbrock triple (MATLAB's ode23s): L-stable, order 2
+#: with an order-3 error estimate, one Jacobian and one matrix I - dt D J per step
+_D, _E32 = 1.0 / (2.0 + np.sqrt(2.0)), 6.0 + np.sqrt(2.0)
+
+
+def rosenbrock23_step(f, y: np.ndarray, dt: float, rtol: float, solver):
+    """(y after dt, the error norm) of one ode23s step of y' = f(y); ``solver(gamma)`` returns
+    the solve z = (I - gamma J)^-1 r (J the Jacobian at y) for gamma = dt d."""
+    solve = solver(dt * _D)
+    F0 = f(y)
+    k1 = solve(F0)
+    F1 = f(y + 0.5 * dt * k1)
+    k2 = solve(F1 - k1) + k1
+    y1 = y + dt * k2
+    F2 = f(y1)
+    k3 = solve(F2 - _E32 * (k2 - F1) - 2.0 * (k1 - F0))
+    err = dt / 6.0 * (k1 - 2.0 * k2 + k3)
+    scale = rtol * (np.maximum(np.abs(y), np.abs(y1)) + 1e-3)
+    return y1, float(np.sqrt(np.mean((err / scale) ** 2)))
+
+
+def next_step_order2(dt: float, err: float) -> float:
+    """The step after an ode23s step of error norm ``err`` (its estimate is O(dt^3))."""
+    return dt * min(5.0, 0.9 * max(err, 1e-10) ** (-1.0 / 3.0))
+
+
+def structured_solver(blocks: np.ndarray, F: np.ndarray, c: np.ndarray):
+    """``solver(gamma)`` for J = blockdiag(blocks) + F c^T (blocks (n, 3, 3) acting on the
+    layout y = (x_1..x_n, a_1..a_n, b_1..b_n)): the 3 x 3 solves and Sherman-Morrison."""
+    n = blocks.shape[0]
+
+    def per_cell(v):
+        return v.reshape(3, n).T[:, :, None]
+
+    def solver(gamma):
+        B = np.eye(3)[None] - gamma * blocks
+        v = np.linalg.solve(B, per_cell(F))[:, :, 0].T.reshape(-1)
+        denominator = 1.0 - gamma * float(c @ v)
+
+        def solve(r):
+            u = np.linalg.solve(B, per_cell(r))[:, :, 0].T.reshape(-1)
+            return u + gamma * v * (float(c @ u) / denominator)
+        return solve
+    return solver

@@ -13,16 +13,18 @@ reached), 'settles' (the settled profile, t_settled), 'oscillation' (period) or
 import numpy as np
 
 from .cells import Cells
+from ..exact import focusing_rate
 from .characteristics import Characteristics
+from .events import FOCUS_A, GROWTH, blow_up_facts, crossing_time, focusing_of, oscillation_of
 
-#: a collapse's growth: t_growth is when max A first reaches GROWTH times its start (1)
-GROWTH = 100.0
 #: settled: A and e at a fixed age since entry change by less than SETTLE of their largest value per unit time
 SETTLE = 1e-6
 #: the ladder: cells n, 2n, 4n at the tight tolerance, and the finest cells at RTOL_LOOSE
 CELLS, RTOL, RTOL_LOOSE = 100, 1e-9, 1e-7
 #: a march given a target stops once it has come nearer to it at this many samples in a row
 NEARING = 10
+#: an oscillation is confirmed where its period at 2 n cells is within AGREE of the one at n
+AGREE = 0.02
 #: a march gives up (undecided) after this many steps (a few seconds on one core)
 MAX_STEPS = 20_000
 #: the profile the settled state is compared on (R from 0 to 1)
@@ -57,12 +59,13 @@ class Watch:
     value; settled below ``settle``.
     No interpolation enters it, so nothing jitters."""
 
-    def __init__(self, d, every, period, C_of, settle=SETTLE, target=None):
+    def __init__(self, d, every, period, C_of, settle=SETTLE, target=None, focus_rate=None):
         self.d, self.every, self.period, self.settle, self.C_of = d, every, period, settle, C_of
         self.rows, self.t_growth, self.last, self.next = [], None, None, every
         #: (radii, A there, how near): stop 'near' once the profile is that near the target
         #: (:func:`distance`) and has come nearer at each of the last NEARING samples
         self.target, self.distances = target, []
+        self.focus, self.focus_rate = None, focus_rate  # the strain law's focusing rate (or None)
 
     def _by_age(self, s: Cells):
         """(t, {age in birth periods: (A, e)} of every regular cell but the innermost and the
@@ -107,6 +110,9 @@ class Watch:
         self.rows.append((s.t, float(A.max()), float(s.centres(self.d)[j]), rate))
         if rate < self.settle:
             return "settled"
+        self.focus = focusing_of(self.rows, self.focus_rate)
+        if self.focus is not None:
+            return "focusing"
         if self.target is not None:
             self.distances.append(distance(s, self.d, self.target))
             last = self.distances[-NEARING - 1:]
@@ -124,7 +130,8 @@ def follow(params, d: int, cells: int = CELLS, rtol: float = RTOL, T_max: float 
     march = Characteristics(params, d, cells, rtol, radius)
     s = march.start()
     every = march.period * max(1, round(min(0.05, 0.5 / max(params.Gamma, 1.0, params.V0)) / march.period))
-    watch = Watch(d, every, march.period, lambda s: march.rates(s, s.x, s.a, s.b)[3], target=target)
+    watch = Watch(d, every, march.period, lambda s: march.rates(s, s.x, s.a, s.b)[3], target=target,
+                  focus_rate=focusing_rate(params))
     reason, top = march.advance(s, T_max, observe=watch, max_steps=max_steps)
     out = {"cells": cells, "rtol": rtol, "t_end": s.t, "cells_held": len(s.x), "t_growth": watch.t_growth,
            "history": np.array(watch.rows).reshape(-1, 4), "state": s, "stopped": reason}
@@ -132,6 +139,11 @@ def follow(params, d: int, cells: int = CELLS, rtol: float = RTOL, T_max: float 
         out.update(kind="collapse", blow_up_time=top["t_star"], where=top["where"], R=top["R"],
                    born=top["born"], max_A=top["max_A"], exponent=1.0,
                    du_dt=top["du_dt"])
+    elif reason == "focusing":
+        R = watch.focus["R"]
+        out.update(kind="focusing", growth_rate=watch.focus["growth_rate"], drift=watch.focus["drift"],
+                   where="centre" if R < 1e-3 else "shell", R=R, max_A=float(s.A.max()),
+                   t_focus=crossing_time(watch.rows, FOCUS_A))
     elif reason in ("settled", "near"):  # near: converging to the target, within its distance
         out.update(kind="settles", t_settled=s.t, near_target=reason == "near")
     else:
@@ -139,45 +151,10 @@ def follow(params, d: int, cells: int = CELLS, rtol: float = RTOL, T_max: float 
     return out
 
 
-def _crossing(growth, level):
-    """(t, spread): the first time the smallest 1 / A reaches ``level``, the root of the
-    parabola through the three records around the crossing (u is smooth in t; linear where
-    fewer exist), and its distance from the linear one (a bound of its own error); None."""
-    g = np.asarray(growth, dtype=float).reshape(-1, 3)[:, :2]
-    below = np.flatnonzero(g[:, 1] <= level)
-    if len(below) == 0:
-        return None, None
-    i = int(below[0])
-    if i == 0:
-        return float(g[0, 0]), 0.0
-    (t0, u0), (t1, u1) = g[i - 1], g[i]
-    linear = float(t0 + (u0 - level) / (u0 - u1) * (t1 - t0))
-    if i < 2:
-        return linear, abs(t1 - t0)
-    t, u = g[i - 2:i + 1, 0], g[i - 2:i + 1, 1]
-    c2, c1, c0 = np.polyfit(t - t1, u - level, 2)
-    roots = np.roots([c2, c1, c0]) if abs(c2) > 1e-300 else np.array([-c0 / c1])
-    real = [float(r.real) + t1 for r in roots if abs(r.imag) < 1e-12 and t0 - 1e-12 <= r.real + t1 <= t1 + 1e-12]
-    best = min(real, key=lambda r: abs(r - linear)) if real else linear
-    return best, abs(best - linear)  # the crossing, and how far the linear one is from it
-
-
-def blow_up_facts(march: dict) -> dict:
-    """t_growth (max A reaches GROWTH) and the local exponent gamma of A ~ (T* - t)^-gamma
-    between max A = 1e2 and 1e5, from the march's record of the smallest 1 / A."""
-    s, t_star = march["state"], march["blow_up_time"]
-    t_growth, spread = _crossing(s.growth, 1.0 / GROWTH)
-    t2, t5 = _crossing(s.growth, 1e-2)[0], _crossing(s.growth, 1e-5)[0]
-    exponent = None
-    if t2 is not None and t5 is not None and t_star - t5 > 0:
-        exponent = float(np.log(1e3) / np.log((t_star - t2) / (t_star - t5)))
-    return {"t_growth": t_growth, "t_growth_spread": spread, "exponent": exponent}
-
-
 def _level(m: dict) -> dict:
     """A march's numbers (no state, no history): one rung of the ladder."""
     keep = ("cells", "rtol", "kind", "blow_up_time", "t_growth", "where", "R", "max_A", "exponent", "t_settled",
-            "t_end", "cells_held")
+            "t_end", "cells_held", "growth_rate", "t_focus")
     return {k: m[k] for k in keep if k in m}
 
 
@@ -195,8 +172,8 @@ def what_the_start_does(params, d: int, cells: int = CELLS, T_max: float | None 
     ``target`` (radii, A there, a distance): a march stops as settled once it comes
     nearer to it NEARING samples in a row and is within the distance (the state it
     converges to is that one); a settled outcome then has 'target_distance'."""
-    def follow_at(n, rtol):
-        return follow(params, d, n, rtol, T_max, radius, target, max_steps)
+    def follow_at(n, rtol, steps=max_steps):
+        return follow(params, d, n, rtol, T_max, radius, target, steps)
 
     first = follow_at(cells, RTOL_LOOSE)
     if first["kind"] == "collapse":
@@ -225,6 +202,9 @@ def what_the_start_does(params, d: int, cells: int = CELLS, T_max: float | None 
                 "t_growth": g[2], "t_growth_error": g_error, "where": best["where"],
                 "R": 0.0 if best["where"] == "centre" else best["R"] * radius, "born": best["born"],
                 "exponent": best["exponent"], "max_A": best["max_A"], "ladder": [_level(m) for m in ladder]}
+    if first["kind"] == "focusing" and not collapse_only:
+        rungs = [follow_at(2 * cells, RTOL_LOOSE), follow_at(2 * cells, RTOL_LOOSE / 10, 3 * max_steps)]
+        return _focusing(first, rungs, params, radius)
     if collapse_only and first["kind"] != "collapse":
         return {"kind": "no collapse", "reason": f"no blow-up within T = {first['t_end']:.4g}",
                 "ladder": [_level(first)]}
@@ -244,30 +224,39 @@ def what_the_start_does(params, d: int, cells: int = CELLS, T_max: float | None 
         return {"kind": "settles", "t_settled": again["t_settled"], "profile_r": RADII, **near,
                 "profile_A": A2, "profile_e": profile(again["state"], d)[1],
                 "profile_change": float(np.max(np.abs(A2 - A1)[inner]) / np.max(A2[inner])), "ladder": ladder}
-    oscillation = _oscillation(first["history"])
-    if oscillation is not None:
-        return {"kind": "oscillation", **oscillation, "ladder": [_level(first)]}
+    oscillation = oscillation_of(first["history"])
+    if oscillation is not None:  # confirmed at 2 n cells: the period within AGREE
+        again = follow_at(2 * cells, RTOL_LOOSE)
+        fine = oscillation_of(again["history"]) if again["kind"] == "running" else None
+        ladder = [{**_level(first), **oscillation}, {**_level(again), **(fine or {})}]
+        if fine is not None and abs(fine["period"] - oscillation["period"]) <= AGREE * fine["period"]:
+            return {"kind": "oscillation", **fine, "period_error": abs(fine["period"] - oscillation["period"]),
+                    "ladder": ladder}
+        return {"kind": "undecided", "reason": f"an oscillation on {cells} cells (period "
+                f"{oscillation['period']:.4g}), not the same on {2 * cells}", "ladder": ladder}
     why = {"max_steps": f"its budget of {MAX_STEPS} steps", "T": f"its horizon T = {first['t_end']:.4g}"}
+    A, e = profile(first["state"], d)  # where it got to (a Newton start for the steady search)
     return {"kind": "undecided", "reason": f"the march neither settled nor blew up by T = {first['t_end']:.4g} "
-            f"({why.get(first['stopped'], first['stopped'])})", "ladder": [_level(first)]}
+            f"({why.get(first['stopped'], first['stopped'])})", "ladder": [_level(first)],
+            "profile_r": RADII, "profile_A": A, "profile_e": e}
+
+
+def _focusing(first, rungs, params, radius):
+    """An exponential focusing seen at n cells, marched again at 2n cells and at 2n with a tenth of
+    the rtol: its rate from the finest, the error from both changes and the finest's drift over its
+    last samples; the rate the dense material's
+    strain law predicts (exact.focusing_rate) beside it."""
+    ladder = [_level(m) for m in (first, *rungs)]
+    if any(m["kind"] != "focusing" for m in rungs):
+        return {"kind": "undecided", "reason": f"an exponential focusing on {first['cells']} cells, not on every "
+                f"rung of the ladder", "ladder": ladder}
+    rates = [m["growth_rate"] for m in (first, *rungs)]
+    best = rungs[1]
+    return {"kind": "focusing", "growth_rate": rates[2], "growth_rate_error": abs(rates[1] - rates[0]) +
+            abs(rates[2] - rates[1]) + best["drift"], "predicted_rate": focusing_rate(params), "where": best["where"],
+            "R": 0.0 if best["where"] == "centre" else best["R"] * radius, "t_focus": best["t_focus"],
+            "max_A": best["max_A"], "ladder": ladder}
 
 
 def _order(d1, d2):
     return float(np.log2(abs(d1 / d2))) if d2 != 0 and d1 != 0 else None
-
-
-def _oscillation(h):
-    """{'period', 'amplitude', 'cycles'} when max A (history rows) keeps oscillating
-    regularly over the second half of the march, else None."""
-    if len(h) < 20:
-        return None
-    t, top = h[:, 0], h[:, 1]
-    half = t >= 0.5 * t[-1]
-    idx = [i for i in np.flatnonzero(half)[1:-1] if top[i] > top[i - 1] and top[i] >= top[i + 1]]
-    if len(idx) < 4:
-        return None
-    spacing = np.diff(t[idx])
-    swing = float(np.ptp(top[half]) / np.mean(top[half]))
-    if np.std(spacing) > 0.25 * np.mean(spacing) or swing < 1e-3:
-        return None
-    return {"period": float(np.mean(spacing)), "amplitude": swing, "cycles": len(idx)}

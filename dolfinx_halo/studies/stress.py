@@ -3,7 +3,7 @@
 Random cases from the box the CLI documents (alpha 0-10, Gamma 0.05-50, V0
 0.01-20, M 0-20, B 0-5, nu in {0, 1, 7/5, 11/5, 5/2}, both relaxation laws,
 e_b 0.01-100; log-uniform where the range spans decades), or (``--box paper``)
-the paper's own (alpha 0-1, M 0-10, Gamma and V0 0.1-10), three kinds:
+the paper's own (alpha 0-1, M 0-10, Gamma and V0 0.1-10, B 0-1), three kinds:
 
 * ``steady``  a radial steady state (strip, cylinder or sphere; Newton, the default
               refinement);
@@ -12,7 +12,8 @@ the paper's own (alpha 0-1, M 0-10, Gamma and V0 0.1-10), three kinds:
 * ``square``  a steady state on the 2D square (a coarse mesh).
 
 Each case is run by :func:`dolfinx_halo.simulation.run` into its own
-folder; the cases are dealt to the MPI ranks (one COMM_SELF model each).
+folder; the cases go to the MPI ranks as they come free (:mod:`dolfinx_halo.schedule`; one COMM_SELF
+model each).
 
 Then an independent judge (:func:`dolfinx_halo.studies.judge.judge_folder`) reads only the written files
 (summary.json's status, and the fields as the run's geometry reads them back:
@@ -44,6 +45,7 @@ from ..parameters import Parameters
 from ..simulation import run
 from ..solvers import SolverError
 from .judge import judge_folder
+from ..schedule import last_scheduler, map_jobs
 
 NUS = (0.0, 1.0, 1.4, 2.2, 2.5)
 RADIAL = ("strip", "cylinder", "sphere")
@@ -58,8 +60,8 @@ def _log_uniform(rng, lo, hi):
 
 
 #: the boxes cases are drawn from: (alpha, M) uniform, (Gamma, V0) log-uniform; the CLI's and the paper's
-BOXES = {"cli": {"alpha": (0, 10), "M": (0, 20), "Gamma": (0.05, 50), "V0": (0.01, 20)},
-         "paper": {"alpha": (0, 1), "M": (0, 10), "Gamma": (0.1, 10), "V0": (0.1, 10)}}
+BOXES = {"cli": {"alpha": (0, 10), "M": (0, 20), "Gamma": (0.05, 50), "V0": (0.01, 20), "B": (0, 5)},
+         "paper": {"alpha": (0, 1), "M": (0, 10), "Gamma": (0.1, 10), "V0": (0.1, 10), "B": (0, 1)}}
 
 
 def sample(n, seed=0, cells=40, square_cells=16, box="cli"):
@@ -72,7 +74,7 @@ def sample(n, seed=0, cells=40, square_cells=16, box="cli"):
         kind = "steady" if u < 0.6 else "fixed" if u < 0.9 else "square"
         params = Parameters(
             alpha=float(rng.uniform(*b["alpha"])), Gamma=_log_uniform(rng, *b["Gamma"]),
-            V0=_log_uniform(rng, *b["V0"]), M=float(rng.uniform(*b["M"])), B=float(rng.uniform(0, 5)),
+            V0=_log_uniform(rng, *b["V0"]), M=float(rng.uniform(*b["M"])), B=float(rng.uniform(*b["B"])),
             nu=float(rng.choice(NUS)),
             e_b=_log_uniform(rng, 0.01, 100), relaxation=str(rng.choice(["linear", "quadratic"])))
         if kind == "steady":
@@ -149,26 +151,27 @@ def run_stress(out, points=500, seed=0, quick=False, comm=MPI.COMM_WORLD, log=pr
     if quick:
         points = min(points, 40)
     cases = sample(points, seed, cells=30 if quick else 40, square_cells=8 if quick else 16, box=box)
-    mine = cases[comm.rank::comm.size]
     if comm.rank == 0:
         os.makedirs(out, exist_ok=True)
     comm.barrier()
     log(f"stress: {len(cases)} cases on {comm.size} rank(s), seed {seed}")
     wall0 = time.perf_counter()
-    rows = []
-    for index, kind, case in mine:
-        row = run_one(index, kind, case, out)
+
+    def judged(job):
+        row = run_one(*job, out)
         written = os.path.exists(os.path.join(row["folder"], "summary.json"))  # not if a solve raised
         verdict, reason = judge_folder(row["folder"]) if written else ("n/a", row["status"])
         row.update(judge=verdict, judge_reason=reason,
                    silent=bool(verdict == "bad" and row["status"] in ("steady", "completed")))
-        rows.append(row)
-    rows = sorted((r for part in comm.allgather(rows) for r in part), key=lambda r: r["index"])
+        return row
+
+    rows = map_jobs(judged, cases, comm)  # each case on one rank's COMM_SELF, the next to the first free
     counts = {st: sum(r["status"] == st for r in rows) for st in (*STATUSES, "invalid")}
     by_kind = {k: {st: sum(r["status"] == st and r["kind"] == k for r in rows) for st in (*STATUSES, "invalid")}
                for k in ("steady", "fixed", "square")}
     silent = [r for r in rows if r["silent"]]
-    summary = {"points": len(rows), "seed": seed, "box": box, "ranks": comm.size, "quick": quick, "counts": counts,
+    summary = {"points": len(rows), "seed": seed, "box": box, "ranks": comm.size, "scheduler": last_scheduler(),
+               "quick": quick, "counts": counts,
                "by_kind": by_kind, "silent_failures": len(silent),
                "silent": [{k: r[k] for k in ("index", "kind", "geometry", "status", "judge_reason", "folder")}
                           for r in silent],
@@ -210,7 +213,7 @@ def table(summary):
                  f"{summary['negative_steady']}")
     box = summary.get("paper_box")
     if box:
-        lines.append(f"the paper's box (alpha <= 1, M <= 10, Gamma and V0 in 0.1-10): {box['points']} points, "
+        lines.append(f"the paper's box (alpha <= 1, M <= 10, Gamma and V0 in 0.1-10, B <= 1): {box['points']} points, "
                      f"{box['counts']['steady'] + box['counts']['completed']} answered, solver failures "
                      f"{box['diagnoses']['solver_failure']}" +
                      (f" (cases {', '.join(map(str, box['solver_failures']))})" if box["solver_failures"] else ""))

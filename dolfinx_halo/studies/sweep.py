@@ -26,6 +26,7 @@ from ..driver.result import stability_facts
 from ..io import progress
 from ..model import Model
 from ..parameters import distance
+from ..schedule import map_jobs
 from ..simulation import run
 
 #: where the maximum of A lies
@@ -175,28 +176,31 @@ def sweep(case, points, comm=MPI.COMM_WORLD, log=None, chunks=None):
 def _second_pass(case, points, results, states, comm):
     """Points no rank found a steady state for, again from the nearest states
     found by any rank (a rank's own continuation path sees only its share of
-    the grid), dealt to the ranks in turn; ``results`` is updated in place."""
+    the grid), each to the rank that comes free first; ``results`` is updated in place."""
     found = {}
     for part in comm.allgather(states):
         found.update(part)
     missing = [i for i in range(len(points)) if not results[i].found and not results[i].steady]
     if not missing or not found:
         return
-    mine = missing[comm.rank::comm.size]
-    redone = {}
-    if mine:
-        model = Model(case.geometry_object(), points[mine[0]], case.cells, case.degree, case.vdegree,
-                      comm=MPI.COMM_SELF)
-        finer = {}
-        again = replace(case, diagnose=False)  # probed in the first pass
-        for i in mine:
-            near = sorted(found, key=lambda j: distance(points[j], points[i]))[:MORE_NEIGHBOURS + 1]
-            r = solve_point(again, model, points[i], starts=[(points[j], found[j]) for j in near], finer=finer)
-            if r.steady or (r.found and not results[i].diagnosis):  # a probe's diagnosis outranks an unresolved state
-                r.how = f"second pass: {r.how}"
-                redone[i] = r
-    for part in comm.allgather(redone):
-        results.update(part)
+    again = replace(case, diagnose=False)  # probed in the first pass
+    mine = {}  # this rank's Model (built for its first point) and finer Models
+
+    def redo(i):
+        if "model" not in mine:
+            mine.update(model=Model(case.geometry_object(), points[i], case.cells, case.degree, case.vdegree,
+                                    comm=MPI.COMM_SELF), finer={})
+        near = sorted(found, key=lambda j: distance(points[j], points[i]))[:MORE_NEIGHBOURS + 1]
+        r = solve_point(again, mine["model"], points[i], starts=[(points[j], found[j]) for j in near],
+                        finer=mine["finer"])
+        if r.steady or (r.found and not results[i].diagnosis):  # a probe's diagnosis outranks an unresolved state
+            r.how = f"second pass: {r.how}"
+            return r
+        return None
+
+    for i, r in zip(missing, map_jobs(redo, missing, comm)):
+        if r is not None:
+            results[i] = r
 
 
 def grid(base, **axes):

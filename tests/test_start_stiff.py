@@ -1,0 +1,73 @@
+"""The march where dense elastic material makes it stiff: the Rosenbrock step and its
+structured solve, and the exponential focusing it reaches (against the strain law's rate)."""
+
+import numpy as np
+import pytest
+
+from dolfinx_halo.exact import focusing_rate
+from dolfinx_halo.parameters import Parameters
+from dolfinx_halo.start.integrator import rosenbrock23_step, structured_solver
+from dolfinx_halo.start.outcome import what_the_start_does
+
+formulas = pytest.mark.one_process(reason="numpy on every rank alike")
+
+
+@formulas
+def test_structured_solve_is_the_dense_solve():
+    rng = np.random.default_rng(3)
+    n = 7
+    blocks, F, c = rng.normal(size=(n, 3, 3)), rng.normal(size=3 * n), rng.normal(size=3 * n)
+    J = np.outer(F, c)
+    for i in range(n):
+        idx = [i, n + i, 2 * n + i]  # the layout (x_1..x_n, a_1..a_n, b_1..b_n)
+        J[np.ix_(idx, idx)] += blocks[i]
+    r = rng.normal(size=3 * n)
+    z = structured_solver(blocks, F, c)(0.1)(r)
+    assert np.allclose(z, np.linalg.solve(np.eye(3 * n) - 0.1 * J, r), rtol=1e-10, atol=1e-12)
+
+
+@formulas
+def test_rosenbrock_step_is_second_order_and_stable_when_stiff():
+    lam = np.array([-1.0, -1e6])  # y' = lam (y - cos t) style, autonomous: y' = lam y
+
+    def solver(gamma):
+        return lambda r: r / (1.0 - gamma * lam)
+
+    y0 = np.array([1.0, 1.0])
+    errors = []
+    for dt in (0.1, 0.05):
+        y, _ = rosenbrock23_step(lambda y: lam * y, y0, dt, 1e-6, solver)
+        errors.append(abs(y[0] - np.exp(-dt)))
+        assert abs(y[1]) < 1e-3  # the stiff mode is damped (L-stable), at dt lam = -1e5
+    assert 6.0 < errors[0] / errors[1] < 10.0  # local error O(dt^3)
+
+
+@formulas
+def test_the_start_focuses_at_the_rate_of_the_strain_law():
+    """nu = 1, cylinder, quadratic law: dense material sits at alpha (e* - 1) = M and is
+    compressed at (e* - 1)^2 / e*, so max A grows like exp(((e* - 1)^2 / e* - Gamma) t) at the
+    centre: no finite T*, no bounded steady state (the march goes through it stiffly)."""
+    p = Parameters(alpha=0.4, Gamma=0.1, V0=0.33, M=4.2, nu=1.0, relaxation="quadratic")
+    fate = what_the_start_does(p, 2)
+    assert fate["kind"] == "focusing" and fate["where"] == "centre"
+    exact = focusing_rate(p)  # the asymptote the rate at max A = 1e5 approaches
+    assert abs(fate["growth_rate"] - exact) <= 1e-3 * exact
+    assert fate["growth_rate_error"] < 1e-3 * exact
+    assert focusing_rate(Parameters(alpha=0.4, Gamma=0.1, V0=0.33, M=4.2, nu=1.4)) is None
+
+
+def test_a_steady_search_that_fails_is_answered_by_the_focusing_of_the_start():
+    """A stress case of the paper's box (strip, nu 1, quadratic law) whose Newton and PTC fail:
+    no bounded steady state exists, the start focuses at the centre; the run says so (exit 3's
+    status, the diagnosis with its converged rate), not 'solver failure'."""
+    from dolfinx_halo.case import Case
+    from dolfinx_halo.driver.probe import diagnosis_in_words
+    from dolfinx_halo.simulation import run
+
+    p = Parameters(alpha=0.396256, Gamma=0.102719, V0=0.334957, M=4.21189, B=0.529606, nu=1.0, e_b=0.332428,
+                   relaxation="quadratic")
+    s = run(Case(geometry="strip", cells=40, steady=True, params=p), log=lambda *a, **k: None).summary
+    d = s["diagnosis"]
+    assert s["status"] == "not_steady" and d["kind"] == "focusing" and d["method"] == "characteristics"
+    assert d["where"] == "centre" and abs(d["growth_rate"] / focusing_rate(p) - 1) < 1e-3
+    assert "grows without bound at the centre" in diagnosis_in_words(d)
