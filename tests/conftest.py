@@ -20,13 +20,30 @@ quiet_jit_logging()
 MPIRUN_ENV = {"OMPI_ALLOW_RUN_AS_ROOT": "1", "OMPI_ALLOW_RUN_AS_ROOT_CONFIRM": "1",
               "OMPI_MCA_rmaps_base_oversubscribe": "1", "PRTE_MCA_rmaps_default_mapping_policy": ":oversubscribe"}
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+#: what an MPI singleton (this process's mpi4py, or the xdist controller's, inherited by its
+#: workers) puts in the environment: a child mpirun that inherits it exits 1 with no output
+SINGLETON_PREFIXES = ("PMIX_", "OMPI_MCA_ess", "OMPI_MCA_orte_", "OMPI_MCA_pmix", "OMPI_APP_CTX_")
+
+
+def child_env(**extra):
+    """The environment of a child process: this one's without the MPI singleton's variables,
+    with MPIRUN_ENV and ``extra``."""
+    env = {k: v for k, v in os.environ.items() if not k.startswith(SINGLETON_PREFIXES)}
+    return {**env, **MPIRUN_ENV, **extra}
 PARALLEL = MPI.COMM_WORLD.size > 1
 
 
+#: the files whose tests take longest, run first (over xdist workers a file stays on one: started
+#: last, test_stress's 6 minutes were the suite's tail)
+LONGEST_FIRST = ("test_stress.py", "test_scenes_radial.py", "test_reproduction.py", "test_scenes_meshes.py")
+
+
 def pytest_collection_modifyitems(config, items):
-    """Under mpirun: skip the tests that spawn their own processes (marker ``serial``) and
-    those whose run under mpirun only repeats the serial one (marker ``one_process``, with
-    its reason: formulas, COMM_SELF models)."""
+    """The longest files first (LONGEST_FIRST); under mpirun: skip the tests that spawn their
+    own processes (marker ``serial``) and those whose run under mpirun only repeats the serial
+    one (marker ``one_process``, with its reason: formulas, COMM_SELF models)."""
+    rank = {name: k for k, name in enumerate(LONGEST_FIRST)}
+    items.sort(key=lambda item: rank.get(os.path.basename(str(item.fspath)), len(LONGEST_FIRST)))
     if PARALLEL:
         skip = pytest.mark.skip(reason="serial-only test (spawns its own processes)")
         for item in items:
@@ -42,7 +59,7 @@ def run_cli(*args, ranks=1, cwd=None, timeout=600, env=None):
     cmd = [sys.executable, "-m", "dolfinx_halo", *map(str, args)]
     if ranks > 1:
         cmd = ["mpirun", "-n", str(ranks), *cmd]
-    env = dict(os.environ, **MPIRUN_ENV, **(env or {}))
+    env = child_env(**(env or {}))
     return subprocess.run(cmd, capture_output=True, text=True, cwd=cwd, timeout=timeout, env=env)
 
 

@@ -16,7 +16,7 @@ import h5py
 import numpy as np
 import pytest
 
-from conftest import MPIRUN_ENV, ROOT, run_cli, run_main
+from conftest import ROOT, child_env, run_cli, run_main
 from dolfinx_halo.io.files import read_csv
 from dolfinx_halo.io.series import STALL_ENV
 
@@ -29,7 +29,7 @@ KILLS = int(os.environ.get("HALO_KILLS", "3"))
 
 
 def _env():
-    return dict(os.environ, **MPIRUN_ENV)
+    return child_env()
 
 
 def _start(args, ranks=2, env=None, mpirun=()):

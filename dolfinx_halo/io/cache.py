@@ -33,5 +33,6 @@ def entry(prefix, key_data):
 def store(path, source):
     """Copy ``source`` into the cache entry ``path`` atomically (rank 0 calls this)."""
     os.makedirs(os.path.dirname(path), exist_ok=True)
-    shutil.copyfile(source, path + ".tmp")
-    os.replace(path + ".tmp", path)
+    tmp = f"{path}.{os.getpid()}.tmp"  # one a process: test workers may store the same entry at once
+    shutil.copyfile(source, tmp)
+    os.replace(tmp, path)
