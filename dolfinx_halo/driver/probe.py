@@ -286,13 +286,10 @@ def diagnosis_in_words(diagnosis):
 def rescue(model, probe, tol):
     """The steady state a probe's time loop reached, certified by Newton: on the run's
     own mesh (the state moved across), else on the probe's. The Model holding it, or None."""
-    from .strategies.newton import Newton
+    from .strategies.newton import certify_current
 
-    newton = Newton(tol=tol, initial="current", fallback=False, stability=False, ptc_from_current=True)
     if model.geometry.transfer(probe, model):
         model.solve_velocity()
-        if newton.run(model, check=False).found:
+        if certify_current(model, tol):
             return model
-    if newton.run(probe, check=False).found:
-        return probe
-    return None
+    return probe if certify_current(probe, tol) else None

@@ -84,14 +84,13 @@ def march_diagnosis(model, params, steady, T, tol) -> tuple[str | None, dict | N
 
 def _newton_from(model, fate, tol):
     """Newton (from the current state, PTC first) from the march's settled profile on the model's mesh."""
-    from .strategies.newton import Newton
+    from .strategies.newton import certify_current
 
     radius = model.geometry.radius()
     model.geometry.set_profile(model, {"r": np.asarray(fate["profile_r"]) * radius,
                                        "A": np.asarray(fate["profile_A"]), "e": np.asarray(fate["profile_e"])})
     model.solve_velocity()
-    newton = Newton(tol=tol, initial="current", fallback=False, stability=False, ptc_from_current=True)
-    return newton.run(model, check=False).found
+    return certify_current(model, tol)
 
 
 def _compared(profile, centre, radius):

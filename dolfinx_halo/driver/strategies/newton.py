@@ -255,3 +255,10 @@ def linear_stability(model, nev=12):
     except Exception as err:  # SLEPc failures are reported, not fatal: the state stands
         return {"computed": False, "reason": f"eigenvalue solve failed: {err}"}
     return stability_report(sigma, method)
+
+
+def certify_current(model, tol: float) -> bool:
+    """Newton (PTC first) from the state ``model`` holds, no fallback, no stability: whether it
+    certifies a steady state there (the probe's and the march's settled states go on this way)."""
+    return Newton(tol=tol, initial="current", fallback=False, stability=False, ptc_from_current=True).run(
+        model, check=False).found
