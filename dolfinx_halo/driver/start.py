@@ -19,6 +19,7 @@ and the reason.
 import numpy as np
 
 from ..start.events import FOCUS_A
+from ..start.outcome import R_CORE
 
 
 #: the settled profile agrees with the steady answer's within this fraction of max A
@@ -94,9 +95,9 @@ def _newton_from(model, fate, tol):
 
 
 def _compared(profile, centre, radius):
-    """(r in droplet radii, the mask of r compared): r >= 0.02 and outside a singular centre's core."""
+    """(r in droplet radii, the mask of r compared): r >= R_CORE and outside a singular centre's core."""
     r = np.asarray(profile["r"]) / radius
-    inner = max(0.02, centre.get("resolved_to", 0.0) / radius if centre.get("singular") else 0.0)
+    inner = max(R_CORE, centre.get("resolved_to", 0.0) / radius if centre.get("singular") else 0.0)
     return r, r >= inner
 
 

@@ -39,9 +39,10 @@ MERGE_RATE = 0.1
 #: innermost; a collapsing centre stays well outside it (its w = mass / A is above ~1e-7 mass when
 #: the march stops at 1 / A = U_STOP)
 FLOOR = {1: 1e-12, 2: 1e-12, 3: 1e-18}
-#: a march whose fastest own rate times the birth period exceeds STIFF steps by the L-stable
-#: Rosenbrock triple (DP5(4)'s real stability interval is ~3.3 steps' worth)
-STIFF = 10.0
+#: a march whose fastest own rate times its step (at most a birth period) exceeds STIFF steps by
+#: the L-stable Rosenbrock triple, else by DP5(4) (its real stability interval is ~3.3 steps' worth):
+#: where the fast rate is resolved anyway (a newborn cell's compression) the explicit order 5 wins
+STIFF = 3.0
 #: the march's budget of max_steps steps is also one of WORK_CELLS * max_steps cells stepped (a step
 #: costs ~ its cells: a ridge whose cells do not merge held 6813 of them at T = 68)
 WORK_CELLS = 1000
@@ -71,15 +72,13 @@ class Characteristics:
         """S = alpha A_+^nu (1 - e) + M A."""
         if self.p.alpha == 0.0:
             return self.p.M * A
-        with np.errstate(over="ignore", invalid="ignore"):
-            return self.p.alpha * np.maximum(A, 1e-300) ** self.p.nu * (1.0 - e) + self.p.M * A
+        return self.p.alpha * np.maximum(A, 1e-300) ** self.p.nu * (1.0 - e) + self.p.M * A
 
     def _Su(self, u, eps):
         """u S of a dense cell: alpha u^(-nu) (u - eps) + M (regular for nu = 0 or alpha = 0)."""
         if self.p.alpha == 0.0:
             return np.full_like(u, self.p.M)
-        with np.errstate(over="ignore", invalid="ignore"):  # (np.where evaluates it on every cell)
-            return self.p.alpha * np.maximum(u, 1e-150) ** (-self.p.nu) * (u - eps) + self.p.M
+        return self.p.alpha * np.maximum(u, 1e-150) ** (-self.p.nu) * (u - eps) + self.p.M
 
     def _relax(self, e):
         return (1.0 - e) * np.abs(1.0 - e) if self.quadratic else 1.0 - e
@@ -93,6 +92,8 @@ class Characteristics:
         C, _, _ = self._C(s, x, a, b)
         return (*self._local(s, x, a, b, C), C)
 
+    # (_C, _local and what they call run under the callers' np.errstate: rates, jacobian; np.where
+    # evaluates every branch on every cell)
     def _C(self, s: Cells, x, a, b):
         """(C, S vol, vol) per cell: C from the boundary flux over the cells' own total volume
         W (= 1): with W in it the total volume is kept (without, a drift of W grows at the
@@ -159,13 +160,15 @@ class Characteristics:
         """The linear solver of the Rosenbrock step at the cells' state (its Jacobian's structure)."""
         return structured_solver(*self.jacobian(s, np.concatenate([s.x, s.a, s.b])))
 
-    def stiff(self, s: Cells) -> bool:
-        """Whether an explicit step of a birth period is beyond its stability: the cells' fastest
-        own rate (the largest row sum of their Jacobian blocks) times the period above STIFF
-        (dense elastic material relaxes at ~ alpha e A^nu)."""
+    def stiff(self, s: Cells, dt: float) -> bool:
+        """Whether an explicit step of ``dt`` (at most a birth period) is beyond its stability:
+        the cells' fastest own rate (the largest modulus of their Jacobian blocks' eigenvalues)
+        times it above STIFF (dense elastic material relaxes at ~ alpha e A^nu)."""
         blocks = self.jacobian(s, np.concatenate([s.x, s.a, s.b]))[0]
-        fastest = float(np.nanmax(np.sum(np.abs(blocks), axis=2)))
-        return not np.isfinite(fastest) or fastest * self.period > STIFF
+        if not np.all(np.isfinite(blocks)):
+            return True
+        fastest = float(np.max(np.abs(np.linalg.eigvals(blocks))))
+        return fastest * min(dt, self.period) > STIFF
 
     def advance(self, s: Cells, T: float, observe=None, dt0: float = 1e-4, max_steps: int = 5_000_000):
         """March ``s`` to T (in place). Steps land on the birth times k * period;
@@ -175,7 +178,7 @@ class Characteristics:
         stepped beyond WORK_CELLS a step on average)."""
         dt, period = dt0, self.period
         k = int(np.floor(s.t / period + 1e-9)) + 1
-        stiff, solver = self.stiff(s), None
+        stiff, solver = self.stiff(s, dt), None
         work = 0  # cells stepped (with the rejected steps'): a march that packs cells ends at its budget
         for _ in range(max_steps):
             if s.t >= T * (1 - 1e-14):
@@ -217,7 +220,7 @@ class Characteristics:
                     return reason, None
             self._reshape(s)
             if born:
-                stiff = self.stiff(s)
+                stiff = self.stiff(s, dt)
         return "max_steps", None
 
     @staticmethod
@@ -277,7 +280,8 @@ class Characteristics:
 def lowest(s: Cells):
     """(j, u_min): the dense cell of the smallest u = 1 / A, and the smallest u over the birth
     time: on a shell the parcel that grows fastest is born between cells, so u_min is the
-    minimum of the parabola through the three cells around j (None, inf with no dense cell)."""
+    minimum of the parabola through the three cells around j when they were born one after
+    the other (None, inf with no dense cell)."""
     inv = s.inverted.copy()
     inv[-1] = False
     if not inv.any():
@@ -286,7 +290,10 @@ def lowest(s: Cells):
     j = int(np.argmin(u))
     u_min = float(u[j])
     tau = s.born[max(j - 1, 0):j + 2]
-    if 0 < j < len(u) - 1 and inv[j - 1] and inv[j + 1] and np.all(np.diff(tau) > 0):
+    gaps = np.diff(tau)
+    # (born one after the other: across unequal gaps, as where cells merged, the parabola can dip
+    # far below every cell, a blow-up of no parcel)
+    if 0 < j < len(u) - 1 and inv[j - 1] and inv[j + 1] and np.all(gaps > 0) and gaps.max() < 1.1 * gaps.min():
         a2, a1, a0 = np.polyfit(tau - tau[1], u[j - 1:j + 2], 2)
         if a2 > 0:
             u_min = min(u_min, float(a0 - a1 * a1 / (4.0 * a2)))

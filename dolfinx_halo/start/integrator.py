@@ -17,8 +17,14 @@ def dp54_step(f, y: np.ndarray, dt: float, rtol: float):
         ks.append(f(y + dt * sum(c * k for c, k in zip(_A[i], ks)) if i else y))
     y5 = y + dt * sum(c * k for c, k in zip(_A[6], ks))
     err = dt * sum(c * k for c, k in zip(_E, ks))
-    scale = rtol * (np.maximum(np.abs(y), np.abs(y5)) + 1e-3)
-    return y5, float(np.sqrt(np.mean((err / scale) ** 2)))
+    return y5, _norm(err, y, y5, rtol)
+
+
+def _norm(err, y, y_new, rtol: float) -> float:
+    """RMS of err over rtol (|y| + 1e-3); inf (a rejected step) where it overflows."""
+    with np.errstate(over="ignore", invalid="ignore"):
+        scale = rtol * (np.maximum(np.abs(y), np.abs(y_new)) + 1e-3)
+        return float(np.sqrt(np.mean((err / scale) ** 2)))
 
 
 def next_step(dt: float, err: float) -> float:
@@ -48,8 +54,7 @@ def rosenbrock23_step(f, y: np.ndarray, dt: float, rtol: float, solver):
     F2 = f(y1)
     k3 = solve(F2 - _E32 * (k2 - F1) - 2.0 * (k1 - F0))
     err = dt / 6.0 * (k1 - 2.0 * k2 + k3)
-    scale = rtol * (np.maximum(np.abs(y), np.abs(y1)) + 1e-3)
-    return y1, float(np.sqrt(np.mean((err / scale) ** 2)))
+    return y1, _norm(err, y, y1, rtol)
 
 
 def next_step_order2(dt: float, err: float) -> float:
@@ -66,12 +71,15 @@ def structured_solver(blocks: np.ndarray, F: np.ndarray, c: np.ndarray):
         return v.reshape(3, n).T[:, :, None]
 
     def solver(gamma):
-        B = np.eye(3)[None] - gamma * blocks
-        v = np.linalg.solve(B, per_cell(F))[:, :, 0].T.reshape(-1)
+        inverse = np.linalg.inv(np.eye(3)[None] - gamma * blocks)  # (once: four solves a step)
+
+        def block_solve(r):
+            return np.einsum("nij,njk->nik", inverse, per_cell(r))[:, :, 0].T.reshape(-1)
+        v = block_solve(F)
         denominator = 1.0 - gamma * float(c @ v)
 
         def solve(r):
-            u = np.linalg.solve(B, per_cell(r))[:, :, 0].T.reshape(-1)
+            u = block_solve(r)
             return u + gamma * v * (float(c @ u) / denominator)
         return solve
     return solver

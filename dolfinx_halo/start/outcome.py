@@ -19,6 +19,9 @@ from .events import FOCUS_A, GROWTH, blow_up_facts, crossing_time, focusing_of, 
 
 #: settled: A and e at a fixed age since entry change by less than SETTLE of their largest value per unit time
 SETTLE = 1e-6
+#: ... outside R_CORE (droplet radii): the centre of a singular state concentrates for ever, and no
+#: value there is one the model has (a steady answer is compared outside it too)
+R_CORE = 0.02
 #: the ladder: cells n, 2n, 4n at the tight tolerance, and the finest cells at RTOL_LOOSE
 CELLS, RTOL, RTOL_LOOSE = 100, 1e-9, 1e-7
 #: a march given a target stops once it has come nearer to it at this many samples in a row
@@ -53,8 +56,9 @@ class Watch:
 
     The settling rate compares parcels of the same age: in a steady state A and e at a
     given age since entry do not change, so rate = max |u(age, t) - u(age, t - dt)| / dt
-    over the cells whose age is held at both samples (a cell is born every ``period``
-    and the samples fall where one enters; merged cells left out), the change of what the
+    over the cells outside R_CORE whose age is held at both samples (a cell is born every ``period``
+    and the samples fall where one enters; merged cells left out; a parcel at rest, whose own
+    A, e and outer edge hold, counts as steady where it is), the change of what the
     core (the material present at T = 0) holds and of C(t), each relative to the largest
     value; settled below ``settle``.
     No interpolation enters it, so nothing jitters."""
@@ -73,10 +77,12 @@ class Watch:
         cell holds while it is the initial material (it has no partner of its age; else None),
         and the total mass)."""
         vol, A, e = s.fields()
-        plain = np.flatnonzero(~s.merged[1:-1]) + 1
+        R = np.maximum(np.cumsum(vol), 0.0) ** (1.0 / self.d)  # (outer edges)
+        plain = np.flatnonzero(~s.merged[1:-1] & (R[1:-1] > R_CORE)) + 1
         ages = np.rint((s.t - s.born[plain]) / self.period).astype(np.int64)
-        held = dict(zip(ages.tolist(), zip(A[plain].tolist(), e[plain].tolist())))
-        core = np.array([A[0] * vol[0], e[0] * vol[0]]) if s.original else None
+        births = np.rint(s.born[plain] / self.period).astype(np.int64)
+        held = dict(zip(ages.tolist(), zip(A[plain].tolist(), e[plain].tolist(), births.tolist(), R[plain].tolist())))
+        core = np.array([A[0] * vol[0], e[0] * vol[0]]) if s.original and R[0] > R_CORE else None
         return s.t, held, self.C_of(s), core, s.mass()
 
     def _rate(self, now):
@@ -86,12 +92,16 @@ class Watch:
         if self.last is None:
             return np.inf
         (t0, old, C0, core0, _), (t1, new, C1, core1, mass) = self.last, now
-        common = old.keys() & new.keys()
+        common = sorted(old.keys() & new.keys())
         if len(common) < 4:
             return np.inf
-        a, b = np.array([new[k] for k in common]), np.array([old[k] for k in common])
-        change = [np.max(np.abs(a - b) / np.maximum(np.maximum(np.abs(a), np.abs(b)), 1e-300)),
-                  abs(C1 - C0) / max(abs(C1), 1.0)]
+        a, b = np.array([new[k][:2] for k in common]), np.array([old[k][:2] for k in common])
+        by_age = np.max(np.abs(a - b) / np.maximum(np.maximum(np.abs(a), np.abs(b)), 1e-300), axis=1)
+        # a parcel at rest (its own A, e and outer edge held) is steady where it is, whatever its age's
+        # partner does (a stagnant region one old parcel fills has no partner of its age)
+        parcel = {v[2]: v for v in old.values()}
+        own = np.array([_held_change(new[k], parcel.get(new[k][2])) for k in common])
+        change = [float(np.max(np.minimum(by_age, own))), abs(C1 - C0) / max(abs(C1), 1.0)]
         if core0 is not None and core1 is not None:
             change.append(np.max(np.abs(core1 - core0) / np.maximum(np.abs(mass), 1e-300)))
         return float(max(change) / (t1 - t0))
@@ -119,6 +129,16 @@ class Watch:
             if len(last) > NEARING and last[-1] < self.target[2] and all(b < a for a, b in zip(last[:-1], last[1:])):
                 return "near"
         return None
+
+
+def _held_change(now, before) -> float:
+    """How much one parcel (A, e, birth, outer R) changed between two samples: its A and e
+    relative to themselves, its outer edge relative to the radius (inf when it was not there)."""
+    if before is None:
+        return np.inf
+    (A1, e1, _, R1), (A0, e0, _, R0) = now, before
+    return max(abs(A1 - A0) / max(abs(A1), abs(A0), 1e-300), abs(e1 - e0) / max(abs(e1), abs(e0), 1e-300),
+               abs(R1 - R0))
 
 
 def follow(params, d: int, cells: int = CELLS, rtol: float = RTOL, T_max: float | None = None,
@@ -172,13 +192,17 @@ def what_the_start_does(params, d: int, cells: int = CELLS, T_max: float | None 
     ``target`` (radii, A there, a distance): a march stops as settled once it comes
     nearer to it NEARING samples in a row and is within the distance (the state it
     converges to is that one); a settled outcome then has 'target_distance'."""
-    def follow_at(n, rtol, steps=max_steps):
-        return follow(params, d, n, rtol, T_max, radius, target, steps)
+    def follow_at(n, rtol, steps=None, horizon=None):
+        """A rung of n cells: a budget of max_steps per ``cells`` (a birth every period / (n / cells));
+        an event seen at the first level is looked for up to twice its time."""
+        steps = steps if steps is not None else max_steps * max(1, n // cells)
+        return follow(params, d, n, rtol, horizon or T_max, radius, target, steps)
 
     first = follow_at(cells, RTOL_LOOSE)
+    seen = min(2.0 * first["t_end"], T_max or np.inf)  # (a collapse, a focusing: where the rungs look)
     if first["kind"] == "collapse":
-        rungs = [follow_at(n, RTOL) for n in (2 * cells, 4 * cells, 8 * cells)]
-        loose = follow_at(8 * cells, RTOL_LOOSE)
+        rungs = [follow_at(n, RTOL, horizon=seen) for n in (2 * cells, 4 * cells, 8 * cells)]
+        loose = follow_at(8 * cells, RTOL_LOOSE, horizon=seen)
         ladder = [*rungs, loose]
         for m in ladder:
             if m["kind"] == "collapse":
@@ -203,7 +227,8 @@ def what_the_start_does(params, d: int, cells: int = CELLS, T_max: float | None 
                 "R": 0.0 if best["where"] == "centre" else best["R"] * radius, "born": best["born"],
                 "exponent": best["exponent"], "max_A": best["max_A"], "ladder": [_level(m) for m in ladder]}
     if first["kind"] == "focusing" and not collapse_only:
-        rungs = [follow_at(2 * cells, RTOL_LOOSE), follow_at(2 * cells, RTOL_LOOSE / 10, 3 * max_steps)]
+        rungs = [follow_at(2 * cells, RTOL_LOOSE, horizon=seen),
+                 follow_at(2 * cells, RTOL_LOOSE / 10, 6 * max_steps, horizon=seen)]
         return _focusing(first, rungs, params, radius)
     if collapse_only and first["kind"] != "collapse":
         return {"kind": "no collapse", "reason": f"no blow-up within T = {first['t_end']:.4g}",
