@@ -139,9 +139,9 @@ def fit(profiles, geometry="sphere", names=("Gamma", "V0", "alpha"), fixed=None,
     data = [p if isinstance(p, fitting.Profile) else fitting.read_profile(p, r) for p, r in zip(profiles, radii)]
     options = {k: v for k, v in (("cells", cells), ("starts", starts)) if v is not None}
     base = replace(Parameters(), **(fixed or {}), **(start or {}))
-    result = fitting.fit(data, geometry, list(names), base, log=log, **options)
+    result = fitting.fit(data, geometry, list(names), base, log=log, comm=comm, **options)
     if bootstrap:
-        result.bootstrap = fitting.bootstrap(result, bootstrap)
+        result.bootstrap = fitting.bootstrap(result, bootstrap, comm=comm)
     if out is not None:
         result.summary = report.write(result, out, comm, result.bootstrap)
     return result

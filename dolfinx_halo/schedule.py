@@ -8,7 +8,9 @@ rank taking the next index by an atomic fetch-and-add), the costliest first wher
 ``cost`` says what a job costs. Where the MPI library offers no such window (it is
 checked once, collectively) the jobs are dealt before they start instead: longest
 first, each to the least-loaded rank (``scheduler`` in :func:`last_scheduler` says
-which was used).
+which was used). Jobs that share one mesh over several ranks (the merge families'
+runs) are dealt to groups of ranks before they start, the groups sized by the jobs'
+costs (:func:`plan_groups`, :func:`split_groups`).
 """
 
 from typing import Any, Callable, Sequence
@@ -100,3 +102,34 @@ def _counter(comm):
     except (MPI.Exception, NotImplementedError):
         ok = False
     return _Counter(comm) if comm.allreduce(ok, op=MPI.LAND) else None
+
+
+def plan_groups(weights: Sequence[float], size: int, scaling: float) -> tuple[list[int], list[int]]:
+    """(group sizes, the group of each job) for jobs of relative cost ``weights``
+    (costliest first) on ``size`` ranks: for each number of groups g up to
+    min(size, jobs), the jobs dealt to g groups longest first, each to the least
+    loaded, and the spare ranks one by one to the group that would finish last
+    (a group of p ranks runs p^scaling times faster); the g whose last group
+    finishes first (ties: more groups)."""
+    best = None
+    for g in range(1, min(size, len(weights)) + 1):
+        load, where = [0.0] * g, []
+        for w in weights:
+            i = min(range(g), key=lambda k: load[k])
+            load[i] += w
+            where.append(i)
+        sizes = [1] * g
+        for _ in range(size - g):
+            sizes[max(range(g), key=lambda k: load[k] / sizes[k] ** scaling)] += 1
+        finish = max(load[k] / sizes[k] ** scaling for k in range(g))
+        if best is None or finish <= best[0] * (1 + 1e-12):
+            best = (finish, sizes, where)
+    return best[1], best[2]
+
+
+def split_groups(weights: Sequence[float], comm, scaling: float):
+    """(my group's communicator, the indices of my group's jobs): the ranks of ``comm``
+    split into the groups of :func:`plan_groups` (the caller frees the communicator)."""
+    sizes, where = plan_groups(weights, comm.size, scaling)
+    mine = int(np.searchsorted(np.cumsum(sizes), comm.rank, side="right"))
+    return comm.Split(mine, comm.rank), [i for i, g in enumerate(where) if g == mine]

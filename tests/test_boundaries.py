@@ -111,7 +111,7 @@ def test_a_growth_rate_zero_is_traced_and_confirmed_as_a_stability_boundary():
     from dolfinx_halo.studies.boundaries import BOX, brackets, coarse_map, trace_boundary
 
     solver = _Synthetic()
-    grid, lg, lv = coarse_map(solver, BOX, 8, range(8))
+    grid, lg, lv = coarse_map(solver, BOX, 8)
     found = brackets(grid, lg, lv, "growth")
     assert found and not brackets(grid, lg, lv, "centre")
     traced = trace_boundary(solver, "growth", found[0], BOX)
@@ -145,3 +145,19 @@ def test_the_command_reports_how_far_its_points_move(tmp_path):
     with open(out / "boundaries.csv") as f:
         shifts = [float(r["shift"]) for r in csv.DictReader(f)]
     assert shifts and max(shifts) < 2e-8
+
+
+def test_the_coarse_map_is_the_same_on_one_rank_as_on_all():
+    """Each row of the map is a job of the scheduler (the next row to the rank that comes free):
+    the facts are the steady states', whichever rank found them after whatever it solved before."""
+    from dolfinx_halo.studies.boundaries import BOX, coarse_map
+
+    base = Parameters(alpha=0.1)
+    every = coarse_map(Solver(get_geometry("sphere"), 40, base), BOX, 3, MPI.COMM_WORLD)[0]
+    alone = coarse_map(Solver(get_geometry("sphere"), 40, base), BOX, 3)[0]
+    assert sorted(every) == sorted(alone) and len(alone) == 9
+    for key, f in alone.items():
+        g = every[key]
+        assert (f is None) == (g is None), key
+        if f is not None:
+            assert f["class"] == g["class"] and np.isclose(f["peak_A"], g["peak_A"], rtol=1e-6), key

@@ -140,8 +140,11 @@ def test_the_merge_families_are_dealt_to_groups_sized_by_their_work():
     """demo_merge's five runs (relative costs 64, 40, 8, 4.8, 1): on 2 ranks one each way (the
     128-cell run alone, the rest on the other rank); with ranks to spare the costly runs get
     groups of several ranks; every rank is in one group, every run in one."""
-    from dolfinx_halo.studies.merge import MERGE_CASE, family, plan
+    from dolfinx_halo.schedule import plan_groups
+    from dolfinx_halo.studies.merge import MERGE_CASE, SCALING, family
 
+    def plan(weights, size):
+        return plan_groups(weights, size, SCALING)
     weights = [job[3] for job in family(MERGE_CASE)]
     assert weights[0] == max(weights)
     assert plan(weights, 1) == ([1], [0] * 5)

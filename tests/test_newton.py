@@ -171,15 +171,6 @@ def test_restricted_eigenproblem_equals_the_full_pencil():
     assert abs(lead - sigma[0]) < 1e-6 * abs(sigma[0])
 
 
-@pytest.mark.one_process(reason="numpy only")
-def test_rows_are_dealt_to_ranks_in_turn_as_snakes():
-    from dolfinx_halo.studies.phase import dealt_rows
-
-    assert dealt_rows(3, 2, 0, 1) == [0, 1, 3, 2, 4, 5]
-    assert dealt_rows(5, 2, 0, 2) == [0, 1, 5, 4, 8, 9] and dealt_rows(5, 2, 1, 2) == [2, 3, 7, 6]
-    assert sorted(dealt_rows(30, 30, 0, 2) + dealt_rows(30, 30, 1, 2)) == list(range(900))
-
-
 @pytest.mark.one_process(reason="COMM_SELF models only")
 def test_second_pass_retries_a_missed_point_from_a_state_found_elsewhere():
     """A point no rank found (here: marked so) is solved again from the nearest
@@ -195,7 +186,7 @@ def test_second_pass_retries_a_missed_point_from_a_state_found_elsewhere():
     first = solve_point(case, model, points[0])
     missed = replace(first, found=False, steady=False, status="not_steady", params=points[1].as_dict())
     results = {0: first, 1: missed}
-    _second_pass(case, points, results, {0: model.snapshot()}, MPI.COMM_SELF)
+    _second_pass(case, points, results, {0: model.snapshot()}, MPI.COMM_SELF, {})
     assert results[1].found and results[1].steady and results[1].how.startswith("second pass: continuation")
 
 

@@ -68,18 +68,37 @@ def test_mpirun_two_ranks_gives_the_serial_profile(tmp_path):
 
 
 def test_sweep_split_across_ranks_equals_serial():
-    """A sweep deals contiguous runs of its points to the ranks (one COMM_SELF
-    model each) and gathers them in order: the same steady states on every
-    rank as on one process (the continuation paths differ, so the iteration
-    counts may; the states agree to the Newton tolerance)."""
+    """A sweep's continuation paths go to the ranks as they come free (one COMM_SELF
+    model each), gathered in order: the same paths, so the same steady states to the
+    last digits, on every rank as on one process."""
     from dolfinx_halo.studies.sweep import sweep
 
     points = [Parameters(alpha=0.1, Gamma=G, V0=1.0) for G in (0.4, 1.0, 2.5, 10.0, 0.7)]
     case = Case(geometry="sphere", mesh=get_geometry("sphere").mesh_kind, cells=30, steady=True, params=points[0],
                 diagnose=False)
-    split = sweep(case, points, comm=MPI.COMM_WORLD)
-    alone = sweep(case, points, comm=MPI.COMM_SELF)
+    paths = [[0, 1], [2, 3], [4]]
+    split = sweep(case, points, comm=MPI.COMM_WORLD, chains=paths)
+    alone = sweep(case, points, comm=MPI.COMM_SELF, chains=paths)
     assert [r.params for r in split] == [p.as_dict() for p in points]
     for a, b in zip(split, alone):
         assert a.steady and b.steady and a.location == b.location
-        assert np.isclose(a.peak_A, b.peak_A, rtol=1e-8) and np.isclose(a.centre_A, b.centre_A, rtol=1e-6, equal_nan=True)
+        assert np.isclose(a.peak_A, b.peak_A, rtol=1e-12) and np.isclose(a.centre_A, b.centre_A, rtol=1e-12,
+                                                                         equal_nan=True)
+        assert a.how == b.how and a.steps == b.steps
+
+
+def test_a_fit_and_its_bootstrap_are_the_same_on_every_rank_as_alone():
+    """The fit's local searches and the bootstrap's refits are the scheduler's jobs (each rank holds
+    the problem): the estimates and the spread on all ranks are the ones one process finds."""
+    from dolfinx_halo.studies.fit import bootstrap, fit, synthetic_profile
+
+    truth = Parameters(alpha=0.1, Gamma=2.5, V0=1.0)
+    data = synthetic_profile(truth, points=30, noise=0.03, scale=250.0, seed=1, cells=200)
+    results = [fit([data], "sphere", ["Gamma", "V0"], base=truth, cells=60, starts=2, profile_intervals=False,
+                   comm=comm) for comm in (MPI.COMM_WORLD, MPI.COMM_SELF)]
+    for name in ("Gamma", "V0"):
+        assert np.isclose(results[0].estimates[name], results[1].estimates[name], rtol=1e-6), name
+    spreads = [bootstrap(r, refits=4, seed=3, comm=comm) for r, comm in zip(results, (MPI.COMM_WORLD, MPI.COMM_SELF))]
+    assert spreads[0]["refits"] == spreads[1]["refits"] >= 3
+    for name in ("Gamma", "V0"):
+        assert np.isclose(spreads[0]["relative_std"][name], spreads[1]["relative_std"][name], rtol=1e-4), name

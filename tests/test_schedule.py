@@ -1,8 +1,14 @@
 """The scheduler of the studies: every job once, the results in the jobs' order on every
 rank, the same on any number of ranks (serially and under mpirun)."""
 
+import json
+import subprocess
+import sys
+
+import pytest
 from mpi4py import MPI
 
+from conftest import child_env
 from dolfinx_halo.schedule import last_scheduler, map_jobs
 
 
@@ -25,3 +31,32 @@ def test_every_job_runs_once_and_every_rank_gets_every_result():
 
 def test_no_jobs():
     assert map_jobs(lambda j: j, []) == []
+
+
+SWEEP_SCRIPT = """
+import json, sys
+from mpi4py import MPI
+from dolfinx_halo.case import Case
+from dolfinx_halo.parameters import Parameters
+from dolfinx_halo.studies.sweep import sweep
+points = [Parameters(alpha=0.1, Gamma=G, V0=1.0) for G in (0.4, 1.0, 2.5, 10.0, 0.7)]
+case = Case(geometry="sphere", cells=30, steady=True, params=points[0], diagnose=False)
+found = sweep(case, points, chains=[[0, 1], [2, 3], [4]])
+if MPI.COMM_WORLD.rank == 0:
+    print(json.dumps([[r.peak_A, r.centre_A, r.steps, r.how] for r in found]))
+"""
+
+
+@pytest.mark.serial
+def test_a_sweep_is_the_same_on_one_and_on_four_ranks(tmp_path):
+    """Its paths dealt by the scheduler to 1 and to 4 ranks (oversubscribed): the same states,
+    found the same way."""
+    script = tmp_path / "sweep.py"
+    script.write_text(SWEEP_SCRIPT)
+    answers = []
+    for ranks in (1, 4):
+        done = subprocess.run(["mpirun", "-n", str(ranks), sys.executable, str(script)], capture_output=True,
+                              text=True, timeout=600, env=child_env())
+        assert done.returncode == 0, done.stderr[-2000:]
+        answers.append(json.loads(done.stdout.strip().splitlines()[-1]))
+    assert answers[0] == answers[1]

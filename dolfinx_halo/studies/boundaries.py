@@ -40,6 +40,7 @@ from ..io import progress
 from ..io.files import write_csv, write_json
 from ..model import Model
 from ..parameters import distance
+from ..schedule import map_jobs
 from ..simulation import run
 from .arclength import bisect, crosses, secant_root, tangent, trace
 
@@ -148,16 +149,17 @@ def side_class(facts, test):
     return facts["class"]
 
 
-def coarse_map(solver, box, n, rows):
-    """facts on the n x n grid of the box (log spaced), the given rows (Gamma index), each
-    crossed along a snake path."""
+def coarse_map(solver, box, n, comm=MPI.COMM_SELF):
+    """facts on the n x n grid of the box (log spaced), on every rank: each row (one Gamma,
+    V0 rising) one job of the scheduler."""
     lg = np.linspace(*np.log(box[0]), n)
     lv = np.linspace(*np.log(box[1]), n)
+
+    def row(i):
+        return {(i, j): solver.facts((lg[i], lv[j]), stability=True) for j in range(n)}
     out = {}
-    for k, i in enumerate(rows):
-        cols = range(n) if k % 2 == 0 else range(n - 1, -1, -1)
-        for j in cols:
-            out[(i, j)] = solver.facts((lg[i], lv[j]), stability=True)
+    for part in map_jobs(row, range(n), comm):
+        out.update(part)
     return out, lg, lv
 
 
@@ -213,17 +215,13 @@ def run_boundaries(geometry, cells, base, out, box=BOX, n=GRID, finer=None, comm
     cells on which every point is located again (summary 'convergence')."""
     wall0 = time.perf_counter()
     solver = Solver(geometry, cells, base)
-    grid, lg, lv = coarse_map(solver, box, n, range(comm.rank, n, comm.size))
-    for part in comm.allgather(grid):
-        grid.update(part)
+    grid, lg, lv = coarse_map(solver, box, n, comm)
     todo = [(test, br) for test in TESTS for br in brackets(grid, lg, lv, test)]
     curves = []
-    while todo:  # a round: one bracket of each test function (one curve each, as a rule) per rank
-        firsts = [next(item for item in todo if item[0] == test) for test in TESTS if any(t == test for t, _ in todo)]
-        picked = firsts[:comm.size]
-        mine = picked[comm.rank] if comm.rank < len(picked) else None
-        traced = trace_boundary(solver, *mine, box) if mine else None
-        curves += [c for c in comm.allgather((mine[0], traced) if traced else None) if c]
+    while todo:  # a round: one bracket of each test function (one curve each, as a rule), each a job
+        picked = [next(item for item in todo if item[0] == test) for test in TESTS if any(t == test for t, _ in todo)]
+        traced = map_jobs(lambda item: trace_boundary(solver, *item, box), picked, comm)
+        curves += [(item[0], c) for item, c in zip(picked, traced) if c]
         todo = [(test, br) for test, br in todo if not any(br is b for _, b in picked)
                 and not any(t == test and crosses(c["points"], br[0], br[1]) for t, c in curves)]
     every = [{**row, "curve": k} for k, (_, c) in enumerate(curves) for row in c["rows"]]
@@ -276,20 +274,17 @@ def _survey(grid):
 
 def convergence(geometry, cells, base, rows, comm):
     """How far the boundary points move on ``cells`` cells: each point located again
-    along its curve's normal (secant from the point; the points dealt to the ranks);
+    along its curve's normal (secant from the point; each point a job of the scheduler);
     the shift in ln Gamma, ln V0 (a relative distance), also each row's 'shift'."""
     solver = Solver(geometry, cells, base)
-    shifts = {}
-    for k in range(comm.rank, len(rows), comm.size):
-        row = rows[k]
+
+    def shift(row):
         x = np.log([row["Gamma"], row["V0"]])
         normal = np.array([row["normal_Gamma"], row["normal_V0"]])
         g = solver.g(row["test"])
         s, _ = secant_root(lambda s: g(x + s * normal), 0.0, 1e-4)
-        shifts[k] = float("nan") if s is None else abs(s)
-    for part in comm.allgather(shifts):
-        shifts.update(part)
-    moved = np.array([shifts[k] for k in range(len(rows))])
+        return float("nan") if s is None else abs(s)
+    moved = np.array(map_jobs(shift, rows, comm), dtype=float)
     for row, shift in zip(rows, moved):
         row["shift"] = float(shift)
     return {"cells": cells, "max_shift": float(np.nanmax(moved)) if len(moved) else None,

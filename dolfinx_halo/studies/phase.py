@@ -38,25 +38,15 @@ def run_phase(case, out, alphas, gammas, v0s, points=(), comm=None, log=print, m
         os.makedirs(out, exist_ok=True)
     geometry = case.geometry_object()
     d = geometry.dim
-    size = len(gammas) * len(v0s)
-    runs = [[k * size + i for k in range(len(alphas)) for i in dealt_rows(len(gammas), len(v0s), r, comm.size)]
-            for r in range(comm.size)]
-    order = [i for run in runs for i in run]
-    chunks, start = [], 0
-    for run in runs:
-        chunks.append(list(range(start, start + len(run))))
-        start += len(run)
     params = [p for a in alphas for p in grid(replace(case.params, alpha=float(a)), Gamma=gammas, V0=v0s)]
+    rows = [list(range(k * len(v0s), (k + 1) * len(v0s))) for k in range(len(alphas) * len(gammas))]
     solver = case.solver or "newton"
     log(f"phase: {len(params)} steady states ({solver}) on {comm.size} rank(s), {case.geometry}, "
         f"{case.cells} cells")
     each = replace(case, solver=solver, cfl=case.cfl or 16.0, max_steps=max_steps, steady=True, T=None,
                    refine=policy(case.refine, geometry, True), diagnose=True,
                    from_start=False)  # every point: a run of this
-    visited = sweep(each, [params[i] for i in order], comm=comm, log=log, chunks=chunks)
-    results = [None] * len(params)
-    for i, r in zip(order, visited):
-        results[i] = r
+    results = sweep(each, params, comm=comm, log=log, chains=rows)  # each row (one Gamma, V0 rising) a path
     columns = {k: np.array([r.params[k] for r in results]) for k in ("alpha", "Gamma", "V0")}
     for key in ("peak_r", "peak_A", "centre_A", "min_A", "centre_exponent",
                 "centre_exponent_predicted", "residual", "rate_A", "rate_e", "t_end",
@@ -129,14 +119,3 @@ def _panel(results, alpha, d, cells):
         panel["shell_Gamma_range"] = [min(r.params["Gamma"] for r in shell), max(r.params["Gamma"] for r in shell)]
         panel["shell_V0_over_Gamma_min"] = min(r.params["V0"] / r.params["Gamma"] for r in shell)
     return panel
-
-
-def dealt_rows(n_rows, n_cols, rank, size):
-    """Row-major indices of the points of an n_rows x n_cols grid that ``rank``
-    of ``size`` visits: rows rank, rank + size, ..., each crossed in the
-    direction opposite to the one before (a snake through the rank's rows)."""
-    order = []
-    for k, i in enumerate(range(rank, n_rows, size)):
-        cols = range(n_cols) if k % 2 == 0 else range(n_cols - 1, -1, -1)
-        order.extend(i * n_cols + j for j in cols)
-    return order

@@ -4,15 +4,15 @@ whose fem.Constants change between points (nothing is recompiled).
 Each point is one run of the sweep's Case at its parameters, by the one road
 (:func:`dolfinx_halo.simulation.run` on the sweep's Model): Newton (default)
 by continuation from the converged states of earlier points (the caller orders
-the points so that neighbours are near, e.g.
-:func:`dolfinx_halo.studies.phase.dealt_rows`), or the certified pseudo-time
+the points so that neighbours are near, and may give the paths: a phase diagram's
+rows), or the certified pseudo-time
 loop from the uniform state; refinement, the probe (the Case's ``diagnose``),
 the checks, the peak and the profile are the run's. A point with no steady
-state is reported with the reason, never coloured as a phase. Sweeps split their
-points across the ranks of a communicator (each rank its own Model on
-COMM_SELF), gather the results in the order of the points, and on more than
-one rank retry in a second pass each point no rank found from the nearest
-states any rank found.
+state is reported with the reason, never coloured as a phase. A sweep's
+continuation paths are the scheduler's jobs (each rank its own Model on
+COMM_SELF, the next path to the rank that comes free), the results gathered in
+the order of the points; a second pass retries each point no path found from
+the nearest states any path found. The answers are the same on any number of ranks.
 """
 
 import time
@@ -35,6 +35,8 @@ LOCATIONS = ("centre", "shell", "edge")
 CONTINUED = ("newton",)
 #: how many more converged states (nearest in parameters) a failed point starts from
 MORE_NEIGHBOURS = 2
+#: a sweep's default continuation path: runs of CHAIN consecutive points
+CHAIN = 8
 
 
 @dataclass
@@ -128,71 +130,73 @@ def _number(x):
     return float("nan") if x is None else float(x)
 
 
-def sweep(case, points, comm=MPI.COMM_WORLD, log=None, chunks=None):
+def sweep(case, points, comm=MPI.COMM_WORLD, log=None, chains=None):
     """Steady states of ``case`` (its geometry, cells, solver, tolerances,
     refinement and probe) at each Parameters of ``points`` (see the module
     docstring); returns the PointResults in the order of ``points`` on every
-    rank. ``chunks``, if given, lists the indices each rank solves, in order
-    (default: contiguous runs of equal length). ``log`` (if given) hears of
-    the progress ten times a rank; the runs themselves print nothing."""
+    rank. ``chains`` lists the continuation paths (point indices, in order; default:
+    runs of CHAIN consecutive points): each is one job of the scheduler
+    (:func:`dolfinx_halo.schedule.map_jobs`), from a cold start at its first point, so
+    an answer does not depend on how many ranks there are. ``log`` (if given) hears
+    of each finished path; the runs themselves print nothing."""
     points = list(points)
-    if chunks is None:
-        bounds = np.linspace(0, len(points), comm.size + 1).round().astype(int)
-        chunks = [list(range(bounds[r], bounds[r + 1])) for r in range(comm.size)]
-    mine = list(chunks[comm.rank])
-    results = {}
-    states = {}  # point index -> state found on this rank's coarse Model (for the second pass)
+    if chains is None:
+        chains = [list(range(k, min(k + CHAIN, len(points)))) for k in range(0, len(points), CHAIN)]
     continued = (case.solver or "newton") in CONTINUED
+    mine = {}  # this rank's Model (built for its first point) and finer Models
+    wall0, done = time.perf_counter(), [0]
+
+    def walk(chain):
+        model, finer = _models(mine, case, points[chain[0]])
+        results, states = {}, {}
+        converged = []  # (Parameters, state) of this path's solved states on ``model``, newest last
+        for k, i in enumerate(chain):
+            p = points[i]
+            starts = []
+            if continued and converged:
+                last = converged[-1] if results[chain[k - 1]].found else None
+                others = sorted((c for c in converged if c is not last), key=lambda c: distance(c[0], p))
+                starts = ([last] if last else []) + others[:MORE_NEIGHBOURS]
+            results[i] = solve_point(case, model, p, starts=starts, finer=finer)
+            if results[i].found:
+                converged.append((p, model.snapshot()))
+                states[i] = converged[-1][1]
+        done[0] += len(chain)
+        if log is not None:
+            log(f"sweep: rank {comm.rank} has done {done[0]} points ({time.perf_counter() - wall0:.1f} s)")
+        return results, states
+
     with progress.silenced():
-        if mine:
-            model = Model(case.geometry_object(), points[mine[0]], case.cells, case.degree, case.vdegree,
-                          comm=MPI.COMM_SELF)
-            wall0 = time.perf_counter()
-            every = max(1, len(mine) // 10)
-            converged = []  # (Parameters, state) of this rank's solved states on ``model``, newest last
-            finer = {}  # refined Models, by cells
-            for k, i in enumerate(mine):
-                p = points[i]
-                starts = []
-                if continued and converged:
-                    last = converged[-1] if results[mine[k - 1]].found else None
-                    others = sorted((c for c in converged if c is not last), key=lambda c: distance(c[0], p))
-                    starts = ([last] if last else []) + others[:MORE_NEIGHBOURS]
-                results[i] = solve_point(case, model, p, starts=starts, finer=finer)
-                if results[i].found:
-                    converged.append((p, model.snapshot()))
-                    states[i] = converged[-1][1]
-                if log is not None and ((k + 1) % every == 0 or k + 1 == len(mine)):
-                    log(f"sweep: rank {comm.rank} has done {k + 1} of its {len(mine)} points "
-                        f"({time.perf_counter() - wall0:.1f} s)")
-        gathered = {}
-        for part in comm.allgather(results):
-            gathered.update(part)
-        if continued and comm.size > 1:
-            _second_pass(case, points, gathered, states, comm)
+        gathered, found = {}, {}
+        for results, states in map_jobs(walk, chains, comm, cost=len):
+            gathered.update(results)
+            found.update(states)
+        if continued:
+            _second_pass(case, points, gathered, found, comm, mine)
     return [gathered[i] for i in range(len(points))]
 
 
-def _second_pass(case, points, results, states, comm):
-    """Points no rank found a steady state for, again from the nearest states
-    found by any rank (a rank's own continuation path sees only its share of
-    the grid), each to the rank that comes free first; ``results`` is updated in place."""
-    found = {}
-    for part in comm.allgather(states):
-        found.update(part)
+def _models(mine: dict, case, params):
+    """(this rank's Model of the sweep, its finer Models): built once, for the first point it takes."""
+    if "model" not in mine:
+        mine.update(model=Model(case.geometry_object(), params, case.cells, case.degree, case.vdegree,
+                                comm=MPI.COMM_SELF), finer={})
+    return mine["model"], mine["finer"]
+
+
+def _second_pass(case, points, results, found, comm, mine):
+    """Points no path found a steady state for, again from the nearest states found on
+    any path (a path sees only its own points), each to the rank that comes free
+    first; ``results`` is updated in place."""
     missing = [i for i in range(len(points)) if not results[i].found and not results[i].steady]
     if not missing or not found:
         return
     again = replace(case, diagnose=False)  # probed in the first pass
-    mine = {}  # this rank's Model (built for its first point) and finer Models
 
     def redo(i):
-        if "model" not in mine:
-            mine.update(model=Model(case.geometry_object(), points[i], case.cells, case.degree, case.vdegree,
-                                    comm=MPI.COMM_SELF), finer={})
+        model, finer = _models(mine, case, points[i])
         near = sorted(found, key=lambda j: distance(points[j], points[i]))[:MORE_NEIGHBOURS + 1]
-        r = solve_point(again, mine["model"], points[i], starts=[(points[j], found[j]) for j in near],
-                        finer=mine["finer"])
+        r = solve_point(again, model, points[i], starts=[(points[j], found[j]) for j in near], finer=finer)
         if r.steady or (r.found and not results[i].diagnosis):  # a probe's diagnosis outranks an unresolved state
             r.how = f"second pass: {r.how}"
             return r

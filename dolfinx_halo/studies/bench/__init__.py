@@ -39,6 +39,7 @@ import numpy as np
 from mpi4py import MPI
 
 from ...io.files import write_json
+from ...schedule import map_jobs
 from .fit import fit_rows
 from .merge import merge_rows
 from .steady import HALO, PARAMS, halo_rows, steady_rows
@@ -47,19 +48,16 @@ TARGETS = (1e-3, 1e-4, 1e-5)
 
 
 def run_bench(out, quick=False, comm=MPI.COMM_WORLD, log=print):
-    """Every case x method x resolution (rank 0 measures; one process, as the
-    radial runs are); writes bench.csv, summary.json and bench.png into
-    ``out``; returns the summary. The merge runs on every rank of ``comm``."""
-    rows, reference = [], None
-    if comm.rank == 0:
-        rows = steady_rows(quick, log)
-        halo, reference = halo_rows(quick, log)
-        rows += halo
-        fitted, fit_targets = fit_rows(quick, log)
-        rows += fitted
-    else:
-        fit_targets = None
-    rows, reference, fit_targets = comm.bcast((rows, reference, fit_targets), root=0)
+    """Every case x method x resolution; writes bench.csv, summary.json and bench.png into
+    ``out``; returns the summary. The radial parts (steady, halo, fit: one process each, as
+    the radial runs are) are the scheduler's jobs, one rank each (its own core: the times are
+    one process's); the merge runs on every rank of ``comm``."""
+    said = log if comm.rank == 0 else (lambda *a, **k: None)
+    parts = {"steady": lambda: (steady_rows(quick, said), None), "halo": lambda: halo_rows(quick, said),
+             "fit": lambda: fit_rows(quick, said)}
+    done = dict(zip(parts, map_jobs(lambda name: parts[name](), list(parts), comm)))
+    rows = [row for name in parts for row in done[name][0]]
+    reference, fit_targets = done["halo"][1], done["fit"][1]
     merge, limits = merge_rows(out, quick, comm, log)
     rows += merge
     summary = {"params": PARAMS.as_dict(), "halo_params": HALO.as_dict(), "halo_reference": reference,

@@ -18,8 +18,10 @@ import time
 from dataclasses import dataclass, replace
 
 import numpy as np
+from mpi4py import MPI
 
 from ...parameters import Parameters
+from ...schedule import map_jobs
 from ...solvers import SolverError
 from . import search
 from .problem import FITTABLE, Problem
@@ -91,20 +93,23 @@ def check_request(profiles, names, base=None):
 
 
 def fit(profiles, geometry="sphere", names=("Gamma", "V0", "alpha"), base=None, cells=CELLS, starts=search.STARTS,
-        factors=search.GRID_FACTORS, profile_intervals=True, log=None):
+        factors=search.GRID_FACTORS, profile_intervals=True, log=None, comm=MPI.COMM_SELF):
     """Least squares of ``profiles`` over the parameters ``names`` of the steady
     states of ``geometry`` (the others and the initial values from ``base``,
     Parameters; default the model's defaults); returns a :class:`FitResult`,
     whose verdicts come from each parameter's profile-likelihood interval
     (:mod:`.intervals`; with ``profile_intervals=False`` from the standard
-    errors alone). SolverError if no start leads to a steady state."""
+    errors alone). The local searches from the starts are the scheduler's jobs over ``comm``
+    (default COMM_SELF: this process alone; every rank of ``comm`` holds the problem and gets
+    the whole result). SolverError if no start
+    leads to a steady state."""
     wall0 = time.perf_counter()
     names = list(names)
     base = base or Parameters()
     check_request(profiles, names, base)
     problem = Problem(profiles, geometry, names, base, cells)
     theta0 = np.array([math.log(getattr(base, n)) for n in names] + [0.0] * len(profiles))
-    best, runs, grid = search.search(problem, theta0, starts, factors)
+    best, runs, grid = search.search(problem, theta0, starts, factors, comm)
     result = _result(problem, best["theta"], runs, grid, wall0, profile_intervals)
     if log:
         log(result.words)
@@ -130,34 +135,33 @@ def _result(problem, theta, runs, grid, wall0, profile_intervals=True):
                      intervals=found, spreads=widths)
 
 
-def bootstrap(result, refits=100, seed=1):
+def bootstrap(result, refits=100, seed=1, comm=MPI.COMM_SELF):
     """The parametric bootstrap of ``result``: ``refits`` data sets made from the
     fitted profiles plus Gaussian noise of the fit's sigma (sigma / sqrt(w) a
-    point), each refitted by one local search from the estimate. Returns
-    {'refits', 'failed', 'relative_std' {name: std of ln p}, 'ratio' {name:
+    point; replicate k drawn from the generator seeded (seed, k)), each refitted by
+    one local search from the estimate, each a job of the scheduler over ``comm``.
+    Returns {'refits', 'failed', 'relative_std' {name: std of ln p}, 'ratio' {name:
     Gauss-Newton relative standard error / bootstrap std}}; the result's
     problem is left with its data."""
     problem = result.problem
     data = problem.profiles
     fitted = [s * A for s, (A, _, _) in zip(result.scales, problem.state(result.theta))]
     sigma = result.stats["sigma"]
-    rng = np.random.default_rng(seed)
-    thetas, failed = [], 0
-    try:
-        for _ in range(refits):
-            problem.profiles = [replace(p, intensity=f + sigma / np.sqrt(np.maximum(p.weight, 1e-300))
-                                        * rng.standard_normal(len(f)) * (p.weight > 0))
-                                for p, f in zip(data, fitted)]
-            try:
-                found = search.local(problem, result.theta)
-            except SolverError:
-                found = {"success": False}
-            if found["success"]:
-                thetas.append(found["theta"][:len(problem.names)])
-            else:
-                failed += 1
-    finally:
-        problem.profiles = data
+
+    def refit(k):
+        rng = np.random.default_rng([seed, k])
+        problem.profiles = [replace(p, intensity=f + sigma / np.sqrt(np.maximum(p.weight, 1e-300))
+                                    * rng.standard_normal(len(f)) * (p.weight > 0))
+                            for p, f in zip(data, fitted)]
+        try:
+            found = search.local(problem, result.theta)
+        except SolverError:
+            found = {"success": False}
+        finally:
+            problem.profiles = data
+        return found["theta"][:len(problem.names)] if found["success"] else None
+    every = map_jobs(refit, range(refits), comm)
+    thetas, failed = [t for t in every if t is not None], sum(t is None for t in every)
     thetas = np.array(thetas)
     std = {n: float(np.std(thetas[:, j], ddof=1)) for j, n in enumerate(problem.names)} if len(thetas) > 1 else {}
     ratio = {n: result.stats["relative_standard_errors"][n] / std[n] if std.get(n) else None for n in std}

@@ -16,8 +16,10 @@ import itertools
 import math
 
 import numpy as np
+from mpi4py import MPI
 from scipy.optimize import least_squares
 
+from ...schedule import map_jobs
 from ...solvers import SolverError
 
 GRID_FACTORS = (1 / 3, 1.0, 3.0)
@@ -102,14 +104,14 @@ def local(problem, theta0, max_nfev=60, fixed=None):
             "message": str(out.message), "success": bool(out.status > 0) and final is not None}
 
 
-def search(problem, theta0, starts=STARTS, factors=GRID_FACTORS):
-    """(best local search, [every local search with its start], grid) from the grid's starts."""
+def search(problem, theta0, starts=STARTS, factors=GRID_FACTORS, comm=MPI.COMM_SELF):
+    """(best local search, [every local search with its start], grid) from the grid's starts,
+    each local search a job of the scheduler over ``comm`` (every rank holds the problem)."""
     points, grid = grid_starts(problem, theta0, starts, factors)
-    runs = []
-    for theta in points:
-        found = local(problem, theta)
-        found["start"] = theta
-        runs.append(found)
+
+    def from_start(theta):
+        return {**local(problem, theta), "start": theta}
+    runs = map_jobs(from_start, points, comm)
     good = [r for r in runs if r["cost"] is not None]
     if not good:
         raise SolverError("no local search from the starts found a steady state")

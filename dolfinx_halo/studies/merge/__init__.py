@@ -37,6 +37,7 @@ from ...io.files import write_json
 from ...io.frames import FrameWriter
 from ... import simulation  # simulation.run: the name run is this package's module .run
 from ...parameters import Parameters
+from ...schedule import split_groups
 from ...solvers import SolverError
 from .observables import CENTRE_LEVEL, RELAX_LEVEL
 from .droplets import RTOL_FACTOR, ROUND_MERGES, round_overrides, rtol_factor, time_bar_scale  # noqa: F401
@@ -75,38 +76,6 @@ def family(case):
 
 #: a run on p ranks is p^SCALING times faster (strong scaling 1 -> 2 ranks on the 128-cell square: 1.65x)
 SCALING = 0.72
-
-
-def plan(weights, size):
-    """(group sizes, the group of each job) for jobs of relative cost ``weights``
-    (costliest first) on ``size`` ranks: for each number of groups g up to
-    min(size, jobs), the jobs dealt to g groups longest first, each to the least
-    loaded, and the spare ranks one by one to the group that would finish last
-    (a group of p ranks runs p^SCALING times faster); the g whose last group
-    finishes first (ties: more groups)."""
-    best = None
-    for g in range(1, min(size, len(weights)) + 1):
-        load, where = [0.0] * g, []
-        for w in weights:
-            i = min(range(g), key=lambda k: load[k])
-            load[i] += w
-            where.append(i)
-        sizes = [1] * g
-        for _ in range(size - g):
-            sizes[max(range(g), key=lambda k: load[k] / sizes[k] ** SCALING)] += 1
-        finish = max(load[k] / sizes[k] ** SCALING for k in range(g))
-        if best is None or finish <= best[0] * (1 + 1e-12):
-            best = (finish, sizes, where)
-    return best[1], best[2]
-
-
-def deal(jobs, comm):
-    """(my group's communicator, my jobs, my group): the ranks split into groups by
-    :func:`plan` (a costly run shares its mesh over several ranks when there are
-    ranks to spare)."""
-    sizes, where = plan([job[3] for job in jobs], comm.size)
-    mine = int(np.searchsorted(np.cumsum(sizes), comm.rank, side="right"))
-    return comm.Split(mine, comm.rank), [job for job, g in zip(jobs, where) if g == mine], mine
 
 
 def _relax(name, case, out, comm, log, finest, coarsest):
@@ -169,7 +138,8 @@ def merge_scene(case, out, comm=MPI.COMM_WORLD, log=print):
         smalls.setdefault(repr(small_case(job[2])), job[2])
     for job_case in smalls.values():
         small_state(job_case, out, comm, log)
-    group, mine, _ = deal(jobs, comm)
+    group, picked = split_groups([job[3] for job in jobs], comm, SCALING)  # costly runs share a mesh
+    mine = [jobs[i] for i in picked]
     said = progress.verbosity()
     if comm.rank != 0:  # one rank's progress lines only
         progress.configure(0)

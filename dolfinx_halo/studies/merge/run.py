@@ -40,10 +40,13 @@ def small_state(case, out, comm, log):
     user cache when it holds it)."""
     small = small_case(case)
     name = f"small_{small.geometry}"
-    cached = cache.entry(name, small.to_dict())
+    cached, shipped = cache.entry(name, small.to_dict()), cache.shipped(name, small.to_dict())
     if cached is not None and os.path.exists(cached):
         log(f"demo_merge: the small {small.geometry}'s steady state from the cache, {cached}")
         return cached
+    if shipped is not None:
+        log(f"demo_merge: the small {small.geometry}'s steady state as shipped with the package ({small.cells} cells)")
+        return shipped
     log(f"demo_merge: computing the steady halo of the small {small.geometry} ({small.cells} cells)")
     folder = os.path.join(out, f"{name}_{small.cells}")  # one folder a resolution: its latest checkpoint is its own
     result = run(small, folder, comm=comm, log=log)
