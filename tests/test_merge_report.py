@@ -99,13 +99,19 @@ def test_a_failing_centre_run_is_reported_by_the_command_with_exit_status_3(monk
 
 def test_the_small_square_is_cached_by_its_case_and_never_with_the_cache_off(monkeypatch, tmp_out):
     """The scene's user cache (dolfinx_halo.io.cache): DOLFINX_HALO_CACHE=off computes the
-    small square's state and stores nothing; on, the first call stores it, the next reads it."""
+    small square's state and stores nothing; on, the first call stores it, the next reads it
+    (here with nothing shipped); with the package's shipped state, an empty cache reads that."""
     from dataclasses import replace
 
+    from dolfinx_halo.io import cache
     from dolfinx_halo.studies.merge.run import small_state
 
     case, xdg, said = replace(merge.MERGE_CASE, cells=16), os.path.join(tmp_out, "xdg"), []
     monkeypatch.setenv("XDG_CACHE_HOME", xdg)
+    first = small_state(case, os.path.join(tmp_out, "shipped"), MPI.COMM_WORLD, said.append)
+    assert os.path.dirname(first) == cache.SHIPPED and any("as shipped" in line for line in said)
+    assert not os.path.exists(xdg)  # a shipped state is read in place, not copied
+    monkeypatch.setattr(cache, "SHIPPED", os.path.join(tmp_out, "nothing_shipped"))
     monkeypatch.setenv("DOLFINX_HALO_CACHE", "off")
     small_state(case, os.path.join(tmp_out, "off"), MPI.COMM_WORLD, said.append)
     assert any("computing the steady halo" in line for line in said) and not os.path.exists(xdg)

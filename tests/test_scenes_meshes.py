@@ -29,7 +29,8 @@ def test_demo_square_has_a_closed_ridge(tmp_path):
 
 
 def test_demo_merge_quick_under_mpirun_from_cold_caches(tmp_path):
-    """A new user's first run, on 2 ranks: an empty FFCx cache and no small square cached.
+    """A new user's first run, on 2 ranks: an empty FFCx cache and no small square cached (they
+    are read as shipped with the package).
     dolfinx 0.5's FFCx changed the mesh's coordinate element at the first compile on it,
     so the BDF2 stepper's TestFunctions (made after) differed from the steady residual's
     (made before): UFL's 'Found different Arguments' on 2 ranks, 3 times out of 3 (see
@@ -40,7 +41,7 @@ def test_demo_merge_quick_under_mpirun_from_cold_caches(tmp_path):
     assert "Found different Arguments" not in proc.stderr + proc.stdout
     assert proc.returncode == 0, proc.stderr[-3000:]
     assert any((tmp_path / "xdg" / "fenics").iterdir())  # it did compile into its own cache
-    assert "computing the steady halo" in proc.stdout
+    assert "as shipped with the package" in proc.stdout and "computing" not in proc.stdout
     summary = json.loads((tmp_path / "merge" / "summary.json").read_text())
     assert summary["status"] == "completed" and summary["geometry"] == "quarter_square"
     # the relaxation time over three resolutions: converged in h, its bar space + time, at most 1 %
@@ -67,9 +68,8 @@ def test_demo_merge_quick_under_mpirun_from_cold_caches(tmp_path):
     # frames of the whole square (the quarter unfolded), the merged steady state in steady/
     assert len(summary["frames"]) >= 6 and (tmp_path / "merge" / "steady" / "A_steady.png").exists()
     assert (tmp_path / "merge" / "fields.xdmf").exists()
-    # the small-square states are cached in the user cache, keyed by their cases: a second run reuses them
-    cached = sorted((tmp_path / "xdg" / "dolfinx_halo").glob("small_square_*.h5"))
-    assert len(cached) == 3 and not (tmp_path / "results").exists()
+    # the shipped small squares are read in place (nothing copied into the user cache): a second run reads them too
+    assert not (tmp_path / "xdg" / "dolfinx_halo").exists() and not (tmp_path / "results").exists()
     proc = run_cli("demo_merge", "--quick", "--out", tmp_path / "again", cwd=tmp_path, env=xdg)
     assert proc.returncode == 0 and "computing" not in proc.stdout, proc.stderr
     again = json.loads((tmp_path / "again" / "summary.json").read_text())

@@ -72,11 +72,18 @@ def test_a_steady_search_that_fails_is_rescued_by_the_probe():
     --points 100 --seed 5`; the quick stress run's case 9, used here before, is now
     found by Newton on the mesh graded toward R = 1); the probe's time loop reaches
     it, Newton certifies it there and the refinement resolves it: the run says how
-    it was found."""
+    it was found. With the march of the start (from_start, the default) the march settles
+    first (since its settling test counts parcels at rest) and Newton from its profile finds
+    the state: found_by_march, reached from the start; the probe's road is the one of a
+    case with from_start off (a study's point)."""
     p = Parameters(alpha=7.633000479120275, Gamma=4.2568333149824245, V0=0.05901143810867189, M=16.596525269312984,
                    B=2.7357154667907784, nu=1.4, e_b=19.09428876310886, relaxation="quadratic")
-    result = run(Case(geometry="sphere", cells=40, steady=True, params=p, max_steps=2000), **QUIET)
+    result = run(Case(geometry="sphere", cells=40, steady=True, params=p, max_steps=2000, from_start=False), **QUIET)
     assert result.status == "steady", result.message
     found = result.summary["found_by_probe"]
     assert found["kind"] == "settles" and found["probe_cells"] == 160, found
     assert not result.summary.get("diagnosis")
+    marched = run(Case(geometry="sphere", cells=40, steady=True, params=p, max_steps=2000), **QUIET)
+    assert marched.status == "steady" and marched.summary["found_by_march"], marched.message
+    assert marched.summary["reached_from_start"] is True
+    assert np.isclose(marched.summary["peak_A"], result.summary["peak_A"], rtol=1e-3)
