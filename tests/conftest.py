@@ -41,9 +41,14 @@ LONGEST_FIRST = ("test_stress.py", "test_scenes_radial.py", "test_reproduction.p
 def pytest_collection_modifyitems(config, items):
     """The longest files first (LONGEST_FIRST); under mpirun: skip the tests that spawn their
     own processes (marker ``serial``) and those whose run under mpirun only repeats the serial
-    one (marker ``one_process``, with its reason: formulas, COMM_SELF models)."""
+    one (marker ``one_process``, with its reason: formulas, COMM_SELF models); serially: skip the
+    comparisons of all ranks with one (marker ``compares_ranks``)."""
     rank = {name: k for k, name in enumerate(LONGEST_FIRST)}
     items.sort(key=lambda item: rank.get(os.path.basename(str(item.fspath)), len(LONGEST_FIRST)))
+    if not PARALLEL:  # a comparison of COMM_WORLD with COMM_SELF compares nothing on one rank
+        for item in items:
+            if "compares_ranks" in item.keywords:
+                item.add_marker(pytest.mark.skip(reason="compares COMM_WORLD with COMM_SELF: it runs under mpirun"))
     if PARALLEL:
         skip = pytest.mark.skip(reason="serial-only test (spawns its own processes)")
         for item in items:

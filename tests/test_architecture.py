@@ -138,6 +138,15 @@ def test_only_the_geometry_package_asks_what_kind_of_geometry_a_run_has():
     assert not where, "\n".join(where)
 
 
+def test_only_the_scheduler_deals_work_to_ranks():
+    """Independent jobs reach the ranks through dolfinx_halo/schedule.py only: no `[rank::size]`
+    slice, no `range(comm.rank, ...)`, no communicator split elsewhere."""
+    pattern = re.compile(r"rank\s*::|::\s*\w*\.?size\b|range\(\s*\w*\.?rank\s*,|\.Split\(")
+    where = [f"{path}:{k}: {line.strip()}" for name, path in modules().items() if name != "dolfinx_halo.schedule"
+             for k, line in enumerate(open(path), 1) if pattern.search(line)]
+    assert not where, "\n".join(where)
+
+
 def test_the_layers_name_every_package():
     """Every module has a layer (a new package must be placed in the house)."""
     for name in modules():

@@ -147,6 +147,7 @@ def test_the_command_reports_how_far_its_points_move(tmp_path):
     assert shifts and max(shifts) < 2e-8
 
 
+@pytest.mark.compares_ranks
 def test_the_coarse_map_is_the_same_on_one_rank_as_on_all():
     """Each row of the map is a job of the scheduler (the next row to the rank that comes free):
     the facts are the steady states', whichever rank found them after whatever it solved before."""

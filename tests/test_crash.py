@@ -214,10 +214,14 @@ def test_kills_inside_a_frames_close_lose_no_frame(tmp_path, reference):
     """Every rank pauses 0.3 s before closing frame K's file, then closes it; the
     SIGKILL of every process is sent at the first change of that file after the
     pause (the close writing HDF5's metadata), KILLS times: no frame lost, and
-    `resume` reaches the uninterrupted answer."""
+    `resume` reaches the uninterrupted answer. Whether a kill lands inside the close or just
+    after it is the machine's timing (measured 8 of 20 inside, and 1 of 12 on another day): up to
+    4 KILLS tries until one has; with none the test is skipped, saying so (it did not see its case)."""
     profile, _ = reference
     inside = 0
-    for n in range(KILLS):
+    for n in range(4 * KILLS):
+        if n >= KILLS and inside:
+            break
         k = 2 + n % 8
         out = tmp_path / f"close{n}"
         proc = _start([*RUN, "--out", out], env={STALL_ENV: f"close:{k}:0.3"})
@@ -238,7 +242,10 @@ def test_kills_inside_a_frames_close_lose_no_frame(tmp_path, reference):
         _kill_all(proc)
         assert _assert_frames_kept(out, k) in (k, k + 1)
         _resume_to_reference(out, profile, ranks=2)
-    print(f"{inside} of {KILLS} kills inside the close (the others just after it): no frame lost")
+    print(f"{inside} of {n + 1} kills inside the close (the others just after it): no frame lost")
+    if not inside:
+        pytest.skip(f"no kill of {n + 1} landed inside the close (each just after it, no frame lost): "
+                    "this machine's close is quicker than the watch")
 
 
 def _watch_and_kill(out, proc, rng):
@@ -372,10 +379,13 @@ def _openmpi_major():
 
 
 def _is_rank(pid):
-    """A process of the run's Python ranks (not mpirun's helpers)."""
+    """A process of the run's Python ranks (``-m dolfinx_halo`` in its arguments; not mpirun, whose
+    arguments hold it too, nor its helpers; the run's folder may hold any word)."""
     try:
         with open(f"/proc/{pid}/cmdline", "rb") as f:
-            return b"dolfinx_halo" in f.read() and b"mpirun" not in f.read()
+            args = f.read().split(b"\0")
+        launchers = (b"mpirun", b"mpiexec", b"orterun", b"prterun")
+        return b"dolfinx_halo" in args and os.path.basename(args[0]) not in launchers
     except OSError:
         return False
 

@@ -77,8 +77,8 @@ def test_a_noise_free_profile_gives_back_its_parameters_from_a_coarser_mesh():
     data = synthetic_profile(TRUTH, points=40, noise=0.0, scale=250.0, cells=400)
     result = fit([data], "sphere", ["Gamma", "V0", "alpha"], cells=100, profile_intervals=False)
     for name, value in result.estimates.items():
-        assert abs(value / getattr(TRUTH, name) - 1) < 2e-3, (name, value)  # measured: 1e-4 at 100 cells
-    assert abs(result.scales[0] / 250.0 - 1) < 1e-3
+        assert abs(value / getattr(TRUTH, name) - 1) < 1e-4, (name, value)  # measured: 1.7e-5 at 100 cells
+    assert abs(result.scales[0] / 250.0 - 1) < 1e-4
     assert all(r["same_minimum"] for r in result.runs)  # the three starts end at one minimum
 
 
@@ -107,10 +107,12 @@ def test_alpha_at_a_thousandth_is_said_not_to_be_determined():
 def test_the_bootstrap_spread_matches_the_standard_errors():
     data = synthetic_profile(TRUTH, points=60, noise=0.03, scale=250.0, seed=1, cells=400)
     result = fit([data], "sphere", ["Gamma", "V0", "alpha"], cells=100, starts=1, profile_intervals=False)
-    spread = bootstrap(result, refits=30, seed=2)
-    assert spread["refits"] >= 28
-    for name, ratio in spread["ratio"].items():  # measured (100 refits, 200 cells): 0.96-0.97
-        assert 0.6 < ratio < 1.6, (name, ratio)
+    spread = bootstrap(result, refits=40, seed=2)
+    assert spread["refits"] == 40  # measured: no refit fails
+    for name, ratio in spread["ratio"].items():  # the robust spread (MAD): measured 0.93-1.02 here; seeds 3, 4:
+        assert 0.7 < ratio < 1.4, (name, ratio)   # 0.74-1.07 (a MAD of 40 refits is ~18 % uncertain)
+    for name in ("Gamma", "V0"):  # ... and the plain std above it: refits that wander along Gamma / V0
+        assert spread["relative_std"][name] >= spread["relative_spread"][name]
 
 
 @pytest.mark.serial
@@ -120,10 +122,10 @@ def test_fit_under_mpirun_writes_a_case_that_solve_reruns(tmp_path):
     out = tmp_path / "fit"
     proc = run_cli("fit", "--profile", tmp_path / "droplet.csv", "--radius", "12", "--fit", "Gamma,V0,alpha",
                    "--fix", "M=0,B=0", "--cells", "100", "--bootstrap", "5", "--out", out,
-                   ranks=2)  # each rank fits, rank 0 writes
+                   ranks=2)  # the starts and refits dealt to the ranks, rank 0 writes
     assert proc.returncode == 0, proc.stderr
     summary = json.loads((out / "fit.json").read_text())
-    assert summary["bootstrap"]["refits"] + summary["bootstrap"]["failed"] == 5
+    assert summary["bootstrap"]["refits"] == 5 and summary["bootstrap"]["failed"] == 0  # every refit converges
     assert "bootstrap (" in proc.stdout and proc.stdout.count("Files in") == 1
     assert set(summary["estimates"]) == {"Gamma", "V0", "alpha"}
     assert np.isclose(summary["v0_over_lambda_um"], 12 * summary["estimates"]["V0"])

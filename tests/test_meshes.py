@@ -49,6 +49,7 @@ def square_state(comm):
     return evaluate({"A": model.A, "e": model.e, "V": model.V}, points), model.functionals.diagnostics()
 
 
+@pytest.mark.compares_ranks
 def test_square_run_is_rank_count_independent():
     world, world_diag = square_state(MPI.COMM_WORLD)
     single, single_diag = square_state(MPI.COMM_SELF)

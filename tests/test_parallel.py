@@ -22,6 +22,7 @@ def profile_on(comm, p):
     return radial_profile({"A": model.A, "e": model.e}), model.functionals.diagnostics()
 
 
+@pytest.mark.compares_ranks
 def test_world_equals_single_process():
     p = Parameters(alpha=0.1, Gamma=2.5, V0=1.0, M=1.0)
     world, world_diag = profile_on(MPI.COMM_WORLD, p)
@@ -46,6 +47,7 @@ def test_a_radial_mesh_has_its_two_ends_on_any_number_of_ranks(mesh_kind):
     assert np.isclose(ends, 2.0) and np.isclose(outer, 1.0), (ends, outer)
 
 
+@pytest.mark.compares_ranks
 def test_a_graded_steady_state_is_rank_count_independent():
     p = Parameters(alpha=0.0, M=0.0, B=0.0, Gamma=1.0, V0=1.1 / 3, nu=1.0)  # A ~ r^(-3/11)
     states = []
@@ -67,6 +69,7 @@ def test_mpirun_two_ranks_gives_the_serial_profile(tmp_path):
         assert np.allclose(profiles[1][key], profiles[2][key], rtol=1e-9, atol=1e-9), key
 
 
+@pytest.mark.compares_ranks
 def test_sweep_split_across_ranks_equals_serial():
     """A sweep's continuation paths go to the ranks as they come free (one COMM_SELF
     model each), gathered in order: the same paths, so the same steady states to the
@@ -87,6 +90,7 @@ def test_sweep_split_across_ranks_equals_serial():
         assert a.how == b.how and a.steps == b.steps
 
 
+@pytest.mark.compares_ranks
 def test_a_fit_and_its_bootstrap_are_the_same_on_every_rank_as_alone():
     """The fit's local searches and the bootstrap's refits are the scheduler's jobs (each rank holds
     the problem): the estimates and the spread on all ranks are the ones one process finds."""

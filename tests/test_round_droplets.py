@@ -166,8 +166,29 @@ def test_one_merge_run_in_the_quarter_disk(tmp_out):
     with progress.silenced():
         m = merge_run(case, str(pathlib.Path(tmp_out) / "merge"), MPI.COMM_WORLD, quiet, mesh=mesh)
     assert m.status == "completed" and m.steady_status == "steady"
-    assert abs(m.relaxation_time - 1.0295) < 0.01
-    assert m.centre_event is not None and m.relaxation_time < m.centre_event < case.T
+    assert abs(m.relaxation_time - 1.02643) < 1e-4  # measured 1.026425 (2026-12-24)
+    assert abs(m.relaxation_time - 1.0295) < 0.005  # the scene's limit: this run's space error is 0.0031
+    assert abs(m.centre_event - 4.7227) < 0.01  # measured 4.72275
+
+
+def test_one_merge_run_in_the_ball(tmp_out):
+    """The ball's merge on the meridian half disk (the family's first mesh, 24 cells): the small
+    sphere's halo copied, the run and the merged state backed; the relaxation time the one the
+    scene's family starts from (0.692545, docs/benchmarks.md), the scene's limit 0.69307 near it."""
+    from dataclasses import replace
+
+    from dolfinx_halo.io import progress
+    from dolfinx_halo.studies.merge import MERGE_CASE, round_overrides
+    from dolfinx_halo.studies.merge.run import merge_run
+
+    case = replace(MERGE_CASE, **round_overrides({"geometry": "ball", "cells": 24}))
+    mesh = case.geometry_object().family_mesh(MPI.COMM_WORLD, 24, 0)
+    with progress.silenced():
+        m = merge_run(case, str(pathlib.Path(tmp_out) / "ball"), MPI.COMM_WORLD, quiet, mesh=mesh)
+    assert m.status == "completed" and m.steady_status == "steady"
+    assert abs(m.relaxation_time - 0.692545) < 2e-5  # measured 0.6925448
+    assert abs(m.relaxation_time - 0.69307) < 1e-3  # the scene's limit (its 24-cell run is 5e-4 off)
+    assert abs(m.centre_event - 5.863) < 0.01  # measured 5.86297
 
 
 @pytest.mark.serial
@@ -207,8 +228,10 @@ def test_the_shipped_coarse_meshes_are_the_graded_quarter_disk(cells):
     for name in ("quarter_disk", "half_ball_axisymmetric"):
         mesh = get_geometry(name).create_mesh(MPI.COMM_SELF, cells)
         assert mesh.geometry.x.shape[0] == len(x), name  # the shipped mesh is the one used
-    if maker.startswith(f"gmsh {gmsh.__version__} "):
-        made = gmsh_mesh(MPI.COMM_SELF, 2, 1.0 / cells, disk_shape("quarter"), graded_size(1.0 / cells))
-        ours = np.array(sorted(map(tuple, np.round(x, 12))))
-        theirs = np.array(sorted(map(tuple, np.round(made.geometry.x[:, :2], 12))))
-        assert ours.shape == theirs.shape and np.abs(ours - theirs).max() < 1e-12
+    if not maker.startswith(f"gmsh {gmsh.__version__} "):
+        pytest.skip(f"the shipped mesh was made by {maker}; this gmsh ({gmsh.__version__}) makes another "
+                    "(why it is shipped): not compared with a mesh made here")
+    made = gmsh_mesh(MPI.COMM_SELF, 2, 1.0 / cells, disk_shape("quarter"), graded_size(1.0 / cells))
+    ours = np.array(sorted(map(tuple, np.round(x, 12))))
+    theirs = np.array(sorted(map(tuple, np.round(made.geometry.x[:, :2], 12))))
+    assert ours.shape == theirs.shape and np.abs(ours - theirs).max() < 1e-12

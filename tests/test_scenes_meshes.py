@@ -48,13 +48,14 @@ def test_demo_merge_quick_under_mpirun_from_cold_caches(tmp_path):
     runs = {r["name"]: r for r in summary["merge_time_runs"]}
     assert [runs[f"relax_{n}"]["cells"] for n in (16, 32, 64)] == [16, 32, 64]
     assert all(r["status"] == "completed" for r in runs.values())
-    assert summary["merge_time_order"] > 1.5  # measured 1.86 (1.71-1.86 over the scene's families, README)
+    assert 1.7 < summary["merge_time_order"] < 2.0  # measured 1.86 (1.71-1.86 over the scene's families)
     t, bar = summary["merge_time"], summary["merge_time_error"]
     assert np.isclose(bar, summary["merge_time_error_space"] + summary["merge_time_error_time"])
     assert 0 < bar < 0.01 * t
     # against the finer family's answer (the default scene, 32 / 64 / 128 cells: 0.95341 +- 0.0027,
     # README "The merge time"): the two agree within their bars (quick: 0.95367 +- 0.0060)
-    assert abs(t - 0.95341) <= bar + 0.0027, (t, bar)
+    assert abs(t - 0.95341) <= max(bar, 0.0027), (t, bar)  # the two bars' larger (measured 0.00026 apart)
+    assert abs(t - 0.95367) < 5e-5 and abs(bar - 0.0060) < 5e-4, (t, bar)  # this family's: 0.95367 +- 0.0060
     assert abs(runs["relax_64"]["value"] - t) <= bar  # the finest run lies within the bar
     # the centre event on the quick levels has no limit (5.910, 5.983, 5.948): said so, no run failed
     assert summary["ridge_merge_status"] == "no_limit" and summary["ridge_merge_failed_runs"] == []

@@ -7,10 +7,13 @@ only when one is run (or listed), not to build the parser.
 Exit status: 0 steady / completed (every check passed), 3 not steady,
 unresolved (a check failed), diverged, or a solver that gave no solution
 (e.g. a direct solve whose residual is wrong), 2 bad usage, 1 internal
-error, 128 + N when stopped by signal N (Ctrl-C: 130; mpirun passes it on
-as SIGTERM: 143), with one line saying so: a run that checkpoints writes a
-checkpoint after the step in progress first (dolfinx_halo.io.signals), and says
-how to resume it. One run per folder: dolfinx_halo.io.runfolder.
+error, 4 the disk filled (one line: the file that could not be written, the newest
+whole checkpoint kept, the resume command), 128 + N when stopped by signal N
+(Ctrl-C: 130; mpirun passes it on as SIGTERM: 143), with one line saying so: a
+run that checkpoints writes a checkpoint after the step in progress first
+(dolfinx_halo.io.signals), and says how to resume it. One run per folder:
+dolfinx_halo.io.runfolder (a run or resume removes the temporary files a stopped
+one left).
 """
 
 import os
@@ -21,6 +24,7 @@ from mpi4py import MPI
 
 from ..compat import quiet_jit_logging
 from ..io import progress, signals
+from ..io.files import disk_full, unwritten_file
 from ..io.runfolder import FolderError, claim, release
 from ..solvers import SolverError, apply_petsc_args
 from .options import UsageError
@@ -91,12 +95,35 @@ def _call(command, args, prepared, comm, log, parser):
     except signals.Stopped as stop:
         _stopped(stop, getattr(args, "out", None) or getattr(args, "dir", None), comm, parser)
         return 128 + stop.signum
+    except OSError as err:
+        if not disk_full(err):
+            return _traceback_and_abort(comm)
+        _disk_full(err, getattr(args, "out", None) or getattr(args, "dir", None), parser)
+        if comm.size > 1:  # (the rank that could not write: the others may be waiting in a collective)
+            comm.Abort(4)
+        return 4
     except Exception:  # one rank failing must not leave the others waiting
-        traceback.print_exc()
-        sys.stderr.flush()
-        if comm.size > 1:
-            comm.Abort(1)
-        return 1
+        return _traceback_and_abort(comm)
+
+
+def _traceback_and_abort(comm) -> int:
+    """The traceback of the exception being handled; on several ranks, abort them all (exit 1)."""
+    traceback.print_exc()
+    sys.stderr.flush()
+    if comm.size > 1:
+        comm.Abort(1)
+    return 1
+
+
+def _disk_full(err, where, parser):
+    """The one line of a run whose disk filled: which file, what is kept, how to go on."""
+    from ..io.checkpoint import latest_checkpoint
+
+    kept = latest_checkpoint(os.path.join(where, "checkpoints")) if where else None
+    print(f"{parser.prog}: the disk is full: {unwritten_file(err) or 'a file'} could not be written"
+          + (f"; the checkpoints before it are kept (the newest: {os.path.basename(kept)}): free space and "
+             f"continue with `python -m dolfinx_halo resume {where}`" if kept else
+             "; no checkpoint was written before it: free space and run it again"), file=sys.stderr, flush=True)
 
 
 def _stopped(stop, where, comm, parser):

@@ -2,8 +2,10 @@
 one-line JSON for scripts, and CSV columns."""
 
 import csv
+import errno
 import json
 import os
+import re
 
 import numpy as np
 
@@ -58,3 +60,19 @@ def _json_default(value):
     if isinstance(value, (np.floating, np.integer)):
         return value.item()
     raise TypeError(f"not JSON serialisable: {type(value)}")
+
+
+def disk_full(err: BaseException) -> bool:
+    """Whether ``err`` says a file could not be written for want of space (Python's OSError
+    ENOSPC, or HDF5's 'errno = 28' in h5py's message)."""
+    text = str(err)
+    return isinstance(err, OSError) and (err.errno in (errno.ENOSPC, errno.EDQUOT) or "errno = 28" in text
+                                         or "No space left on device" in text)
+
+
+def unwritten_file(err: OSError) -> str | None:
+    """The file an OSError could not write (its filename, or the one HDF5 names), or None."""
+    if err.filename:
+        return str(err.filename)
+    found = re.search(r"filename = '([^']+)'", str(err))
+    return found.group(1) if found else None

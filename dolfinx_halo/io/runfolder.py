@@ -66,7 +66,19 @@ def _claim(folder, overwrite, resume, log):
     fd = os.open(lock, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o644)
     with os.fdopen(fd, "w") as f:
         f.write(f"{socket.gethostname()} {os.getpid()}\n")
+    _remove_stale(folder, log)
     return None
+
+
+def _remove_stale(folder, log):
+    """Remove the temporary files (``*.tmp``: a checkpoint or a summary being written) a stopped
+    run left in the folder and its checkpoints/ (the field series removes its own when it resumes)."""
+    for where in (folder, os.path.join(folder, "checkpoints")):
+        names = sorted(n for n in os.listdir(where) if n.endswith(".tmp")) if os.path.isdir(where) else []
+        for name in names:
+            os.remove(os.path.join(where, name))
+        if names:
+            log(f"{where}: removed {len(names)} temporary file(s) a stopped run left ({', '.join(names)})")
 
 
 def release(folder, comm):

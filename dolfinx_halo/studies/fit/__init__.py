@@ -140,8 +140,11 @@ def bootstrap(result, refits=100, seed=1, comm=MPI.COMM_SELF):
     fitted profiles plus Gaussian noise of the fit's sigma (sigma / sqrt(w) a
     point; replicate k drawn from the generator seeded (seed, k)), each refitted by
     one local search from the estimate, each a job of the scheduler over ``comm``.
-    Returns {'refits', 'failed', 'relative_std' {name: std of ln p}, 'ratio' {name:
-    Gauss-Newton relative standard error / bootstrap std}}; the result's
+    Returns {'refits', 'failed', 'relative_std' {name: std of ln p}, 'relative_spread'
+    {name: 1.4826 x the median absolute deviation of ln p, the std's robust estimate}, 'ratio'
+    {name: Gauss-Newton relative standard error / relative_spread}}: a few refits that wander
+    along a combination the data hardly determine inflate the std (Gamma and V0 of one profile:
+    4 of 100 at 4.5-6.8 robust deviations made the std 1.45x the spread); the result's
     problem is left with its data."""
     problem = result.problem
     data = problem.profiles
@@ -164,6 +167,8 @@ def bootstrap(result, refits=100, seed=1, comm=MPI.COMM_SELF):
     thetas, failed = [t for t in every if t is not None], sum(t is None for t in every)
     thetas = np.array(thetas)
     std = {n: float(np.std(thetas[:, j], ddof=1)) for j, n in enumerate(problem.names)} if len(thetas) > 1 else {}
-    ratio = {n: result.stats["relative_standard_errors"][n] / std[n] if std.get(n) else None for n in std}
-    return {"refits": len(thetas), "failed": failed, "relative_std": std, "ratio": ratio}
+    spread = {n: float(1.4826 * np.median(np.abs(thetas[:, j] - np.median(thetas[:, j]))))
+              for j, n in enumerate(problem.names)} if len(thetas) > 1 else {}
+    ratio = {n: result.stats["relative_standard_errors"][n] / spread[n] if spread.get(n) else None for n in spread}
+    return {"refits": len(thetas), "failed": failed, "relative_std": std, "relative_spread": spread, "ratio": ratio}
 
