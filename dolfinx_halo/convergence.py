@@ -24,3 +24,9 @@ def richardson(values, ratio):
     if p < MIN_ORDER:
         return None, float(p)
     return float(v[-1] + d2 / (ratio ** p - 1.0)), float(p)
+
+
+def backed(runs) -> list:
+    """The runs' values (dicts with 'value' and 'status') where every check passed ('completed'),
+    None where not: a sequence :func:`richardson` extrapolates only where each is backed."""
+    return [r["value"] if r["status"] == "completed" else None for r in runs]

@@ -8,7 +8,7 @@ import pkgutil
 
 from mpi4py import MPI
 
-from . import demos
+from dolfinx_halo import demos
 from .io.frames import FrameWriter
 from .simulation import run
 

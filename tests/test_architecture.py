@@ -147,6 +147,16 @@ def test_only_the_scheduler_deals_work_to_ranks():
     assert not where, "\n".join(where)
 
 
+def test_forms_and_demos_are_imported_by_their_full_names():
+    """forms/ and demos/ become dolfinx_halo.forms and dolfinx_halo.demos at install (pyproject's
+    package-dir): a relative import of them reads as an upward one, so none is written."""
+    pattern = re.compile(r"^\s*from \.+\s*import\s+(forms|demos)\b|^\s*from \.+(forms|demos)\b")
+    where = [f"{path}:{k}: {line.strip()}" for name, path in modules().items()
+             if not name.startswith(("dolfinx_halo.forms", "dolfinx_halo.demos"))
+             for k, line in enumerate(open(path), 1) if pattern.search(line)]
+    assert not where, "\n".join(where)
+
+
 def test_the_layers_name_every_package():
     """Every module has a layer (a new package must be placed in the house)."""
     for name in modules():

@@ -10,7 +10,7 @@ import ufl
 from dolfinx import mesh as dmesh
 
 from ..evaluation import transfer_p1
-from ..forms import Cartesian
+from dolfinx_halo.forms import Cartesian
 from .output import Output
 
 #: a mesh geometry (2D/3D) is refined at most this many doublings beyond the cells asked for

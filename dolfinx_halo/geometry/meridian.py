@@ -8,7 +8,7 @@ meridian's mesh is the disk sector's (geometry.gmsh), graded the same way."""
 
 import numpy as np
 
-from ..forms import Axisymmetric
+from dolfinx_halo.forms import Axisymmetric
 from .gmsh import SECTORS, SHELL_DIRECTIONS, Ball
 
 

@@ -26,8 +26,8 @@ from dolfinx import mesh as dmesh
 from ..compat import interval_mesh, settle_coordinate_element
 from ..evaluation import radial_profile
 from ..exact import density_alpha0
-from ..forms import SPHERE_AREA
-from ..forms import Radial as RadialOperators
+from dolfinx_halo.forms import SPHERE_AREA
+from dolfinx_halo.forms import Radial as RadialOperators
 from ..io.files import read_csv
 from ..start.outcome import what_the_start_does
 from .base import Geometry

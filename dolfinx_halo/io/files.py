@@ -76,3 +76,17 @@ def unwritten_file(err: OSError) -> str | None:
         return str(err.filename)
     found = re.search(r"filename = '([^']+)'", str(err))
     return found.group(1) if found else None
+
+
+def as_float(x) -> float:
+    """x as a float, NaN for None (a missing number in a table's column)."""
+    return float("nan") if x is None else float(x)
+
+
+def write_rows(path, rows) -> None:
+    """Write a list of dicts (one a row, the first row's keys as the header) as CSV (the caller's
+    rank writes)."""
+    with open(path, "w", newline="") as f:
+        writer = csv.DictWriter(f, fieldnames=list(rows[0]))
+        writer.writeheader()
+        writer.writerows(rows)

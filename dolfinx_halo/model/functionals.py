@@ -7,7 +7,7 @@ from dolfinx import fem
 from mpi4py import MPI
 from petsc4py import PETSc
 
-from .. import forms
+from dolfinx_halo import forms
 from ..compat import interpolation_points
 from ..solvers import LinearSolver
 

@@ -6,7 +6,7 @@ import ufl
 from dolfinx import fem
 
 from ..compat import mixed_space
-from ..forms.steady import mass, steady_residual, time_derivative
+from dolfinx_halo.forms.steady import mass, steady_residual, time_derivative
 from ..solvers.newton import NewtonSolver
 from .boundary import velocity_bcs
 

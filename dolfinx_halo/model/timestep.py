@@ -10,7 +10,7 @@ import numpy as np
 import ufl
 from mpi4py import MPI
 
-from .. import forms
+from dolfinx_halo import forms
 from ..solvers import TRANSPORT, LinearSolver, SolverError, direct
 
 

@@ -37,7 +37,7 @@ from ..centre import centre_report, resolved_peak
 from ..case import Case
 from ..driver.result import stability_facts
 from ..io import progress
-from ..io.files import write_csv, write_json
+from ..io.files import as_float, write_csv, write_json
 from ..model import Model
 from ..parameters import distance
 from ..schedule import map_jobs
@@ -114,7 +114,7 @@ class Solver:
         _, growth_coarse, _ = stability_facts(rough.stability)
         return {"Gamma": p.Gamma, "V0": p.V0, "centre": g_c, "edge": g_e, "class": state_class(g_c, g_e),
                 "peak_A": peak_A, "peak_r": peak_r, "kappa": centre["kappa"],
-                "growth": _number(growth), "growth_coarse": _number(growth_coarse),
+                "growth": as_float(growth), "growth_coarse": as_float(growth_coarse),
                 "oscillatory": bool(oscillatory), "cells": self.cells}
 
     def g(self, test):
@@ -122,10 +122,6 @@ class Solver:
             f = self.facts(x, stability=test == "growth")
             return None if f is None else _value(f, test)
         return value
-
-
-def _number(x):
-    return float("nan") if x is None else float(x)
 
 
 def _value(facts, test):

@@ -29,7 +29,6 @@ Writes stress.csv (one row a case), summary.json (counts per status, silent
 failures, and the same for the cases inside the paper's box) and prints the table.
 """
 
-import csv
 import os
 import time
 
@@ -40,7 +39,7 @@ from ..case import Case
 from ..driver.probe import KINDS
 from ..driver.probe import diagnosis_in_words
 from ..driver.result import NO_ANSWER, STATUSES
-from ..io.files import write_json
+from ..io.files import write_json, write_rows
 from ..parameters import Parameters
 from ..simulation import run
 from ..solvers import SolverError
@@ -186,17 +185,10 @@ def run_stress(out, points=500, seed=0, quick=False, comm=MPI.COMM_WORLD, log=pr
                "paper_box": box_counts(rows),
                "wall_s": time.perf_counter() - wall0}
     if comm.rank == 0:
-        _write_table(os.path.join(out, "stress.csv"), rows)
+        write_rows(os.path.join(out, "stress.csv"), rows)
     write_json(os.path.join(out, "summary.json"), summary, comm)
     log(table(summary))
     return summary
-
-
-def _write_table(path, rows):
-    with open(path, "w", newline="") as f:
-        writer = csv.DictWriter(f, fieldnames=list(rows[0]))
-        writer.writeheader()
-        writer.writerows(rows)
 
 
 def table(summary):

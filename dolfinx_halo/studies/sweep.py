@@ -24,6 +24,7 @@ from mpi4py import MPI
 from ..driver.probe import diagnosis_in_words
 from ..driver.result import stability_facts
 from ..io import progress
+from ..io.files import as_float
 from ..model import Model
 from ..parameters import distance
 from ..schedule import map_jobs
@@ -114,20 +115,16 @@ def point_result(result, params, solver, wall_s):
     return PointResult(params=params.as_dict(), steady=result.steady, status=result.status, solver=solver,
                         t_end=result.t_end, steps=result.steps, residual=float(result.residual),
                         rate_A=float(rates[0]), rate_e=float(rates[1]), peak_r=float(s["peak_r"]),
-                        peak_A=float(s["peak_A"]), centre_A=_number(s["centre_A"]), min_A=float(np.min(A)),
+                        peak_A=float(s["peak_A"]), centre_A=as_float(s["centre_A"]), min_A=float(np.min(A)),
                         location=(classify(r, A) if result.steady else
                                   "unresolved" if result.status == "unresolved" else "not steady"),
-                        stable=stable, max_growth=_number(max_growth), oscillatory=oscillatory,
+                        stable=stable, max_growth=as_float(max_growth), oscillatory=oscillatory,
                         wall_s=wall_s, how=result.message, error="" if result.steady else result.message,
                         found=result.found_first, cells=result.model.cells,
-                        failed_checks=tuple(result.failed_checks), centre_exponent=_number(centre["A_exponent"]),
-                        centre_exponent_predicted=_number(centre["A_exponent_predicted"]),
+                        failed_checks=tuple(result.failed_checks), centre_exponent=as_float(centre["A_exponent"]),
+                        centre_exponent_predicted=as_float(centre["A_exponent_predicted"]),
                         diagnosis=diagnosis.get("kind", ""),
                         why="" if not diagnosis else diagnosis_in_words(diagnosis)[:300], profile=profile)
-
-
-def _number(x):
-    return float("nan") if x is None else float(x)
 
 
 def sweep(case, points, comm=MPI.COMM_WORLD, log=None, chains=None):

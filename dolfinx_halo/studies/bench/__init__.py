@@ -32,13 +32,12 @@ Timings are measurements, never test assertions; the quick run's observed
 orders are tested.
 """
 
-import csv
 import os
 
 import numpy as np
 from mpi4py import MPI
 
-from ...io.files import write_json
+from ...io.files import write_json, write_rows
 from ...schedule import map_jobs
 from .fit import fit_rows
 from .merge import merge_rows
@@ -64,7 +63,7 @@ def run_bench(out, quick=False, comm=MPI.COMM_WORLD, log=print):
                "merge_time": limits, "fit_targets": fit_targets, "quick": quick, "rows": rows, "time_to_error": time_to_error(rows)}
     if comm.rank == 0:
         os.makedirs(out, exist_ok=True)
-        _write_table(os.path.join(out, "bench.csv"), rows)
+        write_rows(os.path.join(out, "bench.csv"), _table(rows))
     comm.barrier()
     write_json(os.path.join(out, "summary.json"), summary, comm)
     if comm.rank == 0:
@@ -75,17 +74,15 @@ def run_bench(out, quick=False, comm=MPI.COMM_WORLD, log=print):
     return summary
 
 
-def _write_table(path, rows):
-    """bench.csv: case, method, cells, dt (empty: steady), wall_s, solve_s, error, order, status."""
-    with open(path, "w", newline="") as f:
-        writer = csv.writer(f)
-        writer.writerow(["case", "method", "cells", "dt", "wall_s", "solve_s", "error", "order", "status", "value"])
-        for r in rows:
-            order = r.get("order")
-            writer.writerow([r["case"], r["method"], r["cells"], r.get("dt", ""), f"{r['wall_s']:.6g}",
-                             f"{r['solve_s']:.6g}", f"{r['error']:.6g}",
-                             "" if order is None or not np.isfinite(order) else f"{order:.4f}", r["status"],
-                             "" if r.get("value") is None else f"{r['value']:.8g}"])
+def _table(rows):
+    """bench.csv's rows: case, method, cells, dt (empty: steady), wall_s, solve_s, error, order, status, value."""
+    def order(r):
+        o = r.get("order")
+        return "" if o is None or not np.isfinite(o) else f"{o:.4f}"
+    return [{"case": r["case"], "method": r["method"], "cells": r["cells"], "dt": r.get("dt", ""),
+             "wall_s": f"{r['wall_s']:.6g}", "solve_s": f"{r['solve_s']:.6g}", "error": f"{r['error']:.6g}",
+             "order": order(r), "status": r["status"], "value": "" if r.get("value") is None else f"{r['value']:.8g}"}
+            for r in rows]
 
 
 def time_to_error(rows):

@@ -9,7 +9,7 @@ from dataclasses import replace
 
 import numpy as np
 
-from ...convergence import richardson
+from ...convergence import backed, richardson
 from ..merge import MERGE_CASE, QUICK_MERGE, RESOLUTIONS, merge_run
 
 #: BDF2 over rtol (ratio RTOL_RATIO), backward Euler over the Courant number, at the series' cells
@@ -43,8 +43,7 @@ def merge_rows(out, quick, comm, log):
     limits = {}
     for name in dict.fromkeys(r["series"] for r in rows):
         mine = [r for r in rows if r["series"] == name]
-        backed = [r["value"] if r["status"] == "completed" else None for r in mine]  # every check passed
-        limit, order = richardson(backed, RTOL_RATIO if name == "rtol" else 2.0)
+        limit, order = richardson(backed(mine), RTOL_RATIO if name == "rtol" else 2.0)  # every check passed
         limits[name] = {"extrapolated": limit, "observed_order": order, "values": [r["value"] for r in mine],
                         "refinement": {"rtol": f"rtol / {RTOL_RATIO:g}", "h": "h / 2"}.get(name, "dT / 2")}
         for r in mine:

@@ -30,7 +30,7 @@ import numpy as np
 from mpi4py import MPI
 
 from ...case import Case
-from ...convergence import richardson
+from ...convergence import backed, richardson
 from ...driver.refinement import graded
 from ...io import progress
 from ...io.files import write_json
@@ -177,8 +177,7 @@ def summarize_families(case, rows):
     relax = sorted((r for r in rows if r["name"].startswith("relax")), key=lambda r: r["cells"])
     bar_run = next(r for r in rows if r["name"] == "time_bar")
     centre = sorted((r for r in rows if r["name"].startswith("centre")), key=lambda r: r["level"])
-    backed = [r["value"] if r["status"] == "completed" else None for r in relax]
-    limit, order, space = _extrapolate(backed)
+    limit, order, space = _extrapolate(backed(relax))
     same = next(r for r in relax if r["cells"] == bar_run["cells"])
     scale = time_bar_scale(rtol_factor(case))
     time_bar = (scale * abs(bar_run["value"] - same["value"]) if None not in (bar_run["value"], same["value"])
@@ -187,7 +186,7 @@ def summarize_families(case, rows):
     c_far_run = next((r for r in centre if r["name"].endswith("_far_field")), None)
     checks = [r for r in (c_bar_run, c_far_run) if r is not None]
     centre = [r for r in centre if r not in checks]
-    c_backed = [r["value"] if r["status"] == "completed" else None for r in centre]
+    c_backed = backed(centre)
     c_limit, c_order, c_space = _extrapolate(c_backed)
     c_far = (abs(c_far_run["value"] - centre[-1]["value"]) if c_far_run and centre and None not in
              (c_far_run["value"], centre[-1]["value"]) and c_far_run["status"] == "completed" else None)
