@@ -10,6 +10,7 @@ from .driver.refinement import REFINE_POLICIES
 from .driver.strategies import STEADY_SOLVERS, STRATEGIES, Continuation, Options
 from .geometry import get_geometry
 from .io.runfolder import FolderError
+from .model import Model
 from .parameters import Parameters
 
 #: bytes per unknown of the up-front memory check (the LU fill of 2D/3D meshes included)
@@ -67,6 +68,12 @@ class Case:
         g = g if self.extent is None else g.with_extent(self.extent)
         g = g.meshed(self.mesh or g.default_mesh(STRATEGIES[self.strategy].resolves_centre))
         return g.resolving_layer(self.params)
+
+    def model(self, comm, mesh=None, params: Parameters | None = None) -> "Model":
+        """The Model of this case (its geometry, cells, degrees) on ``comm`` (on ``mesh`` if given;
+        at ``params`` instead of the case's): the one place a Case becomes a Model."""
+        return Model(self.geometry_object(), params or self.params, self.cells, self.degree, self.vdegree, comm,
+                     mesh=mesh)
 
     @classmethod
     def from_dict(cls, data):

@@ -27,7 +27,6 @@ from .io.progress import Progress
 from .io.progress import verbosity as progress_verbosity
 from .io.runfolder import FolderError
 from .io.series import FieldSeries, OutputSchedule, series_segment
-from .model import Model
 from .report import failure_line, profile_columns, summarize
 
 
@@ -54,7 +53,7 @@ def run(case, out=None, comm=MPI.COMM_WORLD, observers=(), log=print, initial_st
         os.makedirs(out, exist_ok=True)
     given = model is not None
     if not given:
-        model = Model(case.geometry_object(), case.params, case.cells, case.degree, case.vdegree, comm, mesh=mesh)
+        model = case.model(comm, mesh=mesh)
     else:
         mine = (model.geometry.family(), model.cells, model.degree, model.vdegree)
         asked = (case.geometry_object().family(), case.cells, case.degree, case.velocity_degree())
@@ -202,7 +201,7 @@ def resume(out, comm=MPI.COMM_WORLD, T=None, observers=(), log=print):
         log(f"resume: {line}")
     if path is None:
         raise FolderError(f"{out} has no readable checkpoint in {out}/checkpoints: nothing to resume from")
-    model = Model(case.geometry_object(), case.params, case.cells, case.degree, case.vdegree, comm)
+    model = case.model(comm)
     stored = comm.bcast(checkpoint_identity(path) if comm.rank == 0 else None, root=0)
     if stored is not None and stored != identity(model):
         differ = ", ".join(k for k in stored if stored[k] != identity(model).get(k))

@@ -157,6 +157,15 @@ def test_forms_and_demos_are_imported_by_their_full_names():
     assert not where, "\n".join(where)
 
 
+def test_a_case_becomes_a_model_in_one_place():
+    """Case.model is the one road from a Case to a Model: no `Model(case.geometry_object(), ...)`
+    elsewhere."""
+    pattern = re.compile(r"Model\(\s*\w+\.geometry_object\(\)")
+    where = [f"{path}:{k}: {line.strip()}" for name, path in modules().items() if name != "dolfinx_halo.case"
+             for k, line in enumerate(open(path), 1) if pattern.search(line)]
+    assert not where, "\n".join(where)
+
+
 def test_the_layers_name_every_package():
     """Every module has a layer (a new package must be placed in the house)."""
     for name in modules():

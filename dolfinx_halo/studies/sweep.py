@@ -25,7 +25,6 @@ from ..driver.probe import diagnosis_in_words
 from ..driver.result import stability_facts
 from ..io import progress
 from ..io.files import as_float
-from ..model import Model
 from ..parameters import distance
 from ..schedule import map_jobs
 from ..simulation import run
@@ -176,8 +175,7 @@ def sweep(case, points, comm=MPI.COMM_WORLD, log=None, chains=None):
 def _models(mine: dict, case, params):
     """(this rank's Model of the sweep, its finer Models): built once, for the first point it takes."""
     if "model" not in mine:
-        mine.update(model=Model(case.geometry_object(), params, case.cells, case.degree, case.vdegree,
-                                comm=MPI.COMM_SELF), finer={})
+        mine.update(model=case.model(MPI.COMM_SELF, params=params), finer={})
     return mine["model"], mine["finer"]
 
 
