@@ -39,9 +39,9 @@ from ..driver.result import stability_facts
 from ..io import progress
 from ..io.files import as_float, write_csv, write_json
 from ..model import Model
-from ..parameters import distance
 from ..schedule import map_jobs
 from ..simulation import run
+from .solved import Solved
 from .arclength import bisect, crosses, secant_root, tangent, trace
 
 TESTS = ("centre", "edge", "growth")
@@ -79,7 +79,7 @@ class Solver:
     def __init__(self, geometry, cells, base):
         self.geometry, self.base, self.cells = geometry, base, cells
         self.models = [Model(geometry, base, n, comm=MPI.COMM_SELF) for n in (cells, 2 * cells)]
-        self.found = [[], []]  # per Model: (Parameters, snapshot)
+        self.found = [Solved(), Solved()]  # per Model
         self.solves = 0
 
     def params(self, x):
@@ -88,7 +88,7 @@ class Solver:
     def _solve(self, k, p, stability):
         model = self.models[k]
         self.solves += 1
-        starts = sorted(self.found[k], key=lambda s: distance(s[0], p))[:3]
+        starts = self.found[k].nearest(p, 3)
         case = Case(geometry=self.geometry.name, mesh=self.geometry.mesh_kind, cells=model.cells, steady=True,
                     params=p, stability=stability, refine="off", diagnose=False,
                     from_start=False)
@@ -96,7 +96,7 @@ class Solver:
             result = run(case, comm=MPI.COMM_SELF, log=lambda *a, **k: None, model=model, starts=starts)
         if not result.steady:
             return None, result
-        self.found[k].append((p, model.snapshot()))
+        self.found[k].add(p, model.snapshot())
         return result.profile, result
 
     def facts(self, x, stability=False):

@@ -27,6 +27,7 @@ from ..io import progress
 from ..io.files import as_float
 from ..parameters import distance
 from ..schedule import map_jobs
+from .solved import Solved
 from ..simulation import run
 
 #: where the maximum of A lies
@@ -145,18 +146,17 @@ def sweep(case, points, comm=MPI.COMM_WORLD, log=None, chains=None):
     def walk(chain):
         model, finer = _models(mine, case, points[chain[0]])
         results, states = {}, {}
-        converged = []  # (Parameters, state) of this path's solved states on ``model``, newest last
+        converged = Solved()  # this path's solved states on ``model``
         for k, i in enumerate(chain):
             p = points[i]
             starts = []
-            if continued and converged:
-                last = converged[-1] if results[chain[k - 1]].found else None
-                others = sorted((c for c in converged if c is not last), key=lambda c: distance(c[0], p))
-                starts = ([last] if last else []) + others[:MORE_NEIGHBOURS]
+            if continued and len(converged):
+                last = converged.newest() if results[chain[k - 1]].found else None
+                starts = ([last] if last else []) + converged.nearest(p, MORE_NEIGHBOURS, besides=last)
             results[i] = solve_point(case, model, p, starts=starts, finer=finer)
             if results[i].found:
-                converged.append((p, model.snapshot()))
-                states[i] = converged[-1][1]
+                converged.add(p, model.snapshot())
+                states[i] = converged.newest()[1]
         done[0] += len(chain)
         if log is not None:
             log(f"sweep: rank {comm.rank} has done {done[0]} points ({time.perf_counter() - wall0:.1f} s)")

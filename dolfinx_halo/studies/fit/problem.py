@@ -26,7 +26,7 @@ from ...case import Case
 from ...io import progress
 from ...model import Model
 from ...model.sensitivity import sensitivities
-from ...parameters import distance
+from ..solved import Solved
 from ...simulation import run
 from ...solvers import SolverError
 from ...units import V0_at_radius
@@ -53,7 +53,7 @@ class Problem:
         self.models = [Model(g, base, self.cells, comm=comm) for _ in self.profiles]
         if self.models[0].mesh.topology.dim != 1 or self.models[0].degree != 1:
             raise ValueError(f"a fit needs a radial geometry (strip, cylinder, sphere) and P1, not {geometry}")
-        self.found = [[] for _ in self.profiles]
+        self.found = [Solved(KEPT) for _ in self.profiles]
         nodes = self.models[0].Q.tabulate_dof_coordinates()[:, 0]
         self.P = [interpolation_matrix(nodes, p.R) for p in self.profiles]
         self.sqrt_w = [np.sqrt(p.weight) for p in self.profiles]
@@ -91,7 +91,7 @@ class Problem:
 
     def _droplet(self, k, theta):
         model, p = self.models[k], self.params(theta, k)
-        starts = sorted(self.found[k], key=lambda s: distance(s[0], p))[:3]
+        starts = self.found[k].nearest(p, 3)
         self.solves += 1
         with progress.silenced():
             result = run(replace(self.case, params=p), comm=model.comm, log=lambda *a, **kw: None, model=model,
@@ -101,7 +101,7 @@ class Problem:
         centre = result.summary.get("centre") or {}
         if centre.get("singular") and np.any(self.profiles[k].R < centre["resolved_to"]):
             raise SolverError(f"the centre is singular at {_words(p)}: the data's innermost point has no model value")
-        self.found[k] = ([(p, model.snapshot())] + self.found[k])[:KEPT]
+        self.found[k].add(p, model.snapshot())
         A = self.P[k] @ model.A.x.array
         dA = sensitivities(model, self.names)
         # V0 is the first droplet's: droplet k's V0 is ratio_k V0, the same relative change
