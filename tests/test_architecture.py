@@ -125,9 +125,11 @@ def test_no_source_file_is_over_300_lines():
 
 
 def test_only_the_geometry_package_asks_what_kind_of_geometry_a_run_has():
-    """No branch on `radial`, a shape string or the mesh's dimension standing for one."""
+    """No branch on `radial`, a shape string or the mesh's dimension standing for one, and no list of
+    the radial geometries' names (geometry.RADIAL is the list)."""
     pattern = re.compile(r"\b(if|elif|while|and|or|not)\b[^#\n]*(\.radial\b|\[.radial.\]|shape ==|"
-                         r"topology\.dim == 1|\.shape != )|\bif [^#\n]*radial\b")
+                         r"topology\.dim [!=]= [123]\b|\.shape != )|\bif [^#\n]*radial\b|"
+                         r"[\"']strip[\"'],\s*[\"']cylinder[\"'],\s*[\"']sphere[\"']")  # (a list of the radial names)
     where = []
     for name, path in modules().items():
         if name.startswith("dolfinx_halo.geometry"):

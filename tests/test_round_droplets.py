@@ -120,14 +120,14 @@ def test_demo_merge_takes_a_round_droplet_to_its_reduction():
     reduction's cells and rtol unless given (no Case of the whole 3D ball at 32 cells is made:
     its memory check would refuse it)."""
     from dolfinx_halo import scenes
-    from dolfinx_halo.studies.merge import ROUND_MERGES
 
     module = scenes.load("demo_merge")
     disk = scenes.scene_case(module, geometry="disk")
-    assert (disk.geometry, disk.cells, disk.rtol) == ("quarter_disk", ROUND_MERGES["disk"]["cells"], 1e-4)
+    assert (disk.geometry, disk.cells, disk.rtol) == ("quarter_disk", get_geometry("disk").merge_family["cells"], 1e-4)
     ball = scenes.scene_case(module, quick=True, geometry="ball", cells=12)
     assert (ball.geometry, ball.cells, ball.rtol) == ("half_ball_axisymmetric", 12, 1e-5)
-    assert scenes.scene_case(module, quick=True, geometry="ball").cells == ROUND_MERGES["ball"]["quick"]
+    assert scenes.scene_case(module, quick=True, geometry="ball").cells == get_geometry("ball").merge_family["quick"]
+    assert get_geometry("half_ball_axisymmetric").merge_family["rtol_factor"] == 2.0  # its reduction: the same family
     assert scenes.scene_case(module, geometry="square").geometry == "square"  # the whole square, as before
     assert scenes.scene_case(module) == module.SCENE
 

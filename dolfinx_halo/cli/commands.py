@@ -8,7 +8,7 @@ from dataclasses import dataclass
 from typing import Callable
 
 from .. import scenes
-from ..geometry import GEOMETRIES
+from ..geometry import GEOMETRIES, RADIAL
 from ..io import progress
 from ..io.files import json_line
 from ..report import run_in_words
@@ -115,7 +115,7 @@ def _bench(args, _, comm, log):
 
 
 def _boundaries_arguments(p):
-    p.add_argument("--geometry", choices=("strip", "cylinder", "sphere"), default="sphere",
+    p.add_argument("--geometry", choices=RADIAL, default="sphere",
                    help="a radial geometry (default sphere)")
     add_model_options(p)
     p.add_argument("--cells", type=positive_int, default=200, help="radial cells (default 200; graded mesh)")

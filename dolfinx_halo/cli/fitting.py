@@ -3,6 +3,7 @@
 
 from dataclasses import replace
 
+from ..geometry import RADIAL
 from ..io import progress
 from ..io.files import json_line
 from ..parameters import Parameters
@@ -17,7 +18,7 @@ def arguments(p):
     p.add_argument("--radius", action="append", type=float, default=None, metavar="UM",
                    help="the droplet radius in micrometres, once per --profile in the same order (r is then in "
                         "micrometres, and the droplets share v0 / lambda: V0 scales as 1 / radius)")
-    p.add_argument("--geometry", choices=("strip", "cylinder", "sphere"), default="sphere",
+    p.add_argument("--geometry", choices=RADIAL, default="sphere",
                    help="the radial reduction (default sphere)")
     p.add_argument("--fit", default="Gamma,V0,alpha", metavar="NAMES",
                    help="the fitted parameters, comma-separated (default Gamma,V0,alpha)")

@@ -13,6 +13,10 @@ GEOMETRIES = {g.name: g for g in (STRIP, CYLINDER, SPHERE, SQUARE, RECTANGLE, QU
                                      BALL_AXISYMMETRIC, HALF_BALL_AXISYMMETRIC, ELLIPSE)}
 
 
+#: the radial reductions (strip, cylinder, sphere): the geometries whose ``radial`` is true
+RADIAL = tuple(name for name, g in GEOMETRIES.items() if g.radial)
+
+
 def get_geometry(name):
     try:
         return GEOMETRIES[name]
@@ -20,4 +24,4 @@ def get_geometry(name):
         raise ValueError(f"unknown geometry {name!r}; choose from {', '.join(GEOMETRIES)}") from None
 
 
-__all__ = ["GEOMETRIES", "Geometry", "get_geometry"]
+__all__ = ["GEOMETRIES", "Geometry", "RADIAL", "get_geometry"]

@@ -47,6 +47,10 @@ class Geometry(Output):
     pseudo_time_cfl = 4.0
     #: a time-accurate run is judged by the same run at 2 dT (costs half the run again: not on meshes)
     reruns_for_time_accuracy = False
+    #: demo_merge in this droplet, where it is a round one: the exact reduction the merge is computed
+    #: on, its family's coarsest cells (and with --quick), rtol and, where its own, the time bar's rtol
+    #: factor (None: the square's scene; what was measured: studies/merge/droplets.py)
+    merge_family = None
 
     def identity(self):
         """What makes two geometries the same (a checkpoint must match it)."""

@@ -218,3 +218,5 @@ DISK = Ball("disk", 2, "the unit disk (gmsh mesh), boundary velocity -V0 n")
 QUARTER_DISK = Ball("quarter_disk", 2, "the quarter x, y >= 0 of the unit disk (gmsh mesh), mirror-symmetric "
                     "about x = 0 and y = 0 (for symmetric states), boundary velocity -V0 n", "quarter")
 BALL = Ball("ball", 3, "the unit ball (gmsh mesh), boundary velocity -V0 n")
+DISK.merge_family = QUARTER_DISK.merge_family = {"geometry": "quarter_disk", "cells": 32, "quick": 32, "rtol": 1e-4}
+BALL.merge_family = {"geometry": "half_ball_axisymmetric", "cells": 24, "quick": 24, "rtol": 1e-5, "rtol_factor": 2.0}

@@ -9,7 +9,7 @@ meridian's mesh is the disk sector's (geometry.gmsh), graded the same way."""
 import numpy as np
 
 from dolfinx_halo.forms import Axisymmetric
-from .gmsh import SECTORS, SHELL_DIRECTIONS, Ball
+from .gmsh import BALL, SECTORS, SHELL_DIRECTIONS, Ball
 
 
 class Meridian(Ball):
@@ -51,3 +51,4 @@ BALL_AXISYMMETRIC = Meridian("ball_axisymmetric", "the unit ball for axisymmetri
 HALF_BALL_AXISYMMETRIC = Meridian("half_ball_axisymmetric", "the half z >= 0 of the unit ball for states symmetric "
                                   "about the z axis and the plane z = 0, on the quarter of its meridian disk "
                                   "(gmsh mesh), boundary velocity -V0 n", "quarter")
+BALL_AXISYMMETRIC.merge_family = HALF_BALL_AXISYMMETRIC.merge_family = BALL.merge_family

@@ -39,6 +39,7 @@ from ..case import Case
 from ..driver.probe import KINDS
 from ..driver.probe import diagnosis_in_words
 from ..driver.result import NO_ANSWER, STATUSES
+from ..geometry import RADIAL
 from ..io.files import write_json, write_rows
 from ..parameters import Parameters
 from ..simulation import run
@@ -47,7 +48,6 @@ from .judge import judge_folder
 from ..schedule import last_scheduler, map_jobs
 
 NUS = (0.0, 1.0, 1.4, 2.2, 2.5)
-RADIAL = ("strip", "cylinder", "sphere")
 #: a plain steady state whose min A is below -NEGATIVE of its peak is counted (the issue's bar)
 NEGATIVE = 0.02
 #: pseudo-time steps a steady case may spend (its --max-steps)

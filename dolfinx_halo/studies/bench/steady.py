@@ -10,7 +10,7 @@ from mpi4py import MPI
 from ... import exact
 from ...case import Case
 from ...evaluation import radial_profile
-from ...geometry import get_geometry
+from ...geometry import RADIAL, get_geometry
 from ...parameters import Parameters
 from ...simulation import run
 
@@ -24,7 +24,7 @@ CELLS, QUICK_CELLS = (20, 40, 80, 160, 320, 640), (20, 40, 80)
 #: the closed form: (geometry, methods, cells, quick cells, pseudo-time tol); on the gmsh meshes
 #: cells = 1/h, the ball by the pseudo-time loop (its default: a factorisation of the 3D
 #: coupled Jacobian is costly)
-SERIES = tuple((g, METHODS, CELLS, QUICK_CELLS, 1e-10) for g in ("strip", "cylinder", "sphere")) + (
+SERIES = tuple((g, METHODS, CELLS, QUICK_CELLS, 1e-10) for g in RADIAL) + (
     ("disk", METHODS[:1], (8, 16, 32), (8, 16), 1e-8),
     ("ball", METHODS[2:], (8, 12), (), 1e-8))
 #: the halo case, its methods (label, degree, factorisation) and its reference

@@ -23,6 +23,7 @@ import numpy as np
 from mpi4py import MPI
 
 from ...case import Case
+from ...geometry import RADIAL
 from ...io import progress
 from ...model import Model
 from ...model.sensitivity import sensitivities
@@ -51,8 +52,8 @@ class Problem:
         radii = [p.radius_um for p in self.profiles]  # all given or none (check_request)
         self.ratio = [1.0 if r is None else V0_at_radius(1.0, r, radii[0]) for r in radii]  # V0_k / V0
         self.models = [Model(g, base, self.cells, comm=comm) for _ in self.profiles]
-        if self.models[0].mesh.topology.dim != 1 or self.models[0].degree != 1:
-            raise ValueError(f"a fit needs a radial geometry (strip, cylinder, sphere) and P1, not {geometry}")
+        if geometry not in RADIAL or self.models[0].degree != 1:  # (RADIAL: the geometry package's list)
+            raise ValueError(f"a fit needs a radial geometry ({', '.join(RADIAL)}) and P1, not {geometry}")
         self.found = [Solved(KEPT) for _ in self.profiles]
         nodes = self.models[0].Q.tabulate_dof_coordinates()[:, 0]
         self.P = [interpolation_matrix(nodes, p.R) for p in self.profiles]

@@ -40,7 +40,7 @@ from ...parameters import Parameters
 from ...schedule import split_groups
 from ...solvers import SolverError
 from .observables import CENTRE_LEVEL, RELAX_LEVEL
-from .droplets import RTOL_FACTOR, ROUND_MERGES, round_overrides, rtol_factor, time_bar_scale  # noqa: F401
+from .droplets import RTOL_FACTOR, round_overrides, rtol_factor, time_bar_scale  # noqa: F401
 from .run import merge_run, small_case, small_state
 
 MERGE_CASE = Case(

@@ -2,34 +2,35 @@
 how its time bar is scaled: the square's scene (the defaults) and the round droplets'
 (--geometry disk, ball), each on the exact reduction of its two-halo state."""
 
+from ...geometry import GEOMETRIES
+
 #: the time bar: the family's middle run again at rtol times this (a round merge may set its own)
 RTOL_FACTOR = 10.0
 
 #: demo_merge in a round droplet (--geometry names the droplet): the exact reduction it computes (the
 #: two-halo state's mirror lines x = 0 and y = 0; the ball's axis through both centres, and its
 #: equator), the coarsest cells of its family (nested: the gmsh mesh refined, Geometry.family_mesh)
-#: with and without --quick, and rtol. Measured (docs/numerics.md, "The merge in round droplets"):
-#: the disk's relaxation time rises from 16 to 32 cells and falls from there (a family from 16 or 24
-#: does not extrapolate); the ball's converges at order 2 from 24 cells, but only at rtol 1e-5 (at
-#: 1e-4 its time error, ~3e-4, is larger than the space differences, ~1e-4); its time bar is the middle
-#: run at 2 x rtol (at 3 x rtol A undershoots past the positivity check, -1.5 % of max A: no answer).
-#: --quick is the default for both: the disk's family cannot start coarser, nor the ball's on every gmsh
-#: (from 16 cells: 0.690498, 0.692710, 0.692972 on Debian 12; 0.69366, 0.69372, 0.69320 on Debian 13,
-#: whose gmsh meshes differ: no limit; from 12: no limit)
-ROUND_MERGES = {
-    "disk": {"geometry": "quarter_disk", "cells": 32, "quick": 32, "rtol": 1e-4, "rtol_factor": RTOL_FACTOR},
-    "ball": {"geometry": "half_ball_axisymmetric", "cells": 24, "quick": 24, "rtol": 1e-5, "rtol_factor": 2.0},
-}
-ROUND_MERGES["ball_axisymmetric"] = ROUND_MERGES["half_ball_axisymmetric"] = ROUND_MERGES["ball"]
-ROUND_MERGES["quarter_disk"] = ROUND_MERGES["disk"]
+#: with and without --quick, and rtol: the geometry's ``merge_family``. Measured (docs/numerics.md,
+#: "The merge in round droplets"): the disk's relaxation time rises from 16 to 32 cells and falls from
+#: there (a family from 16 or 24 does not extrapolate); the ball's converges at order 2 from 24 cells,
+#: but only at rtol 1e-5 (at 1e-4 its time error, ~3e-4, is larger than the space differences, ~1e-4);
+#: its time bar is the middle run at 2 x rtol (at 3 x rtol A undershoots past the positivity check,
+#: -1.5 % of max A: no answer). --quick is the default for both: the disk's family cannot start
+#: coarser, nor the ball's on every gmsh (from 16 cells: 0.690498, 0.692710, 0.692972 on Debian 12;
+#: 0.69366, 0.69372, 0.69320 on Debian 13, whose gmsh meshes differ: no limit; from 12: no limit)
+
+
+def _family(name):
+    """The merge family of the geometry called ``name`` (None: none, or no such geometry)."""
+    return GEOMETRIES[name].merge_family if name in GEOMETRIES else None
 
 
 def round_overrides(overrides, quick=False):
     """The Case fields demo_merge runs for the user's ``overrides`` (Case fields): a round
-    droplet's geometry replaced by its reduction, at its cells and rtol (ROUND_MERGES) unless
+    droplet's geometry replaced by its reduction, at its cells and rtol (its merge_family) unless
     those were given (before any Case is made: the whole 3D ball at the scene's 32 cells
     would not fit the memory check)."""
-    scene = ROUND_MERGES.get(overrides.get("geometry"))
+    scene = _family(overrides.get("geometry"))
     if scene is None:
         return dict(overrides)
     out = {**overrides, "geometry": scene["geometry"]}
@@ -40,7 +41,7 @@ def round_overrides(overrides, quick=False):
 
 def rtol_factor(case):
     """The factor of rtol of the time bars' runs: RTOL_FACTOR, or a round merge's own."""
-    return ROUND_MERGES.get(case.geometry, {}).get("rtol_factor", RTOL_FACTOR)
+    return (_family(case.geometry) or {}).get("rtol_factor", RTOL_FACTOR)
 
 
 #: the order in rtol of BDF2's error in a merge time (the ball's relaxation time at 48 cells: 0.6928966,
