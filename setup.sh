@@ -60,6 +60,7 @@ case "${1:-}" in
     demo)
         mpirun -n 2 .venv/bin/python -m dolfinx_halo demo_merge ;;
     test)
+        .venv/bin/python -m pip install -q "mypy==1.13.0"  # the types check (tests/test_types.py), one version on both releases
         .venv/bin/python -m pytest -q -rs --color=no -p no:cacheprovider -n 2 --dist loadfile tests
         mpirun -n 2 .venv/bin/python -m mpi4py -m pytest -q --color=no -p no:cacheprovider tests ;;
     *)

@@ -18,7 +18,7 @@ from typing import Any, Callable, Sequence
 import numpy as np
 from mpi4py import MPI
 
-_USED = {"scheduler": None}
+_USED: dict[str, str | None] = {"scheduler": None}
 
 
 def last_scheduler() -> str | None:
@@ -124,6 +124,7 @@ def plan_groups(weights: Sequence[float], size: int, scaling: float) -> tuple[li
         finish = max(load[k] / sizes[k] ** scaling for k in range(g))
         if best is None or finish <= best[0] * (1 + 1e-12):
             best = (finish, sizes, where)
+    assert best is not None  # (g = 1 is always tried)
     return best[1], best[2]
 
 

@@ -2,6 +2,9 @@
 every step (:class:`RunState`)."""
 
 from dataclasses import dataclass, field
+from typing import Sequence
+
+from .trackers import Observer
 
 #: every status a run can end with ('stopped' is internal: a tracker ended the run on a
 #: failed check, and dolfinx_halo.driver.checks.apply_checks makes it 'unresolved')
@@ -111,7 +114,7 @@ class Result:
                    found=bool(summary.get("found")), checks=summary.get("checks") or {}, summary=summary, **more)
 
 
-def notify(observers, model, state, start=False):
+def notify(observers: Sequence[Observer], model, state, start: bool = False) -> None:
     """Call every observer with ``state`` (its ``start`` method when ``start``)."""
     for obs in observers:
         if start:

@@ -9,6 +9,8 @@ trackers do). The loops of the strategies call every observer after each step
 :class:`StepGuard` is the tracker every time-accurate run carries.
 """
 
+from typing import Any, Protocol, Sequence, runtime_checkable
+
 import numpy as np
 
 from .checks import POSITIVITY, Check, extremes
@@ -23,8 +25,29 @@ INITIAL_TIME = 0.5
 MIN_STEPS = 4
 
 
+@runtime_checkable
+class Observer(Protocol):
+    """What a strategy's loop calls after every step, ``observer(model, state)`` (a tracker, a
+    frame writer, the progress line), and ``start(model, state)`` once where it has one."""
+
+    def __call__(self, model: Any, state: Any) -> None: ...
+
+
+@runtime_checkable
+class Stopping(Protocol):
+    """An observer that may end a run (a tracker): ``stop``, ``reason``, ``check`` (a failed
+    Check makes the run 'stopped') and ``max_step`` (a cap on the next step, or None)."""
+
+    stop: bool
+    reason: str
+    check: Any
+    max_step: float | None
+
+    def __call__(self, model: Any, state: Any) -> None: ...
+
+
 class Tracker:
-    """The tracker protocol, for subclasses: ``start(model, state)`` once, then
+    """A base for trackers (it satisfies :class:`Stopping`): ``start(model, state)`` once, then
     ``tracker(model, state)`` after every step; ``stop``, ``reason``, ``check``
     and ``max_step`` as in the module docstring."""
 
@@ -37,17 +60,17 @@ class Tracker:
         pass
 
 
-def stopper(observers):
+def stopper(observers: Sequence[Observer]) -> Observer | None:
     """The first observer that has set ``stop``, or None."""
     return next((o for o in observers if getattr(o, "stop", False)), None)
 
 
-def step_cap(observers):
+def step_cap(observers: Sequence[Observer]) -> float:
     """The smallest ``max_step`` any observer sets (inf if none)."""
-    return min([np.inf] + [o.max_step for o in observers if getattr(o, "max_step", None)])
+    return min([np.inf] + [float(o.max_step) for o in observers if isinstance(o, Stopping) and o.max_step])
 
 
-def stop_here(result, observers, t):
+def stop_here(result, observers: Sequence[Observer], t: float) -> bool:
     """After a step: if a tracker has stopped the run, say so in ``result``
     (its failed check, if any, makes the run 'stopped': judged 'unresolved')
     and return True."""

@@ -36,13 +36,13 @@ class Geometry(Output):
     #: systems are banded (1D): a direct factorisation is cheap at any size (dolfinx_halo.solvers.direct)
     banded = False
     #: the name of the coordinate a ParaView index adds as a field (radial: 'R'), or None
-    coordinate_field = None
+    coordinate_field: str | None = None
     #: the default way to a steady state, and how Newton gets near one from the uniform state
     #: (dolfinx_halo.driver.strategies.newton): on meshes a factorisation of the coupled
     #: Jacobian costs ~20 time steps (unit square, 82k unknowns: 1.7 s against 70 ms), so the
     #: time loop first, then pseudo-transient continuation
     steady_solver = "newton"
-    newton_globalisation = ("coarse", "pseudo-time", "ptc")
+    newton_globalisation: tuple[str, ...] = ("coarse", "pseudo-time", "ptc")
     #: Courant number of pseudo-time steps (16 did not settle on the square)
     pseudo_time_cfl = 4.0
     #: a time-accurate run is judged by the same run at 2 dT (costs half the run again: not on meshes)
@@ -50,7 +50,7 @@ class Geometry(Output):
     #: demo_merge in this droplet, where it is a round one: the exact reduction the merge is computed
     #: on, its family's coarsest cells (and with --quick), rtol and, where its own, the time bar's rtol
     #: factor (None: the square's scene; what was measured: studies/merge/droplets.py)
-    merge_family = None
+    merge_family: dict | None = None
 
     def identity(self):
         """What makes two geometries the same (a checkpoint must match it)."""

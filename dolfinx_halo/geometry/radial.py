@@ -62,8 +62,6 @@ class Radial(Geometry):
     radial = True
     banded = True
     coordinate_field = "R"
-    # radial systems are cheap to factorise: pseudo-transient continuation first
-    newton_globalisation = ("ptc", "pseudo-time")
     pseudo_time_cfl = 16.0
     reruns_for_time_accuracy = True
 

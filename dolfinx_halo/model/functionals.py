@@ -7,7 +7,7 @@ from dolfinx import fem
 from mpi4py import MPI
 from petsc4py import PETSc
 
-from dolfinx_halo import forms
+import dolfinx_halo.forms as forms
 from ..compat import interpolation_points
 from ..solvers import LinearSolver
 

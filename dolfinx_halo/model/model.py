@@ -12,7 +12,7 @@ from dolfinx import fem
 from mpi4py import MPI
 from petsc4py import PETSc
 
-from dolfinx_halo import forms
+import dolfinx_halo.forms as forms
 from ..compat import cell_geometry_dofs, function_space
 from ..parameters import Constants, Parameters
 from ..solvers import ELLIPTIC, LinearSolver, direct

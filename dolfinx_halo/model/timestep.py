@@ -10,7 +10,7 @@ import numpy as np
 import ufl
 from mpi4py import MPI
 
-from dolfinx_halo import forms
+import dolfinx_halo.forms as forms
 from ..solvers import TRANSPORT, LinearSolver, SolverError, direct
 
 

@@ -34,7 +34,7 @@ class Cells:
     #: cell 0 is still the material present at T = 0 (not merged with later cells)
     original: bool = True
     #: the cells made by merging two (their values at an age depend on when they merged)
-    merged: np.ndarray = None
+    merged: np.ndarray = None  # type: ignore[assignment]  # (set in __post_init__)
 
     def __post_init__(self):
         if self.merged is None:

@@ -127,17 +127,17 @@ class Characteristics:
         with np.errstate(all="ignore"):
             parts = [y[:n], y[n:2 * n], y[2 * n:]]
             C, Svol, vol = self._C(s, *parts)
-            f0 = np.stack(self._local(s, *parts, C))
+            f0 = np.stack(self._local(s, parts[0], parts[1], parts[2], C))
             W = float(np.sum(vol))
             blocks, c = np.empty((n, 3, 3)), np.empty((3, n))
             for j in range(3):
                 h = 1e-7 * np.maximum(np.abs(parts[j]), 1e-12)
                 moved = [q + h if i == j else q for i, q in enumerate(parts)]
-                blocks[:, :, j] = ((np.stack(self._local(s, *moved, C)) - f0) / h).T
+                blocks[:, :, j] = ((np.stack(self._local(s, moved[0], moved[1], moved[2], C)) - f0) / h).T
                 _, Svol1, vol1 = self._C(s, *moved)
                 c[j] = ((Svol1 - Svol) - C * (vol1 - vol)) / (h * W)
             dC = 1e-7 * max(abs(C), 1.0)
-            F = (np.stack(self._local(s, *parts, C + dC)) - f0) / dC
+            F = (np.stack(self._local(s, parts[0], parts[1], parts[2], C + dC)) - f0) / dC
         return blocks, F.reshape(-1), c.reshape(-1)
 
     def mean(self, s: Cells) -> tuple:

@@ -2,7 +2,7 @@
 
 import numpy as np
 
-_A = [[], [1 / 5], [3 / 40, 9 / 40], [44 / 45, -56 / 15, 32 / 9],
+_A: list[list[float]] = [[], [1 / 5], [3 / 40, 9 / 40], [44 / 45, -56 / 15, 32 / 9],
       [19372 / 6561, -25360 / 2187, 64448 / 6561, -212 / 729],
       [9017 / 3168, -355 / 33, 46732 / 5247, 49 / 176, -5103 / 18656],
       [35 / 384, 0.0, 500 / 1113, 125 / 192, -2187 / 6784, 11 / 84]]
@@ -12,7 +12,7 @@ _E = np.array([71 / 57600, 0.0, -71 / 16695, 71 / 1920, -17253 / 339200, 22 / 52
 def dp54_step(f, y: np.ndarray, dt: float, rtol: float):
     """(y after dt, the error norm): RMS of the embedded error over rtol (|y| + 1e-3);
     a step is accepted at a norm <= 1."""
-    ks = []
+    ks: list[np.ndarray] = []
     for i in range(7):
         ks.append(f(y + dt * sum(c * k for c, k in zip(_A[i], ks)) if i else y))
     y5 = y + dt * sum(c * k for c, k in zip(_A[6], ks))

@@ -8,7 +8,8 @@ from .pseudo_time import PseudoTime
 from .transient import Transient
 
 #: the strategies a run can be asked for by name (continuation is a sweep's, given its starts)
-STRATEGIES = {s.name: s for s in (Transient, BDF2, PseudoTime, Newton)}
+_BY_NAME: tuple[type[Strategy], ...] = (Transient, BDF2, PseudoTime, Newton)
+STRATEGIES: dict[str, type[Strategy]] = {s.name: s for s in _BY_NAME}
 #: the steady ones, for --solver
 STEADY_SOLVERS = tuple(name for name, s in STRATEGIES.items() if s.seeks_steady)
 
