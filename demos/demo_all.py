@@ -12,7 +12,7 @@ import time
 from mpi4py import MPI
 
 
-def run(case, out, comm=MPI.COMM_WORLD, log=print):
+def run(case, out, comm=MPI.COMM_WORLD, log=print) -> dict[str, float]:
     from dolfinx_halo import scenes
 
     modules = {k: m for k, m in scenes.available().items() if k != "demo_all"}

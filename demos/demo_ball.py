@@ -10,6 +10,7 @@ and their differences) and profile.png with both profiles of A along the radius.
 """
 
 import os
+from typing import Any
 
 import numpy as np
 from mpi4py import MPI
@@ -31,7 +32,7 @@ SCENE = Case(
 QUICK = {"cells": 8}
 
 
-def run(case, out, comm=MPI.COMM_WORLD, log=print):
+def run(case, out, comm=MPI.COMM_WORLD, log=print) -> dict[str, Any]:
     ball_run = run_case(case, out, comm=comm, log=log)
     sphere_case = Case(geometry="sphere", params=case.params, cells=400, steady=True, tol=case.tol)
     sphere_run = run_case(sphere_case, os.path.join(out, "sphere"), comm=comm, log=log)

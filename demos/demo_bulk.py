@@ -7,6 +7,7 @@ table.json, verdict.json and bulk.png (A / mean A and V against R).
 """
 
 import os
+from typing import Any
 
 import numpy as np
 from mpi4py import MPI
@@ -22,7 +23,7 @@ QUICK = {"cells": 100}
 BULK = (0.0, 0.5, 1.0, 2.0, 5.0)
 
 
-def run(case, out, comm=MPI.COMM_WORLD, log=print):
+def run(case, out, comm=MPI.COMM_WORLD, log=print) -> dict[str, Any]:
     rows, profiles = run_family([with_params(case, f"B{B:g}", B=B) for B in BULK], out, comm, log)
     verdict = None
     if comm.rank == 0:

@@ -12,6 +12,7 @@ and drugs.png (peak R against f, and the profiles of A).
 """
 
 import os
+from typing import Any
 
 import numpy as np
 from mpi4py import MPI
@@ -29,7 +30,7 @@ FACTORS = (1.0, 0.8, 0.6, 0.4, 0.3, 0.2)
 DRUGS = {"cytochalasin": "V0", "phalloidin": "Gamma"}
 
 
-def run(case, out, comm=MPI.COMM_WORLD, log=print):
+def run(case, out, comm=MPI.COMM_WORLD, log=print) -> dict[str, Any]:
     p = case.params
     variants = [with_params(case, f"{drug}_f{f:g}", **{name: getattr(p, name) * f})
                 for drug, name in DRUGS.items() for f in FACTORS]

@@ -25,6 +25,8 @@ disk's quarter; the ball's meridian quarter, axisymmetric about the line
 through both centres), families from 32 (disk) and 24 (ball) cells per radius.
 """
 
+from typing import Any
+
 from mpi4py import MPI
 
 from dolfinx_halo.studies.merge import MERGE_CASE, QUICK_MERGE, merge_scene
@@ -35,5 +37,5 @@ SCENE = MERGE_CASE
 QUICK = QUICK_MERGE
 
 
-def run(case, out, comm=MPI.COMM_WORLD, log=print):
+def run(case, out, comm=MPI.COMM_WORLD, log=print) -> dict[str, Any]:
     return merge_scene(case, out, comm, log)

@@ -20,6 +20,7 @@ only).
 """
 
 import os
+from typing import Any
 
 import numpy as np
 from mpi4py import MPI
@@ -47,13 +48,13 @@ class OutwardFlow:
             local = float(model.V.x.array.max()) if model.V.x.array.size else 0.0
             self.history.append(max(model.comm.allreduce(local, op=MPI.MAX), 0.0))
 
-    def late_fraction(self, threshold=1e-3):
+    def late_fraction(self, threshold=1e-3) -> float:
         """Fraction of the last half of the steps with outward flow above threshold."""
         late = np.array(self.history[len(self.history) // 2:])
         return float(np.mean(late > threshold)) if late.size else 0.0
 
 
-def flow_speed(profile, d=3):
+def flow_speed(profile, d=3) -> tuple[float, float]:
     """Volume mean of |V| over the unit ball of dimension d, and |V(1/2)|."""
     r, V = profile["r"], profile["V"]
     w = r ** (d - 1)
@@ -64,7 +65,7 @@ def _trapezoid(y, x):
     return float(np.sum((y[1:] + y[:-1]) * np.diff(x)) / 2)
 
 
-def run(case, out, comm=MPI.COMM_WORLD, log=print):
+def run(case, out, comm=MPI.COMM_WORLD, log=print) -> dict[str, Any]:
     variants = [with_params(case, f"M{M:g}", M=M) for M in MYOSIN]
     monitors = {v.label: OutwardFlow() for v in variants}
     rows, profiles = run_family(variants, out, comm, log, observers=lambda label: [monitors[label]])

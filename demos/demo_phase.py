@@ -17,6 +17,8 @@ with the exact alpha = 0 rule) and phase.png (one panel per alpha, the points
 (i)-(viii) of the figure marked).
 """
 
+from typing import Any
+
 import numpy as np
 
 from dolfinx_halo.case import Case
@@ -54,7 +56,7 @@ QUICK_GRID = {"GAMMA": np.geomspace(0.1, 10.0, 8), "V0": np.geomspace(0.03, 3.0,
 MAX_STEPS, QUICK_MAX_STEPS = 10_000, 2_000
 
 
-def run(case, out, comm=None, log=print, quick=False):
+def run(case, out, comm=None, log=print, quick=False) -> dict[str, Any]:
     grid = QUICK_GRID if quick else {"GAMMA": GAMMA, "V0": V0}
     return run_phase(case, out, ALPHAS, grid["GAMMA"], grid["V0"], POINTS, comm=comm, log=log,
                      max_steps=QUICK_MAX_STEPS if quick else MAX_STEPS,

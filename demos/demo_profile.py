@@ -11,6 +11,7 @@ profile.png (A and V against R; V < 0 is inward).
 """
 
 import os
+from typing import Any
 
 from mpi4py import MPI
 
@@ -26,7 +27,7 @@ CAPTION = {"alpha": 0.01, "Gamma": 10.0, "V0": 1.5, "M": 1.0, "B": 1.0}
 HALO = {"alpha": 0.1, "Gamma": 2.5, "V0": 1.0, "M": 0.0, "B": 0.0}
 
 
-def run(case, out, comm=MPI.COMM_WORLD, log=print):
+def run(case, out, comm=MPI.COMM_WORLD, log=print) -> dict[str, Any]:
     discussion = DISCUSSION.nondimensional().as_dict()
     variants = [with_params(case, "caption", **CAPTION), with_params(case, "halo", **HALO),
                 with_params(case, "discussion", **discussion)]

@@ -12,6 +12,7 @@ V / V0 and of A / max A against e_b = 1) and scaling.png.
 
 import os
 from dataclasses import replace
+from typing import Any
 
 import numpy as np
 from mpi4py import MPI
@@ -28,7 +29,7 @@ NUS = (0.0, 1.0, 7 / 5, 11 / 5, 5 / 2)
 E_B = (0.1, 10.0)
 
 
-def variants(case):
+def variants(case) -> list[Variant]:
     out = [with_params(case, f"nu{nu:.3g}", nu=nu) for nu in NUS]
     out.append(with_params(case, "quadratic", relaxation="quadratic"))
     out.append(Variant("strip", replace(case, geometry="strip")))
@@ -38,7 +39,7 @@ def variants(case):
     return out
 
 
-def run(case, out, comm=MPI.COMM_WORLD, log=print):
+def run(case, out, comm=MPI.COMM_WORLD, log=print) -> dict[str, Any]:
     rows, profiles = run_family(variants(case), out, comm, log)
     verdict = None
     if comm.rank == 0:

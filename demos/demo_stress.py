@@ -11,6 +11,7 @@ stress inside it; the peak of A) and stress.png (dashed: the switch).
 """
 
 import os
+from typing import Any
 
 import numpy as np
 from mpi4py import MPI
@@ -26,7 +27,7 @@ QUICK = {"cells": 100}
 GAMMAS = {"viii": 0.4, "vii": 1.0, "vi": 2.5}
 
 
-def stress_facts(profile, r_min=0.05):
+def stress_facts(profile, r_min=0.05) -> dict[str, float]:
     """Spread of the total stress over R > r_min relative to the largest
     stress magnitude; the domain switch (the radius over R > r_min where the
     elastic stress changes fastest, from ~0 at the edge to its inner plateau);
@@ -43,7 +44,7 @@ def stress_facts(profile, r_min=0.05):
             "elastic_share_inside": share}
 
 
-def run(case, out, comm=MPI.COMM_WORLD, log=print):
+def run(case, out, comm=MPI.COMM_WORLD, log=print) -> dict[str, Any]:
     variants = [with_params(case, f"{label}_Gamma{G:g}", Gamma=G) for label, G in GAMMAS.items()]
     rows, profiles = run_family(variants, out, comm, log)
     verdict = None

@@ -12,14 +12,18 @@ import os
 import shutil
 import tempfile
 from dataclasses import replace
+from typing import TYPE_CHECKING, Any
 
 from mpi4py import MPI
 
 from .case import read_case
 from .driver import Result
 from .io.files import read_csv, write_csv
-from .studies.sweep import grid
+from .studies.sweep import PointResult, grid
 from .studies.sweep import sweep as _sweep
+
+if TYPE_CHECKING:
+    from .studies.fit import FitResult
 
 #: summary.json keys renamed since (old: new), read under their new name by open_run
 RENAMED_KEYS = {"center_A": "centre_A"}
@@ -27,7 +31,7 @@ RENAMED_KEYS = {"center_A": "centre_A"}
 SWEEP_COLUMNS = ("status", "location", "peak_r", "peak_A", "centre_A", "min_A", "residual", "cells", "wall_s")
 
 
-def open_run(folder):
+def open_run(folder) -> Result:
     """The Result of the run written in ``folder``: status and run facts from
     summary.json (``summary`` is that file's dict), ``profile`` the columns of
     profile.csv (radial runs; None where there is none), ``case`` from
@@ -45,7 +49,7 @@ def open_run(folder):
     return Result.from_facts(summary, profile=profile, case=case)
 
 
-def sweep(case, points=None, out=None, comm=MPI.COMM_WORLD, log=None, **axes):
+def sweep(case, points=None, out=None, comm=MPI.COMM_WORLD, log=None, **axes) -> list[PointResult]:
     """Steady states of ``case``'s discretisation at each Parameters of
     ``points``, or at every combination of ``axes`` (name -> values, the first
     slowest; the other parameters ``case``'s), each continued from its
@@ -80,7 +84,7 @@ def _folder(out, comm):
             shutil.rmtree(path, ignore_errors=True)
 
 
-def phase(case, alphas, gammas, v0s, out=None, comm=MPI.COMM_WORLD, log=print, **options):
+def phase(case, alphas, gammas, v0s, out=None, comm=MPI.COMM_WORLD, log=print, **options) -> dict[str, Any]:
     """The phase diagram of ``case`` over alphas x gammas x v0s
     (dolfinx_halo.studies.phase.run_phase); returns its summary."""
     from .studies.phase import run_phase
@@ -89,7 +93,8 @@ def phase(case, alphas, gammas, v0s, out=None, comm=MPI.COMM_WORLD, log=print, *
         return run_phase(case, folder, alphas, gammas, v0s, comm=comm, log=log, **options)
 
 
-def boundaries(case, box=None, grid_points=None, finer=None, out=None, comm=MPI.COMM_WORLD, log=print):
+def boundaries(case, box=None, grid_points=None, finer=None, out=None, comm=MPI.COMM_WORLD,
+               log=print) -> tuple[dict[str, Any], list[dict[str, Any]]]:
     """The phase boundaries of ``case``'s alpha in the (Gamma, V0) ``box``, traced
     as curves on its graded mesh (dolfinx_halo.studies.boundaries); returns
     (summary, rows)."""
@@ -101,7 +106,7 @@ def boundaries(case, box=None, grid_points=None, finer=None, out=None, comm=MPI.
                                 n=grid_points or b.GRID, finer=finer, comm=comm, log=log)
 
 
-def merge(case=None, quick=False, out=None, comm=MPI.COMM_WORLD, log=print):
+def merge(case=None, quick=False, out=None, comm=MPI.COMM_WORLD, log=print) -> dict[str, Any]:
     """The merge of two halos (demo_merge's families and extrapolated merge time)
     from ``case`` (default: the scene's own, quick or not); returns the summary."""
     from .scenes import load, scene_case
@@ -112,7 +117,7 @@ def merge(case=None, quick=False, out=None, comm=MPI.COMM_WORLD, log=print):
         return merge_scene(case, folder, comm=comm, log=log)
 
 
-def stress(points=500, seed=0, quick=False, box="cli", out=None, comm=MPI.COMM_WORLD, log=print):
+def stress(points=500, seed=0, quick=False, box="cli", out=None, comm=MPI.COMM_WORLD, log=print) -> dict[str, Any]:
     """The stress suite (dolfinx_halo.studies.stress): random cases over ``box``
     judged from their files; returns the summary (counts, silent failures)."""
     from .studies.stress import run_stress
@@ -122,7 +127,7 @@ def stress(points=500, seed=0, quick=False, box="cli", out=None, comm=MPI.COMM_W
 
 
 def fit(profiles, geometry="sphere", names=("Gamma", "V0", "alpha"), fixed=None, start=None, radii=None,
-        cells=None, starts=None, bootstrap=0, out=None, comm=MPI.COMM_WORLD, log=None):
+        cells=None, starts=None, bootstrap=0, out=None, comm=MPI.COMM_WORLD, log=None) -> "FitResult":
     """The parameters ``names`` fitted to ``profiles`` (CSV paths, read with
     ``radii`` in micrometres if given, or Profiles) over the steady states of a
     radial ``geometry`` (dolfinx_halo.studies.fit), the other parameters
@@ -147,7 +152,7 @@ def fit(profiles, geometry="sphere", names=("Gamma", "V0", "alpha"), fixed=None,
     return result
 
 
-def bench(quick=False, out=None, comm=MPI.COMM_WORLD, log=print):
+def bench(quick=False, out=None, comm=MPI.COMM_WORLD, log=print) -> dict[str, Any]:
     """Run time against error of every method (dolfinx_halo.studies.bench); returns the summary."""
     from .studies.bench import run_bench
 

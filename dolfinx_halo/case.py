@@ -3,12 +3,13 @@ it is read from a file (TOML, or the case.json a run wrote)."""
 
 import json
 from dataclasses import asdict, dataclass, field, fields
+from typing import Any
 
 import numpy as np
 
 from .driver.refinement import REFINE_POLICIES
-from .driver.strategies import STEADY_SOLVERS, STRATEGIES, Continuation, Options
-from .geometry import get_geometry
+from .driver.strategies import STEADY_SOLVERS, STRATEGIES, Continuation, Options, Strategy
+from .geometry import Geometry, get_geometry
 from .io.runfolder import FolderError
 from .model import Model
 from .parameters import Parameters
@@ -17,7 +18,7 @@ from .parameters import Parameters
 BYTES_PER_UNKNOWN = 4096
 
 
-def available_memory():
+def available_memory() -> int | None:
     """MemAvailable of /proc/meminfo in bytes, or None where there is none."""
     try:
         with open("/proc/meminfo") as f:
@@ -60,10 +61,10 @@ class Case:
     def __post_init__(self):
         self.validate()  # validated once, at construction (replace() constructs anew)
 
-    def to_dict(self):
+    def to_dict(self) -> dict[str, Any]:
         return asdict(self)
 
-    def geometry_object(self):
+    def geometry_object(self) -> Geometry:
         g = get_geometry(self.geometry)
         g = g if self.extent is None else g.with_extent(self.extent)
         g = g.meshed(self.mesh or g.default_mesh(STRATEGIES[self.strategy].resolves_centre))
@@ -76,24 +77,24 @@ class Case:
                      mesh=mesh)
 
     @classmethod
-    def from_dict(cls, data):
+    def from_dict(cls, data) -> "Case":
         data = dict(data)
         return cls(params=Parameters(**data.pop("params")), **data)
 
     @property
-    def strategy(self):
+    def strategy(self) -> str:
         """The name of this case's strategy (dolfinx_halo.driver.strategies)."""
         if not self.steady:
             return "bdf2" if self.rtol is not None else "transient"
         return self.solver or get_geometry(self.geometry).steady_solver
 
-    def options(self):
+    def options(self) -> Options:
         """The strategies' Options of this case (the one object they read)."""
         return Options(params=self.params, T=self.T, dt=self.dt, cfl=self.cfl, rtol=self.rtol, tol=self.tol,
                        newton_tol=self.newton_tol, T_max=self.T_max, max_steps=self.max_steps,
                        stability=self.stability)
 
-    def strategy_for(self, model, start="uniform", dt=None, starts=None):
+    def strategy_for(self, model, start="uniform", dt=None, starts=None) -> Strategy:
         """The Strategy of this case on ``model`` (see Strategy.from_options); with
         ``starts`` (a sweep's converged neighbours, maybe none yet) a Newton search
         is the 'continuation' from them."""
@@ -101,7 +102,7 @@ class Case:
             return Continuation.from_options(self.options(), model, start, dt, starts=starts)
         return STRATEGIES[self.strategy].from_options(self.options(), model, start, dt)
 
-    def validate(self):
+    def validate(self) -> "Case":
         """Raise ValueError for a case that cannot run (called at construction)."""
         self.geometry_object()
         if self.cells < 2:
@@ -135,12 +136,12 @@ class Case:
                              f"unknowns), more than the {have / 2**30:.3g} GiB available: use fewer --cells")
         return self
 
-    def estimated_unknowns(self):
+    def estimated_unknowns(self) -> float:
         """An upper estimate of the unknowns of this case's discretisation (V, A, e),
         for the memory check before any work."""
         return self.geometry_object().estimated_unknowns(self.cells, self.degree, self.velocity_degree())
 
-    def velocity_degree(self):
+    def velocity_degree(self) -> int:
         """The Lagrange degree of V: the case's, else its geometry's default."""
         return self.vdegree or self.geometry_object().velocity_degree(self.degree)
 
@@ -199,7 +200,7 @@ def _case_data(path, error, required=(), all_params=False):
     return data
 
 
-def read_case(path):
+def read_case(path) -> Case:
     """The Case of a run's case.json, every key required and typed (FolderError naming the key)."""
     data = _case_data(path, FolderError, [k for k in CASE_TYPES if k not in CASE_OPTIONAL], all_params=True)
     try:
@@ -208,7 +209,7 @@ def read_case(path):
         raise FolderError(f"{path}: {err}") from None
 
 
-def case_data_from_file(path):
+def case_data_from_file(path) -> tuple[dict[str, Any], dict[str, Any]]:
     """The keys of a case file: TOML (``*.toml``) or JSON (e.g. the case.json a run
     wrote), those of case.json, any but 'geometry' left out (the Case default
     applies) and ``params`` a table of Parameters fields: (Case fields, params),

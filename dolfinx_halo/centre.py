@@ -22,6 +22,8 @@ the local slope d ln u / d ln r is constant to SLOPE_TOL (1 + |slope|); its lowe
 end is the radius the profile is resolved down to.
 """
 
+from typing import Any
+
 import numpy as np
 
 WINDOW, MIN_NODES, SLOPE_TOL = 4.0, 5, 0.02
@@ -32,7 +34,7 @@ REACH = 0.1
 SINGULAR = -0.01
 
 
-def fit_window(r, u):
+def fit_window(r, u) -> tuple[float, float]:
     """(resolved radius, exponent) of u ~ C r^p over the innermost window where the
     local slope is constant; (nan, nan) when there is none."""
     keep = r > 0
@@ -61,7 +63,7 @@ AGREE = 0.02
 REGIME_TOL = 0.1
 
 
-def fit_power(r, u):
+def fit_power(r, u) -> tuple[float, float]:
     """(resolved radius, p) of u ~ c + C r^p near the centre, from the slope of
     |du/dr| ~ r^(p - 1) (the constant c, B / (Gamma - d kappa) for A and
     1 / (1 - d kappa) for e at a stagnation point, hides p in ln u's slope)."""
@@ -74,7 +76,7 @@ def fit_power(r, u):
     return r0, slope + 1.0
 
 
-def centre_report(profile, params, d):
+def centre_report(profile, params, d) -> dict[str, Any]:
     """summary.json's 'centre': the regime, the fitted and predicted exponents of
     A, e and the flow, kappa, the radius the profile is resolved down to, whether
     A is singular, and 'law_agrees' (fitted and predicted exponents of a singular
@@ -111,7 +113,7 @@ def centre_report(profile, params, d):
     return out
 
 
-def law_disagreement(centre):
+def law_disagreement(centre) -> float:
     """The largest relative gap between a fitted exponent and the regime's
     prediction, over the flow and the fields the law makes singular (predicted
     exponent < 0: a regular field's slope is set by lower-order couplings, not by
@@ -125,7 +127,7 @@ def law_disagreement(centre):
     return float(max(gaps)) if gaps else 0.0
 
 
-def resolved_peak(profile, centre):
+def resolved_peak(profile, centre) -> tuple[float, float]:
     """(peak A, its r) over the resolved part of the profile: r >= resolved_to where
     A is singular (no node value at a singular point is a peak), else everywhere."""
     r, A = profile["r"], profile["A"]

@@ -4,14 +4,17 @@ Debian 12 ships dolfinx 0.5.2, Debian 13 ships 0.9.0. Features are detected,
 not version numbers compared; nothing outside this module needs to know.
 """
 
+from typing import Any
+
 import dolfinx
 import dolfinx.geometry
+import numpy as np
 from dolfinx import fem
 
 DOLFINX_VERSION = dolfinx.__version__
 
 
-def function_space(mesh, degree, shape=None, family="Lagrange"):
+def function_space(mesh, degree, shape=None, family="Lagrange") -> Any:
     """Lagrange space of the given degree: scalar, or vector of ``shape``."""
     if hasattr(fem, "functionspace"):  # >= 0.7
         element = (family, degree) if shape is None else (family, degree, tuple(shape))
@@ -21,31 +24,31 @@ def function_space(mesh, degree, shape=None, family="Lagrange"):
     return fem.VectorFunctionSpace(mesh, (family, degree), dim=shape[0])
 
 
-def petsc_vec(u):
+def petsc_vec(u) -> Any:
     """The PETSc Vec that shares memory with a Function's dofs."""
     return u.x.petsc_vec if hasattr(u.x, "petsc_vec") else u.vector
 
 
-def interpolation_points(V):
+def interpolation_points(V) -> np.ndarray:
     """Reference points at which V's element interpolates."""
     points = V.element.interpolation_points
     return points() if callable(points) else points
 
 
-def bounding_box_tree(mesh, dim):
+def bounding_box_tree(mesh, dim) -> Any:
     if hasattr(dolfinx.geometry, "bb_tree"):  # >= 0.7
         return dolfinx.geometry.bb_tree(mesh, dim)
     return dolfinx.geometry.BoundingBoxTree(mesh, dim)
 
 
-def cell_candidates(tree, points):
+def cell_candidates(tree, points) -> Any:
     """Cells whose bounding boxes hold each point (points: (n, 3) array)."""
     if hasattr(dolfinx.geometry, "compute_collisions_points"):  # >= 0.7
         return dolfinx.geometry.compute_collisions_points(tree, points)
     return dolfinx.geometry.compute_collisions(tree, points)
 
 
-def cell_geometry_dofs(mesh):
+def cell_geometry_dofs(mesh) -> np.ndarray:
     """(num_cells_local + ghosts, nodes_per_cell) array of geometry node indices."""
     dofmap = mesh.geometry.dofmap
     if hasattr(dofmap, "array"):  # 0.5: AdjacencyList
@@ -54,20 +57,20 @@ def cell_geometry_dofs(mesh):
     return dofmap
 
 
-def quiet_jit_logging():
+def quiet_jit_logging() -> None:
     """dolfinx 0.5 compiles forms through distutils, which sets the root logger
     to INFO and prints every compiler call; keep only warnings and errors."""
     import logging
 
     root = logging.getLogger()
     if not any(getattr(f, "_halo_quiet", False) for f in root.filters):
-        def keep(record):
+        def keep(record) -> bool:
             return record.levelno >= logging.WARNING
-        keep._halo_quiet = True
+        setattr(keep, "_halo_quiet", True)
         root.addFilter(keep)
 
 
-def settle_coordinate_element(mesh):
+def settle_coordinate_element(mesh) -> Any:
     """Give ``mesh`` the coordinate element FFCx would give it, now.
 
     FFCx 0.5 (dolfinx 0.5) replaces a mesh's coordinate element by its
@@ -92,7 +95,7 @@ def settle_coordinate_element(mesh):
     return mesh
 
 
-def interval_mesh(comm, nodes):
+def interval_mesh(comm, nodes) -> Any:
     """A mesh of the interval with the given sorted nodes (made on rank 0, distributed),
     its coordinate element settled."""
     import numpy as np
@@ -102,13 +105,13 @@ def interval_mesh(comm, nodes):
     return simplex_mesh(comm, nodes[:, None], cells, "interval")
 
 
-def triangle_mesh(comm, x, cells):
+def triangle_mesh(comm, x, cells) -> Any:
     """A mesh of the triangles ``cells`` (m, 3) on the nodes ``x`` (n, 2) given on rank 0
     (the other ranks' arrays are ignored), distributed, its coordinate element settled."""
     return simplex_mesh(comm, x, cells, "triangle")
 
 
-def simplex_mesh(comm, x, cells, cell):
+def simplex_mesh(comm, x, cells, cell) -> Any:
     """The P1 mesh of ``cell`` ('interval', 'triangle') on rank 0's nodes ``x`` (n, gdim)
     and ``cells``, distributed (ghosts across shared facets), its coordinate element settled."""
     import numpy as np
@@ -139,7 +142,7 @@ def _shared_facet(dmesh):
     return {"partitioner": dmesh.create_cell_partitioner(dmesh.GhostMode.shared_facet)}
 
 
-def refine_cells(mesh, cells):
+def refine_cells(mesh, cells) -> Any:
     """``mesh`` with the given (local) cells refined (Plaza: their edges split,
     neighbours closed conformingly), redistributed, its coordinate element settled."""
     import inspect
@@ -156,15 +159,15 @@ def refine_cells(mesh, cells):
     return settle_coordinate_element(refined[0] if isinstance(refined, tuple) else refined)  # 0.9: a tuple
 
 
-def gmsh_model_to_mesh(model, comm, rank, gdim):
+def gmsh_model_to_mesh(model, comm, rank, gdim) -> Any:
     """dolfinx mesh from a gmsh model built on ``rank``."""
     from dolfinx.io import gmshio
 
-    result = gmshio.model_to_mesh(model, comm, rank, gdim=gdim)
+    result: Any = gmshio.model_to_mesh(model, comm, rank, gdim=gdim)
     return result[0] if isinstance(result, tuple) else result.mesh
 
 
-def cell_dofs(V):
+def cell_dofs(V) -> np.ndarray:
     """(num_cells_local + ghosts, dofs_per_cell) array of V's cell dofs."""
     dofmap = V.dofmap.list
     if hasattr(dofmap, "array"):  # 0.5: AdjacencyList
@@ -172,7 +175,7 @@ def cell_dofs(V):
     return dofmap
 
 
-def mixed_space(mesh, parts):
+def mixed_space(mesh, parts) -> Any:
     """Mixed Lagrange space of ``parts``, a list of (degree, shape or None)."""
     if hasattr(fem, "functionspace"):  # >= 0.7: basix.ufl elements
         import basix.ufl
@@ -189,7 +192,7 @@ def mixed_space(mesh, parts):
     return fem.FunctionSpace(mesh, ufl.MixedElement(elements))
 
 
-def apply_lifting(b, forms, bcs, x0, scale):
+def apply_lifting(b, forms, bcs, x0, scale) -> None:
     """b -= scale A (x0 - g), dolfinx.fem.petsc.apply_lifting (its last argument
     is 'scale' in 0.5 and 'alpha' in 0.9; passed by position)."""
     import dolfinx.fem.petsc as fem_petsc
@@ -197,7 +200,7 @@ def apply_lifting(b, forms, bcs, x0, scale):
     fem_petsc.apply_lifting(b, forms, bcs, x0, scale)
 
 
-def set_bc(b, bcs, x0, scale):
+def set_bc(b, bcs, x0, scale) -> None:
     """b[bc dofs] = scale (g - x0), dolfinx.fem.petsc.set_bc, likewise."""
     import dolfinx.fem.petsc as fem_petsc
 

@@ -7,7 +7,7 @@ import numpy as np
 MIN_ORDER = 0.5
 
 
-def richardson(values, ratio):
+def richardson(values, ratio) -> tuple[float | None, float | None]:
     """(limit, observed order) of a sequence refined by ``ratio`` each time
     (the three last values: order p = log(d1 / d2) / log(ratio)); the limit is
     None when one of them is None (not backed by its checks) or the

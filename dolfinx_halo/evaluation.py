@@ -3,6 +3,8 @@
 Every function here is collective: call it on all ranks.
 """
 
+from typing import Any, Callable
+
 import numpy as np
 from dolfinx import geometry as dgeometry
 from mpi4py import MPI
@@ -10,7 +12,7 @@ from mpi4py import MPI
 from .compat import bounding_box_tree, cell_candidates, cell_dofs
 
 
-def gather_dofs(u, root=0):
+def gather_dofs(u, root=0) -> tuple[Any, Any]:
     """Coordinates and values of the owned dofs of scalar Function ``u`` from
     all ranks, concatenated on ``root`` (None elsewhere)."""
     V = u.function_space
@@ -24,7 +26,7 @@ def gather_dofs(u, root=0):
     return np.concatenate(xs), np.concatenate(vs)
 
 
-def radial_profile(functions, root=0):
+def radial_profile(functions, root=0) -> dict[str, np.ndarray] | None:
     """Sorted profile {'r': ..., name: ...} of scalar Functions that share one
     space on the interval mesh [0, 1]; on ``root``, None elsewhere."""
     gathered = {name: gather_dofs(u, root) for name, u in functions.items()}
@@ -39,7 +41,7 @@ def radial_profile(functions, root=0):
     return columns
 
 
-def global_extremum(u, op="max"):
+def global_extremum(u, op="max") -> tuple[float, list[float]]:
     """(value, point) of the largest (or smallest) dof value of scalar ``u``."""
     V = u.function_space
     n = V.dofmap.index_map.size_local
@@ -55,7 +57,7 @@ def global_extremum(u, op="max"):
     return pick(everything, key=lambda item: item[0])
 
 
-def gather_triangles(u, root=0):
+def gather_triangles(u, root=0) -> tuple[Any, Any]:
     """For a scalar P1 Function on a triangle mesh: (coords (n, 3, 2), values (n, 3))
     of every owned cell, on ``root`` (None elsewhere), for matplotlib."""
     V = u.function_space
@@ -70,7 +72,7 @@ def gather_triangles(u, root=0):
     return np.concatenate(xs), np.concatenate(vs)
 
 
-def triangle_interpolator(vertices, triangles, values):
+def triangle_interpolator(vertices, triangles, values) -> Callable[[np.ndarray], np.ndarray]:
     """The P1 field of ``values`` at ``vertices`` (n, 2+) on ``triangles`` (m, 3), as a
     function of points (k, 2+) -> values; any conforming triangulation (matplotlib's
     trapezoid-map search). A point just outside (rounding on the boundary) takes the
@@ -79,7 +81,7 @@ def triangle_interpolator(vertices, triangles, values):
 
     f = LinearTriInterpolator(Triangulation(vertices[:, 0], vertices[:, 1], triangles), values)
 
-    def at(points):
+    def at(points) -> np.ndarray:
         got = np.ma.filled(f(points[:, 0], points[:, 1]).astype(float), np.nan)
         lost = np.flatnonzero(~np.isfinite(got))
         for i in lost:
@@ -89,7 +91,7 @@ def triangle_interpolator(vertices, triangles, values):
     return at
 
 
-def gathered_p1(u):
+def gathered_p1(u) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(vertices, triangles, values) of the whole P1 Function ``u`` on a triangle mesh,
     on every rank (vertices merged by coordinates)."""
     coords, values = gather_triangles(u, root=0)
@@ -102,7 +104,7 @@ def gathered_p1(u):
     return comm.bcast(data if comm.rank == 0 else None, root=0)
 
 
-def transfer_p1(source, target):
+def transfer_p1(source, target) -> None:
     """target <- the P1 Function ``source`` (another mesh of the same domain) at target's
     dofs (collective): each point evaluated by a rank that owns a source cell holding it
     (exact for nested meshes; any partition of either mesh); a point outside the source
@@ -170,13 +172,13 @@ class PointEvaluator:
         return out
 
 
-def evaluate(functions, points):
+def evaluate(functions, points) -> dict[str, np.ndarray]:
     """One-off collective evaluation of Functions (on one mesh) at ``points``."""
     mesh = next(iter(functions.values())).function_space.mesh
     return PointEvaluator(mesh, points)(functions)
 
 
-def local_maximum(u, point, nodes=13):
+def local_maximum(u, point, nodes=13) -> tuple[float, np.ndarray] | None:
     """(value, where) of the maximum of the quadratic least-squares fit of scalar ``u`` at
     its ``nodes`` dofs nearest ``point`` (its largest dof; every rank), or None where the
     fit has no maximum within the distance from ``point`` to its nearest other dof
@@ -211,7 +213,7 @@ def local_maximum(u, point, nodes=13):
     return float(c[0] + g @ s + 0.5 * s @ H @ s), where
 
 
-def sphere_directions(dim, n):
+def sphere_directions(dim, n) -> np.ndarray:
     """``n`` unit vectors (n, 3) spread evenly over the circle (dim 2, in the x-y plane) or the
     sphere (dim 3, a Fibonacci lattice)."""
     k = np.arange(n) + 0.5
@@ -222,7 +224,7 @@ def sphere_directions(dim, n):
     return np.stack([np.cos(azimuth) * np.sin(polar), np.sin(azimuth) * np.sin(polar), np.cos(polar)], axis=1)
 
 
-def shell_means(u, centre, radii, directions, weights=None):
+def shell_means(u, centre, radii, directions, weights=None) -> np.ndarray:
     """The mean of scalar ``u`` over each circle (sphere) of radius ``radii`` about ``centre``,
     sampled along ``directions`` with ``weights`` (default equal; every rank; points outside
     the mesh left out)."""
@@ -235,7 +237,7 @@ def shell_means(u, centre, radii, directions, weights=None):
         return np.where(inside, values * w, 0.0).sum(axis=1) / np.where(total > 0, total, np.nan)
 
 
-def smoothed_maximum(r, m, window):
+def smoothed_maximum(r, m, window) -> tuple[float, float]:
     """(max, where) of the sampled profile m(r): the largest sample, refined by the maximum of
     the quartic least-squares fit of the samples within ``window`` of it (a maximum at either
     end of r, or a fit whose maximum leaves the window, keeps the sample)."""

@@ -12,48 +12,50 @@ relaxation law the steady volume means are exact: mean A = (d V0 + B) / Gamma,
 mean e = 1 + d V0 e_b.
 """
 
+from typing import Any
+
 import numpy as np
 
 
-def density_alpha0(R, Gamma, V0, B=0.0, d=3):
+def density_alpha0(R, Gamma, V0, B=0.0, d=3) -> Any:
     """Steady A(R) of the inelastic network (R: numbers, an array or a UFL
     expression)."""
     c = B / (Gamma - d * V0)
     return c + (1.0 - c) * R ** (Gamma / V0 - d)
 
 
-def strain_alpha0(R, V0, e_b=1.0, d=3):
+def strain_alpha0(R, V0, e_b=1.0, d=3) -> Any:
     """Steady e(R) of the inelastic network, linear relaxation law:
     e = c + (e_b - c) R^(1/V0 - d), c = 1 / (1 - d V0)."""
     c = 1.0 / (1.0 - d * V0)
     return c + (e_b - c) * R ** (1.0 / V0 - d)
 
 
-def location_alpha0(Gamma, V0, d=3):
+def location_alpha0(Gamma, V0, d=3) -> str:
     """Where the steady A of the inelastic network (B = 0) is largest:
     'centre' if V0 > Gamma / d, 'edge' if V0 < Gamma / d (flat if equal)."""
     ratio = Gamma / V0 - d
     return "centre" if ratio < 0 else ("edge" if ratio > 0 else "flat")
 
 
-def mean_density(Gamma, V0, B=0.0, d=3):
+def mean_density(Gamma, V0, B=0.0, d=3) -> float:
     """Steady volume mean of A (any alpha, M; unit ball)."""
     return (d * V0 + B) / Gamma
 
 
-def mean_strain(V0, e_b=1.0, d=3):
+def mean_strain(V0, e_b=1.0, d=3) -> float:
     """Steady volume mean of e (linear relaxation law; unit ball)."""
     return 1.0 + d * V0 * e_b
 
 
-def mean_density_in_time(t, Gamma, V0, B=0.0, d=3):
+def mean_density_in_time(t, Gamma, V0, B=0.0, d=3) -> float | np.ndarray:
     """Volume mean of A at time t from the uniform start A = 1 (any alpha, M; unit
     ball): mass balance d<A>/dt = d V0 + B - Gamma <A> closes by itself."""
     a_inf = mean_density(Gamma, V0, B, d)
     return a_inf + (1.0 - a_inf) * np.exp(-Gamma * np.asarray(t, dtype=float))
 
 
-def collapse_alpha0(Gamma, V0, M, B=0.0, d=3, eta_bar=1.0, growth=100.0):
+def collapse_alpha0(Gamma, V0, M, B=0.0, d=3, eta_bar=1.0, growth=100.0) -> dict[str, float | None]:
     """Blow-up of the inelastic network (alpha = 0) with myosin M > 0 from the
     uniform start, in the unit ball of dimension d: with c(t) = M <A>(t) - d V0
     eta_bar (closed by :func:`mean_density_in_time`), a parcel that enters at time
@@ -69,14 +71,14 @@ def collapse_alpha0(Gamma, V0, M, B=0.0, d=3, eta_bar=1.0, growth=100.0):
     k = 1.0 / eta_bar
     horizon = 50.0 / min(1.0, Gamma)
 
-    def rhs(t, u):
+    def rhs(t, u) -> np.ndarray:
         c = M * mean_density_in_time(t, Gamma, V0, B, d) - d * V0 / k
         return -B * u * u + u * (Gamma + k * c) - k * M
 
-    def first(tau, level, until=np.inf):
-        event = lambda t, u: u[0] - level  # noqa: E731
+    def first(tau, level, until=np.inf) -> float:
+        event: Any = lambda t, u: u[0] - level  # noqa: E731
         event.terminal, event.direction = True, -1
-        gone = lambda t, u: u[0] - 1e12  # noqa: E731  (dissolved: it will not blow up)
+        gone: Any = lambda t, u: u[0] - 1e12  # noqa: E731  (dissolved: it will not blow up)
         gone.terminal = True
         end = min(tau + horizon, until)
         if end <= tau:
@@ -84,7 +86,7 @@ def collapse_alpha0(Gamma, V0, M, B=0.0, d=3, eta_bar=1.0, growth=100.0):
         sol = solve_ivp(rhs, (tau, end), [1.0], method="DOP853", rtol=1e-12, atol=1e-14, events=(event, gone))
         return float(sol.t_events[0][0]) if len(sol.t_events[0]) else np.inf
 
-    def earliest(level):
+    def earliest(level) -> tuple[float, float]:
         t0 = first(0.0, level)
         grid = np.linspace(0.0, t0 if np.isfinite(t0) else horizon, 41)[1:]
         times = [first(tau, level, t0) for tau in grid]

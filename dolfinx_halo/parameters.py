@@ -4,6 +4,7 @@ import dataclasses
 import math
 import numbers
 from dataclasses import dataclass
+from typing import Any
 
 from dolfinx import fem
 from petsc4py import PETSc
@@ -46,7 +47,7 @@ class Parameters:
     def __post_init__(self):
         self.validate()  # validated once, at construction (replace() constructs anew)
 
-    def validate(self):
+    def validate(self) -> "Parameters":
         """Raise ValueError for values the model is not defined for (each
         number finite and within MAX_MAGNITUDE, signs, a well-posed force balance)."""
         for name in NUMBERS:
@@ -66,7 +67,7 @@ class Parameters:
             raise ValueError("need eta > 0 and 2 eta + eta' > 0 for a well-posed force balance")
         return self
 
-    def as_dict(self):
+    def as_dict(self) -> dict[str, Any]:
         return dataclasses.asdict(self)
 
 
@@ -84,7 +85,7 @@ class Constants:
         self.inner_exponent = fem.Constant(mesh, PETSc.ScalarType(1.0))
         self.update(params)
 
-    def update(self, params):
+    def update(self, params) -> None:
         for name in self.names:
             getattr(self, name).value = getattr(params, name)
         self.q.value = 1.0 if params.relaxation == "quadratic" else 0.0
@@ -94,7 +95,7 @@ class Constants:
 CONTINUED = ("alpha", "Gamma", "V0", "M", "B", "nu", "e_b")
 
 
-def distance(p, q):
+def distance(p, q) -> float:
     """How far apart two parameter sets are (log scale, 1e-3 as the zero): a sweep
     continues from its nearest converged neighbours."""
     return sum(abs(math.log((getattr(p, n) + 1e-3) / (getattr(q, n) + 1e-3))) for n in CONTINUED)

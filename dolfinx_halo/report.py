@@ -1,6 +1,8 @@
 """What a run reports: the summary.json contract, the profile along a radius
 (profile.csv), and the answer in words (the last line of every run)."""
 
+from typing import Any
+
 import numpy as np
 from mpi4py import MPI
 
@@ -12,7 +14,7 @@ from .evaluation import global_extremum
 from .geometry import get_geometry
 
 
-def profile_columns(model, samples=201):
+def profile_columns(model, samples=201) -> dict[str, np.ndarray] | None:
     """r, A, e, V and the stresses along a radius, sorted by r (rank 0; the
     geometry decides where it samples), V the component along it."""
     stresses = model.functionals.stress_fields()
@@ -20,7 +22,7 @@ def profile_columns(model, samples=201):
     return model.geometry.profile({"A": model.A, "e": model.e, "V": V, **stresses}, samples)
 
 
-def peak_memory(comm):
+def peak_memory(comm) -> dict[str, float]:
     """The peak resident memory of the run's processes (MB): the largest rank's, and the sum."""
     import resource
 
@@ -29,7 +31,7 @@ def peak_memory(comm):
             "peak_memory_MB_total": comm.allreduce(mine, op=MPI.SUM)}
 
 
-def summarize(model, case, result, dt, profile):
+def summarize(model, case, result, dt, profile) -> dict[str, Any]:
     """The summary.json contract: parameters, sizes, run facts (Result.facts())
     and profile facts (collective; ``profile`` the profile columns on rank 0, where
     a 'core' column is added: 1 where r is below the resolved radius of a singular centre)."""
@@ -37,7 +39,7 @@ def summarize(model, case, result, dt, profile):
     diag = model.functionals.diagnostics()
     peak = geometry.peak(model.A)
     peak_A, peak_r = peak["peak_A"], peak["peak_r"]
-    centre = None
+    centre: Any = None  # rank 0's report, then (broadcast) every rank's
     if model.comm.rank == 0:
         centre = centre_report(profile, case.params, geometry.dim)
         profile["core"] = ((profile["r"] < centre["resolved_to"]) & centre["singular"]).astype(float)
@@ -93,7 +95,7 @@ def summarize(model, case, result, dt, profile):
     }
 
 
-def core_content(diag, centre, profile, d, comm):
+def core_content(diag, centre, profile, d, comm) -> dict[str, Any]:
     """What the core a graded mesh leaves out (r < r_min) holds: A and, for the
     linear law, e from the flux into it (Functionals.diagnostics); for the
     quadratic law e from the centre's power law e ~ e(r_min) (r / r_min)^p,
@@ -116,7 +118,7 @@ def core_content(diag, centre, profile, d, comm):
     return core
 
 
-def failure_line(result):
+def failure_line(result) -> str | None:
     """The line a run that gave no answer prints (None for an answer)."""
     if result.status in NO_ANSWER:
         why = f" - why: {diagnosis_in_words(result.diagnosis)}" if result.diagnosis else ""
@@ -124,7 +126,7 @@ def failure_line(result):
     return None
 
 
-def run_in_words(summary, folder):
+def run_in_words(summary, folder) -> str:
     """The answer of a run (summary.json's dict) in one line."""
     status = summary.get("status")
     name = get_geometry(summary["geometry"]).coordinate_field or "r" if "geometry" in summary else "r"

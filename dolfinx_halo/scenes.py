@@ -5,36 +5,39 @@ import importlib
 import inspect
 import os
 import pkgutil
+from types import ModuleType
+from typing import Any
 
 from mpi4py import MPI
 
 from dolfinx_halo import demos
+from .case import Case
 from .io.frames import FrameWriter
 from .simulation import run
 
 
-def names():
+def names() -> list[str]:
     """Names of every demos/demo_*.py, sorted (nothing is imported)."""
     return sorted(m.name for m in pkgutil.iter_modules(demos.__path__) if m.name.startswith("demo_"))
 
 
-def load(name):
+def load(name) -> ModuleType:
     """The scene module ``name``."""
     return importlib.import_module(f"{demos.__name__}.{name}")
 
 
-def available():
+def available() -> dict[str, ModuleType]:
     """{name: module} of every scene, sorted by name (imports them all)."""
     return {name: load(name) for name in names()}
 
 
-def describe(module):
+def describe(module) -> str:
     """First line of a scene's docstring, without its name."""
     line = (module.__doc__ or "").strip().splitlines()[0]
     return line.split(":", 1)[-1].strip()
 
 
-def scene_case(module, quick=False, params=None, **overrides):
+def scene_case(module, quick=False, params=None, **overrides) -> Case | None:
     """The scene's Case, with the QUICK overrides, then ``overrides`` (Case
     fields) and ``params`` (Parameters fields, --set) applied; None for a
     scene of scenes (no SCENE of its own)."""
@@ -51,7 +54,7 @@ def scene_case(module, quick=False, params=None, **overrides):
     return case
 
 
-def scene_in_words(name, summary, folder):
+def scene_in_words(name, summary, folder) -> str:
     """The closing sentence of scene ``name``: the scene's own ``summary_in_words(summary)``
     if it has one, else that of a single run, else where its results are."""
     module = load(name)
@@ -64,9 +67,10 @@ def scene_in_words(name, summary, folder):
     return f"{name}: finished - its figures, tables and summary.json are in {folder}"
 
 
-def run_scene(name, out=None, quick=False, comm=MPI.COMM_WORLD, log=print, params=None, **overrides):
+def run_scene(name, out=None, quick=False, comm=MPI.COMM_WORLD, log=print, params=None, **overrides) -> dict[str, Any]:
     """Run scene ``name`` into ``out`` (default results/NAME); returns its summary."""
     module = load(name)
+    case: Any  # a Case where the scene has no run() of its own (it has a SCENE)
     case = scene_case(module, quick, params=params, **overrides)
     out = out or os.path.join("results", name)
     if hasattr(module, "run"):
@@ -77,7 +81,7 @@ def run_scene(name, out=None, quick=False, comm=MPI.COMM_WORLD, log=print, param
     if geometry.draws_frames:
         observers.append(FrameWriter(out, title=f"{name}: A"))
     result = run(case, out, comm=comm, log=log, observers=observers)
-    summary = result.summary
+    summary: Any = result.summary
     if comm.rank == 0 and geometry.draws_profile:
         from .io.plotting import plot_radial_profile
 

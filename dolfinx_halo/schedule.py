@@ -86,7 +86,7 @@ class _Counter:
         self.win.Unlock(0)
         return int(old[0])
 
-    def free(self):
+    def free(self) -> None:
         self.comm.Barrier()
         self.win.Free()
 
@@ -128,7 +128,7 @@ def plan_groups(weights: Sequence[float], size: int, scaling: float) -> tuple[li
     return best[1], best[2]
 
 
-def split_groups(weights: Sequence[float], comm, scaling: float):
+def split_groups(weights: Sequence[float], comm, scaling: float) -> tuple[MPI.Comm, list[int]]:
     """(my group's communicator, the indices of my group's jobs): the ranks of ``comm``
     split into the groups of :func:`plan_groups` (the caller frees the communicator)."""
     sizes, where = plan_groups(weights, comm.size, scaling)

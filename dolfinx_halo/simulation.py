@@ -19,7 +19,7 @@ from .case import read_case
 from .driver.probe import diagnose, rescue
 from .driver.probe import diagnosis_in_words
 from .driver.refinement import PTC_MAX_CELLS, policy, refine, wants_refinement
-from .driver.result import NO_ANSWER
+from .driver.result import NO_ANSWER, Result
 from .driver.start import check_start, march_diagnosis, start_in_words
 from .io.checkpoint import CheckpointWriter, checkpoint_identity, identity, latest_checkpoint, read_checkpoint
 from .io.files import write_csv, write_json
@@ -31,7 +31,7 @@ from .report import failure_line, profile_columns, summarize
 
 
 def run(case, out=None, comm=MPI.COMM_WORLD, observers=(), log=print, initial_state=None, model=None, mesh=None,
-        starts=None, finer=None):
+        starts=None, finer=None) -> Result:
     """Run ``case``; with ``out``, write its files there. Returns the Result
     with ``summary`` (summary.json's dict), ``profile`` (the profile columns,
     rank 0), ``model`` (holding the final state) and ``case`` (the case as
@@ -180,7 +180,7 @@ def _from_start(case, result):
         summary.update(result.facts(), diagnosis=result.diagnosis)
 
 
-def resume(out, comm=MPI.COMM_WORLD, T=None, observers=(), log=print):
+def resume(out, comm=MPI.COMM_WORLD, T=None, observers=(), log=print) -> Result:
     """Continue the run in ``out`` from its newest readable checkpoint (on any
     number of ranks), to its own end time or to ``T``, with the step size in
     use when the checkpoint was written; returns the new Result. Raises
@@ -194,7 +194,7 @@ def resume(out, comm=MPI.COMM_WORLD, T=None, observers=(), log=print):
         case = case if T is None else replace(case, T=T, steady=False)  # validated
     except ValueError as err:
         raise FolderError(f"{out}/case.json: {err}") from None
-    warnings = []
+    warnings: list[str] = []
     path = latest_checkpoint(os.path.join(out, "checkpoints"), warnings.append) if comm.rank == 0 else None
     path = comm.bcast(path, root=0)
     for line in warnings:

@@ -33,19 +33,19 @@ class PhysicalParameters:
     r0: float = 25e-6  # droplet radius
     v0: float = 250e-9  # polymerisation speed
 
-    def scales(self):
+    def scales(self) -> dict[str, float]:
         """Units of the scaled variables in SI."""
         return {"length_m": self.r0, "time_s": 1.0 / self.lam, "velocity_m_per_s": self.lam * self.r0,
                 "stress_Pa": self.eta * self.lam, "density": self.a0}
 
-    def nondimensional(self, **model_options):
+    def nondimensional(self, **model_options) -> Parameters:
         """The model's Parameters (nu, eta split, e_b, relaxation from model_options)."""
         return Parameters(alpha=self.g / (self.eta * self.lam), Gamma=self.gamma / self.lam,
                           V0=self.v0 / (self.lam * self.r0), M=self.m * self.a0 / (self.eta * self.lam),
                           B=self.beta / (self.a0 * self.lam), **model_options)
 
     @classmethod
-    def from_nondimensional(cls, p, lam, eta, a0=1.0, r0=25e-6):
+    def from_nondimensional(cls, p, lam, eta, a0=1.0, r0=25e-6) -> "PhysicalParameters":
         """Physical values of nondimensional ``p`` for the given scales."""
         return cls(lam=lam, gamma=p.Gamma * lam, eta=eta, g=p.alpha * eta * lam, m=p.M * eta * lam / a0,
                    beta=p.B * a0 * lam, a0=a0, r0=r0, v0=p.V0 * lam * r0)
@@ -56,7 +56,7 @@ class PhysicalParameters:
 DISCUSSION = PhysicalParameters(lam=0.1, gamma=1.0, eta=1e3, g=10.0, r0=25e-6, v0=250e-9)
 
 
-def V0_at_radius(V0, radius, reference):
+def V0_at_radius(V0, radius, reference) -> float:
     """V0 = v0 / (lambda r0) of a droplet of ``radius`` that shares v0 / lambda with
     a droplet of radius ``reference`` whose V0 is ``V0`` (same units for both radii)."""
     return V0 * reference / radius

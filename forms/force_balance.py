@@ -13,34 +13,36 @@ and its derivative finite (nu A_+^(nu - 1) is 0 * inf = NaN at A_+ = 0 when
 nu = 0; the floor 1e-300 changes no value that matters).
 """
 
+from typing import Any
+
 import ufl
 
 #: the smallest density in the elastic modulus A_+^nu
 A_FLOOR = 1e-300
 
 
-def viscous_stress(ops, V, eta, eta_prime):
+def viscous_stress(ops, V, eta, eta_prime) -> Any:
     """sigma_v = eta (grad V + grad V^T) + eta' (div V) I."""
     G = ops.grad_vec(V)
     return eta * (G + G.T) + eta_prime * ufl.tr(G) * ufl.Identity(G.ufl_shape[0])
 
 
-def elastic_stress(A, e, alpha, nu):
+def elastic_stress(A, e, alpha, nu) -> Any:
     """Isotropic elastic stress G(A)(1 - e) with G = alpha A_+^nu, A_+ = max(A, A_FLOOR)."""
     return alpha * ufl.max_value(A, A_FLOOR) ** nu * (1.0 - e)
 
 
-def myosin_stress(A, M):
+def myosin_stress(A, M) -> Any:
     """Isotropic active (contractile) stress M A."""
     return M * A
 
 
-def isotropic_stress(A, e, alpha, nu, M):
+def isotropic_stress(A, e, alpha, nu, M) -> Any:
     """S = alpha A_+^nu (1 - e) + M A, the stress that drives the flow."""
     return elastic_stress(A, e, alpha, nu) + myosin_stress(A, M)
 
 
-def compression_response(A, e, c):
+def compression_response(A, e, c) -> tuple[Any, Any]:
     """(dS/dA, dS/de) / (2 eta + eta'): how div V answers a local change of S.
 
     Taking the divergence of the force balance gives
@@ -56,13 +58,13 @@ def compression_response(A, e, c):
     return kappa * dS_dA, kappa * dS_de
 
 
-def effective_viscous_stress(ops, V, eta, eta_prime):
+def effective_viscous_stress(ops, V, eta, eta_prime) -> Any:
     """(2 eta + eta') div V: with S, the radial stress that force balance keeps
     constant in radial symmetry (the 'viscous stress' of the paper's Fig. 4)."""
     return (2.0 * eta + eta_prime) * ops.div(V)
 
 
-def force_balance(ops, V, w, A, e, c):
+def force_balance(ops, V, w, A, e, c) -> tuple[Any, Any]:
     """Bilinear and linear forms of the force balance, tested with w (w = 0 where
     V is prescribed):  a(V, w) = int sigma_v(V) : grad w,  L(w) = -int S div w.
 

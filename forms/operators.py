@@ -38,6 +38,7 @@ so that integrals are over the solid of revolution (V_rho = 0 on the axis).
 """
 
 import math
+from typing import Any
 
 import ufl
 
@@ -62,16 +63,16 @@ class Cartesian:
         self.inflow = 1.0
         self.inner = None
 
-    def vec(self, V):
+    def vec(self, V) -> Any:
         return V
 
-    def grad(self, f):
+    def grad(self, f) -> Any:
         return ufl.grad(f)
 
-    def grad_vec(self, V):
+    def grad_vec(self, V) -> Any:
         return ufl.grad(V)
 
-    def div(self, V):
+    def div(self, V) -> Any:
         return ufl.div(V)
 
 
@@ -90,17 +91,17 @@ class Radial(Cartesian):
         self.inflow = (1.0 + self.n[0]) / 2.0  # the end R = 1 (n = +1), not the inner end (n = -1)
         self.inner = inner
 
-    def vec(self, V):
+    def vec(self, V) -> Any:
         return ufl.as_vector([V])
 
-    def grad(self, f):
+    def grad(self, f) -> Any:
         return ufl.as_vector([f.dx(0)])
 
-    def grad_vec(self, V):
+    def grad_vec(self, V) -> Any:
         d = self.radial_dim
         return ufl.diag(ufl.as_vector([V.dx(0)] + [V / self.r] * (d - 1)))
 
-    def div(self, V):
+    def div(self, V) -> Any:
         d = self.radial_dim
         return V.dx(0) + (d - 1) * V / self.r if d > 1 else V.dx(0)
 
@@ -115,9 +116,9 @@ class Axisymmetric(Cartesian):
         self.rho = self.x[1]
         self.J = 2.0 * math.pi * self.rho
 
-    def grad_vec(self, V):
+    def grad_vec(self, V) -> Any:
         g = ufl.grad(V)
         return ufl.as_matrix([[g[0, 0], g[0, 1], 0.0], [g[1, 0], g[1, 1], 0.0], [0.0, 0.0, V[1] / self.rho]])
 
-    def div(self, V):
+    def div(self, V) -> Any:
         return ufl.div(V) + V[1] / self.rho

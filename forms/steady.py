@@ -18,13 +18,14 @@ and the growth rates of small perturbations of a steady state w* are the
 eigenvalues sigma of  -J(w*) x = sigma M x.
 """
 
+from typing import Any
 
 from .force_balance import force_balance
 from .transport import steady_residual as transport_residual
 from .transport import strain_relaxation, supg_test
 
 
-def steady_residual(ops, V, A, e, v, q, p, c):
+def steady_residual(ops, V, A, e, v, q, p, c) -> Any:
     """F(w; z) of the steady equations (see the module docstring): V, A, e the
     parts of the unknown, v, q, p of the test function, c the constants
     (alpha, Gamma, V0, M, B, nu, eta, eta_prime, q: the strain law)."""
@@ -37,12 +38,12 @@ def steady_residual(ops, V, A, e, v, q, p, c):
             + R_e * supg_test(ops, V, k, p) * ops.J * ops.dx)
 
 
-def mass(ops, A, e, q, p):
+def mass(ops, A, e, q, p) -> Any:
     """m(w, z) = int (A q + e p): the time-derivative form (V carries none)."""
     return (A * q + e * p) * ops.J * ops.dx
 
 
-def time_derivative(ops, dA, de, V, e, q, p, c):
+def time_derivative(ops, dA, de, V, e, q, p, c) -> Any:
     """int dA (q + tau_A V.grad q) + de (p + tau_e V.grad p): the time
     derivative (increments dA, de) tested with the SUPG test functions of the
     steady residual, so that F(w) + time_derivative / dT is the consistent

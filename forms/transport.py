@@ -26,39 +26,41 @@ the stabilising part of the feedback taken implicitly, the destabilising
 therefore unchanged, and it is O(dT) in time.
 """
 
+from typing import Any
+
 import ufl
 
 
-def strain_relaxation(e_old, q):
+def strain_relaxation(e_old, q) -> tuple[Any, Any]:
     """(source, rate) of the strain law: linear for q = 0, quadratic for q = 1."""
     k = (1.0 - q) + q * abs(1.0 - e_old)
     return k, k
 
 
-def supg_tau(ops, V, rate):
+def supg_tau(ops, V, rate) -> Any:
     """tau = ((2|V|/h)^2 + rate^2 + eps)^(-1/2). (|V|^2 enters directly, so tau
     is smooth in V where V = 0 and a Newton Jacobian of it is finite.)"""
     v = ops.vec(V)
     return 1.0 / ufl.sqrt(4.0 * ufl.dot(v, v) / ops.h**2 + rate**2 + 1e-12)
 
 
-def steady_residual(ops, u, V, source, rate):
+def steady_residual(ops, u, V, source, rate) -> Any:
     """Strong steady residual div(V u) + k u - s = V.grad u + u div V + k u - s."""
     v = ops.vec(V)
     return ufl.dot(v, ops.grad(u)) + u * ops.div(V) + rate * u - source
 
 
-def supg_test(ops, V, rate, w):
+def supg_test(ops, V, rate, w) -> Any:
     """SUPG test function w + tau V.grad w."""
     return w + supg_tau(ops, V, rate) * ufl.dot(ops.vec(V), ops.grad(w))
 
 
-def residual(ops, u, u_old, V, dt, source, rate):
+def residual(ops, u, u_old, V, dt, source, rate) -> Any:
     """Strong residual (u - u_old)/dT + V.grad u + u div V + k u - s."""
     return (u - u_old) / dt + steady_residual(ops, u, V, source, rate)
 
 
-def advection_reaction(ops, u, w, u_old, V, dt, source, rate, feedback=None):
+def advection_reaction(ops, u, w, u_old, V, dt, source, rate, feedback=None) -> tuple[Any, Any]:
     """Backward-Euler SUPG forms (a, L) of du/dT + div(V u) = s - k u:
 
         int R(u) w  +  int tau (V.grad w) R(u)  = 0   for all w,
@@ -71,22 +73,22 @@ def advection_reaction(ops, u, w, u_old, V, dt, source, rate, feedback=None):
     return ufl.lhs(F), ufl.rhs(F)
 
 
-def rate_l1(ops, u, u_old, dt):
+def rate_l1(ops, u, u_old, dt) -> Any:
     """int |u - u_old| / dT: the volume L1 norm of the time derivative."""
     return abs(u - u_old) / dt * ops.J * ops.dx
 
 
-def integral(ops, f):
+def integral(ops, f) -> Any:
     """int f over the physical domain."""
     return f * ops.J * ops.dx
 
 
-def boundary_influx(ops, V, u_b):
+def boundary_influx(ops, V, u_b) -> Any:
     """-int (V.n) u_b over the assembling boundary: the flux of u carried in."""
     return -ufl.dot(ops.vec(V), ops.n) * u_b * ops.inflow * ops.J * ops.ds
 
 
-def boundary_outflux(ops, V, u):
+def boundary_outflux(ops, V, u) -> Any:
     """int (V.n) u over the rest of the boundary: the flux of u carried out (into
     the centre a radial mesh leaves out; nothing elsewhere, where V.n = 0)."""
     return ufl.dot(ops.vec(V), ops.n) * u * (1.0 - ops.inflow) * ops.J * ops.ds

@@ -168,6 +168,16 @@ def test_a_case_becomes_a_model_in_one_place():
     assert not where, "\n".join(where)
 
 
+def test_every_public_function_says_what_it_returns():
+    """A public function or method (no leading underscore) carries a return annotation (mypy over
+    the package then checks its body: tests/test_types.py)."""
+    where = [f"{path}:{node.lineno}: {node.name}" for path in modules().values()
+             for node in ast.walk(ast.parse(open(path).read()))
+             if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)) and not node.name.startswith("_")
+             and node.returns is None]
+    assert not where, "\n".join(where)
+
+
 def test_the_layers_name_every_package():
     """Every module has a layer (a new package must be placed in the house)."""
     for name in modules():

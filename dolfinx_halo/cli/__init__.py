@@ -31,7 +31,7 @@ from .options import UsageError
 from .parser import build_parser, command_of
 
 
-def main(argv=None):
+def main(argv=None) -> int:
     """Parse, validate (exit 2 before any folder is claimed), claim the command's
     folder, run the command; its exit status."""
     argv = sys.argv[1:] if argv is None else list(argv)

@@ -2,9 +2,10 @@
 and its --set NAME=VALUE parameters."""
 
 from dataclasses import fields, replace
+from typing import Any
 
 from ..case import Case, case_data_from_file
-from ..geometry import get_geometry
+from ..geometry import Geometry, get_geometry
 from ..parameters import Parameters
 from .options import MODEL_OPTIONS, UsageError
 
@@ -14,7 +15,7 @@ CASE_OPTIONS = ("cells", "mesh", "degree", "vdegree", "dt", "rtol", "cfl", "solv
                 "max_steps", "output_interval", "checkpoint_interval", "refine")
 
 
-def case_from_args(args, ranks=1):
+def case_from_args(args, ranks=1) -> Case:
     """The Case of `solve`: --config's (or the defaults), then every option given."""
     fields_, params = case_data_from_file(args.config) if args.config else ({}, {})
     changes = {name: getattr(args, name) for name in CASE_OPTIONS if getattr(args, name) is not None}
@@ -42,7 +43,7 @@ def case_from_args(args, ranks=1):
     return case
 
 
-def discretisation_overrides(args):
+def discretisation_overrides(args) -> dict[str, Any]:
     """The Case fields a scene's options change (None: the scene's own)."""
     overrides = {k: getattr(args, k) for k in CASE_OPTIONS}
     overrides["geometry"] = getattr(args, "geometry", None)
@@ -51,7 +52,7 @@ def discretisation_overrides(args):
     return overrides
 
 
-def parameter_settings(pairs):
+def parameter_settings(pairs) -> dict[str, Any]:
     """{name: value} of --set NAME=VALUE (UsageError for an unknown name or a bad value)."""
     names = {f.name: f.type for f in fields(Parameters)}
     settings = {}
@@ -70,7 +71,7 @@ def parameter_settings(pairs):
     return settings
 
 
-def boundaries_setup(args):
+def boundaries_setup(args) -> tuple[Geometry, Parameters, tuple[tuple[float, ...], tuple[float, ...]]]:
     """(geometry, base Parameters, box) of `boundaries`: the graded radial mesh, the model
     options given (Gamma and V0 are the continuation's), the (Gamma, V0) box."""
     for name, (lo, hi) in (("--Gamma-range", args.Gamma_range), ("--V0-range", args.V0_range)):
@@ -80,7 +81,7 @@ def boundaries_setup(args):
     return get_geometry(args.geometry).meshed("graded"), base, (tuple(args.Gamma_range), tuple(args.V0_range))
 
 
-def model_changes(args):
+def model_changes(args) -> dict[str, Any]:
     """{Parameters field: value} of the model options given."""
     changes = {name: getattr(args, name) for name, *_ in MODEL_OPTIONS if getattr(args, name) is not None}
     if args.relaxation is not None:

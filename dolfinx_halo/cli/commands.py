@@ -29,14 +29,14 @@ class Command:
 
     name: str
     help: str
-    description: str
+    description: str | None
     arguments: Callable
     call: Callable
     prepare: Callable = lambda args, comm: None
     folder: str | None = "out"
 
 
-def report(summary, words, log):
+def report(summary, words, log) -> int:
     """The facts of a run's summary as one JSON line, its sentence, and the exit status."""
     summary = summary or {}
     facts = {k: summary[k] for k in ("geometry", "cells", "ranks", "solver", "status", "failed_checks", "steps",
@@ -149,7 +149,7 @@ def _list(args, _, comm, log):
 # --- scenes
 
 def _scene_arguments(name):
-    def arguments(p):
+    def arguments(p) -> None:
         add_output_folder(p, default=f"results/{name}")
         p.add_argument("--quick", action="store_true", help="coarse and fast")
         p.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
@@ -174,7 +174,7 @@ def _scene(args, settings, comm, log):
     return report(summary, lambda s: scenes.scene_in_words(args.command, s, args.out), log)
 
 
-def scene_command(name, describe=False):
+def scene_command(name, describe=False) -> Command:
     """The command of scene ``name`` (its module is imported for its description only when ``describe``)."""
     return Command(name, f"scene ({name}; see list)", scenes.load(name).__doc__ if describe else f"scene {name}",
                    _scene_arguments(name), _scene, _scene_prepare, "scene")

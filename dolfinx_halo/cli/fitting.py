@@ -2,6 +2,7 @@
 (dolfinx_halo.studies.fit), every bad input refused in one line (exit 2)."""
 
 from dataclasses import replace
+from typing import TYPE_CHECKING, Any
 
 from ..geometry import RADIAL
 from ..io import progress
@@ -10,8 +11,11 @@ from ..parameters import Parameters
 from .arguments import parameter_settings
 from .options import UsageError, add_output_folder, non_negative_int, positive_int
 
+if TYPE_CHECKING:
+    from ..studies.fit import Profile
 
-def arguments(p):
+
+def arguments(p) -> None:
     p.add_argument("--profile", action="append", required=True, metavar="FILE",
                    help="a CSV profile with columns r,intensity[,weight] (r in droplet radii, or in micrometres "
                         "with --radius); repeat for several droplets")
@@ -43,7 +47,7 @@ def _pairs(text, option):
         raise UsageError(str(err).replace("--set", option)) from None
 
 
-def prepare(args, comm):
+def prepare(args, comm) -> tuple[list["Profile"], list[str], dict[str, Any]]:
     """(profiles, names, {name: value} of --fix and --start) of the command line, each checked."""
     from ..studies.fit import check_request, read_profile
 
@@ -63,12 +67,13 @@ def prepare(args, comm):
     return profiles, names, {**fixed, **start}
 
 
-def call(args, prepared, comm, log):
+def call(args, prepared, comm, log) -> int:
     from .. import api
 
     profiles, names, values = prepared  # --fix and --start both set the Parameters the fit starts from
     result = api.fit(profiles, args.geometry, names, fixed=values, cells=args.cells, starts=args.starts,
                      bootstrap=args.bootstrap, out=args.out, comm=comm)
+    data: Any  # fit.json's dict (written: --out is required)
     data, boot = result.summary, result.bootstrap
     log(json_line({"estimates": data["estimates"], "standard_errors": data["standard_errors"],
                    "verdicts": data["verdicts"], "residual_norm": data["residual_norm"], "wall_s": data["wall_s"]}))

@@ -2,6 +2,7 @@
 is one line, exit 2), the option groups the commands share."""
 
 import argparse
+from typing import NoReturn
 
 from ..driver.refinement import REFINE_POLICIES
 from ..driver.strategies import STEADY_SOLVERS
@@ -18,18 +19,18 @@ class UsageError(Exception):
 class Parser(argparse.ArgumentParser):
     """Bad arguments: one line on stderr, exit status 2."""
 
-    def error(self, message):
+    def error(self, message) -> NoReturn:
         raise UsageError(message)
 
 
-def non_negative_int(s):
+def non_negative_int(s) -> int:
     v = int(s)
     if v < 0:
         raise argparse.ArgumentTypeError(f"must be a non-negative integer, got {s}")
     return v
 
 
-def positive_int(s):
+def positive_int(s) -> int:
     v = int(s)
     if v <= 0:
         raise argparse.ArgumentTypeError(f"must be a positive integer, got {s}")
@@ -48,7 +49,7 @@ MODEL_OPTIONS = (("alpha", "--alpha", "elastic / viscous stress"),
                  ("e_b", "--e-b", "strain of new network at the boundary"))
 
 
-def add_model_options(p):
+def add_model_options(p) -> None:
     g = p.add_argument_group("model parameters (nondimensional; default: --config's, else the value shown)")
     d = Parameters()
     for name, option, words in MODEL_OPTIONS:
@@ -57,7 +58,7 @@ def add_model_options(p):
                    help="strain relaxation law: linear (1-e) or quadratic (1-e)|1-e| (default linear)")
 
 
-def add_discretisation_options(p, required=True):
+def add_discretisation_options(p, required=True) -> None:
     g = p.add_argument_group("discretisation and time stepping")
     g.add_argument("--cells", type=positive_int, default=None,
                    help="cells per unit length, 1 / h (the unit radius of a droplet, the unit side of the square; "
@@ -105,12 +106,12 @@ def add_discretisation_options(p, required=True):
                    help="time between checkpoints in DIR/checkpoints (default: at the end only)")
 
 
-def add_verbosity(p):
+def add_verbosity(p) -> None:
     p.add_argument("-q", "--quiet", action="store_true", help="no progress lines and no closing sentence")
     p.add_argument("-v", "--verbose", action="store_true", help="a progress line after every step")
 
 
-def add_output_folder(p, default=None):
+def add_output_folder(p, default=None) -> None:
     """--out DIR (required unless a scene's ``default``, which is its own and cleared when
     re-run) and --overwrite (dolfinx_halo.io.runfolder: one run per folder)."""
     words = f"default {default}, cleared first when it is re-run" if default else "one run per folder"

@@ -13,7 +13,7 @@ from .result import Result, RunState, notify
 from .strategies import STEADY_SOLVERS, STRATEGIES, Strategy
 
 
-def run_strategy(model, strategy, observers=(), t0=0.0, step0=0, check=True, **options):
+def run_strategy(model, strategy, observers=(), t0=0.0, step0=0, check=True, **options) -> Result:
     """Run ``model`` with ``strategy`` (a Strategy, or a name of STRATEGIES
     with its ``options``; an option it does not declare is a TypeError)."""
     if isinstance(strategy, str):

@@ -22,6 +22,7 @@ constants, and each check reports its value and limit.
 """
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from mpi4py import MPI
@@ -55,7 +56,7 @@ class Check:
     ok: bool
     fix: str = ""
 
-    def as_dict(self):
+    def as_dict(self) -> dict[str, Any]:
         return {"value": _finite_or_none(self.value), "limit": self.limit, "ok": bool(self.ok),
                 **({"fix": self.fix} if not self.ok and self.fix else {})}
 
@@ -65,7 +66,7 @@ def _finite_or_none(x):
     return x if np.isfinite(x) else None
 
 
-def apply_checks(model, result, residual_limit=PSEUDO_TIME_RESIDUAL, measured_residual=None, assess_state=True):
+def apply_checks(model, result, residual_limit=PSEUDO_TIME_RESIDUAL, measured_residual=None, assess_state=True) -> Any:
     """Attach the checks of the model's state (with ``assess_state``) to
     ``result``, after those the strategy made, and set its status: a found
     answer that fails a check, or a run a tracker stopped on a failed check
@@ -87,13 +88,13 @@ def apply_checks(model, result, residual_limit=PSEUDO_TIME_RESIDUAL, measured_re
     return result
 
 
-def finite(model):
+def finite(model) -> bool:
     """True when V, A and e are finite on every rank."""
     local = all(bool(np.all(np.isfinite(u.x.array))) for u in (model.V, model.A, model.e))
     return bool(model.comm.allreduce(local, op=MPI.LAND))
 
 
-def extremes(model, where=None):
+def extremes(model, where=None) -> tuple[float, float]:
     """(min A, max A) over all ranks, of the owned dofs (or those of the mask ``where``)."""
     n = model.Q.dofmap.index_map.size_local
     a = model.A.x.array[:n] if where is None else model.A.x.array[where]
@@ -102,7 +103,7 @@ def extremes(model, where=None):
     return model.comm.allreduce(lo, op=MPI.MIN), model.comm.allreduce(hi, op=MPI.MAX)
 
 
-def assess(model, steady, residual=None, residual_limit=PSEUDO_TIME_RESIDUAL):
+def assess(model, steady, residual=None, residual_limit=PSEUDO_TIME_RESIDUAL) -> list[Check]:
     """The checks of the model's current state (a list of Check); ``steady``
     adds the steady-state ones: ``residual`` is the relative steady residual
     if the strategy measured it (else it is computed here), ``residual_limit``
@@ -152,7 +153,7 @@ def assess(model, steady, residual=None, residual_limit=PSEUDO_TIME_RESIDUAL):
     return checks
 
 
-def centre_law(model):
+def centre_law(model) -> Check:
     """(steady, graded) A singular centre's fitted exponents of A, e and the flow
     against its regime's local law (dolfinx_halo.centre): a gap beyond AGREE means
     the centre is not resolved, whatever the balances say."""
@@ -168,7 +169,7 @@ def centre_law(model):
                  f"{100 * gap:.2g} % (limit {100 * AGREE:.0f} %): the centre is not resolved")
 
 
-def balances(model):
+def balances(model) -> tuple[float, float]:
     """Relative defects of the steady balances of A and e (integrate the
     transport equations over the domain at a steady state; what flows out into a
     centre the mesh leaves out counts as a loss)."""
@@ -182,7 +183,7 @@ def balances(model):
     return float(dA), float(de)
 
 
-def grid_extrema(model, pairs, tested, lo, hi):
+def grid_extrema(model, pairs, tested, lo, hi) -> int:
     """Number of grid-scale extrema of A over all ranks: dofs that are strict
     extrema of their cell neighbours and differ from the neighbours' mean by
     more than OSCILLATION of the range (lo, hi) of A outside the core."""
@@ -227,7 +228,7 @@ def _masks(model):
     return pairs, tested, outside
 
 
-def bc_dofs(bc):
+def bc_dofs(bc) -> np.ndarray:
     """The local dof indices of a DirichletBC (dolfinx 0.5 and 0.9)."""
     dofs = bc.dof_indices()
     return np.asarray(dofs[0] if isinstance(dofs, tuple) else dofs)

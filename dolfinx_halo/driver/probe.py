@@ -25,12 +25,13 @@ t_growth or the period), else it is the mesh's, not the model's
 """
 
 import time
+from typing import Any
 
 import numpy as np
 
 from ..evaluation import global_extremum
 from .checks import TIME_ERROR
-from .result import stability_facts
+from .result import Result, stability_facts
 from .start import collapse_in_words
 from .trackers import Tracker
 
@@ -75,11 +76,11 @@ class History(Tracker):
         elif len(self.rows) >= self.steps:
             self.stop, self.reason = True, f"{self.steps} steps"
 
-    def array(self):
+    def array(self) -> np.ndarray:
         return np.array(self.rows, dtype=float).reshape(-1, 7)
 
 
-def run_probe(geometry, params, cells, comm, T=None, steps=None, rtol=PROBE_RTOL):
+def run_probe(geometry, params, cells, comm, T=None, steps=None, rtol=PROBE_RTOL) -> tuple[Any, np.ndarray, Result]:
     """The probe on ``geometry``'s probe mesh (Geometry.probe_mesh) at ``cells``: (its
     Model, its history array, the BDF2 Result)."""
     from ..model import Model  # the driver builds Models only here and in refinement
@@ -102,7 +103,7 @@ def _time_error_only(result):
     return max(MIN_RTOL, 0.5 * PROBE_RTOL * (TIME_ERROR / max(check["value"], 1e-300)) ** 1.5)
 
 
-def classify(h):
+def classify(h) -> tuple[str | None, dict[str, Any]]:
     """(kind, evidence) of a probe history (see the module docstring); kind is
     'settles', 'collapse', 'oscillation' or None."""
     if len(h) == 0:
@@ -161,7 +162,7 @@ def _blow_up(g):
     return {"blow_up_time": float(-icpt / slope), "exponent": float(gamma)}
 
 
-def diagnose(geometry, params, cells, comm, T=None, transient=False):
+def diagnose(geometry, params, cells, comm, T=None, transient=False) -> dict[str, Any]:
     """The diagnosis of a case with no answer (a dict with 'kind' in KINDS and
     its evidence; with kind 'settles', also 'model': the probe's Model holding
     the state it reached). ``transient``: the run was a time-accurate one to
@@ -244,7 +245,7 @@ def _unstable_or_failure(model, evidence, result):
             f"settled, collapsed nor oscillated, and Newton from its last state failed", **evidence}
 
 
-def diagnosis_in_words(diagnosis):
+def diagnosis_in_words(diagnosis) -> str:
     """One phrase for a diagnosis."""
     kind = diagnosis.get("kind")
     if diagnosis.get("method") == "characteristics":  # the march of the start (driver/start.py)
@@ -283,7 +284,7 @@ def diagnosis_in_words(diagnosis):
     return f"solver failure: {diagnosis.get('reason', '')}"
 
 
-def rescue(model, probe, tol):
+def rescue(model, probe, tol) -> Any:
     """The steady state a probe's time loop reached, certified by Newton: on the run's
     own mesh (the state moved across), else on the probe's. The Model holding it, or None."""
     from .strategies.newton import certify_current

@@ -17,11 +17,14 @@ costs milliseconds; 'off' on meshes and for time-accurate runs, whose time
 step more cells would change).
 """
 
+from typing import Any
+
 import numpy as np
 from mpi4py import MPI
 
 from ..compat import cell_dofs, refine_cells
 from ..model import Model
+from .result import Result
 from .strategies import Newton
 
 #: failed checks that a finer mesh can fix
@@ -29,12 +32,12 @@ RESOLUTION_CHECKS = {"positivity", "layer", "oscillation", "balance_A", "balance
 REFINE_POLICIES = ("auto", "off")
 
 
-def policy(refine, geometry, steady):
+def policy(refine, geometry, steady) -> str:
     """The refinement policy in force: ``refine`` if given, else the geometry's default."""
     return refine if refine is not None else geometry.default_refinement(steady)
 
 
-def wants_refinement(result):
+def wants_refinement(result) -> bool:
     """True when ``result`` is a found but unresolved answer whose failed
     checks are all resolution checks."""
     failed = set(result.failed_checks)
@@ -46,7 +49,8 @@ def wants_refinement(result):
 PTC_MAX_CELLS = 500
 
 
-def refine(model, result, tol=1e-10, stability=False, finer=None, ptc_max_cells=None):
+def refine(model, result, tol=1e-10, stability=False, finer=None,
+           ptc_max_cells=None) -> tuple[Result, Model, list[dict[str, Any]]]:
     """Solve again on finer meshes while ``result`` (of ``model``) fails only
     resolution checks: Newton from the coarser state moved across (then PTC
     from the uniform state, on meshes of at most ``ptc_max_cells`` cells if
@@ -68,8 +72,9 @@ def refine(model, result, tol=1e-10, stability=False, finer=None, ptc_max_cells=
         moved = model.geometry.transfer(solved, fine)
         fine.solve_velocity()
         fallback = ptc_max_cells is None or cells <= ptc_max_cells
+        extra: dict[str, Any] = {"pseudo_time_steps": 0} if moved else {}
         newton = Newton(tol=tol, initial="current" if moved else "uniform", fallback=fallback,
-                        stability=stability, ptc_from_current=moved, **({"pseudo_time_steps": 0} if moved else {}))
+                        stability=stability, ptc_from_current=moved, **extra)
         attempt = newton.run(fine)
         if not attempt.found:
             result.add_message(f"at {cells} cells no steady state was found ({attempt.status})")
@@ -80,14 +85,14 @@ def refine(model, result, tol=1e-10, stability=False, finer=None, ptc_max_cells=
     return result, solved, levels
 
 
-def relative_variation(model):
+def relative_variation(model) -> np.ndarray:
     """Per owned cell: (max A - min A) / max |A| over its dofs."""
     n = model.mesh.topology.index_map(model.mesh.topology.dim).size_local
     a = model.A.x.array[cell_dofs(model.Q)[:n]]
     return (a.max(axis=1) - a.min(axis=1)) / np.maximum(np.abs(a).max(axis=1), 1e-300)
 
 
-def graded(model, levels, theta, solve):
+def graded(model, levels, theta, solve) -> list[Model]:
     """Models on meshes graded toward the unresolved zeros of A: level k + 1 is
     level k's mesh with the cells whose relative variation of A exceeds
     ``theta`` refined, the state moved across and ``solve(model)`` run on it.

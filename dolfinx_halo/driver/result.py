@@ -2,7 +2,7 @@
 every step (:class:`RunState`)."""
 
 from dataclasses import dataclass, field
-from typing import Sequence
+from typing import Any, Sequence
 
 from .trackers import Observer
 
@@ -68,25 +68,25 @@ class Result:
     found: bool = False
     checks: dict = field(default_factory=dict)
     residual_limit: float | None = None  # newton at its rounding floor: the floor it attained
-    summary: dict | None = None
-    profile: dict | None = None
-    model: object = None
+    summary: Any = None  # these three: set by a run of a Case (dolfinx_halo.run), None on a strategy's
+    profile: Any = None
+    model: Any = None
     case: object = None
     found_first: bool = False  # run(): the search found its state on the given model (before refinement)
     start_fate: dict | None = None  # the march whose settled profile Newton went on from (driver/start.py)
 
     @property
-    def steady(self):
+    def steady(self) -> bool:
         return self.status == "steady"
 
     @property
-    def failed_checks(self):
+    def failed_checks(self) -> list[str]:
         return [name for name, c in self.checks.items() if not c["ok"]]
 
-    def add_message(self, words):
+    def add_message(self, words) -> None:
         self.message = f"{self.message}; {words}" if self.message else words
 
-    def facts(self):
+    def facts(self) -> dict[str, Any]:
         """The run facts of summary.json."""
         return {"solver": self.strategy, "status": self.status, "steady": self.steady, "steps": self.steps,
                 "newton_iterations": self.newton_iterations, "t_end": self.t_end, "dt_final": self.dt,
@@ -97,10 +97,10 @@ class Result:
                 "found": self.found, "checks": self.checks, "failed_checks": self.failed_checks}
 
     @classmethod
-    def from_facts(cls, summary, **more):
+    def from_facts(cls, summary, **more) -> "Result":
         """The Result whose :meth:`facts` a summary.json holds (non-finite numbers were
         written as null); ``more``: profile, case, ... ."""
-        def number(key, default):
+        def number(key, default) -> Any:
             return default if summary.get(key) is None else summary[key]
 
         rates = (number("rate_A", float("inf")), number("rate_e", float("inf")))
@@ -124,7 +124,7 @@ def notify(observers: Sequence[Observer], model, state, start: bool = False) -> 
             obs(model, state)
 
 
-def stability_facts(report):
+def stability_facts(report) -> tuple[bool | None, float | None, bool | None]:
     """(stable, max_real, oscillatory) of a stability report, each None where
     none was computed (no report, or a failed eigenvalue solve)."""
     if not (report or {}).get("computed"):

@@ -53,7 +53,7 @@ class Tracker:
 
     stop, reason, check, max_step = False, "", None, None
 
-    def start(self, model, state):
+    def start(self, model, state) -> None:
         pass
 
     def __call__(self, model, state):
@@ -97,7 +97,7 @@ class StepGuard(Tracker):
         self.change = change  # not under error control (BDF2): the controller bounds the change
         self.first_step, self.t0, self.bound = 0, 0.0, POSITIVITY
 
-    def start(self, model, state):
+    def start(self, model, state) -> None:
         self.first_step, self.t0 = state.step, state.t
         lo, hi = extremes(model)
         self.bound = max(POSITIVITY, -lo / hi if hi > 0 else 0.0)

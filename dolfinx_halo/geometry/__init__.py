@@ -17,7 +17,7 @@ GEOMETRIES = {g.name: g for g in (STRIP, CYLINDER, SPHERE, SQUARE, RECTANGLE, QU
 RADIAL = tuple(name for name, g in GEOMETRIES.items() if g.radial)
 
 
-def get_geometry(name):
+def get_geometry(name) -> Geometry:
     try:
         return GEOMETRIES[name]
     except KeyError:

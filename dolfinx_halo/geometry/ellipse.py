@@ -2,6 +2,8 @@
 -V0 n: polymerisation normal to the boundary. (The geometry added as one class
 in one file: everything else comes from the base class.)"""
 
+from typing import Any
+
 import numpy as np
 
 from .base import Geometry
@@ -14,22 +16,22 @@ class Ellipse(Geometry):
     def __init__(self, name, description, a=1.0, b=0.6):
         self.name, self.description, self.a, self.b = name, description, float(a), float(b)
 
-    def identity(self):
+    def identity(self) -> tuple[Any, ...]:
         return (*super().identity(), self.a, self.b)
 
-    def create_mesh(self, comm, cells):
+    def create_mesh(self, comm, cells) -> Any:
         return gmsh_mesh(comm, 2, 1.0 / cells, lambda occ: occ.addDisk(0, 0, 0, self.a, self.b))
 
-    def radius(self):
+    def radius(self) -> float:
         return self.a
 
-    def inward(self, x):
+    def inward(self, x) -> np.ndarray:
         """-n: minus the normalised gradient of x^2/a^2 + y^2/b^2."""
         g = np.array([x[0] / self.a ** 2, x[1] / self.b ** 2])
         norm = np.linalg.norm(g, axis=0)
         return -g / np.where(norm > 0, norm, 1.0)
 
-    def mean_influx(self, V0):
+    def mean_influx(self, V0) -> float:
         """V0 times perimeter / area; the perimeter 4 a E(1 - b^2/a^2) (a >= b)."""
         from scipy.special import ellipe
 

@@ -11,6 +11,7 @@ so the boundary grading is what makes it pass; the centre grading removes the
 undershoot of A at its zero."""
 
 import copy
+from typing import Any, Callable
 
 import numpy as np
 
@@ -30,14 +31,14 @@ SMALL_CELLS = 400
 SHELL_RADII, SHELL_DIRECTIONS, PEAK_WINDOW = 201, {2: 128, 3: 300}, 0.1
 
 
-def graded_size(h):
+def graded_size(h) -> str:
     """The cell size of the graded mesh at a point, as a gmsh MathEval expression."""
     r = "Sqrt(x*x + y*y + z*z)"
     return (f"Min({h}, Max({h * CENTRE_CELL}, {CENTRE_GROWTH} * {r}), "
             f"{h * EDGE_CELL} + {EDGE_GROWTH} * (1 - {r}))")
 
 
-def gmsh_mesh(comm, dim, h, add_shape, size=None):
+def gmsh_mesh(comm, dim, h, add_shape, size=None) -> Any:
     """Mesh of size ``h`` (or the MathEval expression ``size``) of the gmsh shape that
     ``add_shape(occ)`` adds (returns its tag), on rank 0."""
     import gmsh
@@ -72,9 +73,9 @@ SECTORS = {None: (None, 1.0, (0.0, 2 * np.pi), ()),
            "quarter": ((0.0, 0.0, 1.0, 1.0), 0.25, (0.0, np.pi / 2), ((1, 1), (0, 0)))}
 
 
-def disk_shape(sector):
+def disk_shape(sector) -> Callable[[Any], int]:
     """add_shape(occ) of the unit disk, or of its ``sector`` (SECTORS)."""
-    def add(occ):
+    def add(occ) -> int:
         disk = occ.addDisk(0, 0, 0, 1, 1)
         box = SECTORS[sector][0]
         if box is None:
@@ -97,29 +98,29 @@ class Ball(Geometry):
             raise ValueError("only the disk is cut into sectors")
         self.name, self.dim, self.description, self.sector = name, dim, description, sector
 
-    def identity(self):
+    def identity(self) -> tuple[Any, ...]:
         return (*super().identity(), self.size) if self.size != 1.0 else super().identity()
 
-    def with_extent(self, extent):
+    def with_extent(self, extent) -> "Ball":
         """The droplet of radius ``extent[0]``."""
         scaled = copy.copy(self)
         scaled.size = float(extent[0])
         return scaled
 
-    def radius(self):
+    def radius(self) -> float:
         return self.size
 
-    def core_radius(self, cells, core_cells):
+    def core_radius(self, cells, core_cells) -> float:
         return self.size * core_cells / cells
 
     @property
-    def steady_solver(self):
+    def steady_solver(self) -> str:  # type: ignore[override]
         """Pseudo-time on a 3D mesh: one LU factorisation of the coupled Jacobian (vector
         P2 x P1 x P1) took 1.7 s for 8k unknowns (ball, h = 1/4), against 0.08 s
         for 21k on the 2D square; the time loop factorises its velocity matrix once."""
         return "pseudo-time" if self.mesh_dim == 3 else "newton"
 
-    def create_mesh(self, comm, cells):
+    def create_mesh(self, comm, cells) -> Any:
         """The graded gmsh mesh of ``cells``; the shipped one where there is one (shipped.py:
         both Debian releases then compute on one mesh)."""
         mesh = shipped.read(comm, self.mesh_dim, self.sector, cells)
@@ -130,20 +131,20 @@ class Ball(Geometry):
             mesh.geometry.x[:] *= self.size
         return mesh
 
-    def velocity_degree(self, degree):
+    def velocity_degree(self, degree) -> int:
         """degree on a 3D mesh (the ball, at demo_ball's parameters, 10 cells: P1 V gave 54k
         unknowns, 24 s, peak A and R 0.5 % and 0.06 % from the sphere's; P2 V 245k unknowns,
         128 s, 0.3 % and 0.8 %, the velocity's LU alone 40 s), degree + 1 on a 2D one."""
         return degree if self.mesh_dim == 3 else degree + 1
 
-    def h_boundary(self, cells):
+    def h_boundary(self, cells) -> float:
         return self.size * EDGE_CELL / cells
 
-    def estimated_unknowns(self, cells, degree, vdegree):
+    def estimated_unknowns(self, cells, degree, vdegree) -> float:
         """The uniform estimate, doubled for the graded boundary shell and centre."""
         return 2 * SECTORS[self.sector][1] * super().estimated_unknowns(cells, degree, vdegree)
 
-    def family_mesh(self, comm, cells, doublings):
+    def family_mesh(self, comm, cells, doublings) -> Any:
         """The gmsh mesh of ``cells`` refined uniformly ``doublings`` times, each time its new
         boundary nodes moved onto the unit sphere: nested meshes, whose error falls smoothly
         (separate gmsh meshes of 16, 32, 64 cells gave demo_merge's disk merge times 1.02643,
@@ -159,11 +160,11 @@ class Ball(Geometry):
             x[onto] /= r[onto, None]
         return mesh
 
-    def symmetry_conditions(self):
+    def symmetry_conditions(self) -> tuple[tuple[int, Callable[..., np.ndarray]], ...]:
         """V_y = 0 on y = 0 (half and quarter), V_x = 0 on x = 0 (quarter)."""
         return tuple((i, lambda x, k=k: np.isclose(x[k], 0.0)) for i, k in SECTORS[self.sector][3])
 
-    def unfold(self, coords):
+    def unfold(self, coords) -> list[np.ndarray]:
         """The sector and its mirror images: the whole disk."""
         out = [coords]
         for _, k in SECTORS[self.sector][3]:
@@ -173,7 +174,7 @@ class Ball(Geometry):
             out += mirrored
         return out
 
-    def shell_directions(self):
+    def shell_directions(self) -> tuple[np.ndarray, np.ndarray | None]:
         """(directions (n, 3), weights) of the shell mean: even on the circle (the sector's
         arc) or the sphere."""
         n = SHELL_DIRECTIONS[self.dim]
@@ -183,7 +184,7 @@ class Ball(Geometry):
         t = lo + (hi - lo) * (np.arange(n) + 0.5) / n
         return np.stack([np.cos(t), np.sin(t), np.zeros(n)], axis=1), None
 
-    def peak(self, A):
+    def peak(self, A) -> dict[str, Any]:
         """The maximum over R of the shell mean of A (its mean over the circle or sphere of
         radius R, SHELL_DIRECTIONS samples, at SHELL_RADII radii), located by a quartic fit
         within PEAK_WINDOW (evaluation.smoothed_maximum); the largest node value beside it.
@@ -197,18 +198,18 @@ class Ball(Geometry):
         out["peak_definition"] = "shell mean"
         return out
 
-    def two_halos(self):
+    def two_halos(self) -> dict[str, Any]:
         """The droplet of half the radius R (the radial reduction: its halo is radially
         symmetric), its copies centred at (-R/2, 0, 0) and (R/2, 0, 0), touching at the centre."""
         half = self.size / 2
         return {"geometry": "cylinder" if self.dim == 2 else "sphere", "extent": (half,), "cells": SMALL_CELLS,
                 "centres": ((-half, 0.0, 0.0), (half, 0.0, 0.0))}
 
-    def mean_influx(self, V0):
+    def mean_influx(self, V0) -> float:
         """d V0 / R (|dOmega| / |Omega| = d / R for the ball of radius R)."""
         return self.dim * V0 / self.size
 
-    def exact_density(self, params, r):
+    def exact_density(self, params, r) -> np.ndarray | None:
         if self.size != 1.0 or params["alpha"] != 0 or params["M"] != 0 or params["Gamma"] == self.dim * params["V0"]:
             return None
         return density_alpha0(np.asarray(r), params["Gamma"], params["V0"], params["B"], self.dim)

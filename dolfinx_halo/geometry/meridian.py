@@ -6,6 +6,8 @@ about the equator z = 0. The forms take the axisymmetric operators of
 V_rho / rho); V_rho = 0 on the axis. A 3D state at the cost of a 2D mesh: the
 meridian's mesh is the disk sector's (geometry.gmsh), graded the same way."""
 
+from typing import Any
+
 import numpy as np
 
 from dolfinx_halo.forms import Axisymmetric
@@ -22,22 +24,22 @@ class Meridian(Ball):
         self.name, self.dim, self.description, self.sector = name, 3, description, sector
 
     @property
-    def mesh_dim(self):
+    def mesh_dim(self) -> int:
         return 2
 
-    def operators(self, mesh, degree):
+    def operators(self, mesh, degree) -> Any:
         """Axisymmetric operators; the quadrature one degree higher for the weight rho."""
         return Axisymmetric(mesh, quadrature_degree=2 * degree + 2)
 
-    def volume_weight(self, x):
+    def volume_weight(self, x) -> np.ndarray:
         """2 pi rho: the volume of revolution of the meridian's area element."""
         return 2.0 * np.pi * np.asarray(x)[:, 1]
 
-    def estimated_unknowns(self, cells, degree, vdegree):
+    def estimated_unknowns(self, cells, degree, vdegree) -> float:
         span = 2.0 * cells
         return 2 * SECTORS[self.sector][1] * (2 * (vdegree * span) ** 2 + 2 * (degree * span) ** 2)
 
-    def shell_directions(self):
+    def shell_directions(self) -> tuple[np.ndarray, np.ndarray | None]:
         """The meridian's half circle, each direction weighted by sin of its angle from
         the axis: the mean over the sphere of an axisymmetric field."""
         n = SHELL_DIRECTIONS[2]

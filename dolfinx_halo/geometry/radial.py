@@ -19,6 +19,7 @@ graded and focused meshes are also graded toward R = 1 when the case's boundary
 layer needs it (:meth:`Radial.resolving_layer`)."""
 
 import os
+from typing import Any, Callable
 
 import numpy as np
 from dolfinx import mesh as dmesh
@@ -75,29 +76,29 @@ class Radial(Geometry):
         args = {"mesh_kind": self.mesh_kind, "r_min": self.r_min, "layer": self.layer, "radius": self.size}
         return Radial(self.name, self.dim, self.description, **{**args, **changes})
 
-    def identity(self):
+    def identity(self) -> tuple[Any, ...]:
         graded = {"graded": (self.r_min, self.layer), "focused": (self.layer,)}.get(self.mesh_kind, ())
         return (*super().identity(), self.mesh_kind) + graded + ((self.size,) if self.size != 1.0 else ())
 
-    def family(self):
+    def family(self) -> tuple[Any, ...]:
         return (*super().identity(), self.mesh_kind) + ((self.r_min,) if self.mesh_kind == "graded" else ()) + (
             (self.size,) if self.size != 1.0 else ())
 
-    def meshed(self, mesh_kind):
+    def meshed(self, mesh_kind) -> "Radial":
         return self._with(mesh_kind=mesh_kind)
 
-    def with_inner_end(self, r_min):
+    def with_inner_end(self, r_min) -> "Radial":
         """The graded mesh reaching in to ``r_min`` (of the unit radius)."""
         return self._with(mesh_kind="graded", r_min=r_min)
 
-    def with_extent(self, extent):
+    def with_extent(self, extent) -> "Radial":
         """The droplet of radius ``extent[0]`` (its mesh the unit droplet's, scaled)."""
         return self._with(radius=float(extent[0]))
 
-    def radius(self):
+    def radius(self) -> float:
         return self.size
 
-    def resolving_layer(self, params):
+    def resolving_layer(self, params) -> "Radial":
         """The graded mesh also graded toward R = 1 for the boundary layer of width
         V0 / max(1, Gamma) of ``params`` (where it is thinner than EDGE_RESOLUTION
         cells need; the uniform mesh is returned as it is)."""
@@ -110,15 +111,15 @@ class Radial(Geometry):
             return 1.0 / cells
         return min(1.0, self.layer / self.size / EDGE_RESOLUTION) / cells
 
-    def default_mesh(self, resolves_centre):
+    def default_mesh(self, resolves_centre) -> str:
         return "graded" if resolves_centre else "uniform"
 
     @property
-    def inner_end(self):
+    def inner_end(self) -> float | None:  # type: ignore[override]
         """r_min (times the radius) of a graded mesh (None: the uniform mesh reaches the centre)."""
         return self.r_min * self.size if self.mesh_kind == "graded" else None
 
-    def nodes(self, cells):
+    def nodes(self, cells) -> np.ndarray:
         """The mesh's nodes: the unit droplet's, times its radius (``cells`` per radius)."""
         if self.mesh_kind == "uniform":
             return self.size * np.linspace(0.0, 1.0, int(cells) + 1)
@@ -128,16 +129,16 @@ class Radial(Geometry):
             return self.size * focused_nodes(FOCUS_CELL_AT_40 * 40.0 / cells, GRADING, 1.0 / cells, h_edge, EDGE_GRADING)
         return self.size * graded_nodes(self.r_min, GRADING, 1.0 / cells, h_edge, EDGE_GRADING)
 
-    def h_boundary(self, cells):
+    def h_boundary(self, cells) -> float:
         """The cell at the boundary."""
         return self.size * self._edge_cell(cells)
 
-    def create_mesh(self, comm, cells):
+    def create_mesh(self, comm, cells) -> Any:
         if self.mesh_kind != "uniform":
             return interval_mesh(comm, self.nodes(cells))
         return settle_coordinate_element(dmesh.create_interval(comm, int(cells), [0.0, self.size]))
 
-    def core_radius(self, cells, core_cells):
+    def core_radius(self, cells, core_cells) -> float:
         """None left out on the graded mesh (it resolves the centre to r_min); ``core_cells``
         cells on the others (the focused mesh's at R = 0)."""
         if self.mesh_kind == "graded":
@@ -148,7 +149,7 @@ class Radial(Geometry):
         return float(np.interp(core_cells, np.arange(len(nodes)), nodes))
 
     @property
-    def newton_globalisation(self):
+    def newton_globalisation(self) -> tuple[str, ...]:  # type: ignore[override]
         """Uniform: PTC from the uniform state first (a factorisation costs little). Graded:
         the uniform mesh's state at an eighth of the cells moved across and Newton from it
         ('via-uniform': a regular centre), else the inner end moved in a decade at a time
@@ -156,60 +157,60 @@ class Radial(Geometry):
         power laws), then PTC on the mesh itself."""
         return ("via-uniform", "deepen", "ptc") if self.mesh_kind == "graded" else ("ptc", "pseudo-time")
 
-    def growth_rates_on(self):
+    def growth_rates_on(self) -> "Radial":
         """Growth rates of a graded state are computed on the uniform mesh (deep graded
         meshes gave spurious positive rates: transport into a singular stagnation point)."""
         return self.meshed("uniform")
 
     probe_steps = 2000
 
-    def start_fate(self, params, **options):
+    def start_fate(self, params, **options) -> dict[str, Any]:
         return what_the_start_does(params, self.dim, radius=self.size, **options)
 
-    def probe_mesh(self, params):
+    def probe_mesh(self, params) -> "Radial":
         """The focused mesh (graded toward the centre, and toward R = 1 for the layer of
         ``params``): a collapse into the centre is resolved until its core is a few cells
         of FOCUS_CELL_AT_40 wide."""
         return self.meshed("focused").resolving_layer(params)
 
-    def probe_cells(self, cells):
+    def probe_cells(self, cells) -> int:
         """Four times the run's cells, at least PROBE_CELLS: a transient piling A into the
         centre needs them (alpha 1, Gamma 0.3, V0 2.2, sphere: on 40 and 80 cells the
         time loop develops a spurious spike at the centre; on 160 it settles)."""
         return max(4 * int(cells), PROBE_CELLS)
 
-    def distance_expression(self, ops):
+    def distance_expression(self, ops) -> Any:
         return ops.r
 
-    def volume_weight(self, x):
+    def volume_weight(self, x) -> np.ndarray:
         return SPHERE_AREA[self.dim] * np.asarray(x)[:, 0] ** (self.dim - 1)
 
-    def operators(self, mesh, degree):
+    def operators(self, mesh, degree) -> Any:
         """Radial operators, the quadrature exact for degree ``degree`` products
         times the weight R^(d-1)."""
         return RadialOperators(mesh, self.dim, quadrature_degree=2 * degree + self.dim, inner=self.inner_end)
 
-    def velocity_shape(self, mesh):
+    def velocity_shape(self, mesh) -> None:
         """A scalar: the radial component of V."""
         return None
 
-    def pinned_velocity(self):
+    def pinned_velocity(self) -> Callable[[np.ndarray], np.ndarray] | None:
         """The symmetry centre R = 0, where V = 0 (a graded mesh has no node there)."""
         return None if self.mesh_kind == "graded" else (lambda x: np.isclose(x[0], 0.0, rtol=0.0, atol=1e-14))
 
-    def assembling_boundary(self, x):
+    def assembling_boundary(self, x) -> np.ndarray:
         """R = the radius."""
         return np.isclose(x[0], self.size)
 
-    def inward(self, x):
+    def inward(self, x) -> np.ndarray:
         """-1: the radial component of the boundary velocity."""
         return -np.ones(x.shape[1])
 
-    def mean_influx(self, V0):
+    def mean_influx(self, V0) -> float:
         """d V0 / radius: the boundary of the ball of radius R has |dOmega| / |Omega| = d / R."""
         return self.dim * V0 / self.size
 
-    def exact_density(self, params, r):
+    def exact_density(self, params, r) -> np.ndarray | None:
         if self.size != 1.0 or params["alpha"] != 0 or params["M"] != 0 or params["Gamma"] == self.dim * params["V0"]:
             return None
         return density_alpha0(np.asarray(r), params["Gamma"], params["V0"], params["B"], self.dim)
@@ -217,14 +218,14 @@ class Radial(Geometry):
     draws_profile = True
 
     @property
-    def draws_frames(self):
+    def draws_frames(self) -> bool:
         return False
 
-    def profile(self, functions, samples=None):
+    def profile(self, functions, samples=None) -> dict[str, np.ndarray] | None:
         """At the dofs of the first function's space (all must share it)."""
         return radial_profile(functions)
 
-    def read_fields(self, folder):
+    def read_fields(self, folder) -> dict[str, np.ndarray]:
         """From profile.csv (the P1 profile at the dofs, sorted by R): the interval's nodes and
         cells, A, e and the radial velocity V."""
         prof = read_csv(os.path.join(folder, "profile.csv"))
@@ -233,17 +234,17 @@ class Radial(Geometry):
         cells = np.column_stack([np.arange(len(r) - 1), np.arange(1, len(r))])
         return {"x": x, "cells": cells, "A": prof["A"], "e": prof["e"], "V": prof["V"]}
 
-    def holds(self, x):
+    def holds(self, x) -> np.ndarray:
         return self.distance_from_centre(x) <= self.size + 1e-12
 
-    def field_reader(self, data, name):
+    def field_reader(self, data, name) -> Callable[[np.ndarray], np.ndarray]:
         """points -> the stored profile interpolated linearly at their distance from the centre."""
         x_stored, values = data[name]
         order = np.argsort(x_stored[:, 0])
         r, v = x_stored[order, 0], values[order, 0]
         return lambda points: np.interp(self.distance_from_centre(points), r, v)
 
-    def outflux_per_volume(self, fields, u):
+    def outflux_per_volume(self, fields, u) -> float:
         """The flux of u into the centre a graded mesh leaves out, -V u J at r_min, per volume
         of the droplet (0 on the uniform mesh: V = 0 at R = 0)."""
         r0 = fields["x"][0, 0]
@@ -252,31 +253,31 @@ class Radial(Geometry):
         volume = SPHERE_AREA[self.dim] * self.size ** self.dim / self.dim
         return -fields["V"][0] * u[0] * SPHERE_AREA[self.dim] * r0 ** (self.dim - 1) / volume
 
-    def default_refinement(self, steady):
+    def default_refinement(self, steady) -> str:
         """Steady radial states refine by default: a doubling costs milliseconds."""
         return "auto" if steady else "off"
 
-    def finer_cells(self, cells, asked):
+    def finer_cells(self, cells, asked) -> int | None:
         return 2 * cells if 2 * cells <= MAX_RADIAL_CELLS else None
 
-    def transfer(self, source, target):
+    def transfer(self, source, target) -> bool:
         """Linear interpolation in R of the source's state (collective)."""
         columns = source.comm.bcast(radial_profile(source.state()), root=0)
         self.set_profile(target, columns)
         return True
 
-    def set_profile(self, target, columns):
+    def set_profile(self, target, columns) -> None:
         """Set ``target``'s fields named in ``columns`` (radial_fields.set_fields)."""
         set_fields(target, columns)
 
-    def estimated_unknowns(self, cells, degree, vdegree):
+    def estimated_unknowns(self, cells, degree, vdegree) -> int:
         # beyond ESTIMATE_CELLS the nodes are not made (1e9 cells took 24 s to refuse): the cells of
         # ESTIMATE_CELLS scaled, an upper estimate (the graded and edge cells grow with log(cells))
         n = len(self.nodes(min(cells, ESTIMATE_CELLS))) - 1
         n = n if cells <= ESTIMATE_CELLS else int(np.ceil(n * cells / ESTIMATE_CELLS))
         return (vdegree * n + 1) + 2 * (degree * n + 1)
 
-    def max_ranks(self, cells):
+    def max_ranks(self, cells) -> int:
         return len(self.nodes(cells)) - 1
 
 

@@ -5,7 +5,7 @@ toward the boundary."""
 import numpy as np
 
 
-def graded_nodes(r_min, q, h_far, h_edge, q_edge):
+def graded_nodes(r_min, q, h_far, h_edge, q_edge) -> np.ndarray:
     """[r_min, 1]: nodes r_min q^k while a cell (q - 1) r is below h_far, then uniform cells of
     at most h_far; with ``h_edge`` (not None) < h_far, the cells shrink toward R = 1 to h_edge there (see
     :func:`marched_nodes`)."""
@@ -18,14 +18,14 @@ def graded_nodes(r_min, q, h_far, h_edge, q_edge):
     return marched_nodes([r_min], lambda r: min(h_far, (q - 1.0) * r, h_edge + (q_edge - 1.0) * (1.0 - r)))
 
 
-def focused_nodes(h0, q, h_far, h_edge, q_edge):
+def focused_nodes(h0, q, h_far, h_edge, q_edge) -> np.ndarray:
     """[0, 1]: cells h0 from R = 0 until a cell (q - 1) r is larger, then growing by q until
     h_far, then uniform; with ``h_edge``, shrinking toward R = 1 as in :func:`graded_nodes`."""
     edge = (lambda r: h_edge + (q_edge - 1.0) * (1.0 - r)) if h_edge is not None else (lambda r: np.inf)
     return marched_nodes([0.0], lambda r: min(h_far, max(h0, (q - 1.0) * r), edge(r)))
 
 
-def marched_nodes(start, size):
+def marched_nodes(start, size) -> np.ndarray:
     """``start`` (sorted nodes), then nodes x + size(x) until R = 1 (the last cell between
     half and one and a half of its size)."""
     x = list(start)

@@ -6,6 +6,7 @@ the ball's merge at 24 cells failed its checks and its family had no limit (the 
 merge times moved by 1e-4). Any other mesh is made by gmsh where it runs."""
 
 import os
+from typing import Any
 
 import numpy as np
 
@@ -14,12 +15,12 @@ from ..compat import cell_geometry_dofs, triangle_mesh
 FOLDER = os.path.join(os.path.dirname(__file__), "meshes")
 
 
-def path(sector, cells):
+def path(sector, cells) -> str:
     """The file of the 2D mesh of ``sector`` of the unit disk (None: the whole) at ``cells``."""
     return os.path.join(FOLDER, f"disk_{sector or 'whole'}_{int(cells)}.npz")
 
 
-def read(comm, dim, sector, cells):
+def read(comm, dim, sector, cells) -> Any:
     """The shipped mesh of the unit disk's ``sector`` at ``cells``, or None where none is shipped."""
     if dim != 2 or not os.path.exists(path(sector, cells)):
         return None
@@ -28,7 +29,7 @@ def read(comm, dim, sector, cells):
     return triangle_mesh(comm, x, cells_)
 
 
-def write(mesh, sector, cells, maker):
+def write(mesh, sector, cells, maker) -> None:
     """Ship ``mesh`` (on one process) as the mesh of ``sector`` at ``cells``; ``maker`` says what made it."""
     if mesh.comm.size != 1:
         raise ValueError("a shipped mesh is written from one process")

@@ -17,7 +17,7 @@ ENV = "DOLFINX_HALO_CACHE"
 SHIPPED = os.path.join(os.path.dirname(__file__), "shipped")
 
 
-def cache_dir():
+def cache_dir() -> str | None:
     """The cache folder, or None when the cache is off."""
     given = os.environ.get(ENV)
     if given is not None:
@@ -31,20 +31,20 @@ def _name(prefix, key_data):
     return f"{prefix}_{key}.h5"
 
 
-def entry(prefix, key_data):
+def entry(prefix, key_data) -> str | None:
     """Path of the entry for ``key_data`` (JSON-able), or None when the cache is off."""
     folder = cache_dir()
     return None if folder is None else os.path.join(folder, _name(prefix, key_data))
 
 
-def shipped(prefix, key_data, even_off: bool = False):
+def shipped(prefix, key_data, even_off: bool = False) -> str | None:
     """Path of the package's own entry for ``key_data``, or None (none shipped, or the cache
     off, unless ``even_off``)."""
     path = os.path.join(SHIPPED, _name(prefix, key_data))
     return path if os.path.exists(path) and (even_off or cache_dir() is not None) else None
 
 
-def store(path, source):
+def store(path, source) -> None:
     """Copy ``source`` into the cache entry ``path`` atomically (rank 0 calls this)."""
     os.makedirs(os.path.dirname(path), exist_ok=True)
     tmp = f"{path}.{os.getpid()}.tmp"  # one a process: test workers may store the same entry at once

@@ -25,6 +25,7 @@ Layout (readable with h5py, or any HDF5 tool, without this package):
 import glob
 import json
 import os
+from typing import Any
 
 import h5py
 import numpy as np
@@ -70,7 +71,7 @@ def _gathered_mesh(model):
     return flat[first], inverse.reshape(corners.shape[:2]).astype(np.int64)
 
 
-def write_checkpoint(model, folder, t, step, dt):
+def write_checkpoint(model, folder, t, step, dt) -> str:
     """Write the model state at (t, step) as folder/ckpt_STEP.h5 (collective)."""
     comm = model.comm
     vertices, cells = _gathered_mesh(model)
@@ -103,13 +104,13 @@ def write_checkpoint(model, folder, t, step, dt):
     return comm.bcast(path, root=0)
 
 
-def identity(model):
+def identity(model) -> dict[str, Any]:
     """What a checkpoint must share with the case that resumes it."""
     return {"geometry": model.geometry.name, "mesh": model.geometry.mesh_kind, "cells": model.cells,
             "degree": model.degree, "vdegree": model.vdegree, "params": model.params.as_dict()}
 
 
-def latest_checkpoint(folder, warn=None):
+def latest_checkpoint(folder, warn=None) -> str | None:
     """Path of the newest complete and readable checkpoint in ``folder``, or
     None; an unreadable newer one is skipped, with ``warn(message)``."""
     for path in sorted(glob.glob(os.path.join(folder, "ckpt_*.h5")), reverse=True):
@@ -125,14 +126,14 @@ def latest_checkpoint(folder, warn=None):
     return None
 
 
-def checkpoint_identity(path):
+def checkpoint_identity(path) -> dict[str, Any] | None:
     """The identity (see :func:`identity`) stored in a checkpoint, or None (older files)."""
     with h5py.File(path, "r") as h5:
         text = h5.attrs.get("case")
     return None if text is None else json.loads(text)
 
 
-def read_fields(path, comm):
+def read_fields(path, comm) -> dict[str, Any]:
     """{name: (coordinates, values)}, the attributes and 'mesh': (vertices,
     cells) of a checkpoint, on every rank."""
     data = None
@@ -145,7 +146,7 @@ def read_fields(path, comm):
     return comm.bcast(data, root=0)
 
 
-def lookup(x_stored, values, x_query, where=""):
+def lookup(x_stored, values, x_query, where="") -> np.ndarray:
     """Stored values at the points x_query, matched by coordinates (exactly, on
     the 1e-9 grid); raises if a point is not in the checkpoint."""
     keys_stored, keys_query = _keys(x_stored), _keys(x_query)
@@ -157,7 +158,7 @@ def lookup(x_stored, values, x_query, where=""):
     return values[idx]
 
 
-def read_checkpoint(model, path):
+def read_checkpoint(model, path) -> tuple[float, int, float]:
     """Load A, e, V (and A_old = A, e_old = e) from ``path``; returns (t, step, dt)."""
     data = read_fields(path, model.comm)
     for name in FIELDS:
@@ -165,7 +166,8 @@ def read_checkpoint(model, path):
         V = u.function_space
         n_all = V.dofmap.index_map.size_local + V.dofmap.index_map.num_ghosts
         x_local = V.tabulate_dof_coordinates()[:n_all]
-        u.x.array[: n_all * V.dofmap.index_map_bs] = lookup(*data[name], x_local, f"({path}: {name})").reshape(-1)
+        x_stored, values = data[name]
+        u.x.array[: n_all * V.dofmap.index_map_bs] = lookup(x_stored, values, x_local, f"({path}: {name})").reshape(-1)
     model.commit()
     attrs = data["attrs"]
     return attrs["t"], int(attrs["step"]), attrs["dt"]
@@ -181,7 +183,7 @@ class CheckpointWriter:
         self.folder = folder
         self.schedule = OutputSchedule(interval, t0)
 
-    def start(self, model, state):
+    def start(self, model, state) -> None:
         signals.arm()
 
     def __call__(self, model, state):

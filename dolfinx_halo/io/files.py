@@ -10,7 +10,7 @@ import re
 import numpy as np
 
 
-def write_json(path, data, comm):
+def write_json(path, data, comm) -> None:
     """Write ``data`` as JSON from rank 0, atomically (temporary file + rename)."""
     if comm.rank == 0:
         tmp = path + ".tmp"
@@ -21,12 +21,12 @@ def write_json(path, data, comm):
     comm.barrier()
 
 
-def json_line(data):
+def json_line(data) -> str:
     """``data`` as one line of strict JSON (non-finite numbers as null)."""
     return json.dumps(_strict(data), default=_json_default, allow_nan=False)
 
 
-def write_csv(path, columns, comm):
+def write_csv(path, columns, comm) -> None:
     """Write a dict of equal-length columns (numbers, or words) as CSV from rank 0."""
     if comm.rank == 0:
         names = list(columns)
@@ -38,7 +38,7 @@ def write_csv(path, columns, comm):
     comm.barrier()
 
 
-def read_csv(path):
+def read_csv(path) -> dict[str, np.ndarray]:
     """Columns of a CSV written by :func:`write_csv`, as numpy arrays."""
     with open(path) as f:
         rows = list(csv.reader(f))

@@ -23,7 +23,7 @@ class FrameWriter:
         self._jobs = []  # (path, coords, values, title), rank 0
         self._next = 0
 
-    def write(self, model, t, name=None):
+    def write(self, model, t, name=None) -> None:
         from ..evaluation import gather_triangles
 
         coords, values = gather_triangles(model.A)
@@ -36,12 +36,12 @@ class FrameWriter:
             self._jobs.append((path, coords, values, f"{self.title}  T = {t:.3g}"))
             self.paths.append(path)
 
-    def draw(self, comm):
+    def draw(self, comm) -> None:
         """Draw the gathered frames, each on the rank that comes free first (collective)."""
         from .plotting import plot_triangle_field
 
         jobs = comm.bcast(self._jobs if comm.rank == 0 else None, root=0)
-        def draw_one(job):
+        def draw_one(job) -> None:
             path, coords, values, title = job
             plot_triangle_field(coords, values, path, title, "F-actin density A", vmin=0.0, vmax=self.vmax)
 
@@ -56,7 +56,7 @@ class FrameWriter:
             self._next += 1
         return self._next > n
 
-    def start(self, model, state):
+    def start(self, model, state) -> None:
         self._passed(state.t)
         if self.at_start:
             self.write(model, state.t)

@@ -7,7 +7,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 
-def plot_radial_profile(profile, path, title=""):
+def plot_radial_profile(profile, path, title="") -> str:
     """A, e and V against r, side by side; e on a log axis (it is singular at
     the centre in the halo regime)."""
     r = profile["r"]
@@ -29,7 +29,7 @@ def plot_radial_profile(profile, path, title=""):
     return path
 
 
-def plot_triangle_field(coords, values, path, title="", label="A", vmin=None, vmax=None):
+def plot_triangle_field(coords, values, path, title="", label="A", vmin=None, vmax=None) -> str:
     """A P1 field on a triangle mesh (coords (n, 3, 2), values (n, 3), as from
     dolfinx_halo.evaluation.gather_triangles), Gouraud-shaded."""
     from matplotlib.tri import Triangulation
@@ -55,7 +55,7 @@ PHASE_COLOURS = {-2: "0.45", -1: "0.75", 0: "tab:blue", 1: "tab:red", 2: "tab:ol
 PHASE_NAMES = {-2: "unresolved (a check failed)", -1: "not steady", 0: "centre", 1: "shell (halo)", 2: "edge"}
 
 
-def plot_phase(columns, alphas, gammas, v0s, points, marked, d, path, curves=None, title=""):
+def plot_phase(columns, alphas, gammas, v0s, points, marked, d, path, curves=None, title="") -> str:
     """One panel per alpha: the location of the maximum of A coloured over the
     (Gamma, V0) grid (log axes), the exact alpha = 0 boundary V0 = Gamma/d, the
     paper's lines V0 = 3 Gamma and Gamma = 1, the traced boundary curves (``curves``:
@@ -119,7 +119,7 @@ def _log_edges(values):
     return np.exp(np.concatenate([[2 * v[0] - mid[0]], mid, [2 * v[-1] - mid[-1]]]))
 
 
-def plot_family(profiles, panels, path, title="", styles=None, scales=None):
+def plot_family(profiles, panels, path, title="", styles=None, scales=None) -> str:
     """Profiles of several runs overlaid, one axis per (column, ylabel[, 'log'])
     of ``panels``, against R; ``styles`` maps a label to plot keywords. With
     ``scales`` (:meth:`dolfinx_halo.units.PhysicalParameters.scales`) a top
@@ -153,7 +153,7 @@ def plot_family(profiles, panels, path, title="", styles=None, scales=None):
     return path
 
 
-def plot_boundaries(grid, lg, lv, curves, path, title=""):
+def plot_boundaries(grid, lg, lv, curves, path, title="") -> str:
     """The coarse grid's classes (log axes) under the traced boundary curves, one line
     style per test function."""
     from matplotlib.colors import BoundaryNorm, ListedColormap

@@ -12,26 +12,27 @@ adds a Progress (dolfinx_halo.simulation). The answer in words: dolfinx_halo.rep
 import contextlib
 import sys
 import time
+from typing import Any, Iterator
 
 #: seconds before the first progress line (a quick run prints none), and between lines
 QUIET_FOR, TTY_EVERY, LOG_EVERY = 1.0, 0.5, 5.0
 
-_settings = {"verbosity": 0, "stream": sys.stderr}  # off unless the CLI turns it on
+_settings: dict[str, Any] = {"verbosity": 0, "stream": sys.stderr}  # off unless the CLI turns it on
 
 
-def configure(verbosity, stream=None):
+def configure(verbosity, stream=None) -> None:
     """0: silent, 1: progress lines, 2: a line every step."""
     _settings["verbosity"] = int(verbosity)
     if stream is not None:
         _settings["stream"] = stream
 
 
-def verbosity():
+def verbosity() -> int:
     return _settings["verbosity"]
 
 
 @contextlib.contextmanager
-def silenced():
+def silenced() -> Iterator[None]:
     """No progress lines within (a study's many short runs on every rank)."""
     said = verbosity()
     configure(0)
@@ -54,7 +55,7 @@ class Progress:
         self.t0 = 0.0
         self.open_line = False
 
-    def start(self, model, state):
+    def start(self, model, state) -> None:
         self.start_wall = self.last = time.perf_counter()
         self.t0 = state.t
 
@@ -80,7 +81,7 @@ class Progress:
             self.stream.write(line + "\n")
         self.stream.flush()
 
-    def line(self, state, now):
+    def line(self, state, now) -> str:
         """One progress line for ``state`` at wall time ``now``."""
         parts = [f"{self.label}: step {state.step}"]
         if state.residual is not None:

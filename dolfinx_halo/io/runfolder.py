@@ -22,11 +22,11 @@ class FolderError(ValueError):
     """The folder cannot be used for this run (a usage error: exit 2)."""
 
 
-def holds_run(folder):
+def holds_run(folder) -> bool:
     return any(os.path.exists(os.path.join(folder, name)) for name in RUN_FILES)
 
 
-def claim(folder, comm, overwrite=False, resume=False, log=print):
+def claim(folder, comm, overwrite=False, resume=False, log=print) -> None:
     """Make ``folder`` this run's (collective): refuse one that holds another
     run (unless ``overwrite``: clear it; or ``resume``: it is the run to
     continue), refuse one another live process is writing to, and lock it."""
@@ -81,7 +81,7 @@ def _remove_stale(folder, log):
             log(f"{where}: removed {len(names)} temporary file(s) a stopped run left ({', '.join(names)})")
 
 
-def release(folder, comm):
+def release(folder, comm) -> None:
     """Remove this process's lock from ``folder`` (rank 0; no-op if not ours)."""
     if comm.rank == 0:
         lock = os.path.join(folder, LOCK)

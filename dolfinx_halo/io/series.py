@@ -21,6 +21,7 @@ every dataset it names complete: the frames written so far are never lost.
 import os
 import time
 import xml.etree.ElementTree as ET
+from typing import Any
 
 import numpy as np
 from dolfinx import fem, io
@@ -45,7 +46,7 @@ class OutputSchedule:
         self.interval = interval
         self._next = (np.floor(t0 / interval + 1e-9) + 1) * interval if interval else np.inf
 
-    def due(self, t):
+    def due(self, t) -> bool:
         eps = 1e-9 * max(1.0, abs(t))
         if t < self._next - eps:
             return False
@@ -96,7 +97,7 @@ class FieldSeries:
         if initial:
             self.write(t0)
 
-    def write(self, t):
+    def write(self, t) -> None:
         """Append the model's state at time t as one frame (collective)."""
         for target in self.out.values():
             target.interpolate(getattr(self.model, target.name))
@@ -112,18 +113,18 @@ class FieldSeries:
         self.comm.barrier()  # every rank has closed the file
         if self.comm.rank == 0:
             os.replace(tmp[:-5] + ".h5", os.path.join(self.folder, name + ".h5"))
-            collections = ET.parse(tmp).getroot().find("Domain").findall("Grid")
+            collections = ET.parse(tmp).getroot().find("Domain").findall("Grid")  # type: ignore[union-attr]
             os.remove(tmp)
         self._maybe_stall("index", n)
         if self.comm.rank == 0:
             target = os.path.basename(self.folder) + f"/{name}.h5"
-            grids = [relocate(c.find("Grid"), target) for c in collections]
+            grids: list[Any] = [relocate(c.find("Grid"), target) for c in collections]
             self.index.add(grids[0].find("Time").get("Value"), [g.find("Attribute") for g in grids])
             self.index.write(self.path)
         self.count += 1
         self.last_t = t
 
-    def annotate(self, notes):
+    def annotate(self, notes) -> None:
         """Add ``notes`` {name: text} to the ParaView index (Information
         elements, shown as field data) and rewrite it (collective)."""
         if self.comm.rank == 0:
@@ -156,7 +157,7 @@ def _stall_point():
     return stage, int(k), float(pause[0]) if pause else None
 
 
-def series_segment(folder, comm, first=False):
+def series_segment(folder, comm, first=False) -> str:
     """Path of a run's next field series: fields.xdmf for its first segment
     (``first``), else the first free fields_partN.xdmf (N = 2, 3, ...): each
     resumed segment gets files of its own (ParaView opens them together), and

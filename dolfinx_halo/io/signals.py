@@ -33,7 +33,7 @@ def _handler(signum, frame):
     raise Stopped(signum)
 
 
-def install():
+def install() -> None:
     """Handle SIGINT and SIGTERM as above (the command line does this)."""
     global pending
     pending = 0
@@ -41,13 +41,13 @@ def install():
         signal.signal(signum, _handler)
 
 
-def arm():
+def arm() -> None:
     """A checkpointing run is stepping: the first signal waits for the end of the step."""
     global _armed
     _armed = True
 
 
-def disarm():
+def disarm() -> None:
     """No checkpointing run is stepping: a signal stops at once."""
     global _armed
     _armed = False

@@ -4,6 +4,7 @@ built from the grids dolfinx wrote, written by rename, and read back."""
 import copy
 import os
 import xml.etree.ElementTree as ET
+from typing import Any
 from xml.sax.saxutils import quoteattr
 
 import h5py
@@ -44,7 +45,7 @@ class SeriesIndex:
     def __len__(self):
         return len(self.dolfinx_frames)
 
-    def add(self, time_value, attributes):
+    def add(self, time_value, attributes) -> None:
         """A frame at ``time_value`` (a string) with its Attribute elements."""
         t = quoteattr(time_value)
         fields = "".join(_text(a, 4) for a in attributes)
@@ -55,7 +56,7 @@ class SeriesIndex:
             f'      <Grid Name={quoteattr("T=" + time_value)} GridType="Uniform">\n        <Time Value={t} />\n'
             f'{self.topology_geometry}{fields}{self.coordinate}      </Grid>\n')
 
-    def write(self, path):
+    def write(self, path) -> None:
         """fields.xdmf at ``path`` (or fields_partN.xdmf) and its ParaView
         index, each by a temporary file and a rename."""
         head = '<?xml version="1.0" encoding="utf-8"?>\n<Xdmf Version="3.0"'
@@ -82,13 +83,13 @@ def _write(path, parts):
     os.replace(path + ".tmp", path)
 
 
-def paraview_path(path):
+def paraview_path(path) -> str:
     """fields.xdmf -> paraview.xdmf, fields_partN.xdmf -> paraview_partN.xdmf."""
     folder, name = os.path.split(path)
     return os.path.join(folder, name.replace("fields", "paraview", 1))
 
 
-def relocate(grid, h5_name):
+def relocate(grid, h5_name) -> ET.Element:
     """``grid`` with its HDF data items pointing into ``h5_name`` (a path
     relative to the index) instead of the file dolfinx wrote them to."""
     grid = copy.deepcopy(grid)
@@ -113,19 +114,19 @@ def _coordinate(geometry, name):
 
 
 # -- reading a series back ------------------------------------------------------------
-def read_index(path):
+def read_index(path) -> dict[str, Any]:
     """What the index ``path`` (fields.xdmf or fields_partN.xdmf) names:
     {"mesh": (h5 file, geometry dataset, topology dataset), "frames":
     [(t, {field: (h5 file, dataset)})]} with files as absolute paths. Only
     what the index names is a frame of the series."""
     folder = os.path.dirname(os.path.abspath(path))
-    domain = ET.parse(path).getroot().find("Domain")
+    domain: Any = ET.parse(path).getroot().find("Domain")  # (every index SeriesIndex writes has one)
 
-    def where(item):
+    def where(item) -> tuple[str, str]:
         file, dataset = item.text.strip().split(":", 1)
         return os.path.join(folder, file), dataset
 
-    frames = {}
+    frames: dict[float, dict] = {}
     mesh = None
     for grid in domain.findall("Grid"):
         if grid.get("GridType") == "Uniform":
@@ -139,7 +140,7 @@ def read_index(path):
     return {"mesh": mesh, "frames": sorted(frames.items())}
 
 
-def read_frame(path, names=("A", "e"), index=-1):
+def read_frame(path, names=("A", "e"), index=-1) -> dict[str, Any]:
     """{x (n, 3), cells (m, k) node indices, and each of ``names`` at the
     nodes} of a series' frame (the last by default), as its index names it."""
     found = read_index(path)

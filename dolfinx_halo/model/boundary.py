@@ -1,11 +1,14 @@
 """Boundary data: where the Dirichlet conditions of V, A and e hold."""
 
+from typing import Any
+
+import numpy as np
 from dolfinx import fem
 from dolfinx import mesh as dmesh
 from petsc4py import PETSc
 
 
-def velocity_bcs(geometry, space, V_b, outer_facets, collapsed=None):
+def velocity_bcs(geometry, space, V_b, outer_facets, collapsed=None) -> list[Any]:
     """V = V_b on the assembling boundary and V = 0 where the geometry pins it
     (``space`` may be a subspace of a mixed space, ``collapsed`` its collapse)."""
     mesh = space.mesh
@@ -23,5 +26,5 @@ def velocity_bcs(geometry, space, V_b, outer_facets, collapsed=None):
     return bcs
 
 
-def locate_facets(mesh, marker):
+def locate_facets(mesh, marker) -> np.ndarray:
     return dmesh.locate_entities_boundary(mesh, mesh.topology.dim - 1, marker)

@@ -2,6 +2,9 @@
 the integrated relaxation law), the diagnostics of summary.json, lumped volume
 weights and the radial-balance stresses."""
 
+from typing import Any
+
+import numpy as np
 import ufl
 from dolfinx import fem
 from mpi4py import MPI
@@ -36,13 +39,13 @@ class Functionals:
         self._weights = self._stresses = None
         self.volume = self.integrate("volume")  # the mesh does not move
 
-    def integrate(self, name):
+    def integrate(self, name) -> float:
         """Value of a named functional, summed over ranks (collective)."""
         if name not in self._compiled:
             self._compiled[name] = fem.form(self._ufl[name])
         return self.model.comm.allreduce(fem.assemble_scalar(self._compiled[name]), op=MPI.SUM)
 
-    def diagnostics(self):
+    def diagnostics(self) -> dict[str, Any]:
         """Volume, mass, means and boundary fluxes, of the whole droplet. A mesh that
         leaves out a singular centre (r < r_min) leaves out what the centre holds;
         integrating the steady equations over that core gives it exactly from the flux
@@ -66,13 +69,13 @@ class Functionals:
                 "influx_A": self.integrate("influx_A"), "influx_e": self.integrate("influx_e"),
                 "outflux_A": out_A, "outflux_e": out_e}
 
-    def node_weights(self):
+    def node_weights(self) -> np.ndarray:
         """int phi_i over the domain for the owned dofs of A's space (the lumped mass)."""
         if self._weights is None:
             self._weights = lumped_weights(self.model.ops, self.model.Q)
         return self._weights
 
-    def stress_fields(self):
+    def stress_fields(self) -> dict[str, Any]:
         """The radial-balance stresses as Functions in the space of A:
         viscous (2 eta + eta') div V (L2 projection, with the volume element),
         elastic alpha A_+^nu (1 - e) and myosin M A (nodal interpolation), total."""
@@ -101,7 +104,7 @@ class Functionals:
         return dict(fields)
 
 
-def lumped_weights(ops, space):
+def lumped_weights(ops, space) -> np.ndarray:
     """int phi_i over the domain (the volume element included) for the owned
     dofs of a scalar ``space``: the lumped mass, the weights of volume L1 norms."""
     import dolfinx.fem.petsc as fem_petsc

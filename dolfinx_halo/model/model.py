@@ -6,6 +6,8 @@ fields (:mod:`.functionals`) and the coupled steady system on the mixed space
 (:mod:`.steady`), so a run that never asks for one never compiles it.
 """
 
+from typing import Any
+
 import numpy as np
 import ufl
 from dolfinx import fem
@@ -72,7 +74,7 @@ class Model:
         self.functionals = Functionals(self)
         self.set_initial_state()
 
-    def fixed_matrix_solver(self):
+    def fixed_matrix_solver(self) -> dict[str, Any]:
         """Options of a solver whose matrix is fixed in time: factorised once, so
         that each step costs a pair of triangular solves (measured faster than
         CG + BoomerAMG up to the scenes' sizes: 50k P2 dofs in 3D, 0.19 s vs 1.6 s
@@ -81,23 +83,23 @@ class Model:
         return direct(self.comm, n, self.geometry.banded) if n < 300_000 else ELLIPTIC
 
     @property
-    def time_step(self):
+    def time_step(self) -> TimeStep:
         """The lagged backward-Euler step (:class:`.timestep.TimeStep`), built on first use."""
         if self._time_step is None:
             self._time_step = TimeStep(self)
         return self._time_step
 
-    def linear_iterations(self):
+    def linear_iterations(self) -> float | None:
         """Mean KSP iterations per coupled linear solve so far (None: no coupled solve)."""
         return None if self._steady is None else self._steady.linear_iterations()
 
-    def steady_system(self):
+    def steady_system(self) -> SteadySystem:
         """The coupled steady problem (:class:`.steady.SteadySystem`), built on first use."""
         if self._steady is None:
             self._steady = SteadySystem(self)
         return self._steady
 
-    def companion(self, geometry, cells=None):
+    def companion(self, geometry, cells=None) -> "Model":
         """A Model of this one's cells (or ``cells``), degrees and parameters on another
         mesh of its geometry (``geometry``: e.g. the uniform mesh growth rates are computed
         on), built on first use and kept: a sweep builds and compiles it once."""
@@ -110,7 +112,7 @@ class Model:
         return other
 
     # -- state ----------------------------------------------------------------
-    def set_boundary_velocity(self):
+    def set_boundary_velocity(self) -> None:
         """V_b = V0 times the geometry's inward direction (an update of V0 costs no
         interpolation: a Python callable's costs 2 ms on dolfinx 0.5, whose first try
         formats the cells array into a TypeError)."""
@@ -118,7 +120,7 @@ class Model:
         if self._steady is not None:
             self._steady.V_b.interpolate(self.V_b)
 
-    def update_parameters(self, params):
+    def update_parameters(self, params) -> None:
         """Change parameter values (no recompilation): continuation starts here."""
         old = self.params
         self.params = Parameters(**params.as_dict())
@@ -127,7 +129,7 @@ class Model:
         if (old.eta, old.eta_prime) != (self.params.eta, self.params.eta_prime):
             self.velocity.assemble_matrix()  # the only fixed matrix that depends on parameters
 
-    def set_initial_state(self, A0=1.0, e0=None):
+    def set_initial_state(self, A0=1.0, e0=None) -> None:
         """Uniform initial state: the boundary density and strain everywhere."""
         e0 = self.params.e_b if e0 is None else e0
         for u, value in ((self.A, A0), (self.e, e0)):
@@ -135,31 +137,31 @@ class Model:
         self.commit()
         self.velocity.solve()
 
-    def snapshot(self):
+    def snapshot(self) -> list[np.ndarray]:
         """Copies of the state (A, e, V), for :meth:`restore`."""
         return [u.x.array.copy() for u in (self.A, self.e, self.V)]
 
-    def restore(self, snapshot):
+    def restore(self, snapshot) -> None:
         """Go back to a :meth:`snapshot` (and make it the old state too)."""
         for u, values in zip((self.A, self.e, self.V), snapshot):
             u.x.array[:] = values
         self.commit()
 
-    def commit(self):
+    def commit(self) -> None:
         """Make the current A and e the old state of the next time step."""
         self.A_old.x.array[:] = self.A.x.array
         self.e_old.x.array[:] = self.e.x.array
 
-    def solve_velocity(self):
+    def solve_velocity(self) -> Any:
         """V from the force balance at the current A and e."""
         self.velocity.solve()
         return self.V
 
-    def state(self):
+    def state(self) -> dict[str, Any]:
         """{A, e, V} of the state (V in the space of A): what a profile samples."""
         return {"A": self.A, "e": self.e, "V": self.velocity_in_Q()}
 
-    def velocity_in_Q(self):
+    def velocity_in_Q(self) -> Any:
         """V in the space of A (radial V, a scalar: so that profiles share A's
         dofs); on meshes V itself."""
         if self.V.ufl_shape != ():
@@ -170,12 +172,12 @@ class Model:
 
     # -- sizes ------------------------------------------------------------------
     @property
-    def num_dofs(self):
-        def n(V):
+    def num_dofs(self) -> dict[str, int]:
+        def n(V) -> int:
             return V.dofmap.index_map.size_global * V.dofmap.index_map_bs
         return {"A": n(self.Q), "e": n(self.Q), "V": n(self.W)}
 
-    def h_min(self):
+    def h_min(self) -> float:
         """Smallest cell diameter (longest vertex distance of a simplex) over all
         ranks; the mesh does not move, so it is computed once."""
         if not hasattr(self, "_h_min"):
@@ -185,11 +187,11 @@ class Model:
             self._h_min = self.comm.allreduce(float(np.min(diam)) if n else np.inf, op=MPI.MIN)
         return self._h_min
 
-    def h_boundary(self):
+    def h_boundary(self) -> float:
         """Cell size at the assembling boundary."""
         return self.geometry.h_boundary(self.cells)
 
-    def max_speed(self):
+    def max_speed(self) -> float:
         v = self.V.x.array.reshape(-1, self.W.dofmap.index_map_bs)
         local = float(np.max(np.linalg.norm(v, axis=1))) if v.size else 0.0
         return self.comm.allreduce(local, op=MPI.MAX)

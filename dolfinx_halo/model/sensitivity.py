@@ -24,7 +24,7 @@ from ..solvers import SolverError
 STEP, STEP_FLOOR = 1e-5, 1e-3
 
 
-def sensitivities(model, names):
+def sensitivities(model, names) -> dict[str, dict[str, np.ndarray]]:
     """{name: {'V', 'A', 'e'} arrays of dofs (each part's collapsed space)} of
     d(state)/d(parameter) at the model's current (steady) state, for each
     parameter in ``names``; the model's state and parameters are left as they

@@ -2,6 +2,8 @@
 a model's spaces (:mod:`dolfinx_halo.forms.steady`), with the model's boundary
 data: the system Newton, the BDF2 steps and the stability analysis solve."""
 
+from typing import Any
+
 import ufl
 from dolfinx import fem
 
@@ -43,14 +45,14 @@ class SteadySystem:
             Zi, dofs = Z.sub(i).collapse()
             self._parts.append((u, fem.Function(Zi), dofs))
 
-    def time_step_solver(self):
+    def time_step_solver(self) -> NewtonSolver:
         """The solver of F(w) + shift time_derivative(w - w_prev) = 0 (options
         prefix ``halo_ts_``; the BDF2 strategy uses its chord iterations and its
         KSP only), built on first use."""
         if self._time_step_solver is None:
             model = self.model
 
-            def inertia(w, w_prev):
+            def inertia(w, w_prev) -> Any:
                 V, A, e = ufl.split(w)
                 _, A0, e0 = ufl.split(w_prev)
                 _, q, p = self.tests
@@ -60,14 +62,14 @@ class SteadySystem:
                                                   inertia=inertia, banded=model.geometry.banded)
         return self._time_step_solver
 
-    def linear_iterations(self):
+    def linear_iterations(self) -> float | None:
         """Mean KSP iterations per coupled linear solve (Newton, PTC, the BDF2 steps' chord
         iterations), None before any."""
         solvers = [s for s in (self.solver, self._time_step_solver) if s is not None]
         solves = sum(s.linear_solves for s in solvers)
         return sum(s.linear_iterations for s in solvers) / solves if solves else None
 
-    def reference_norm(self):
+    def reference_norm(self) -> float:
         """|F| at the uniform initial state of the current parameters, the scale
         of relative residuals (computed once per parameter set: continuation
         calls Newton many times at one); the model's state is left as it was."""
@@ -81,21 +83,21 @@ class SteadySystem:
             model.restore(saved)
         return self._reference["norm"]
 
-    def relative_residual(self):
+    def relative_residual(self) -> float:
         """|F| / |F(uniform state)| of the model's state."""
         ref = self.reference_norm()
         self.load()
         norm = self.solver.residual_norm()
         return float(norm / ref) if ref > 0 else float(norm)
 
-    def load(self):
+    def load(self) -> None:
         """w <- (V, A, e) of the model."""
         for u, part, dofs in self._parts:
             part.interpolate(u)
             self.w.x.array[dofs] = part.x.array
         self.w.x.scatter_forward()
 
-    def store(self):
+    def store(self) -> None:
         """(V, A, e) of the model <- w, and the old state too."""
         for u, part, dofs in self._parts:
             part.x.array[:] = self.w.x.array[dofs]
@@ -103,7 +105,7 @@ class SteadySystem:
             u.x.scatter_forward()
         self.model.commit()
 
-    def mass_matrix(self):
+    def mass_matrix(self) -> Any:
         """M of m(w, z) = int (A q + e p), zero on the Dirichlet rows."""
         import dolfinx.fem.petsc as fem_petsc
 

@@ -32,7 +32,7 @@ class TimeStep:
         a_e, L_e = forms.advection_reaction(ops, u, q, model.e_old, model.V, model.dt, s, k, feedback=-de)
         self.strain = LinearSolver(a_e, L_e, model.bcs_e, model.e, "halo_e_", options)
 
-    def advance(self, dt):
+    def advance(self, dt) -> tuple[float, float]:
         """One step of length dt; returns the L1 rates (|dA/dT|, |de/dT|) relative
         to the volume, i.e. the mean absolute rate of change."""
         model = self.model
@@ -49,14 +49,14 @@ class TimeStep:
         return rates
 
 
-def step_size(model, cfl=1.0):
+def step_size(model, cfl=1.0) -> float:
     """dT = cfl * h_min / max(V0, max|V|): a Courant number ``cfl`` for the
     fastest flow (the boundary speed V0 unless myosin speeds the flow up)."""
     speed = max(float(model.c.V0.value), model.max_speed())
     return cfl * model.h_min() / speed
 
 
-def check_step(model):
+def check_step(model) -> float:
     """The short step of the pseudo-time certificate: Courant number 1, at most
     0.1 / max(1, Gamma) (dolfinx_halo.driver.strategies.pseudo_time)."""
     return min(step_size(model, 1.0), 0.1 / max(1.0, float(model.c.Gamma.value)))

@@ -11,6 +11,8 @@ fieldsplit -halo_snes_pc_fieldsplit_type multiplicative`` (the pc alone leaves t
 default's preonly KSP: one sweep of the split as the Newton step).
 """
 
+from typing import Any
+
 import numpy as np
 from petsc4py import PETSc
 
@@ -32,14 +34,14 @@ ITERATIVE = {"ksp_type": "gmres", "ksp_gmres_restart": 200, "ksp_rtol": 1e-10, "
 BLOCKS = {name: {"ksp_type": "preonly", "pc_type": "hypre", "pc_hypre_type": "boomeramg"} for name in FIELDS}
 
 
-def coupled(comm, size, banded=False, dim=2):
+def coupled(comm, size, banded=False, dim=2) -> dict[str, Any]:
     """The coupled solve's default options for ``size`` unknowns on a mesh of dimension ``dim``."""
     if banded or size <= COUPLED_ITERATIVE.get(dim, COUPLED_ITERATIVE[2]):
         return direct(comm, size, banded)
     return dict(ITERATIVE)
 
 
-def block_defaults(prefix):
+def block_defaults(prefix) -> None:
     """The blocks' options under ``prefix`` (left in the options database: the blocks are
     built when the preconditioner is first set up, after the solver's own defaults are gone)."""
     opts = PETSc.Options()
@@ -53,7 +55,7 @@ def block_defaults(prefix):
                 opts.getString(full)
 
 
-def set_fields(ksp, Z):
+def set_fields(ksp, Z) -> bool:
     """Give a fieldsplit preconditioner of ``ksp`` the index sets of the mixed space Z's
     fields (owned dofs, global numbering)."""
     pc = ksp.getPC()

@@ -8,6 +8,8 @@ Any PETSc option given on the command line under a prefix overrides the
 defaults set here.
 """
 
+from typing import Any
+
 import dolfinx.fem.petsc as fem_petsc
 from dolfinx import fem
 from petsc4py import PETSc
@@ -20,7 +22,7 @@ DIRECT = {"ksp_type": "preonly", "pc_type": "lu", "pc_factor_mat_solver_type": "
 SMALL_SYSTEM = 5000
 
 
-def direct(comm, size, banded=False):
+def direct(comm, size, banded=False) -> dict[str, Any]:
     """Direct-solve options for a system of ``size`` unknowns on ``comm``.
     MUMPS costs about 0.8 ms a call even on a 401-dof matrix; PETSc's own
     (sequential) LU made the radial time loop 4.3x faster with the same
@@ -47,7 +49,7 @@ class SolverError(RuntimeError):
     """A linear solve did not converge, or produced non-finite values."""
 
 
-def set_default_options(prefix, defaults):
+def set_default_options(prefix, defaults) -> list[str]:
     """Put defaults in PETSc's options database unless the user set them;
     returns the keys it added (remove them after use, so that one solver's
     defaults never leak into another with the same prefix)."""
@@ -60,7 +62,7 @@ def set_default_options(prefix, defaults):
     return added
 
 
-def apply_petsc_args(args):
+def apply_petsc_args(args) -> None:
     """Insert command-line style PETSc options ['-key', 'value', '-flag', ...]."""
     opts = PETSc.Options()
     i = 0
@@ -120,13 +122,13 @@ class LinearSolver:
             for key in added:
                 opts.delValue(key)
 
-    def assemble_matrix(self):
+    def assemble_matrix(self) -> None:
         self.A.zeroEntries()
-        fem_petsc.assemble_matrix(self.A, self.a, bcs=self.bcs)
+        fem_petsc.assemble_matrix(self.A, self.a, bcs=self.bcs)  # type: ignore[misc]  # a singledispatch overload
         self.A.assemble()
         self._assembled = True
 
-    def solve(self):
+    def solve(self) -> Any:
         if not (self.constant_matrix and self._assembled):
             self.assemble_matrix()
         with self.b.localForm() as b_local:

@@ -26,6 +26,8 @@ relative accuracy whatever the residual says. Only a residual below
 ``floor_atol`` is tried this way.
 """
 
+from typing import Any
+
 import dolfinx.fem.petsc as fem_petsc
 import numpy as np
 import ufl
@@ -110,7 +112,7 @@ class NewtonSolver:
         fem_petsc.assemble_matrix(A, self.J, bcs=self.bcs)
         A.assemble()
 
-    def residual_norm(self):
+    def residual_norm(self) -> float:
         """|F(w)| of the steady equations at the current w."""
         shift = float(self.shift.value)
         self.shift.value = 0.0
@@ -118,21 +120,21 @@ class NewtonSolver:
         self.shift.value = shift
         return self.b.norm()
 
-    def jacobian(self):
+    def jacobian(self) -> Any:
         """The assembled steady Jacobian at the current w (PETSc Mat, owned here)."""
         self.shift.value = 0.0
         self._jacobian(None, None, self.A, self.A)
         return self.A
 
     # -- solves -------------------------------------------------------------------
-    def linear_solve(self, b, x):
+    def linear_solve(self, b, x) -> None:
         """x = A^-1 b with the KSP's operator as set (e.g. :meth:`jacobian`'s), counted; the
         caller checks the KSP's converged reason."""
         self.ksp.solve(b, x)
         self.linear_iterations += self.ksp.getIterationNumber()
         self.linear_solves += 1
 
-    def correction_ratio(self):
+    def correction_ratio(self) -> float:
         """|dx|_inf / max(|w|_inf, 1) of the Newton correction J dx = F at the current w."""
         norm = self.residual_norm()  # self.b = F(w)
         if not np.isfinite(norm):
@@ -148,7 +150,7 @@ class NewtonSolver:
         x = petsc_vec(self.w)
         return self.dx.norm(PETSc.NormType.NORM_INFINITY) / max(x.norm(PETSc.NormType.NORM_INFINITY), 1.0)
 
-    def chord(self, shift, w_prev, small, max_it=12, contraction=0.5):
+    def chord(self, shift, w_prev, small, max_it=12, contraction=0.5) -> tuple[bool, int]:
         """Solve the shifted residual F(w) + shift (m(w) - m(w_prev)) = 0 from
         the current w (a time step: ``w_prev`` the array its history combines
         to) by chord iterations: the factorised Jacobian of an earlier w and
@@ -197,11 +199,11 @@ class NewtonSolver:
             previous = size
         return False, max_it
 
-    def refactor(self):
+    def refactor(self) -> None:
         """The next :meth:`chord` call assembles and factorises the Jacobian anew."""
         self._chord = None
 
-    def solve(self, atol, floor_atol=None):
+    def solve(self, atol, floor_atol=None) -> tuple[bool | np.bool_, int, float]:
         """Newton (SNES, line search) from the current w until |F| <= atol, or
         until the correction is at rounding while |F| <= ``floor_atol`` (the
         rounding floor: see the module docstring; ``self.floor`` then holds
@@ -235,7 +237,7 @@ class NewtonSolver:
                 converged, self.floor = True, float(ratio)
         return converged, its, norm
 
-    def ptc(self, atol, dt0, max_steps=200, dt_max=1e12, observer=None, floor_atol=None):
+    def ptc(self, atol, dt0, max_steps=200, dt_max=1e12, observer=None, floor_atol=None) -> tuple[bool, int, float]:
         """Pseudo-transient continuation from the current w until |F| <= atol
         (see the module docstring). ``observer(step, dt, norm)`` hears of each
         accepted step. Returns (converged, steps, |F|). Without convergence, w

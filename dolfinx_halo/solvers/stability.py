@@ -21,6 +21,8 @@ SLEPc's Krylov-Schur. (SLEPc's own dense solver fails to sort the infinite
 eigenvalues of this pencil: LAPACK tgexc, info = 1.)
 """
 
+from typing import Any
+
 import numpy as np
 from petsc4py import PETSc
 # imported (SlepcInitialize) on every rank at once: a first import on one rank
@@ -37,7 +39,7 @@ DENSE_MAX = 330
 SOLVE_RESIDUAL = 1e-8
 
 
-def growth_rates(J, M, nev=8, prefix="halo_eps_", banded=False):
+def growth_rates(J, M, nev=8, prefix="halo_eps_", banded=False) -> tuple[np.ndarray, str]:
     """Eigenvalues sigma of -J x = sigma M x (complex numpy array, rightmost
     first) and the method used ('dense' or 'krylov-schur')."""
     comm = J.getComm()
@@ -126,7 +128,7 @@ def _krylov_schur(J, M, nev, prefix, banded=False):
     minus_J.destroy()
     return mus
 
-def stability_report(sigma, method, tol=1e-8):
+def stability_report(sigma, method, tol=1e-8) -> dict[str, Any]:
     """The summary.json 'stability' entry: max Re sigma, the leading
     eigenvalues, stable / unstable, and oscillatory if the leading one has an
     imaginary part. Re sigma within ``tol`` (relative to the largest |sigma|

@@ -46,7 +46,7 @@ class Cells:
         return cls(0.0, np.array([1.0, 0.0]), np.array([1.0, 0.0]), np.array([e_b, 0.0]),
                    np.zeros(2, bool), np.zeros(2))
 
-    def fields(self, e_b: float = 1.0):
+    def fields(self, e_b: float = 1.0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(volume, A, e) of every cell (the boundary cell's from its contents; A = 1, e = e_b
         while it is empty)."""
         inv = self.inverted
@@ -77,11 +77,11 @@ class Cells:
         return np.array([np.sum(A * vol), np.sum(e * vol)])
 
     # -- changes between steps ------------------------------------------------------------------
-    def keep(self, which):
+    def keep(self, which) -> None:
         self.x, self.a, self.b = self.x[which], self.a[which], self.b[which]
         self.inverted, self.born, self.merged = self.inverted[which], self.born[which], self.merged[which]
 
-    def set_form(self):
+    def set_form(self) -> None:
         """Cells change form across INVERT (the boundary cell keeps its own)."""
         vol, A, e = self.fields()
         n = len(self.x) - 1
@@ -94,7 +94,7 @@ class Cells:
                 self.b[idx] = e[idx] / A[idx] if inv else e[idx]
                 self.inverted[idx] = inv
 
-    def close_boundary_cell(self, e_b: float):
+    def close_boundary_cell(self, e_b: float) -> None:
         """The boundary cell becomes a regular one (its mean values), a new empty one begins."""
         vol, A, e = self.fields(e_b)
         self.x[-1], self.a[-1], self.b[-1] = vol[-1], A[-1], e[-1]
@@ -102,7 +102,7 @@ class Cells:
         self.inverted, self.born = np.append(self.inverted, False), np.append(self.born, self.t)
         self.merged = np.append(self.merged, False)
 
-    def merge(self, j: int):
+    def merge(self, j: int) -> None:
         """Cells j and j + 1 become one: volumes and contents add (mass is kept)."""
         vol, A, e = self.fields()
         v = vol[j] + vol[j + 1]

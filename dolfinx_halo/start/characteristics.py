@@ -83,7 +83,7 @@ class Characteristics:
     def _relax(self, e):
         return (1.0 - e) * np.abs(1.0 - e) if self.quadratic else 1.0 - e
 
-    def rates(self, s: Cells, x, a, b):
+    def rates(self, s: Cells, x, a, b) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
         """(dx, da, db, C) of the cells in the state (x, a, b)."""
         with np.errstate(all="ignore"):  # a trial stage out of range is rejected by the error control
             return self._rates(s, x, a, b)
@@ -119,7 +119,7 @@ class Characteristics:
         db[-1] = inflow * p.e_b + self._relax(e[-1]) * vol[-1]
         return dx, da, db
 
-    def jacobian(self, s: Cells, y):
+    def jacobian(self, s: Cells, y) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The rates' Jacobian at y = (x, a, b) as (blocks (n, 3, 3): each cell's own
         d(rates)/d(x, a, b) at fixed C, F (3n): d(rates)/dC, c (3n): dC/dy): J = blockdiag
         + F c^T (each cell is coupled to the others only through C)."""
@@ -145,18 +145,18 @@ class Characteristics:
         return tuple(float(m) for m in s.mass())
 
     # -- the march -------------------------------------------------------------------------------
-    def step(self, s: Cells, dt: float, solver=None):
+    def step(self, s: Cells, dt: float, solver=None) -> tuple[np.ndarray, float]:
         """One step: Dormand-Prince 5(4), or with ``solver`` (stiff cells: :meth:`solver`) the
         L-stable Rosenbrock triple."""
         n = len(s.x)
 
-        def f(y):
+        def f(y) -> np.ndarray:
             return np.concatenate(self.rates(s, y[:n], y[n:2 * n], y[2 * n:])[:3])
 
         y = np.concatenate([s.x, s.a, s.b])
         return dp54_step(f, y, dt, self.rtol) if solver is None else rosenbrock23_step(f, y, dt, self.rtol, solver)
 
-    def solver(self, s: Cells):
+    def solver(self, s: Cells) -> object:
         """The linear solver of the Rosenbrock step at the cells' state (its Jacobian's structure)."""
         return structured_solver(*self.jacobian(s, np.concatenate([s.x, s.a, s.b])))
 
@@ -170,7 +170,7 @@ class Characteristics:
         fastest = float(np.max(np.abs(np.linalg.eigvals(blocks))))
         return fastest * min(dt, self.period) > STIFF
 
-    def advance(self, s: Cells, T: float, observe=None, dt0: float = 1e-4, max_steps: int = 5_000_000):
+    def advance(self, s: Cells, T: float, observe=None, dt0: float = 1e-4, max_steps: int = 5_000_000) -> tuple:
         """March ``s`` to T (in place). Steps land on the birth times k * period;
         ``observe(s)`` is called there and may return a reason to stop. Whether the cells
         are stiff is asked at each birth. Returns (reason, blow-up facts or None): 'T',
@@ -277,7 +277,7 @@ class Characteristics:
                 "max_A": float(1.0 / min(v for _, _, v in s.growth if v > 0)), "du_dt": float(rate)}
 
 
-def lowest(s: Cells):
+def lowest(s: Cells) -> tuple[int | None, float]:
     """(j, u_min): the dense cell of the smallest u = 1 / A, and the smallest u over the birth
     time: on a shell the parcel that grows fastest is born between cells, so u_min is the
     minimum of the parabola through the three cells around j when they were born one after

@@ -12,7 +12,7 @@ GROWTH = 100.0
 FOCUS_A, FOCUS_TOL, FOCUS_ROWS, FOCUS_AT = 1e5, 2e-2, 10, 1e-3
 
 
-def crossing(growth, level):
+def crossing(growth, level) -> tuple[float | None, float | None]:
     """(t, spread): the first time the smallest 1 / A reaches ``level``, the root of the
     parabola through the three records around the crossing (u is smooth in t; linear where
     fewer exist), and its distance from the linear one (a bound of its own error); None."""
@@ -47,7 +47,7 @@ def blow_up_facts(march: dict) -> dict:
     return {"t_growth": t_growth, "t_growth_spread": spread, "exponent": exponent}
 
 
-def oscillation_of(h):
+def oscillation_of(h) -> dict[str, float] | None:
     """{'period', 'amplitude', 'cycles'} when max A (history rows) keeps oscillating
     regularly over the second half of the march, else None."""
     if len(h) < 20:
@@ -81,7 +81,7 @@ def focusing_of(rows, predicted: float | None) -> dict | None:
     return {"growth_rate": float(g[-1]), "drift": float(abs(g[-1] - g[0])), "R": float(last[-1, 2])}
 
 
-def crossing_time(rows, level: float):
+def crossing_time(rows, level: float) -> float | None:
     """When max A (history rows) first reached ``level``: log-linear between the samples around it."""
     h = np.asarray(rows, dtype=float).reshape(-1, 4)
     above = np.flatnonzero(h[:, 1] >= level)

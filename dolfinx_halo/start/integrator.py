@@ -1,5 +1,7 @@
 """Dormand-Prince 5(4): one explicit step with its embedded error estimate."""
 
+from typing import Callable
+
 import numpy as np
 
 _A: list[list[float]] = [[], [1 / 5], [3 / 40, 9 / 40], [44 / 45, -56 / 15, 32 / 9],
@@ -9,7 +11,7 @@ _A: list[list[float]] = [[], [1 / 5], [3 / 40, 9 / 40], [44 / 45, -56 / 15, 32 /
 _E = np.array([71 / 57600, 0.0, -71 / 16695, 71 / 1920, -17253 / 339200, 22 / 525, -1 / 40])
 
 
-def dp54_step(f, y: np.ndarray, dt: float, rtol: float):
+def dp54_step(f, y: np.ndarray, dt: float, rtol: float) -> tuple[np.ndarray, float]:
     """(y after dt, the error norm): RMS of the embedded error over rtol (|y| + 1e-3);
     a step is accepted at a norm <= 1."""
     ks: list[np.ndarray] = []
@@ -42,7 +44,7 @@ def retry_step(dt: float, err: float) -> float:
 _D, _E32 = 1.0 / (2.0 + np.sqrt(2.0)), 6.0 + np.sqrt(2.0)
 
 
-def rosenbrock23_step(f, y: np.ndarray, dt: float, rtol: float, solver):
+def rosenbrock23_step(f, y: np.ndarray, dt: float, rtol: float, solver) -> tuple[np.ndarray, float]:
     """(y after dt, the error norm) of one ode23s step of y' = f(y); ``solver(gamma)`` returns
     the solve z = (I - gamma J)^-1 r (J the Jacobian at y) for gamma = dt d."""
     solve = solver(dt * _D)
@@ -62,23 +64,24 @@ def next_step_order2(dt: float, err: float) -> float:
     return dt * min(5.0, 0.9 * max(err, 1e-10) ** (-1.0 / 3.0))
 
 
-def structured_solver(blocks: np.ndarray, F: np.ndarray, c: np.ndarray):
+def structured_solver(blocks: np.ndarray, F: np.ndarray,
+                      c: np.ndarray) -> Callable[[float], Callable[[np.ndarray], np.ndarray]]:
     """``solver(gamma)`` for J = blockdiag(blocks) + F c^T (blocks (n, 3, 3) acting on the
     layout y = (x_1..x_n, a_1..a_n, b_1..b_n)): the 3 x 3 solves and Sherman-Morrison."""
     n = blocks.shape[0]
 
-    def per_cell(v):
+    def per_cell(v) -> np.ndarray:
         return v.reshape(3, n).T[:, :, None]
 
-    def solver(gamma):
+    def solver(gamma) -> Callable[[np.ndarray], np.ndarray]:
         inverse = np.linalg.inv(np.eye(3)[None] - gamma * blocks)  # (once: four solves a step)
 
-        def block_solve(r):
+        def block_solve(r) -> np.ndarray:
             return np.einsum("nij,njk->nik", inverse, per_cell(r))[:, :, 0].T.reshape(-1)
         v = block_solve(F)
         denominator = 1.0 - gamma * float(c @ v)
 
-        def solve(r):
+        def solve(r) -> np.ndarray:
             u = block_solve(r)
             return u + gamma * v * (float(c @ u) / denominator)
         return solve

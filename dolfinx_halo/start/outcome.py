@@ -34,7 +34,7 @@ MAX_STEPS = 20_000
 RADII = np.linspace(0.0, 1.0, 201)
 
 
-def profile(s: Cells, d: int, radii=RADII):
+def profile(s: Cells, d: int, radii=RADII) -> tuple[np.ndarray, np.ndarray]:
     """(A, e) at fixed radii: linear in R between the cells' middles, the innermost
     cell's values inside its middle, the boundary cell's outside its."""
     R = s.centres(d)
@@ -192,7 +192,7 @@ def what_the_start_does(params, d: int, cells: int = CELLS, T_max: float | None 
     ``target`` (radii, A there, a distance): a march stops as settled once it comes
     nearer to it NEARING samples in a row and is within the distance (the state it
     converges to is that one); a settled outcome then has 'target_distance'."""
-    def follow_at(n, rtol, steps=None, horizon=None):
+    def follow_at(n, rtol, steps=None, horizon=None) -> dict:
         """A rung of n cells: a budget of max_steps per ``cells`` (a birth every period / (n / cells));
         an event seen at the first level is looked for up to twice its time."""
         steps = steps if steps is not None else max_steps * max(1, n // cells)

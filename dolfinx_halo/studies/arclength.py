@@ -12,6 +12,7 @@ edge), closes on its start, or is lost.
 """
 
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -26,7 +27,7 @@ class Curve:
     ends: list = field(default_factory=list)  # how each direction ended: 'edge', 'closed', 'lost'
 
 
-def secant_root(f, s0, s1, tol=1e-8, ftol=1e-10, max_iterations=MAX_ITERATIONS):
+def secant_root(f, s0, s1, tol=1e-8, ftol=1e-10, max_iterations=MAX_ITERATIONS) -> tuple[float | None, int]:
     """A root of the scalar f near s0, s1 by secant steps: converged when a step is below
     ``tol`` or |f| below ``ftol`` (f's own noise: a solve's tolerance); (None, k) if f fails
     or it does not converge; returns (s, iterations)."""
@@ -45,7 +46,7 @@ def secant_root(f, s0, s1, tol=1e-8, ftol=1e-10, max_iterations=MAX_ITERATIONS):
     return None, max_iterations
 
 
-def bisect(g, a, b, ga, gb, tol=1e-9):
+def bisect(g, a, b, ga, gb, tol=1e-9) -> np.ndarray | None:
     """A root of g on the segment [a, b] (g(a), g(b) of opposite signs): the Illinois
     false-position method, robust and superlinear; None if an evaluation fails."""
     a, b = np.asarray(a, float), np.asarray(b, float)
@@ -66,23 +67,25 @@ def bisect(g, a, b, ga, gb, tol=1e-9):
     return None
 
 
-def inside(x, box):
+def inside(x, box) -> bool:
     (lo0, hi0), (lo1, hi1) = box
     return lo0 <= x[0] <= hi0 and lo1 <= x[1] <= hi1
 
 
-def trace(g, x0, t0, box, h0, h_min, h_max, tol=1e-8, max_points=400):
+def trace(g, x0, t0, box, h0, h_min, h_max, tol=1e-8, max_points=400) -> Curve:
     """The curve g = 0 through x0 (tangent t0), followed both ways to the box's edges."""
     curve = Curve()
 
-    def G(x):
+    def G(x) -> float | None:
         return g(np.asarray(x, float))
 
     halves = []
     for direction in (1.0, -1.0):
         x, t, h = np.asarray(x0, float), direction * np.asarray(t0, float), h0
         t = t / np.linalg.norm(t)
-        path, end = [], "lost"
+        path: list[np.ndarray] = []
+        end = "lost"
+        s: Any  # None only where there is no new point
         while len(path) < max_points:
             y = x + h * t
             new, s, iterations = _correct(G, y, t, h, tol) if inside(y, box) else (None, None, 0)
@@ -146,7 +149,7 @@ def _on_edge(G, x, y, box, tol):
     lo, hi = box[other]
     span = max(np.linalg.norm(d), 1e-6)
 
-    def along(u):
+    def along(u) -> np.ndarray:
         p = crossing.copy()
         p[other] = u
         return p
@@ -159,7 +162,7 @@ def _on_edge(G, x, y, box, tol):
     return None if root is None else np.asarray(root, float)
 
 
-def crosses(points, a, b):
+def crosses(points, a, b) -> bool:
     """Whether the polyline ``points`` crosses the segment a-b."""
     a, b = np.asarray(a), np.asarray(b)
     for p, q in zip(points[:-1], points[1:]):
@@ -175,7 +178,7 @@ def crosses(points, a, b):
     return False
 
 
-def tangent(g, x, step=1e-5):
+def tangent(g, x, step=1e-5) -> np.ndarray | None:
     """The unit tangent of g = 0 at its root x: normal to grad g (forward differences)."""
     g0 = g(x)
     values = [g(x + step * e) for e in np.eye(2)]

@@ -29,6 +29,7 @@ import math
 import os
 import time
 from dataclasses import replace
+from typing import Any, Callable
 
 import numpy as np
 from mpi4py import MPI
@@ -39,6 +40,7 @@ from ..driver.result import stability_facts
 from ..io import progress
 from ..io.files import as_float, write_csv, write_json
 from ..model import Model
+from ..parameters import Parameters
 from ..schedule import map_jobs
 from ..simulation import run
 from .solved import Solved
@@ -56,7 +58,7 @@ GRID = 8
 H0, H_MIN, H_MAX = 0.1, 1e-3, 0.4
 
 
-def test_functions(profile, params, d):
+def test_functions(profile, params, d) -> tuple[float, float]:
     """(g_centre, g_edge) of a radial steady state's profile {r, A, e, V}."""
     r, A, V = profile["r"], profile["A"], profile["V"]
     i = int(np.argmax(r > 0))
@@ -66,7 +68,7 @@ def test_functions(profile, params, d):
     return g_centre, float(c[3])
 
 
-def state_class(g_centre, g_edge):
+def state_class(g_centre, g_edge) -> str:
     return "centre" if g_centre < 0 else ("edge" if g_edge > 0 else "shell")
 
 
@@ -82,7 +84,7 @@ class Solver:
         self.found = [Solved(), Solved()]  # per Model
         self.solves = 0
 
-    def params(self, x):
+    def params(self, x) -> Parameters:
         return replace(self.base, Gamma=float(math.exp(x[0])), V0=float(math.exp(x[1])))
 
     def _solve(self, k, p, stability):
@@ -99,9 +101,10 @@ class Solver:
         self.found[k].add(p, model.snapshot())
         return result.profile, result
 
-    def facts(self, x, stability=False):
+    def facts(self, x, stability=False) -> dict[str, Any] | None:
         p = self.params(x)
         coarse, rough = self._solve(0, p, stability)
+        result: Any  # not None where profile is not
         profile, result = self._solve(1, p, stability) if coarse is not None else (None, None)
         if profile is None:
             return None
@@ -117,8 +120,8 @@ class Solver:
                 "growth": as_float(growth), "growth_coarse": as_float(growth_coarse),
                 "oscillatory": bool(oscillatory), "cells": self.cells}
 
-    def g(self, test):
-        def value(x):
+    def g(self, test) -> Callable[[Any], float | None]:
+        def value(x) -> float | None:
             f = self.facts(x, stability=test == "growth")
             return None if f is None else _value(f, test)
         return value
@@ -136,7 +139,7 @@ def _value(facts, test):
     return g if settled else None
 
 
-def side_class(facts, test):
+def side_class(facts, test) -> str:
     """What a confirming solve reads: the class, or for the growth rate its sign."""
     if facts is None or (test == "growth" and _value(facts, test) is None):
         return "no steady state" if facts is None else "stability unsettled"
@@ -145,13 +148,13 @@ def side_class(facts, test):
     return facts["class"]
 
 
-def coarse_map(solver, box, n, comm=MPI.COMM_SELF):
+def coarse_map(solver, box, n, comm=MPI.COMM_SELF) -> tuple[dict[tuple[int, int], Any], np.ndarray, np.ndarray]:
     """facts on the n x n grid of the box (log spaced), on every rank: each row (one Gamma,
     V0 rising) one job of the scheduler."""
-    lg = np.linspace(*np.log(box[0]), n)
-    lv = np.linspace(*np.log(box[1]), n)
+    lg = np.linspace(*np.log(box[0]), n)  # type: ignore[call-overload]  # (*Any: numpy's overloads)
+    lv = np.linspace(*np.log(box[1]), n)  # type: ignore[call-overload]
 
-    def row(i):
+    def row(i) -> dict[tuple[int, int], dict[str, Any] | None]:
         return {(i, j): solver.facts((lg[i], lv[j]), stability=True) for j in range(n)}
     out = {}
     for part in map_jobs(row, range(n), comm):
@@ -159,7 +162,7 @@ def coarse_map(solver, box, n, comm=MPI.COMM_SELF):
     return out, lg, lv
 
 
-def brackets(grid, lg, lv, test):
+def brackets(grid, lg, lv, test) -> list[tuple[tuple[float, float], tuple[float, float], float, float]]:
     """Grid segments (a, b, g(a), g(b)) along which ``test`` changes sign."""
     n = len(lg)
     found = []
@@ -175,7 +178,7 @@ def brackets(grid, lg, lv, test):
     return found
 
 
-def trace_boundary(solver, test, bracket, box):
+def trace_boundary(solver, test, bracket, box) -> dict[str, Any] | None:
     """The curve of ``test`` = 0 through the root on ``bracket``: its points (ln units),
     how its two ends ended, and a row of facts per point, confirmed across the curve."""
     a, b, ga, gb = bracket
@@ -205,7 +208,8 @@ def trace_boundary(solver, test, bracket, box):
     return {"points": pts, "ends": curve.ends, "rows": rows}
 
 
-def run_boundaries(geometry, cells, base, out, box=BOX, n=GRID, finer=None, comm=MPI.COMM_WORLD, log=print):
+def run_boundaries(geometry, cells, base, out, box=BOX, n=GRID, finer=None, comm=MPI.COMM_WORLD,
+                   log=print) -> tuple[dict[str, Any], list[dict[str, Any]]]:
     """Trace every boundary of one alpha (``base``'s) in the box; write boundaries.csv,
     summary.json and boundaries.png into ``out``; return (summary, rows). ``finer``: the
     cells on which every point is located again (summary 'convergence')."""
@@ -216,7 +220,7 @@ def run_boundaries(geometry, cells, base, out, box=BOX, n=GRID, finer=None, comm
     curves = []
     while todo:  # a round: one bracket of each test function (one curve each, as a rule), each a job
         picked = [next(item for item in todo if item[0] == test) for test in TESTS if any(t == test for t, _ in todo)]
-        traced = map_jobs(lambda item: trace_boundary(solver, *item, box), picked, comm)
+        traced = map_jobs(lambda item: trace_boundary(solver, *item, box), picked, comm)  # type: ignore[call-arg]
         curves += [(item[0], c) for item, c in zip(picked, traced) if c]
         todo = [(test, br) for test, br in todo if not any(br is b for _, b in picked)
                 and not any(t == test and crosses(c["points"], br[0], br[1]) for t, c in curves)]
@@ -268,21 +272,21 @@ def _survey(grid):
                           for f in states if _value(f, "growth") is None]}
 
 
-def convergence(geometry, cells, base, rows, comm):
+def convergence(geometry, cells, base, rows, comm) -> dict[str, Any]:
     """How far the boundary points move on ``cells`` cells: each point located again
     along its curve's normal (secant from the point; each point a job of the scheduler);
     the shift in ln Gamma, ln V0 (a relative distance), also each row's 'shift'."""
     solver = Solver(geometry, cells, base)
 
-    def shift(row):
+    def shift(row) -> float:
         x = np.log([row["Gamma"], row["V0"]])
         normal = np.array([row["normal_Gamma"], row["normal_V0"]])
         g = solver.g(row["test"])
         s, _ = secant_root(lambda s: g(x + s * normal), 0.0, 1e-4)
         return float("nan") if s is None else abs(s)
     moved = np.array(map_jobs(shift, rows, comm), dtype=float)
-    for row, shift in zip(rows, moved):
-        row["shift"] = float(shift)
+    for row, s in zip(rows, moved):
+        row["shift"] = float(s)
     return {"cells": cells, "max_shift": float(np.nanmax(moved)) if len(moved) else None,
             "median_shift": float(np.nanmedian(moved)) if len(moved) else None,
             "not_located": int(np.sum(~np.isfinite(moved)))}

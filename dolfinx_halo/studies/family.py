@@ -4,6 +4,7 @@ profile.csv, fields.xdmf), and the family writes table.json (one row a variant).
 
 import os
 from dataclasses import dataclass, replace
+from typing import Any
 
 import numpy as np
 from mpi4py import MPI
@@ -25,12 +26,13 @@ class Variant:
     case: Case
 
 
-def with_params(case, label, **changes):
+def with_params(case, label, **changes) -> Variant:
     """Variant ``label`` of ``case`` with parameter values ``changes``."""
     return Variant(label, replace(case, params=replace(case.params, **changes)))
 
 
-def run_family(variants, out, comm=MPI.COMM_WORLD, log=print, observers=None):
+def run_family(variants, out, comm=MPI.COMM_WORLD, log=print,
+               observers=None) -> tuple[list[dict[str, Any]], dict[str, dict[str, np.ndarray]]] | tuple[None, None]:
     """Run every Variant into out/LABEL; returns (rows, profiles) on rank 0
     (rows: dicts with the label, the parameters, TABLE_KEYS, 'location' and
     'max_outward_V'; profiles: {label: columns}), (None, None) elsewhere. A
@@ -43,7 +45,7 @@ def run_family(variants, out, comm=MPI.COMM_WORLD, log=print, observers=None):
     for v in variants:
         folder = os.path.join(out, v.label)
         result = run(v.case, folder, comm=comm, log=log, observers=observers(v.label) if observers else ())
-        summary = result.summary
+        summary: Any = result.summary
         if summary["status"] == "diverged":  # collective: every rank's solve failed alike
             log(f"{v.label}: diverged: {summary['message']}")
             rows.append({"label": v.label, **v.case.params.as_dict(), "geometry": v.case.geometry,
@@ -52,7 +54,7 @@ def run_family(variants, out, comm=MPI.COMM_WORLD, log=print, observers=None):
             continue
         if comm.rank != 0:
             continue
-        profile = result.profile
+        profile: Any = result.profile
         profiles[v.label] = profile
         row = {"label": v.label, **{k: summary["params"][k] for k in ("alpha", "Gamma", "V0", "M", "B", "nu",
                                                                      "e_b")},
@@ -72,7 +74,7 @@ def run_family(variants, out, comm=MPI.COMM_WORLD, log=print, observers=None):
     return (rows, profiles) if comm.rank == 0 else (None, None)
 
 
-def publish_verdict(out, verdict, comm=MPI.COMM_WORLD):
+def publish_verdict(out, verdict, comm=MPI.COMM_WORLD) -> Any:
     """Write rank 0's ``verdict`` (a scene's measured facts) to out/verdict.json
     and return it on every rank."""
     verdict = comm.bcast(verdict, root=0)

@@ -25,7 +25,7 @@ EXACT_ACCURACY, EXACT_FROM = 1e-3, 1e-3
 TIME_ACCURACY, JUDGE_RTOL = 0.05, 1e-4
 
 
-def judge_folder(folder, rerun=True):
+def judge_folder(folder, rerun=True) -> tuple[str, str]:
     """(verdict, reason) of the judge for one run folder: 'ok', or 'bad' with the
     reason, recomputed from summary.json and the fields the run wrote (its
     geometry reads them: Geometry.read_fields)."""
@@ -75,7 +75,7 @@ def _relaxation(e, law):
     return (1 - e) if law == "linear" else (1 - e) * np.abs(1 - e)
 
 
-def domain_mean(geometry, x, cells, u, law=None):
+def domain_mean(geometry, x, cells, u, law=None) -> float:
     """Mean over the domain of law(u) for the P1 field u at the nodes x of
     ``cells``, with the geometry's volume weight: on intervals 3-point
     Gauss-Legendre in each cell (exact for u R^(d-1), d <= 3; the trapezoidal

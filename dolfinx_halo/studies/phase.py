@@ -12,6 +12,7 @@ diagram."""
 
 import os
 from dataclasses import asdict, replace
+from typing import Any
 
 import numpy as np
 from mpi4py import MPI
@@ -26,7 +27,7 @@ CODES = {name: i for i, name in enumerate(LOCATIONS)} | {"not steady": -1, "unre
 
 
 def run_phase(case, out, alphas, gammas, v0s, points=(), comm=None, log=print, max_steps=20_000,
-              boundary_cells=None):
+              boundary_cells=None) -> dict[str, Any]:
     """Sweep every (alpha, Gamma, V0) from ``case`` (geometry, cells, solver,
     tolerances, other parameters); write phase.csv, summary.json and phase.png
     into ``out``; return the summary. With ``boundary_cells``, each panel's boundaries
@@ -39,7 +40,7 @@ def run_phase(case, out, alphas, gammas, v0s, points=(), comm=None, log=print, m
     geometry = case.geometry_object()
     d = geometry.dim
     params = [p for a in alphas for p in grid(replace(case.params, alpha=float(a)), Gamma=gammas, V0=v0s)]
-    rows = [list(range(k * len(v0s), (k + 1) * len(v0s))) for k in range(len(alphas) * len(gammas))]
+    rows: list = [list(range(k * len(v0s), (k + 1) * len(v0s))) for k in range(len(alphas) * len(gammas))]
     solver = case.solver or "newton"
     log(f"phase: {len(params)} steady states ({solver}) on {comm.size} rank(s), {case.geometry}, "
         f"{case.cells} cells")

@@ -2,6 +2,8 @@
 next solve: continuation from the nearest already-solved states (the sweep's paths, the
 boundaries' solver, the fit's droplets)."""
 
+from typing import Any
+
 from ..parameters import Parameters, distance
 
 
@@ -22,7 +24,7 @@ class Solved:
         if self.keep is not None:
             del self.states[self.keep:]
 
-    def newest(self):
+    def newest(self) -> Any:
         """The last state added, or None."""
         return self.states[0] if self.states else None
 

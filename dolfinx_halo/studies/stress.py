@@ -31,6 +31,7 @@ failures, and the same for the cases inside the paper's box) and prints the tabl
 
 import os
 import time
+from typing import Any
 
 import numpy as np
 from mpi4py import MPI
@@ -63,7 +64,7 @@ BOXES = {"cli": {"alpha": (0, 10), "M": (0, 20), "Gamma": (0.05, 50), "V0": (0.0
          "paper": {"alpha": (0, 1), "M": (0, 10), "Gamma": (0.1, 10), "V0": (0.1, 10), "B": (0, 1)}}
 
 
-def sample(n, seed=0, cells=40, square_cells=16, box="cli"):
+def sample(n, seed=0, cells=40, square_cells=16, box="cli") -> list[tuple[int, str, Case]]:
     """``n`` cases (index, kind, Case) from the box ``box`` (BOXES), reproducible from ``seed``."""
     rng = np.random.default_rng(seed)
     b = BOXES[box]
@@ -92,12 +93,12 @@ def sample(n, seed=0, cells=40, square_cells=16, box="cli"):
     return cases
 
 
-def in_paper_box(row):
+def in_paper_box(row) -> bool:
     """True when a case's parameters lie in the paper's box (BOXES['paper'])."""
     return all(lo <= float(row[k]) <= hi for k, (lo, hi) in BOXES["paper"].items())
 
 
-def box_counts(rows):
+def box_counts(rows) -> dict[str, Any]:
     """Points, statuses and no-answer diagnoses of the rows in the paper's box."""
     mine = [r for r in rows if in_paper_box(r)]
     return {"points": len(mine), "counts": {st: sum(r["status"] == st for r in mine) for st in (*STATUSES, "invalid")},
@@ -105,7 +106,7 @@ def box_counts(rows):
             "solver_failures": [r["index"] for r in mine if r["diagnosis"] == "solver_failure"]}
 
 
-def reached_counts(rows):
+def reached_counts(rows) -> dict[str, Any]:
     """Of the radial steady cases that found a steady state (answered, or made unresolved by what the
     start does): how many the start reaches (true), does not (false: it collapses, settles elsewhere
     or oscillates) and how many were not decided (null)."""
@@ -116,7 +117,7 @@ def reached_counts(rows):
             "null_cases": [r["index"] for r in mine if r["reached_from_start"] is None]}
 
 
-def run_one(index, kind, case, out):
+def run_one(index, kind, case, out) -> dict[str, Any]:
     """Run one case into out/cNNNN; returns its row (the run's facts)."""
     folder = os.path.join(out, f"c{index:04d}")
     wall0 = time.perf_counter()
@@ -124,7 +125,7 @@ def run_one(index, kind, case, out):
            **{k: v for k, v in case.params.as_dict().items()}, "T": case.T, "dt": case.dt, "cfl": case.cfl,
            "folder": folder}
     try:
-        summary = run(case, folder, comm=MPI.COMM_SELF, log=lambda *a, **k: None).summary
+        summary: Any = run(case, folder, comm=MPI.COMM_SELF, log=lambda *a, **k: None).summary
         diagnosis = summary.get("diagnosis") or {}
         row.update(status=summary["status"], failed_checks=",".join(summary.get("failed_checks") or []),
                    cells_used=summary["cells"], message=summary["message"][:300],
@@ -145,7 +146,7 @@ def run_one(index, kind, case, out):
     return row
 
 
-def run_stress(out, points=500, seed=0, quick=False, comm=MPI.COMM_WORLD, log=print, box="cli"):
+def run_stress(out, points=500, seed=0, quick=False, comm=MPI.COMM_WORLD, log=print, box="cli") -> dict[str, Any]:
     """Run the suite into ``out`` on cases from ``box`` (BOXES); returns its summary (every rank)."""
     if quick:
         points = min(points, 40)
@@ -156,8 +157,8 @@ def run_stress(out, points=500, seed=0, quick=False, comm=MPI.COMM_WORLD, log=pr
     log(f"stress: {len(cases)} cases on {comm.size} rank(s), seed {seed}")
     wall0 = time.perf_counter()
 
-    def judged(job):
-        row = run_one(*job, out)
+    def judged(job) -> dict[str, Any]:
+        row = run_one(*job, out)  # type: ignore[call-arg]  # (mypy: *Any fills every parameter)
         written = os.path.exists(os.path.join(row["folder"], "summary.json"))  # not if a solve raised
         verdict, reason = judge_folder(row["folder"]) if written else ("n/a", row["status"])
         row.update(judge=verdict, judge_reason=reason,
@@ -191,7 +192,7 @@ def run_stress(out, points=500, seed=0, quick=False, comm=MPI.COMM_WORLD, log=pr
     return summary
 
 
-def table(summary):
+def table(summary) -> str:
     """The printed table: counts per status and kind, and the silent failures."""
     lines = [f"{'kind':8s} " + " ".join(f"{st:>10s}" for st in (*STATUSES, "invalid"))]
     for kind, counts in summary["by_kind"].items():

@@ -17,6 +17,7 @@ the nearest states any path found. The answers are the same on any number of ran
 
 import time
 from dataclasses import dataclass, replace
+from typing import Any
 
 import numpy as np
 from mpi4py import MPI
@@ -25,7 +26,7 @@ from ..driver.probe import diagnosis_in_words
 from ..driver.result import stability_facts
 from ..io import progress
 from ..io.files import as_float
-from ..parameters import distance
+from ..parameters import Parameters, distance
 from ..schedule import map_jobs
 from .solved import Solved
 from ..simulation import run
@@ -72,7 +73,7 @@ class PointResult:
     profile: dict | None = None  # the radial profile of the state reported: r, A, e, V
 
 
-def classify(r, A, margin=1e-3):
+def classify(r, A, margin=1e-3) -> str:
     """Location of the maximum of a radial profile A(r) on [0, 1] (sorted r):
     'edge' when no value exceeds the boundary value A(1) by a relative
     ``margin`` (a flat profile included), else 'centre' when none exceeds
@@ -87,7 +88,7 @@ def classify(r, A, margin=1e-3):
     return "shell"
 
 
-def solve_point(case, model, params, starts=(), finer=None):
+def solve_point(case, model, params, starts=(), finer=None) -> PointResult:
     """The steady state of ``case`` at ``params`` on ``model`` (the run of the
     one road): Newton continued from ``starts``, converged neighbours
     [(Parameters, state of ``model``)] nearest first (none: PTC from the uniform
@@ -104,7 +105,7 @@ def solve_point(case, model, params, starts=(), finer=None):
     return point_result(result, params, case.solver or "newton", time.perf_counter() - wall0)
 
 
-def point_result(result, params, solver, wall_s):
+def point_result(result, params, solver, wall_s) -> PointResult:
     """The PointResult of one run of a sweep (its summary's peak, centre and stability)."""
     s, profile = result.summary, result.profile
     r, A = profile["r"], profile["A"]
@@ -127,7 +128,7 @@ def point_result(result, params, solver, wall_s):
                         why="" if not diagnosis else diagnosis_in_words(diagnosis)[:300], profile=profile)
 
 
-def sweep(case, points, comm=MPI.COMM_WORLD, log=None, chains=None):
+def sweep(case, points, comm=MPI.COMM_WORLD, log=None, chains=None) -> list[PointResult]:
     """Steady states of ``case`` (its geometry, cells, solver, tolerances,
     refinement and probe) at each Parameters of ``points`` (see the module
     docstring); returns the PointResults in the order of ``points`` on every
@@ -140,12 +141,13 @@ def sweep(case, points, comm=MPI.COMM_WORLD, log=None, chains=None):
     if chains is None:
         chains = [list(range(k, min(k + CHAIN, len(points)))) for k in range(0, len(points), CHAIN)]
     continued = (case.solver or "newton") in CONTINUED
-    mine = {}  # this rank's Model (built for its first point) and finer Models
+    mine: dict = {}  # this rank's Model (built for its first point) and finer Models
     wall0, done = time.perf_counter(), [0]
 
-    def walk(chain):
+    def walk(chain) -> tuple[dict[int, PointResult], dict[int, Any]]:
         model, finer = _models(mine, case, points[chain[0]])
-        results, states = {}, {}
+        results: dict[int, PointResult] = {}
+        states: dict[int, Any] = {}
         converged = Solved()  # this path's solved states on ``model``
         for k, i in enumerate(chain):
             p = points[i]
@@ -188,7 +190,7 @@ def _second_pass(case, points, results, found, comm, mine):
         return
     again = replace(case, diagnose=False)  # probed in the first pass
 
-    def redo(i):
+    def redo(i) -> PointResult | None:
         model, finer = _models(mine, case, points[i])
         near = sorted(found, key=lambda j: distance(points[j], points[i]))[:MORE_NEIGHBOURS + 1]
         r = solve_point(again, model, points[i], starts=[(points[j], found[j]) for j in near], finer=finer)
@@ -202,7 +204,7 @@ def _second_pass(case, points, results, found, comm, mine):
             results[i] = r
 
 
-def grid(base, **axes):
+def grid(base, **axes) -> list[Parameters]:
     """Parameters for every combination of the values in ``axes`` (name ->
     sequence), the first axis varying slowest, other values from ``base``."""
     names = list(axes)

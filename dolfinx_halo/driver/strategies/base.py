@@ -15,6 +15,7 @@ from typing import ClassVar
 
 from ...io import signals
 from ..checks import PSEUDO_TIME_RESIDUAL, apply_checks
+from ..result import Result
 
 
 @dataclass(frozen=True)
@@ -50,29 +51,29 @@ class Strategy:
     resolves_centre: ClassVar[bool] = False
 
     @classmethod
-    def from_options(cls, options, model, start="uniform", dt=None):
+    def from_options(cls, options, model, start="uniform", dt=None) -> "Strategy":
         """The strategy of a Case's :class:`Options`, on ``model``: ``start`` is the state a
         steady search starts from ('uniform'; 'current', the model's; 'solved',
         the model's, an answer already: certify it), ``dt`` the step in use of a
         run that goes on (resume)."""
         raise NotImplementedError
 
-    def solve(self, model, observers=(), t0=0.0, step0=0):
+    def solve(self, model, observers=(), t0=0.0, step0=0) -> Result:
         """Step ``model`` toward the answer; a Result with the strategy's own checks."""
         raise NotImplementedError
 
-    def residual_limit(self, result):
+    def residual_limit(self, result) -> float:
         """The bound of the 'residual' check of a steady answer."""
         return PSEUDO_TIME_RESIDUAL
 
-    def measured_residual(self, result):
+    def measured_residual(self, result) -> float | None:
         """The relative steady residual the strategy measured itself, or None."""
         return None
 
-    def finish(self, model, result):
+    def finish(self, model, result) -> None:
         """What a judged answer earns (nothing, by default)."""
 
-    def run(self, model, observers=(), t0=0.0, step0=0, check=True):
+    def run(self, model, observers=(), t0=0.0, step0=0, check=True) -> Result:
         """Solve, judge (with ``check``: the model's state too; else only the
         strategy's own checks), finish; returns the Result."""
         try:

@@ -63,7 +63,7 @@ class _Fields:
             self.parts.append((np.asarray(dofs)[:n], lumped_weights(system.model.ops, Zi)))
         self.volume = self.comm.allreduce(float(np.sum(self.parts[0][1])), op=MPI.SUM)
 
-    def l1(self, array):
+    def l1(self, array) -> np.ndarray:
         """(int |A|, int |e|) of a w-array."""
         local = [float(np.sum(wts * np.abs(array[dofs]))) for dofs, wts in self.parts]
         return self.comm.allreduce(np.array(local), op=MPI.SUM)
@@ -85,10 +85,10 @@ class BDF2(Strategy):
     guard: bool = True
 
     @classmethod
-    def from_options(cls, options, model, start="uniform", dt=None):
+    def from_options(cls, options, model, start="uniform", dt=None) -> "BDF2":
         return cls(T=options.T, rtol=options.rtol, dt=options.dt)  # its own steps: --dt is the largest
 
-    def solve(self, model, observers=(), t0=0.0, step0=0):
+    def solve(self, model, observers=(), t0=0.0, step0=0) -> Result:
         start = time.perf_counter()
         system = model.steady_system()
         solver = system.time_step_solver()

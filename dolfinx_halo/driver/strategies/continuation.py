@@ -9,7 +9,8 @@ from dataclasses import dataclass, field, replace
 
 
 
-from ...parameters import CONTINUED
+from ...parameters import CONTINUED, Parameters
+from ..result import Result
 from .base import Strategy
 from .newton import Newton
 
@@ -29,13 +30,13 @@ class Continuation(Strategy):
     halvings: int = 3
 
     @classmethod
-    def from_options(cls, options, model, start="uniform", dt=None, starts=()):
+    def from_options(cls, options, model, start="uniform", dt=None, starts=()) -> "Continuation":
         """A sweep's point: from ``starts`` (nearest first), else PTC from the uniform
         state; no time loop as the last resort (over demo_phase's alpha = 1 panel, 2000
         such steps found nothing continuation and PTC had missed, and cost 28 s)."""
         return cls(target=options.params, starts=list(starts), tol=options.newton_tol, stability=options.stability)
 
-    def run(self, model, observers=(), t0=0.0, step0=0, check=True):
+    def run(self, model, observers=(), t0=0.0, step0=0, check=True) -> Result:
         """Each Newton solve is judged on its own (the last of a path with every
         check); the first path that ends in a found state is the answer."""
         for n, (previous, state) in enumerate(self.starts):
@@ -58,7 +59,7 @@ class Continuation(Strategy):
                       pseudo_time_steps=self.pseudo_time_steps).run(model, observers, t0, step0, check=check)
 
 
-def parameter_path(start, end, n):
+def parameter_path(start, end, n) -> list[Parameters]:
     """n parameter steps from start to end: geometric in a parameter that is
     positive at both ends, linear otherwise; the last is ``end`` itself."""
     path = []
@@ -72,5 +73,5 @@ def parameter_path(start, end, n):
     return path + [end]
 
 
-def label(p):
+def label(p) -> str:
     return f"Gamma = {p.Gamma:.4g}, V0 = {p.V0:.4g}, alpha = {p.alpha:.4g}"

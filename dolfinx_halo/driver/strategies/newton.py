@@ -23,6 +23,7 @@ meshes), the state is certified by the Newton correction being at rounding
 
 import time
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -70,25 +71,25 @@ class Newton(Strategy):
     ptc_from_current: bool = False
 
     @classmethod
-    def from_options(cls, options, model, start="uniform", dt=None):
+    def from_options(cls, options, model, start="uniform", dt=None) -> "Newton":
         # a solved state (a refinement's) is certified by Newton from it: no time loop to fall back on
         steps = 0 if start == "solved" else 20_000 if options.max_steps is None else options.max_steps
         return cls(tol=options.newton_tol, initial="uniform" if start == "uniform" else "current",
                    stability=options.stability, cfl=options.cfl, pseudo_time_steps=steps)
 
-    def residual_limit(self, result):
+    def residual_limit(self, result) -> float:
         return max(self.tol, result.residual_limit or 0.0)
 
-    def measured_residual(self, result):
+    def measured_residual(self, result) -> float | None:
         return result.residual if result.steady else None
 
-    def finish(self, model, result):
+    def finish(self, model, result) -> None:
         if self.stability and result.steady:
             t = time.perf_counter()
             result.stability = linear_stability(model)
             result.stability["wall_s"] = time.perf_counter() - t
 
-    def solve(self, model, observers=(), t0=0.0, step0=0):
+    def solve(self, model, observers=(), t0=0.0, step0=0) -> Result:
         system = model.steady_system()
         solver = system.solver
         start = time.perf_counter()
@@ -96,6 +97,8 @@ class Newton(Strategy):
         notify(observers, model, RunState(t0, step0, 0.0), start=True)
         ref = system.reference_norm()
         tols = self.tol * ref, max(FLOOR_TOL, self.tol) * ref  # (|F| target, the floor tested for a stall)
+        how: Any  # the attempts (a list of phrases), then joined into the message
+        converged: bool | np.bool_  # as NewtonSolver.solve and the globalisation methods return it
         converged, norm, how = False, np.inf, []
         methods = self.globalisation or model.geometry.newton_globalisation
         try:
@@ -189,7 +192,7 @@ class Newton(Strategy):
         system.load()
         dt0 = self.dt0 or PTC_DT0 / max(1.0, float(model.c.Gamma.value))
 
-        def heard(step, dt, r):
+        def heard(step, dt, r) -> None:
             notify(observers, model, RunState(t0, step0 + result.iterations + step, dt, residual=r / ref))
 
         converged, steps, norm = system.solver.ptc(tols[0], dt0, max_steps=self.max_ptc, observer=heard,
@@ -233,7 +236,7 @@ class _StepsOnly:
             self.observer(model, state)
 
 
-def linear_stability(model, nev=12):
+def linear_stability(model, nev=12) -> dict[str, Any]:
     """Growth rates of small perturbations of the model's steady state (the
     'stability' entry of summary.json; see dolfinx_halo.solvers.stability), on
     the mesh the geometry says (Geometry.growth_rates_on: a graded radial state

@@ -58,11 +58,11 @@ class PseudoTime(Strategy):
     steady_residual: float | None = None
 
     @classmethod
-    def from_options(cls, options, model, start="uniform", dt=None):
+    def from_options(cls, options, model, start="uniform", dt=None) -> "PseudoTime":
         return cls(dt=dt or options.dt or step_size(model, options.cfl or CFL), tol=options.tol, T_max=options.T_max,
                    max_steps=options.max_steps, steady_residual=PSEUDO_TIME_RESIDUAL)
 
-    def solve(self, model, observers=(), t0=0.0, step0=0):
+    def solve(self, model, observers=(), t0=0.0, step0=0) -> Result:
         start = time.perf_counter()
         initial = model.snapshot()
         t_stop = t0 + self.T_max / min(1.0, float(model.c.Gamma.value))

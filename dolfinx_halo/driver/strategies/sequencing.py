@@ -14,7 +14,7 @@ DEEPEN = (1e-2, 1e-3, 1e-4, 1e-5, 1e-6)
 COARSENING, COARSE_CELLS = 2, 32
 
 
-def deepen(newton, model, tols, result):
+def deepen(newton, model, tols, result) -> tuple[bool, float, str]:
     """A mesh that leaves out a singular centre, reached from outside in: PTC on the
     mesh ending at DEEPEN[0], then Newton on each mesh reaching a decade deeper from
     the coarser state's power laws (Geometry.transfer), last on the model's own."""
@@ -42,7 +42,7 @@ def deepen(newton, model, tols, result):
     return True, system.solver.residual_norm(), f"deepening the inner end to {target:g} ({', '.join(words)} " \
                                                   f"iterations)"
 
-def via_uniform(newton, model, tols, result):
+def via_uniform(newton, model, tols, result) -> tuple[bool | np.bool_, float, str]:
     """A graded mesh's state from the uniform mesh's at 1 / VIA_UNIFORM_COARSENING of
     its cells (PTC there costs little), moved across (Geometry.transfer) and solved
     by Newton: a regular centre needs no deepening."""
@@ -55,13 +55,13 @@ def via_uniform(newton, model, tols, result):
     return converged, norm, f"from the uniform mesh's state ({found.iterations} iterations), {its} iterations"
 
 
-def coarse_applies(model):
+def coarse_applies(model) -> bool:
     """Whether 'coarse' has a coarser mesh to start from: COARSE_CELLS or more there, and
     states that move between meshes (Geometry.moves_states)."""
     return model.cells // COARSENING >= COARSE_CELLS and model.geometry.moves_states(model)
 
 
-def coarse(newton, model, tols, result):
+def coarse(newton, model, tols, result) -> tuple[bool | np.bool_, float, str]:
     """The state of the mesh of 1 / COARSENING of the cells (found by this strategy
     from the uniform state there: recursively coarser first), moved across
     (Geometry.transfer) and solved by Newton."""
@@ -76,7 +76,7 @@ def coarse(newton, model, tols, result):
     return converged, norm, f"from the state on {coarse.cells} cells ({found.message}), {its} iterations"
 
 
-def moved_and_solved(source, model, tols, result):
+def moved_and_solved(source, model, tols, result) -> tuple[bool | np.bool_, int, float]:
     """The state of ``source`` moved to ``model`` (Geometry.transfer, V solved), then
     Newton there: (converged, iterations, |F|)."""
     model.geometry.transfer(source, model)

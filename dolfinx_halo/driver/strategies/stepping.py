@@ -3,7 +3,7 @@
 import time
 
 from ...solvers import SolverError
-from ..result import RunState, notify
+from ..result import Result, RunState, notify
 
 
 class Stepper:
@@ -13,7 +13,7 @@ class Stepper:
         self.model, self.result, self.observers = model, result, observers
         self.t, self.step = t0, step0
 
-    def take(self, h, dt_in_use=None):
+    def take(self, h, dt_in_use=None) -> float:
         if not self.t + h > self.t:  # the step is below the rounding of T: the loop would never end
             raise SolverError(f"step {self.step + 1} at T = {self.t:.6g}: dT = {h:.3g} is below the rounding "
                               f"of T (the rates of this case differ by too much; check its parameters)")
@@ -28,7 +28,7 @@ class Stepper:
         notify(self.observers, self.model, RunState(self.t, self.step, dt_in_use or h, rates))
         return max(rates)
 
-    def finish(self, dt, start):
+    def finish(self, dt, start) -> Result:
         r = self.result
         r.t_end, r.steps, r.dt = self.t, self.step, dt
         r.wall_s = time.perf_counter() - start

@@ -43,10 +43,10 @@ class Transient(Strategy):
     time_accuracy: bool = True
 
     @classmethod
-    def from_options(cls, options, model, start="uniform", dt=None):
+    def from_options(cls, options, model, start="uniform", dt=None) -> "Transient":
         return cls(dt=dt or options.dt or step_size(model, options.cfl or CFL), T=options.T)
 
-    def solve(self, model, observers=(), t0=0.0, step0=0):
+    def solve(self, model, observers=(), t0=0.0, step0=0) -> Result:
         start_state = model.snapshot() if self.time_accuracy and model.geometry.reruns_for_time_accuracy else None
         result = self._march(model, observers, t0, step0)
         if (start_state is not None and result.status == "completed" and not result.checks

@@ -33,6 +33,7 @@ orders are tested.
 """
 
 import os
+from typing import Any
 
 import numpy as np
 from mpi4py import MPI
@@ -46,7 +47,7 @@ from .steady import HALO, PARAMS, halo_rows, steady_rows
 TARGETS = (1e-3, 1e-4, 1e-5)
 
 
-def run_bench(out, quick=False, comm=MPI.COMM_WORLD, log=print):
+def run_bench(out, quick=False, comm=MPI.COMM_WORLD, log=print) -> dict[str, Any]:
     """Every case x method x resolution; writes bench.csv, summary.json and bench.png into
     ``out``; returns the summary. The radial parts (steady, halo, fit: one process each, as
     the radial runs are) are the scheduler's jobs, one rank each (its own core: the times are
@@ -76,7 +77,7 @@ def run_bench(out, quick=False, comm=MPI.COMM_WORLD, log=print):
 
 def _table(rows):
     """bench.csv's rows: case, method, cells, dt (empty: steady), wall_s, solve_s, error, order, status, value."""
-    def order(r):
+    def order(r) -> str:
         o = r.get("order")
         return "" if o is None or not np.isfinite(o) else f"{o:.4f}"
     return [{"case": r["case"], "method": r["method"], "cells": r["cells"], "dt": r.get("dt", ""),
@@ -85,7 +86,7 @@ def _table(rows):
             for r in rows]
 
 
-def time_to_error(rows):
+def time_to_error(rows) -> dict[str, dict[str, float | None]]:
     """{'case | method': {target: seconds to reach it (log-log interpolation), or None}}:
     solve time of the steady methods (each a family of resolutions); for the merge,
     whole-run time of each series (a family of step sizes), against the relative
@@ -99,7 +100,7 @@ def time_to_error(rows):
         mine.sort(key=lambda r: r[timing])
         errors = np.array([r["error"] for r in mine])
         times = np.array([r[timing] for r in mine])
-        entry = {}
+        entry: dict[str, float | None] = {}
         for target in TARGETS:
             reach = np.flatnonzero(errors <= target)
             if reach.size == 0:

@@ -12,11 +12,12 @@ halo (alpha 0.1, Gamma 2.5, V0 1); the bootstrap of one; alpha = 0.001's verdict
 
 import time
 from dataclasses import replace
+from typing import Any
 
 import numpy as np
 
 from ...parameters import Parameters
-from ..fit import bootstrap, droplets, fit, synthetic_profile
+from ..fit import Profile, bootstrap, droplets, fit, synthetic_profile
 
 FIT_TRUTH = Parameters(alpha=0.15, Gamma=3.1, V0=0.8)
 NAMES = ("Gamma", "V0", "alpha")
@@ -24,7 +25,7 @@ SYNTHETIC_CELLS = 800
 SEEDS = 10
 
 
-def fit_rows(quick, log):
+def fit_rows(quick, log) -> tuple[list[dict[str, Any]], dict[str, Any] | None]:
     """The rows of the fit's work-precision (and, unless ``quick``, the targets' summary)."""
     clean = synthetic_profile(FIT_TRUTH, points=60, noise=0.0, scale=250.0, cells=SYNTHETIC_CELLS)
     rows, previous = [], None
@@ -59,9 +60,11 @@ def _facts(result, truth):
                                             "verdict_spread": result.spreads[n]} for n in NAMES}}
 
 
-def targets(log):
+def targets(log) -> dict[str, Any]:
     """{'one', 'three' per noise model: per-seed facts and their summary, 'bootstrap', 'alpha_0.001'}."""
-    out = {}
+    out: dict[str, Any] = {}
+    clean: list[Profile] | Profile
+    result: Any  # a FitResult (its intervals: a dict here)
     clean_one = synthetic_profile(FIT_TRUTH, points=60, noise=0.0, scale=250.0, cells=SYNTHETIC_CELLS,
                                   radius_um=10.0, name="droplet_10um")
     clean_three = droplets(FIT_TRUTH, [10.0, 15.0, 20.0], points=60, noise=0.0, scale=250.0, cells=SYNTHETIC_CELLS)

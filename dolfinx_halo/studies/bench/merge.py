@@ -6,6 +6,7 @@ centre event over the levels of the graded meshes."""
 import os
 import time
 from dataclasses import replace
+from typing import Any
 
 import numpy as np
 
@@ -17,12 +18,12 @@ MERGE_RTOLS, RTOL_RATIO = (1e-3, 1.25e-4, 1.5625e-5), 8.0
 MERGE_CFL = (1.0, 0.5, 0.25)
 
 
-def merge_rows(out, quick, comm, log):
+def merge_rows(out, quick, comm, log) -> tuple[list[dict[str, Any]], dict[str, dict[str, Any]]]:
     """Rows of the merge series and their limits {series: {extrapolated, observed_order, ...}}."""
     base = replace(MERGE_CASE, **(QUICK_MERGE if quick else {}))
-    rows = []
+    rows: list[dict[str, Any]] = []
 
-    def one(series, case, label, dt=""):
+    def one(series, case, label, dt="") -> None:
         start = time.perf_counter()
         folder = os.path.join(out, "runs", f"merge_{len(rows)}")
         m = merge_run(case, folder, comm, log=lambda *a: None)
@@ -36,6 +37,7 @@ def merge_rows(out, quick, comm, log):
 
     for k in RESOLUTIONS:
         one("h", replace(base, cells=base.cells * k), f"bdf2 rtol {base.rtol:g}")
+    r: Any  # a tolerance, then a row
     for r in MERGE_RTOLS:
         one("rtol", replace(base, rtol=r), f"bdf2 rtol {r:g}")
     for f in MERGE_CFL:

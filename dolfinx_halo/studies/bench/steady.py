@@ -2,6 +2,7 @@
 sphere, disk, ball) and the sphere halo against a self-converged reference."""
 
 import time
+from typing import Any
 
 import numpy as np
 from dolfinx import fem
@@ -44,7 +45,7 @@ def _quiet(*args, **kwargs):
     pass
 
 
-def relative_l2_error(model, exact_A):
+def relative_l2_error(model, exact_A) -> float:
     """|A - exact| / |exact| in the volume-weighted L2 norm."""
     ops = model.ops
     num = fem.assemble_scalar(fem.form((model.A - exact_A) ** 2 * ops.J * ops.dx))
@@ -53,7 +54,7 @@ def relative_l2_error(model, exact_A):
     return float(np.sqrt(num / den))
 
 
-def measure(geometry, method, cells, tol=1e-10, comm=MPI.COMM_SELF):
+def measure(geometry, method, cells, tol=1e-10, comm=MPI.COMM_SELF) -> dict[str, Any]:
     """One row: the closed-form case solved by ``method`` on ``cells`` cells
     (a pseudo-time search to mean rates ``tol``)."""
     label, solver, degree = method
@@ -61,7 +62,7 @@ def measure(geometry, method, cells, tol=1e-10, comm=MPI.COMM_SELF):
     result = run(_case(geometry, PARAMS, cells, degree, solver, tol=tol, T_max=300.0,
                        cfl=get_geometry(geometry).pseudo_time_cfl), comm=comm, log=_quiet)
     wall = time.perf_counter() - start
-    model = result.model
+    model: Any = result.model
     r = model.geometry.distance_expression(model.ops)
     error = relative_l2_error(model, exact.density_alpha0(r, PARAMS.Gamma, PARAMS.V0, PARAMS.B, model.geometry.dim))
     return {"case": f"alpha0 {geometry}", "method": label, "cells": cells, "wall_s": wall,
@@ -69,7 +70,8 @@ def measure(geometry, method, cells, tol=1e-10, comm=MPI.COMM_SELF):
             "failed_checks": result.failed_checks}
 
 
-def radial_state(geometry, params, cells, degree, factorisation=None, comm=MPI.COMM_SELF):
+def radial_state(geometry, params, cells, degree, factorisation=None,
+                 comm=MPI.COMM_SELF) -> tuple[dict[str, Any], np.ndarray, np.ndarray]:
     """(row facts, sorted dof coordinates, A there) of a Newton steady state;
     ``factorisation`` overrides the direct solver package of every solve."""
     from petsc4py import PETSc
@@ -82,17 +84,18 @@ def radial_state(geometry, params, cells, degree, factorisation=None, comm=MPI.C
         start = time.perf_counter()
         result = run(_case(geometry, params, cells, degree, "newton"), comm=comm, log=_quiet)
         wall = time.perf_counter() - start
-        model = result.model
+        model: Any = result.model
     finally:
         for key in keys:
             PETSc.Options().delValue(key)
+    profile: Any  # (never None on one process)
     profile = radial_profile({"A": model.A})  # sorted by R (one process)
     facts = {"cells": cells, "wall_s": wall, "solve_s": result.wall_s, "status": result.status,
              "failed_checks": result.failed_checks}
     return facts, profile["r"], profile["A"]
 
 
-def nested_l2_error(coarse, degree, fine, fine_degree, d):
+def nested_l2_error(coarse, degree, fine, fine_degree, d) -> float:
     """Relative, volume-weighted L2 distance of two Lagrange fields on nested
     uniform interval meshes of [0, 1] (each (sorted nodes, values)), exact up
     to rounding: Gauss points of the fine cells, weight R^(d-1)."""
@@ -102,7 +105,8 @@ def nested_l2_error(coarse, degree, fine, fine_degree, d):
     xq = ((np.arange(n)[:, None] + (g[None, :] + 1.0) / 2.0) / n).ravel()
     wq = np.tile(w / 2.0, n) / n * xq ** (d - 1)
     ref = _lagrange(xf, vf, fine_degree, xq)
-    return float(np.sqrt(np.sum(wq * (_lagrange(*coarse, degree, xq) - ref) ** 2) / np.sum(wq * ref ** 2)))
+    return float(np.sqrt(np.sum(wq * (_lagrange(*coarse, degree, xq) - ref) ** 2)  # type: ignore[call-arg]
+                         / np.sum(wq * ref ** 2)))
 
 
 def _lagrange(nodes, values, k, x):
@@ -119,7 +123,7 @@ def _lagrange(nodes, values, k, x):
     return out
 
 
-def halo_rows(quick, log):
+def halo_rows(quick, log) -> tuple[list[dict[str, Any]], dict[str, Any]]:
     """The halo case: every method and resolution against the reference, and the
     reference's own error (Richardson from half its cells, P2: order 3)."""
     cells_ref = QUICK_REFERENCE_CELLS if quick else REFERENCE_CELLS
@@ -145,13 +149,13 @@ def halo_rows(quick, log):
     return rows, {"cells": cells_ref, "degree": 2, "error_estimate": ref_error}
 
 
-def steady_rows(quick, log):
+def steady_rows(quick, log) -> list[dict[str, Any]]:
     """Every closed-form series (each resolution against the exact A; the
     observed order between successive certified resolutions)."""
     rows = []
     for geometry, methods, many, few, tol in SERIES:
         for method in methods:
-            previous = None
+            previous: tuple[float, int] | None = None
             for cells in few if quick else many:
                 row = measure(geometry, method, cells, tol)
                 backed = row["status"] == "steady"  # every check passed

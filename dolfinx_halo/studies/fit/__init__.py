@@ -16,6 +16,7 @@ parametric bootstrap of the standard errors (:func:`bootstrap`) and the files
 import math
 import time
 from dataclasses import dataclass, replace
+from typing import Any
 
 import numpy as np
 from mpi4py import MPI
@@ -64,7 +65,7 @@ class FitResult:
     summary: dict | None = None  # fit.json's dict, once written (report.write)
 
 
-def check_request(profiles, names, base=None):
+def check_request(profiles, names, base=None) -> None:
     """Raise ValueError (one line) for a fit that cannot be made: an unknown or
     repeated parameter name, no profile, fewer points than unknowns, some
     droplets with a radius and some without, an initial value (``base``)
@@ -93,7 +94,7 @@ def check_request(profiles, names, base=None):
 
 
 def fit(profiles, geometry="sphere", names=("Gamma", "V0", "alpha"), base=None, cells=CELLS, starts=search.STARTS,
-        factors=search.GRID_FACTORS, profile_intervals=True, log=None, comm=MPI.COMM_SELF):
+        factors=search.GRID_FACTORS, profile_intervals=True, log=None, comm=MPI.COMM_SELF) -> FitResult:
     """Least squares of ``profiles`` over the parameters ``names`` of the steady
     states of ``geometry`` (the others and the initial values from ``base``,
     Parameters; default the model's defaults); returns a :class:`FitResult`,
@@ -135,7 +136,7 @@ def _result(problem, theta, runs, grid, wall0, profile_intervals=True):
                      intervals=found, spreads=widths)
 
 
-def bootstrap(result, refits=100, seed=1, comm=MPI.COMM_SELF):
+def bootstrap(result, refits=100, seed=1, comm=MPI.COMM_SELF) -> dict[str, Any]:
     """The parametric bootstrap of ``result``: ``refits`` data sets made from the
     fitted profiles plus Gaussian noise of the fit's sigma (sigma / sqrt(w) a
     point; replicate k drawn from the generator seeded (seed, k)), each refitted by
@@ -151,7 +152,7 @@ def bootstrap(result, refits=100, seed=1, comm=MPI.COMM_SELF):
     fitted = [s * A for s, (A, _, _) in zip(result.scales, problem.state(result.theta))]
     sigma = result.stats["sigma"]
 
-    def refit(k):
+    def refit(k) -> np.ndarray | None:
         rng = np.random.default_rng([seed, k])
         problem.profiles = [replace(p, intensity=f + sigma / np.sqrt(np.maximum(p.weight, 1e-300))
                                     * rng.standard_normal(len(f)) * (p.weight > 0))
@@ -164,6 +165,7 @@ def bootstrap(result, refits=100, seed=1, comm=MPI.COMM_SELF):
             problem.profiles = data
         return found["theta"][:len(problem.names)] if found["success"] else None
     every = map_jobs(refit, range(refits), comm)
+    thetas: list | np.ndarray
     thetas, failed = [t for t in every if t is not None], sum(t is None for t in every)
     thetas = np.array(thetas)
     std = {n: float(np.std(thetas[:, j], ddof=1)) for j, n in enumerate(problem.names)} if len(thetas) > 1 else {}

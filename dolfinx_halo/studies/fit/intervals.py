@@ -20,6 +20,7 @@ only, or not at all.
 """
 
 import math
+from typing import Any
 
 import numpy as np
 
@@ -31,7 +32,7 @@ MAX_STEPS = 14
 OPEN_BEYOND = 3.0
 
 
-def profile_interval(problem, theta, j, cost_min, s2, first_step):
+def profile_interval(problem, theta, j, cost_min, s2, first_step) -> tuple[float | None, float | None, int]:
     """(low, high) of ln p_j, None for an end that is open (see the module docstring),
     and the local searches it took."""
     lo, hi = problem.bounds()
@@ -61,7 +62,7 @@ def profile_interval(problem, theta, j, cost_min, s2, first_step):
     return ends[0], ends[1], searches
 
 
-def intervals(problem, theta, cost_min, s2, relative_se):
+def intervals(problem, theta, cost_min, s2, relative_se) -> dict[str, dict[str, Any]]:
     """{name: {'low', 'high' (values, None: open), 'searches'}} of every fitted parameter."""
     out = {}
     for j, name in enumerate(problem.names):
@@ -72,7 +73,7 @@ def intervals(problem, theta, cost_min, s2, relative_se):
     return out
 
 
-def interval_width(estimate, interval):
+def interval_width(estimate, interval) -> float:
     """The larger of ln(high / estimate) and ln(estimate / low); inf where an end is open."""
     if interval["low"] is None or interval["high"] is None:
         return math.inf

@@ -18,6 +18,7 @@ interpolant of the nodes.
 
 import math
 from dataclasses import replace
+from typing import Any
 
 import numpy as np
 from mpi4py import MPI
@@ -27,6 +28,7 @@ from ...geometry import RADIAL
 from ...io import progress
 from ...model import Model
 from ...model.sensitivity import sensitivities
+from ...parameters import Parameters
 from ..solved import Solved
 from ...simulation import run
 from ...solvers import SolverError
@@ -63,25 +65,25 @@ class Problem:
 
     # -- parameters -------------------------------------------------------------
     @property
-    def size(self):
+    def size(self) -> int:
         return len(self.names) + len(self.profiles)
 
-    def bounds(self):
+    def bounds(self) -> tuple[np.ndarray, np.ndarray]:
         lo = [math.log(FITTABLE[n][0]) for n in self.names] + [-np.inf] * len(self.profiles)
         hi = [math.log(FITTABLE[n][1]) for n in self.names] + [np.inf] * len(self.profiles)
         return np.array(lo), np.array(hi)
 
-    def params(self, theta, k=0):
+    def params(self, theta, k=0) -> Parameters:
         """The Parameters of droplet k at theta."""
         values = {n: float(math.exp(t)) for n, t in zip(self.names, theta)}
         p = replace(self.base, **values)
         return replace(p, V0=p.V0 * self.ratio[k]) if self.ratio[k] != 1.0 else p
 
-    def scales(self, theta):
+    def scales(self, theta) -> np.ndarray:
         return np.exp(np.asarray(theta)[len(self.names):])
 
     # -- states -------------------------------------------------------------------
-    def state(self, theta):
+    def state(self, theta) -> list[tuple[np.ndarray, dict[str, np.ndarray], dict[str, Any]]]:
         """[(A at the data's radii, {name: dA/dname there}, summary) per droplet] at
         theta (cached for the last point); SolverError where a steady state or a
         sensitivity is not found, or a data point lies in a singular centre's core."""
@@ -108,12 +110,12 @@ class Problem:
         # V0 is the first droplet's: droplet k's V0 is ratio_k V0, the same relative change
         return A, {n: self.P[k] @ dA[n]["A"] for n in self.names}, result.summary
 
-    def residuals(self, theta):
+    def residuals(self, theta) -> np.ndarray:
         s = self.scales(theta)
         return np.concatenate([w * (p.intensity - s[k] * A) for k, (p, w, (A, _, _))
                                in enumerate(zip(self.profiles, self.sqrt_w, self.state(theta)))])
 
-    def jacobian(self, theta):
+    def jacobian(self, theta) -> np.ndarray:
         """d residuals / d theta (n x size): theta are logarithms, so the columns are
         -sqrt(w) s p dA/dp and -sqrt(w) s A."""
         s, n_names = self.scales(theta), len(self.names)
@@ -127,7 +129,7 @@ class Problem:
             blocks.append(block)
         return np.vstack(blocks)
 
-    def best_scales(self, theta):
+    def best_scales(self, theta) -> np.ndarray:
         """theta with each droplet's scale the least-squares one at its state:
         s_k = sum(w I A) / sum(w A^2)."""
         theta = np.array(theta, float)
@@ -137,7 +139,7 @@ class Problem:
         return theta
 
 
-def interpolation_matrix(nodes, points):
+def interpolation_matrix(nodes, points) -> np.ndarray:
     """The (len(points), len(nodes)) matrix of the P1 interpolant at ``points`` of the
     values at ``nodes`` (1D, in any order); points beyond the nodes take the nearest end."""
     order = np.argsort(nodes)

@@ -33,7 +33,7 @@ class Profile:
         check(self)
 
 
-def check(profile):
+def check(profile) -> None:
     """Raise ValueError (one line, naming the profile) for data a fit cannot use."""
     name, R, I, w = profile.name, profile.R, profile.intensity, profile.weight
     if not (len(R) == len(I) == len(w)):
@@ -56,7 +56,7 @@ def _first_bad(values):
     return int(np.flatnonzero(~np.isfinite(values))[0])
 
 
-def read_profile(path, radius_um=None):
+def read_profile(path, radius_um=None) -> Profile:
     """The Profile in the CSV file ``path`` (see the module docstring); r in
     micrometres when ``radius_um`` is given. ValueError (one line) for a file
     that is missing, has no r or intensity column, or holds a value that is not
@@ -97,7 +97,7 @@ def _is_number(row, k):
         return False
 
 
-def write_profile(path, profile):
+def write_profile(path, profile) -> None:
     """Write ``profile`` as a profile file (r in micrometres if it has a radius)."""
     r = profile.R * profile.radius_um if profile.radius_um else profile.R
     with open(path, "w", newline="") as f:

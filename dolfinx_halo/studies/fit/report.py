@@ -6,6 +6,7 @@ droplet's fitted case, re-runnable with ``solve --config``)."""
 import math
 import os
 from dataclasses import replace
+from typing import Any
 
 import numpy as np
 
@@ -14,7 +15,7 @@ from ...io.files import write_csv, write_json
 from .statistics import verdict
 
 
-def summary(result, bootstrap=None):
+def summary(result, bootstrap=None) -> dict[str, Any]:
     """fit.json's dict of a FitResult."""
     problem, stats = result.problem, result.stats
     names = problem.names
@@ -60,7 +61,7 @@ def _values(problem, theta):
     return values
 
 
-def write(result, out, comm, bootstrap=None):
+def write(result, out, comm, bootstrap=None) -> dict[str, Any]:
     """Write fit.json, fitted.csv, fit.png and case.json into ``out``; returns fit.json's dict."""
     data = summary(result, bootstrap)
     problem = result.problem
@@ -68,7 +69,7 @@ def write(result, out, comm, bootstrap=None):
         os.makedirs(out, exist_ok=True)
     write_json(os.path.join(out, "fit.json"), data, comm)
     states = problem.state(result.theta)
-    columns = {"droplet": [], "R": [], "intensity": [], "weight": [], "model": [], "residual": []}
+    columns: dict[str, list] = {"droplet": [], "R": [], "intensity": [], "weight": [], "model": [], "residual": []}
     for k, (p, (A, _, _), s) in enumerate(zip(problem.profiles, states, result.scales)):
         columns["droplet"] += [k] * len(p.R)
         columns["R"] += list(p.R)
@@ -85,7 +86,7 @@ def write(result, out, comm, bootstrap=None):
     return data
 
 
-def plot(result, path):
+def plot(result, path) -> None:
     """The data and the fitted profiles (top), the residuals (bottom)."""
     import matplotlib
 

@@ -14,6 +14,7 @@ is kept.
 
 import itertools
 import math
+from typing import Any
 
 import numpy as np
 from mpi4py import MPI
@@ -30,7 +31,7 @@ SAME = 1e-6
 TOLERANCES = {"ftol": 1e-12, "xtol": 1e-10, "gtol": 1e-12}
 
 
-def cost(problem, theta):
+def cost(problem, theta) -> float | None:
     """1/2 |r|^2 at theta, None where there is no steady state."""
     try:
         r = problem.residuals(theta)
@@ -39,12 +40,13 @@ def cost(problem, theta):
     return 0.5 * float(r @ r)
 
 
-def grid_starts(problem, theta0, starts=STARTS, factors=GRID_FACTORS):
+def grid_starts(problem, theta0, starts=STARTS,
+                factors=GRID_FACTORS) -> tuple[list[np.ndarray], list[tuple[np.ndarray, float | None]]]:
     """The ``starts`` cheapest points of the coarse grid around theta0 (each with
     its best scales), and the grid [(theta, cost or None)]."""
     lo, hi = problem.bounds()
     n = len(problem.names)
-    grid = []
+    grid: list[tuple[np.ndarray, Any]] = []  # (theta, cost or None)
     for combo in itertools.product(factors, repeat=n):
         theta = np.array(theta0, float)
         theta[:n] = np.clip(theta[:n] + np.log(combo), lo[:n], hi[:n])
@@ -60,7 +62,7 @@ def grid_starts(problem, theta0, starts=STARTS, factors=GRID_FACTORS):
     return [theta for theta, _ in ranked[:starts]], grid
 
 
-def local(problem, theta0, max_nfev=60, fixed=None):
+def local(problem, theta0, max_nfev=60, fixed=None) -> dict[str, Any]:
     """The local least-squares search from theta0: {'theta', 'cost', 'nfev', 'njev',
     'message', 'success'}; ``fixed`` = (j, value) holds theta_j at value (a profile
     likelihood's constrained minimum)."""
@@ -77,12 +79,12 @@ def local(problem, theta0, max_nfev=60, fixed=None):
     penalty = math.sqrt(2 * FAILED_COST * max(c0, 1e-30))
     n = sum(len(p.R) for p in problem.profiles)
 
-    def full(x):
+    def full(x) -> np.ndarray:
         theta = theta0.copy()
         theta[free] = x
         return theta
 
-    def fun(x):
+    def fun(x) -> np.ndarray:
         try:
             return problem.residuals(full(x))
         except SolverError:
@@ -90,7 +92,7 @@ def local(problem, theta0, max_nfev=60, fixed=None):
             r[0] = penalty
             return r
 
-    def jac(x):
+    def jac(x) -> np.ndarray:
         try:
             return problem.jacobian(full(x))[:, free]
         except SolverError:
@@ -104,12 +106,13 @@ def local(problem, theta0, max_nfev=60, fixed=None):
             "message": str(out.message), "success": bool(out.status > 0) and final is not None}
 
 
-def search(problem, theta0, starts=STARTS, factors=GRID_FACTORS, comm=MPI.COMM_SELF):
+def search(problem, theta0, starts=STARTS, factors=GRID_FACTORS,
+           comm=MPI.COMM_SELF) -> tuple[dict[str, Any], list[dict[str, Any]], list[tuple[np.ndarray, float | None]]]:
     """(best local search, [every local search with its start], grid) from the grid's starts,
     each local search a job of the scheduler over ``comm`` (every rank holds the problem)."""
     points, grid = grid_starts(problem, theta0, starts, factors)
 
-    def from_start(theta):
+    def from_start(theta) -> dict[str, Any]:
         return {**local(problem, theta), "start": theta}
     runs = map_jobs(from_start, points, comm)
     good = [r for r in runs if r["cost"] is not None]

@@ -14,6 +14,8 @@ below DETERMINED is determined, above UNDETERMINED not determined (a one-sigma
 range wider than a factor e^0.5 = 1.65), poorly determined between.
 """
 
+from typing import Any
+
 import numpy as np
 
 DETERMINED, UNDETERMINED = 0.1, 0.5
@@ -21,7 +23,7 @@ DETERMINED, UNDETERMINED = 0.1, 0.5
 RANK_TOL = 1e-10
 
 
-def gauss_newton(J, r, labels, parameters=None):
+def gauss_newton(J, r, labels, parameters=None) -> dict[str, Any]:
     """{'covariance', 'correlation', 'labels', 'relative_standard_errors',
     'singular_values', 'combinations', 'sigma', 'dof'} of the fit (see the module
     docstring); ``labels`` names J's columns, the first ``parameters`` of which
@@ -73,7 +75,7 @@ def _full(keep, Vt):
     return np.all(np.abs(Vt[~keep]) < 1e-8, axis=0)
 
 
-def verdict(spread):
+def verdict(spread) -> str:
     """'determined', 'poorly determined' or 'not determined' of a parameter whose
     logarithm's spread (its relative standard error, or the half-width of its
     profile interval in ln units) is ``spread``."""
@@ -82,12 +84,12 @@ def verdict(spread):
     return "determined" if spread <= DETERMINED else "poorly determined"
 
 
-def combination_words(combination):
+def combination_words(combination) -> str:
     """e.g. 'alpha^1 Gamma^-0.32'."""
     return " ".join(f"{lab}^{x:g}" for lab, x in combination["exponents"].items())
 
 
-def in_words(estimates, stats, names, intervals=None, widths=None):
+def in_words(estimates, stats, names, intervals=None, widths=None) -> str:
     """The fit's verdict on each fitted parameter (from its profile interval where
     ``intervals`` has one, its relative standard error otherwise) and on the
     combinations the data determine poorly or not at all, in plain words."""

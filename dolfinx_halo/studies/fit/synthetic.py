@@ -3,6 +3,7 @@ noise, sampled like a measured profile (the fit's own checks, on a mesh other
 than the fit's)."""
 
 from dataclasses import replace
+from typing import Any
 
 import numpy as np
 from mpi4py import MPI
@@ -17,7 +18,7 @@ from .profiles import Profile
 
 
 def synthetic_profile(params, geometry="sphere", points=60, noise=0.03, scale=1.0, seed=0, cells=800,
-                      radius_um=None, name="synthetic"):
+                      radius_um=None, name="synthetic") -> Profile:
     """A Profile of ``points`` radii evenly spaced on [0, 1] (r in micrometres if
     ``radius_um``), intensity = scale A + noise scale max(A) N(0, 1) (noise of the
     same size at every point, seeded), weights 1; A the steady state of
@@ -28,7 +29,7 @@ def synthetic_profile(params, geometry="sphere", points=60, noise=0.03, scale=1.
         result = run(case, comm=MPI.COMM_SELF, log=lambda *a, **k: None)
     if not result.steady:
         raise SolverError(f"no steady state for the synthetic profile: {result.status}")
-    model = result.model
+    model: Any = result.model
     R = np.linspace(0.0, 1.0, points)
     A = interpolation_matrix(model.Q.tabulate_dof_coordinates()[:, 0], R) @ model.A.x.array
     rng = np.random.default_rng(seed)
@@ -36,7 +37,7 @@ def synthetic_profile(params, geometry="sphere", points=60, noise=0.03, scale=1.
     return Profile(R=R, intensity=intensity, weight=np.ones(points), radius_um=radius_um, name=name)
 
 
-def droplets(params, radii_um, reference_um=None, **options):
+def droplets(params, radii_um, reference_um=None, **options) -> list[Profile]:
     """Synthetic profiles of droplets of ``radii_um`` sharing v0 / lambda: V0 of
     ``params`` is that of a droplet of radius ``reference_um`` (default the first),
     droplet k's is V0 reference / r_k; each its own seed (seed + k)."""

@@ -25,6 +25,7 @@ files (fields, frames, steady/).
 
 import os
 from dataclasses import replace
+from typing import Any
 
 import numpy as np
 from mpi4py import MPI
@@ -51,7 +52,7 @@ MERGE_CASE = Case(
     rtol=1e-4,  # adaptive BDF2 of the coupled system
     output_interval=0.25,
 )
-QUICK_MERGE = {"cells": 16}
+QUICK_MERGE: dict[str, Any] = {"cells": 16}
 #: the relaxation family: cells times these; its time bar: the middle one at rtol times RTOL_FACTOR
 RESOLUTIONS = (1, 2, 4)
 #: the centre-event family: the indicator's threshold, the levels, the smallest cell of the finest,
@@ -62,9 +63,9 @@ THETA, CENTRE_LEVELS, CENTRE_H_MIN, CENTRE_STEP, CENTRE_T, CENTRE_AFTER = 0.25, 
 FRAMES = (0.0, 0.5, 1.0, 2.0, 4.0, 6.0)
 
 
-def family(case):
+def family(case) -> list[tuple[str, str, Case, float]]:
     """The runs of the scene: (name, kind, case, relative cost), the costliest first."""
-    jobs = [(f"relax_{case.cells * k}", "relax", replace(case, cells=case.cells * k), k ** 2 * k)
+    jobs: list = [(f"relax_{case.cells * k}", "relax", replace(case, cells=case.cells * k), k ** 2 * k)
             for k in RESOLUTIONS]
     middle = RESOLUTIONS[len(RESOLUTIONS) // 2]
     jobs.append(("time_bar", "relax", replace(case, cells=case.cells * middle, rtol=case.rtol * rtol_factor(case)),
@@ -129,11 +130,11 @@ def _centre(case, out, comm, log):
     return rows
 
 
-def merge_scene(case, out, comm=MPI.COMM_WORLD, log=print):
+def merge_scene(case, out, comm=MPI.COMM_WORLD, log=print) -> dict[str, Any]:
     """demo_merge: both families, their extrapolations and error bars, summary.json."""
     jobs = family(case)
     finest = f"relax_{case.cells * max(RESOLUTIONS)}"
-    smalls = {}  # every initial state once, on all ranks (then cached)
+    smalls: dict[str, Case] = {}  # every initial state once, on all ranks (then cached)
     for job in jobs:
         smalls.setdefault(repr(small_case(job[2])), job[2])
     for job_case in smalls.values():
@@ -171,7 +172,7 @@ def _extrapolate(values, ratio=2.0):
     return limit, order, (abs(limit - finest) if limit is not None and finest is not None else None)
 
 
-def summarize_families(case, rows):
+def summarize_families(case, rows) -> dict[str, Any]:
     """summary.json: the finest relaxation run's summary with both families, their
     limits, observed orders and error bars (space, time, total)."""
     relax = sorted((r for r in rows if r["name"].startswith("relax")), key=lambda r: r["cells"])
@@ -231,7 +232,7 @@ def summarize_families(case, rows):
     return summary
 
 
-def merge_in_words(summary):
+def merge_in_words(summary) -> str:
     """The scene's answer in one line."""
     t, bar = summary.get("merge_time"), summary.get("merge_time_error")
     if t is None or bar is None:

@@ -2,6 +2,8 @@
 how its time bar is scaled: the square's scene (the defaults) and the round droplets'
 (--geometry disk, ball), each on the exact reduction of its two-halo state."""
 
+from typing import Any
+
 from ...geometry import GEOMETRIES
 
 #: the time bar: the family's middle run again at rtol times this (a round merge may set its own)
@@ -25,7 +27,7 @@ def _family(name):
     return GEOMETRIES[name].merge_family if name in GEOMETRIES else None
 
 
-def round_overrides(overrides, quick=False):
+def round_overrides(overrides, quick=False) -> dict[str, Any]:
     """The Case fields demo_merge runs for the user's ``overrides`` (Case fields): a round
     droplet's geometry replaced by its reduction, at its cells and rtol (its merge_family) unless
     those were given (before any Case is made: the whole 3D ball at the scene's 32 cells
@@ -39,7 +41,7 @@ def round_overrides(overrides, quick=False):
     return out
 
 
-def rtol_factor(case):
+def rtol_factor(case) -> float:
     """The factor of rtol of the time bars' runs: RTOL_FACTOR, or a round merge's own."""
     return (_family(case.geometry) or {}).get("rtol_factor", RTOL_FACTOR)
 
@@ -49,7 +51,7 @@ def rtol_factor(case):
 RTOL_ORDER = 0.5
 
 
-def time_bar_scale(factor):
+def time_bar_scale(factor) -> float:
     """The time error at rtol is the difference from the run at ``factor`` x rtol times this:
     1 / (factor^RTOL_ORDER - 1), never below 1 (at RTOL_FACTOR the difference itself)."""
     return max(1.0, 1.0 / (factor ** RTOL_ORDER - 1.0))

@@ -18,6 +18,8 @@ Each is located inside the step where it happens, on the quadratic through
 the last three recorded states, by bisection to EVENT_TOL.
 """
 
+from typing import Any, Callable
+
 import numpy as np
 from scipy.signal import find_peaks
 
@@ -27,16 +29,16 @@ RIDGE_PROMINENCE = 0.02
 EVENT_TOL = 1e-9
 
 
-def interpolant(times, states):
+def interpolant(times, states) -> Callable[[float], Any]:
     """The quadratic (linear with two) through (times, states) as a function of t."""
-    def at(t):
+    def at(t) -> Any:
         weights = [np.prod([(t - times[m]) / (times[j] - times[m]) for m in range(len(times)) if m != j])
                    for j in range(len(times))]
         return sum(w * s for w, s in zip(weights, states))
     return at
 
 
-def first_crossing(times, states, below):
+def first_crossing(times, states, below) -> float | None:
     """The first time at which ``below(state)`` becomes True, located inside its
     step on the interpolant of the three states around it; None if it never does
     (a state that starts below does not count)."""
@@ -53,27 +55,27 @@ def first_crossing(times, states, below):
     return hi
 
 
-def relaxation_time(times, states, A_inf, l1, level=RELAX_LEVEL):
+def relaxation_time(times, states, A_inf, l1, level=RELAX_LEVEL) -> float | None:
     """First T with ||A - A_inf||_1 / ||A_inf||_1 < level (states: owned dofs of A;
     ``l1(owned dofs)``: the L1 norm of that field, collective)."""
     size = l1(A_inf)
     return first_crossing(times, states, lambda a: l1(a - A_inf) < level * size)
 
 
-def centre_event(times, lines, centre, level=CENTRE_LEVEL):
+def centre_event(times, lines, centre, level=CENTRE_LEVEL) -> float | None:
     """First T with A(centre) < level max A on the line (lines: A at the line's nodes;
     ``centre``: the index of the centre node)."""
     return first_crossing(times, lines, lambda a: a[centre] < level * np.max(a))
 
 
-def ridges(line, prominence=RIDGE_PROMINENCE):
+def ridges(line, prominence=RIDGE_PROMINENCE) -> int:
     """Number of interior maxima of the sampled line with a prominence above
     ``prominence`` times its range."""
     span = np.max(line) - np.min(line)
     return 0 if not span > 0 else len(find_peaks(line, prominence=prominence * span)[0])
 
 
-def ridge_merge_time(times, lines):
+def ridge_merge_time(times, lines) -> float | None:
     """First T at which at most two ridges remain (after more than two at the start)."""
     if not lines or ridges(lines[0]) <= 2:
         return None

@@ -6,6 +6,7 @@ the merged steady state by Newton from where the run ends."""
 
 import os
 from dataclasses import dataclass, replace
+from typing import Any, Callable
 
 import numpy as np
 import ufl
@@ -20,7 +21,7 @@ from ...simulation import run
 from . import observables
 
 
-def small_case(case):
+def small_case(case) -> Case:
     """The Case of the small droplet whose steady halo demo_merge copies twice (the
     geometry's :meth:`~dolfinx_halo.geometry.base.Geometry.two_halos`)."""
     layout = case.geometry_object().two_halos()
@@ -35,7 +36,7 @@ def small_case(case):
                 diagnose=False)  # on the merge mesh's nodes (its own cells), or on its own radial mesh
 
 
-def small_state(case, out, comm, log):
+def small_state(case, out, comm, log) -> str:
     """Checkpoint file of the small droplet's steady halo (:func:`small_case`; from the
     user cache when it holds it)."""
     small = small_case(case)
@@ -62,7 +63,7 @@ def small_state(case, out, comm, log):
     return comm.bcast(source, root=0)
 
 
-def two_halos(path, case):
+def two_halos(path, case) -> Callable[[Any], None]:
     """initial_state(model): two copies of the small steady state (checkpoint ``path``)
     where the geometry's layout puts them, the boundary state (A = 1, e = e_b)
     elsewhere: the stored values where the mesh has the small droplet's nodes (the
@@ -70,7 +71,7 @@ def two_halos(path, case):
     layout, small = case.geometry_object().two_halos(), small_case(case).geometry_object()
     e_b = case.params.e_b
 
-    def initial_state(model):
+    def initial_state(model) -> None:
         data = read_fields(path, model.comm)
         Q = model.Q
         n_all = Q.dofmap.index_map.size_local + Q.dofmap.index_map.num_ghosts
@@ -99,7 +100,7 @@ class MergeTracker(Tracker):
         self.times, self.states, self.lines = [], [], []
         self.stop_after, self.event = stop_after, None
 
-    def start(self, model, state):
+    def start(self, model, state) -> None:
         Q = model.Q
         n = Q.dofmap.index_map.size_local
         x = Q.tabulate_dof_coordinates()[:n]
@@ -114,7 +115,7 @@ class MergeTracker(Tracker):
         self.centre = int(np.argmin(np.abs(self.x - c[0]))) if len(self.x) > 2 else None
         self.record(model, state)
 
-    def record(self, model, state):
+    def record(self, model, state) -> None:
         n = model.Q.dofmap.index_map.size_local
         a = model.A.x.array[:n]
         self.times.append(state.t)
@@ -130,13 +131,13 @@ class MergeTracker(Tracker):
                 self.event = observables.centre_event(self.times[-3:], self.lines[-3:], self.centre)
             self.stop = self.event is not None and state.t >= self.event + self.stop_after
 
-    def full_lines(self):
+    def full_lines(self) -> list[np.ndarray]:
         """The lines mirrored about the centre: the whole line through both halos."""
         return [np.concatenate([line[:0:-1], line]) if self.x[0] <= self.x[self.centre] else line
                 for line in self.lines]
 
 
-def l1_norm(model, quadrature_degree=4):
+def l1_norm(model, quadrature_degree=4) -> Callable[[np.ndarray], float]:
     """owned dofs of a field in A's space -> its L1 norm over the domain (collective;
     the quadrature follows |u| across the cells where u changes sign)."""
     u = fem.Function(model.Q)
@@ -144,7 +145,7 @@ def l1_norm(model, quadrature_degree=4):
     form = fem.form(abs(u) * ops.J * ufl.dx(domain=model.mesh, metadata={"quadrature_degree": quadrature_degree}))
     n = model.Q.dofmap.index_map.size_local
 
-    def l1(owned):
+    def l1(owned) -> float:
         u.x.array[:n] = owned
         u.x.scatter_forward()
         return model.comm.allreduce(fem.assemble_scalar(form), op=MPI.SUM)
@@ -161,15 +162,15 @@ class Merge:
     centre_event: float | None
     ridge_merge_time: float | None
     status: str
-    steady_status: str
-    transient: object
-    steady: object
+    steady_status: str | None
+    transient: Any
+    steady: Any
     h_min: float
     unknowns: int
 
 
 def merge_run(case, out, comm=MPI.COMM_WORLD, log=print, mesh=None, observers=(), steady_observers=(),
-              stop_after=None, small=None):
+              stop_after=None, small=None) -> Merge:
     """The two-halo state of ``case`` evolved to ``case.T`` (or, given
     ``stop_after``, until the centre event has passed by that much), then (without
     ``stop_after``) the merged steady state by Newton from where it ends (folder
@@ -179,6 +180,7 @@ def merge_run(case, out, comm=MPI.COMM_WORLD, log=print, mesh=None, observers=()
     tracker = MergeTracker(stop_after)
     transient = run(case, out, comm=comm, log=log, observers=[tracker, *observers],
                     initial_state=two_halos(small, case), mesh=mesh)
+    model: Any  # the run's Model
     model, steady = transient.model, None
     if stop_after is None:
         steady_case = replace(case, T=None, rtol=None, steady=True, solver="newton", stability=False)
