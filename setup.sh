@@ -21,8 +21,8 @@ PACKAGES=(python3-dolfinx python3-petsc4py python3-mpi4py python3-ufl python3-ba
 # what the test suite adds: ParaView's pvbatch under a virtual X server, for the test that
 # renders a run folder with paraview/render_run.py (skipped where they are missing), and xdist
 TEST_PACKAGES=(paraview python3-paraview xvfb
-               # the serial suite over the cores (pytest -n 2: one worker a core)
-               python3-pytest-xdist)
+               # the serial suite over the cores (pytest -n 2: one worker a core), the types check
+               python3-pytest-xdist python3-mypy)
 
 as_root() { if [ "$(id -u)" = 0 ]; then "$@"; else sudo "$@"; fi; }
 
@@ -60,7 +60,6 @@ case "${1:-}" in
     demo)
         mpirun -n 2 .venv/bin/python -m dolfinx_halo demo_merge ;;
     test)
-        .venv/bin/python -m pip install -q "mypy==1.13.0"  # the types check (tests/test_types.py), one version on both releases
         .venv/bin/python -m pytest -q -rs --color=no -p no:cacheprovider -n 2 --dist loadfile tests
         mpirun -n 2 .venv/bin/python -m mpi4py -m pytest -q --color=no -p no:cacheprovider tests ;;
     *)

@@ -54,7 +54,7 @@ class Parameters:
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, numbers.Real):
                 raise ValueError(f"{name} must be a number, got {value!r}")
-            if not math.isfinite(value) or abs(value) > MAX_MAGNITUDE:
+            if not math.isfinite(value) or abs(float(value)) > MAX_MAGNITUDE:
                 raise ValueError(f"{name} must be finite and at most {MAX_MAGNITUDE:g} in size, got {value}")
         if self.relaxation not in RELAXATION_LAWS:
             raise ValueError(f"relaxation must be one of {RELAXATION_LAWS}, not {self.relaxation!r}")

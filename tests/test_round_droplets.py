@@ -150,11 +150,12 @@ def test_the_meridians_shell_mean_weights_by_the_sphere(tmp_out):
 
 
 def test_one_merge_run_in_the_quarter_disk(tmp_out):
-    """The disk's merge end to end on its coarsest useful mesh (the nested family's 16 cells,
-    one run): the small cylinder's halo copied, the run and the merged steady state backed,
-    the relaxation time near the scene's 1.0295 (16 cells: 1.0264 measured), the centre event
-    found on the mirror line (the line the tracker reads: its nodes are the mesh's; 4.72 on this
-    mesh, which moves it like ln(1/h): graded meshes give 5.616)."""
+    """The disk's merge end to end on the family's first mesh (32 cells, shipped: the same mesh
+    on both releases; at 16 cells each release's gmsh makes its own), one run: the small
+    cylinder's halo copied, the run and the merged steady state backed, the relaxation time the
+    scene's first (1.030866) near its limit 1.0295, the centre event found on the mirror line
+    (the line the tracker reads: its nodes are the mesh's; 5.153 on this mesh, which moves it like
+    ln(1/h): graded meshes give 5.616)."""
     from dataclasses import replace
 
     from dolfinx_halo.io import progress
@@ -162,13 +163,13 @@ def test_one_merge_run_in_the_quarter_disk(tmp_out):
     from dolfinx_halo.studies.merge.run import merge_run
 
     case = replace(MERGE_CASE, **round_overrides({"geometry": "disk", "cells": 16}))
-    mesh = case.geometry_object().family_mesh(MPI.COMM_WORLD, 16, 0)
+    mesh = case.geometry_object().family_mesh(MPI.COMM_WORLD, 32, 0)  # shipped: one mesh on both releases
     with progress.silenced():
         m = merge_run(case, str(pathlib.Path(tmp_out) / "merge"), MPI.COMM_WORLD, quiet, mesh=mesh)
     assert m.status == "completed" and m.steady_status == "steady"
-    assert abs(m.relaxation_time - 1.02643) < 1e-4  # measured 1.026425 (2026-12-24)
-    assert abs(m.relaxation_time - 1.0295) < 0.005  # the scene's limit: this run's space error is 0.0031
-    assert abs(m.centre_event - 4.7227) < 0.01  # measured 4.72275
+    assert abs(m.relaxation_time - 1.030866) < 2e-5  # measured 1.0308665 (the scene's first run)
+    assert abs(m.relaxation_time - 1.0295) < 0.002  # the scene's limit: this run's space error is 0.0014
+    assert abs(m.centre_event - 5.1531) < 0.01  # measured 5.15307
 
 
 def test_one_merge_run_in_the_ball(tmp_out):

@@ -195,7 +195,7 @@ def trace_boundary(solver, test, bracket, box) -> dict[str, Any] | None:
     rows = []
     for k, x in enumerate(pts):
         t = pts[min(k + 1, len(pts) - 1)] - pts[max(k - 1, 0)]
-        n = np.array([-t[1], t[0]]) / max(np.linalg.norm(t), 1e-300)
+        n = np.array([-t[1], t[0]]) / max(float(np.linalg.norm(t)), 1e-300)
         sides = [solver.facts(x + sgn * CONFIRM * n, stability=test == "growth") for sgn in (-1.0, 1.0)]
         here = solver.facts(x, stability=True)
         if here is None:

@@ -135,14 +135,14 @@ def halo_rows(quick, log) -> tuple[list[dict[str, Any]], dict[str, Any]]:
     ref_error = nested_l2_error(half, 2, fine, 2, 3) / (2 ** 3 - 1)
     rows = []
     for label, degree, factorisation in HALO_METHODS:
-        previous = None
+        previous: float | None = None
         for cells in QUICK_CELLS if quick else CELLS:
             facts, *state = radial_state("sphere", HALO, cells, degree, factorisation)
-            row = {"case": "halo sphere", "method": label, **facts,
-                   "error": nested_l2_error(state, degree, fine, 2, 3)}
+            error = float(nested_l2_error(state, degree, fine, 2, 3))
+            row = {"case": "halo sphere", "method": label, **facts, "error": error}
             backed = row["status"] == "steady"
-            row["order"] = np.log2(previous / row["error"]) if previous and backed else np.nan
-            previous = row["error"] if backed else None
+            row["order"] = np.log2(previous / error) if previous and backed else np.nan
+            previous = error if backed else None
             rows.append(row)
             log(f"bench: halo sphere      {label:15s} {cells:5d} cells  error {row['error']:.3g}  "
                 f"solve {row['solve_s']:.4f} s  ({row['status']})")
