@@ -1,5 +1,5 @@
 """The package's types: mypy over dolfinx_halo with the project's own configuration
-(pyproject.toml's [tool.mypy]; `./setup.sh test` installs Debian's python3-mypy: 1.0.1 on Debian 12)."""
+(pyproject.toml's [tool.mypy]; `./setup.sh test` installs Debian's python3-mypy: 1.0.1 on Debian 12, 1.15.0 on 13)."""
 
 import subprocess
 import sys

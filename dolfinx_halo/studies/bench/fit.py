@@ -28,13 +28,14 @@ SEEDS = 10
 def fit_rows(quick, log) -> tuple[list[dict[str, Any]], dict[str, Any] | None]:
     """The rows of the fit's work-precision (and, unless ``quick``, the targets' summary)."""
     clean = synthetic_profile(FIT_TRUTH, points=60, noise=0.0, scale=250.0, cells=SYNTHETIC_CELLS)
-    rows, previous = [], None
+    rows: list[dict] = []
+    previous: float | None = None
     for cells in (50, 100) if quick else (50, 100, 200, 400):
         t = time.perf_counter()
         result = fit([clean], "sphere", NAMES, cells=cells)
         wall = time.perf_counter() - t
         error = max(abs(result.estimates[n] / getattr(FIT_TRUTH, n) - 1) for n in NAMES)
-        order = None if previous is None else float(np.log(previous / error) / np.log(2.0))
+        order: float | None = None if previous is None else float(np.log(previous / error) / np.log(2.0))
         rows.append({"case": "fit sphere", "method": "trust region, 3 starts", "cells": cells, "wall_s": wall,
                      "solve_s": wall, "error": error, "order": order, "status": "fitted"})
         log(f"bench: fit sphere, {cells} cells: largest relative error {error:.2e} in {wall:.2f} s")
