@@ -77,7 +77,7 @@ class Watch:
         cell holds while it is the initial material (it has no partner of its age; else None),
         and the total mass)."""
         vol, A, e = s.fields()
-        R = np.maximum(np.cumsum(vol), 0.0) ** (1.0 / self.d)  # (outer edges)
+        R = np.maximum(s.edges(), 0.0) ** (1.0 / self.d)  # (outer edges)
         plain = np.flatnonzero(~s.merged[1:-1] & (R[1:-1] > R_CORE)) + 1
         ages = np.rint((s.t - s.born[plain]) / self.period).astype(np.int64)
         births = np.rint(s.born[plain] / self.period).astype(np.int64)
