@@ -13,6 +13,8 @@ cd "$(dirname "$0")"
 PACKAGES=(python3-dolfinx python3-petsc4py python3-mpi4py python3-ufl python3-basix
           python3-h5py python3-h5py-mpi openmpi-bin python3-matplotlib python3-pytest python3-venv
           python3-setuptools python3-pip python3-gmsh python3-scipy
+          # the march along the characteristics (dolfinx_halo/start) compiled: 3-4x faster
+          python3-numba
           # optimised BLAS/LAPACK for numpy and PETSc (Debian's default is the reference
           # one): the dense eigenvalues of demo_phase 2-5x faster; serial, so MPI ranks
           # do not oversubscribe the cores with BLAS threads

@@ -6,7 +6,9 @@ import pytest
 
 from dolfinx_halo.exact import focusing_rate
 from dolfinx_halo.parameters import Parameters
-from dolfinx_halo.start.integrator import rosenbrock23_step, structured_solver
+from dolfinx_halo.start import laws
+from dolfinx_halo.start.characteristics import Characteristics
+from dolfinx_halo.start.integrator import structured_solve
 from dolfinx_halo.start.outcome import what_the_start_does
 
 formulas = pytest.mark.one_process(reason="numpy on every rank alike")
@@ -22,24 +24,47 @@ def test_structured_solve_is_the_dense_solve():
         idx = [i, n + i, 2 * n + i]  # the layout (x_1..x_n, a_1..a_n, b_1..b_n)
         J[np.ix_(idx, idx)] += blocks[i]
     r = rng.normal(size=3 * n)
-    z = structured_solver(blocks, F, c)(0.1)(r)
+    z = structured_solve(blocks, F, c, 0.1, r)
     assert np.allclose(z, np.linalg.solve(np.eye(3 * n) - 0.1 * J, r), rtol=1e-10, atol=1e-12)
+
+
+def _march_state(params, d=3, steps=20):
+    """A march's state a few explicit steps after the uniform start (the boundary cell filling)."""
+    march = Characteristics(params, d, cells=10, rtol=1e-10)
+    s = march.start()
+    for _ in range(steps):
+        y, err = march.step(s, 1e-4)
+        assert err <= 1.0
+        n = len(s.x)
+        s.x, s.a, s.b, s.t = y[:n], y[n:2 * n], y[2 * n:], s.t + 1e-4
+    return march, s
 
 
 @formulas
 def test_rosenbrock_step_is_second_order_and_stable_when_stiff():
-    lam = np.array([-1.0, -1e6])  # y' = lam (y - cos t) style, autonomous: y' = lam y
+    """The compiled Rosenbrock step on the march's laws: its local error falls 8-fold per
+    halved step (against Dormand-Prince at tiny steps), and a step 100 times the fastest
+    relaxation time stays bounded (L-stable)."""
+    march, s = _march_state(Parameters(alpha=0.5, Gamma=1.0, V0=0.5, M=1.0, nu=1.0, e_b=2.0))
+    y0 = np.concatenate([s.x, s.a, s.b])
+    J = march.jacobian(s, y0)
 
-    def solver(gamma):
-        return lambda r: r / (1.0 - gamma * lam)
+    def reference(dt, substeps=2000):
+        y = y0.copy()
+        for _ in range(substeps):
+            y = laws.dp54(y, dt / substeps, 1e-10, s.inverted, march.P)[0]
+        return y
 
-    y0 = np.array([1.0, 1.0])
-    errors = []
-    for dt in (0.1, 0.05):
-        y, _ = rosenbrock23_step(lambda y: lam * y, y0, dt, 1e-6, solver)
-        errors.append(abs(y[0] - np.exp(-dt)))
-        assert abs(y[1]) < 1e-3  # the stiff mode is damped (L-stable), at dt lam = -1e5
+    errors = [np.max(np.abs(laws.rosenbrock23(y0, dt, 1e-6, s.inverted, march.P, *J)[0] - reference(dt)))
+              for dt in (0.02, 0.01)]
     assert 6.0 < errors[0] / errors[1] < 10.0  # local error O(dt^3)
+    stiff, s = _march_state(Parameters(alpha=200.0, Gamma=1.0, V0=0.5, M=1.0, nu=1.0, e_b=2.0))
+    y0 = np.concatenate([s.x, s.a, s.b])
+    blocks, F, c = stiff.jacobian(s, y0)
+    fastest = float(np.max(np.abs(np.linalg.eigvals(blocks))))
+    assert fastest > 100.0
+    y, _ = laws.rosenbrock23(y0, 100.0 / fastest, 1e-6, s.inverted, stiff.P, blocks, F, c)
+    assert np.all(np.isfinite(y)) and np.max(np.abs(y)) < 10.0 * np.max(np.abs(y0))
 
 
 @formulas

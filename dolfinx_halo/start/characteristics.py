@@ -17,14 +17,15 @@ A dense cell carries (mass, 1 / A, e / A), whose laws are regular through a
 blow-up (du/dt -> -M / eta_bar): the blow-up time is the root of u, not a fit.
 The march stops there (what the model says past it: docs/numerics.md).
 
-Dormand-Prince 5(4) (:mod:`.integrator`) at relative tolerance ``rtol``, the
-steps landing on the birth times.
+Dormand-Prince 5(4) at relative tolerance ``rtol``, the steps landing on the birth
+times (the laws and the steps compiled: :mod:`.laws`).
 """
 
 import numpy as np
 
 from .cells import Cells
-from .integrator import dp54_step, next_step, next_step_order2, retry_step, rosenbrock23_step, structured_solver
+from . import laws
+from .integrator import next_step, next_step_order2, retry_step
 
 #: a cell whose 1 / A falls below U_STOP and would reach 0 within BLOW_UP_WITHIN at its rate
 #: blows up (exponential growth has u / |du/dt| fixed, a finite-time blow-up has it go to 0)
@@ -56,8 +57,7 @@ class Characteristics:
     def __init__(self, params, d: int, cells: int = 100, rtol: float = 1e-7, radius: float = 1.0):
         self.p, self.d, self.cells, self.rtol = params, int(d), int(cells), float(rtol)
         self.V0 = params.V0 / float(radius)
-        self.k = 1.0 / (2.0 * params.eta + params.eta_prime)
-        self.quadratic = params.relaxation == "quadratic"
+        self.P = laws.packed(params, self.d, self.V0)
 
     @property
     def period(self) -> float:
@@ -67,98 +67,32 @@ class Characteristics:
     def start(self) -> Cells:
         return Cells.uniform(self.p.e_b)
 
-    # -- the laws along a characteristic ---------------------------------------------------------
-    def _S(self, A, e):
-        """S = alpha A_+^nu (1 - e) + M A."""
-        if self.p.alpha == 0.0:
-            return self.p.M * A
-        return self.p.alpha * np.maximum(A, 1e-300) ** self.p.nu * (1.0 - e) + self.p.M * A
-
-    def _Su(self, u, eps):
-        """u S of a dense cell: alpha u^(-nu) (u - eps) + M (regular for nu = 0 or alpha = 0)."""
-        if self.p.alpha == 0.0:
-            return np.full_like(u, self.p.M)
-        return self.p.alpha * np.maximum(u, 1e-150) ** (-self.p.nu) * (u - eps) + self.p.M
-
-    def _relax(self, e):
-        return (1.0 - e) * np.abs(1.0 - e) if self.quadratic else 1.0 - e
-
+    # -- the laws along a characteristic (compiled: :mod:`.laws`) ---------------------------
     def rates(self, s: Cells, x, a, b) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
         """(dx, da, db, C) of the cells in the state (x, a, b)."""
-        with np.errstate(all="ignore"):  # a trial stage out of range is rejected by the error control
-            return self._rates(s, x, a, b)
-
-    def _rates(self, s: Cells, x, a, b):
-        C, _, _ = self._C(s, x, a, b)
-        return (*self._local(s, x, a, b, C), C)
-
-    # (_C, _local and what they call run under the callers' np.errstate: rates, jacobian; np.where
-    # evaluates every branch on every cell)
-    def _C(self, s: Cells, x, a, b):
-        """(C, S vol, vol) per cell: C from the boundary flux over the cells' own total volume
-        W (= 1): with W in it the total volume is kept (without, a drift of W grows at the
-        rate k <S> - d V0)."""
-        vol, A, e = Cells(s.t, x, a, b, s.inverted, s.born).fields(self.p.e_b)
-        Svol = self._S(A, e) * vol
-        return (float(np.sum(Svol)) - self.d * self.V0 / self.k) / float(np.sum(vol)), Svol, vol
-
-    def _local(self, s: Cells, x, a, b, C):
-        """(dx, da, db) of each cell from its own (x, a, b) and C."""
-        p, k, inv = self.p, self.k, s.inverted
-        vol, A, e = Cells(s.t, x, a, b, inv, s.born).fields(p.e_b)
-        S = self._S(A, e)
-        D = k * (C - S)
-        dx = np.where(inv, p.B * x * a - p.Gamma * x, D * x)
-        da = np.where(inv, -p.B * a * a + a * p.Gamma + k * (a * C - self._Su(a, b)), p.B - a * (p.Gamma + D))
-        uR = a * self._relax(e) if self.quadratic else a - b  # u R(e), regular at u -> 0 (linear law)
-        db = np.where(inv, uR + b * (p.Gamma - p.B * a), self._relax(e) - e * D)
-        # the boundary cell: volume, mass and e content, with the inflow d V0 (A = 1, e = e_b)
-        inflow = self.d * self.V0
-        dx[-1] = inflow + D[-1] * vol[-1]
-        da[-1] = inflow + p.B * vol[-1] - p.Gamma * a[-1]
-        db[-1] = inflow * p.e_b + self._relax(e[-1]) * vol[-1]
-        return dx, da, db
+        y = np.concatenate([x, a, b])
+        vol, A, e, S, C = laws.stresses(y, s.inverted, self.P)
+        r = laws.local(y, s.inverted, self.P, C, (vol, A, e, S))
+        n = len(x)
+        return r[:n], r[n:2 * n], r[2 * n:], float(C)
 
     def jacobian(self, s: Cells, y) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """The rates' Jacobian at y = (x, a, b) as (blocks (n, 3, 3): each cell's own
-        d(rates)/d(x, a, b) at fixed C, F (3n): d(rates)/dC, c (3n): dC/dy): J = blockdiag
-        + F c^T (each cell is coupled to the others only through C)."""
-        n = len(s.x)
-        with np.errstate(all="ignore"):
-            parts = [y[:n], y[n:2 * n], y[2 * n:]]
-            C, Svol, vol = self._C(s, *parts)
-            f0 = np.stack(self._local(s, parts[0], parts[1], parts[2], C))
-            W = float(np.sum(vol))
-            blocks, c = np.empty((n, 3, 3)), np.empty((3, n))
-            for j in range(3):
-                h = 1e-7 * np.maximum(np.abs(parts[j]), 1e-12)
-                moved = [q + h if i == j else q for i, q in enumerate(parts)]
-                blocks[:, :, j] = ((np.stack(self._local(s, moved[0], moved[1], moved[2], C)) - f0) / h).T
-                _, Svol1, vol1 = self._C(s, *moved)
-                c[j] = ((Svol1 - Svol) - C * (vol1 - vol)) / (h * W)
-            dC = 1e-7 * max(abs(C), 1.0)
-            F = (np.stack(self._local(s, parts[0], parts[1], parts[2], C + dC)) - f0) / dC
-        return blocks, F.reshape(-1), c.reshape(-1)
+        """The rates' Jacobian at y = (x, a, b) as (blocks (n, 3, 3), F, c): J = blockdiag
+        + F c^T (each cell is coupled to the others only through C; :func:`.laws.jacobian`)."""
+        return laws.jacobian(y, s.inverted, self.P)
 
     def mean(self, s: Cells) -> tuple:
         """(<A>, <e>): what the cells hold, per droplet volume."""
         return tuple(float(m) for m in s.mass())
 
     # -- the march -------------------------------------------------------------------------------
-    def step(self, s: Cells, dt: float, solver=None) -> tuple[np.ndarray, float]:
-        """One step: Dormand-Prince 5(4), or with ``solver`` (stiff cells: :meth:`solver`) the
-        L-stable Rosenbrock triple."""
-        n = len(s.x)
-
-        def f(y) -> np.ndarray:
-            return np.concatenate(self.rates(s, y[:n], y[n:2 * n], y[2 * n:])[:3])
-
+    def step(self, s: Cells, dt: float, J=None) -> tuple[np.ndarray, float]:
+        """One step: Dormand-Prince 5(4), or with ``J`` (stiff cells: the Jacobian at the
+        state, :meth:`jacobian`) the L-stable Rosenbrock triple."""
         y = np.concatenate([s.x, s.a, s.b])
-        return dp54_step(f, y, dt, self.rtol) if solver is None else rosenbrock23_step(f, y, dt, self.rtol, solver)
-
-    def solver(self, s: Cells) -> object:
-        """The linear solver of the Rosenbrock step at the cells' state (its Jacobian's structure)."""
-        return structured_solver(*self.jacobian(s, np.concatenate([s.x, s.a, s.b])))
+        if J is None:
+            return laws.dp54(y, dt, self.rtol, s.inverted, self.P)
+        return laws.rosenbrock23(y, dt, self.rtol, s.inverted, self.P, *J)
 
     def stiff(self, s: Cells, dt: float) -> bool:
         """Whether an explicit step of ``dt`` (at most a birth period) is beyond its stability:
@@ -178,7 +112,7 @@ class Characteristics:
         stepped beyond WORK_CELLS a step on average)."""
         dt, period = dt0, self.period
         k = int(np.floor(s.t / period + 1e-9)) + 1
-        stiff, solver = self.stiff(s, dt), None
+        stiff, J = self.stiff(s, dt), None
         work = 0  # cells stepped (with the rejected steps'): a march that packs cells ends at its budget
         for _ in range(max_steps):
             if s.t >= T * (1 - 1e-14):
@@ -188,9 +122,9 @@ class Characteristics:
                 break
             target = min(k * period, T)
             dt = min(dt, target - s.t, self._approach(s))
-            if stiff and solver is None:
-                solver = self.solver(s)
-            y, err = self.step(s, dt, solver)
+            if stiff and J is None:
+                J = self.jacobian(s, np.concatenate([s.x, s.a, s.b]))
+            y, err = self.step(s, dt, J)
             n = len(s.x)
             inv = s.inverted.copy()
             inv[-1] = False
@@ -204,7 +138,7 @@ class Characteristics:
             landed = target - (s.t + dt) <= 1e-12 * max(1.0, target)
             s.t = target if landed else s.t + dt
             dt = (next_step_order2 if stiff else next_step)(max(dt, 1e-300), err)
-            solver = None
+            J = None
             j, u_min = lowest(s)
             if j is not None:
                 s.growth.append((s.t, u_min, float(s.a[j])))
@@ -253,11 +187,13 @@ class Characteristics:
         near = np.ones(len(j), bool)
         for u in (A, e):
             near &= np.abs(u[j] - u[j + 1]) <= MERGE_TOL * np.maximum(np.abs(u[j]), np.abs(u[j + 1]))
+        packed = (width < np.minimum(1.0 / self.cells, MERGE_GRADING * R[j])) & near \
+            & (A[j] < MERGE_MAX_A) & (A[j + 1] < MERGE_MAX_A)
+        if not packed.any():
+            return
         da = self.rates(s, s.x, s.a, s.b)[1]
-        growth = np.abs(da) / np.maximum(np.abs(s.a), 1e-300)
-        calm = growth < MERGE_RATE  # not a growing shell
-        cand = j[(width < np.minimum(1.0 / self.cells, MERGE_GRADING * R[j])) & near & calm[j] & calm[j + 1]
-                 & (A[j] < MERGE_MAX_A) & (A[j + 1] < MERGE_MAX_A)]
+        calm = np.abs(da) / np.maximum(np.abs(s.a), 1e-300) < MERGE_RATE  # not a growing shell
+        cand = j[packed & calm[j] & calm[j + 1]]
         for c in cand[::-1][::2]:  # from the outside in, every other pair: no cell twice
             s.merge(int(c))
 
