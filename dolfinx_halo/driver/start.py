@@ -48,7 +48,7 @@ def check_start(geometry, params, profile, centre, comm, fate=None) -> dict:
 
 #: the diagnosis of a time-accurate run without an answer asks only whether the start collapses by
 #: its T, within this many steps of the march (a few seconds: collapses come early)
-DIAGNOSIS_STEPS = 25_000
+DIAGNOSIS_STEPS = 10_000
 
 
 def fate_of_start(geometry, params, comm, T=None, collapse_only=False) -> dict | None:

@@ -11,7 +11,7 @@ jit = njit(cache=True, error_model="numpy")
 
 #: the stages' coefficients, row i (stage i) at 7 i .. 7 i + 6 (row 6 is also the order-5
 #: weights), and the embedded error's weights (tuples: constants of the compiled code)
-_ROWS = [[], [1 / 5], [3 / 40, 9 / 40], [44 / 45, -56 / 15, 32 / 9],
+_ROWS: list[list[float]] = [[], [1 / 5], [3 / 40, 9 / 40], [44 / 45, -56 / 15, 32 / 9],
          [19372 / 6561, -25360 / 2187, 64448 / 6561, -212 / 729],
          [9017 / 3168, -355 / 33, 46732 / 5247, 49 / 176, -5103 / 18656],
          [35 / 384, 0.0, 500 / 1113, 125 / 192, -2187 / 6784, 11 / 84]]
@@ -50,7 +50,7 @@ def next_step_order2(dt: float, err: float) -> float:
 
 
 @jit
-def structured_solver(blocks, F, c, gamma):
+def structured_solver(blocks, F, c, gamma) -> tuple[np.ndarray, np.ndarray, float]:
     """The pieces of z = (I - gamma J)^-1 r for J = blockdiag(blocks) + F c^T (blocks
     (n, 3, 3) acting on the layout y = (x_1..x_n, a_1..a_n, b_1..b_n)): the blocks'
     inverses, v = (I - gamma blockdiag)^-1 F and Sherman-Morrison's denominator
@@ -64,7 +64,7 @@ def structured_solver(blocks, F, c, gamma):
 
 
 @jit
-def _block_solve(inverse, r):
+def _block_solve(inverse, r) -> np.ndarray:
     n = inverse.shape[0]
     z = np.empty(3 * n)
     for i in range(n):
@@ -74,13 +74,13 @@ def _block_solve(inverse, r):
 
 
 @jit
-def structured_apply(inverse, v, denominator, c, gamma, r):
+def structured_apply(inverse, v, denominator, c, gamma, r) -> np.ndarray:
     u = _block_solve(inverse, r)
     return u + gamma * v * (np.dot(c, u) / denominator)
 
 
 @jit
-def structured_solve(blocks, F, c, gamma, r):
+def structured_solve(blocks, F, c, gamma, r) -> np.ndarray:
     """z = (I - gamma J)^-1 r, J = blockdiag(blocks) + F c^T: the 3 x 3 solves and
     Sherman-Morrison."""
     inverse, v, denominator = structured_solver(blocks, F, c, gamma)

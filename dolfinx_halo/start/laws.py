@@ -32,7 +32,7 @@ def packed(params, d: int, V0: float) -> np.ndarray:
 
 
 @jit
-def fields(y, inv, e_b):
+def fields(y, inv, e_b) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(volume, A, e) of each cell (the boundary cell's from its contents; A = 1, e = e_b
     while it is empty)."""
     n = len(y) // 3
@@ -55,7 +55,7 @@ def fields(y, inv, e_b):
 
 
 @jit
-def _S(A, e, P):
+def _S(A, e, P) -> float:
     """S = alpha A_+^nu (1 - e) + M A."""
     if P[ALPHA] == 0.0:
         return P[M] * A
@@ -63,12 +63,12 @@ def _S(A, e, P):
 
 
 @jit
-def _relax(e, P):
+def _relax(e, P) -> float:
     return (1.0 - e) * abs(1.0 - e) if P[QUADRATIC] else 1.0 - e
 
 
 @jit
-def stresses(y, inv, P):
+def stresses(y, inv, P) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, float]:
     """(vol, A, e, S) of each cell and C = (sum S vol - d V0 / k) / sum vol (the boundary
     flux over the cells' own volume)."""
     vol, A, e = fields(y, inv, P[E_B])
@@ -82,7 +82,7 @@ def stresses(y, inv, P):
 
 
 @jit
-def local(y, inv, P, C, fields_S):
+def local(y, inv, P, C, fields_S) -> np.ndarray:
     """The rates (3n) of each cell from its own state and C (the module docstring);
     ``fields_S`` its (vol, A, e, S) (:func:`stresses`). u S = alpha A^nu (u - b) + M is
     taken as u times S."""
@@ -111,14 +111,14 @@ def local(y, inv, P, C, fields_S):
 
 
 @jit
-def rates(y, inv, P):
+def rates(y, inv, P) -> np.ndarray:
     """dy/dt of every cell (C from the state)."""
     vol, A, e, S, C = stresses(y, inv, P)
     return local(y, inv, P, C, (vol, A, e, S))
 
 
 @jit
-def jacobian(y, inv, P):
+def jacobian(y, inv, P) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """dy/dt's Jacobian as (blocks (n, 3, 3): each cell's own d(rates)/d(x, a, b) at
     fixed C, F (3n): d(rates)/dC, c (3n): dC/dy): J = blockdiag + F c^T (finite
     differences, a step of 1e-7 of each value)."""
@@ -149,7 +149,7 @@ def jacobian(y, inv, P):
 # -- the march's two steps of these laws (written here, not given f: a compiled function passed as
 # an argument cannot be cached) ---------------------------------------------------------------------
 @jit
-def dp54(y, dt, rtol, inv, P):
+def dp54(y, dt, rtol, inv, P) -> tuple[np.ndarray, float]:
     """(y after dt, the error norm) of Dormand-Prince 5(4) on :func:`rates`: RMS of the
     embedded error over rtol (|y| + 1e-3); a step is accepted at a norm <= 1."""
     ks = np.empty((7, len(y)))
@@ -167,7 +167,7 @@ def dp54(y, dt, rtol, inv, P):
 
 
 @jit
-def rosenbrock23(y, dt, rtol, inv, P, blocks, F, c):
+def rosenbrock23(y, dt, rtol, inv, P, blocks, F, c) -> tuple[np.ndarray, float]:
     """(y after dt, the error norm) of one step of Shampine and Reichelt's Rosenbrock triple
     (MATLAB's ode23s) on :func:`rates`, J = blockdiag(blocks) + F c^T its Jacobian at y."""
     g = dt * ROS_D

@@ -28,8 +28,8 @@ CELLS, RTOL, RTOL_LOOSE = 100, 1e-9, 1e-7
 NEARING = 10
 #: an oscillation is confirmed where its period at 2 n cells is within AGREE of the one at n
 AGREE = 0.02
-#: a march gives up (undecided) after this many steps (5-15 s on one core with 100-600 cells)
-MAX_STEPS = 50_000
+#: a march gives up (undecided) after this many steps (2-6 s on one core with 100-600 cells)
+MAX_STEPS = 20_000
 #: the profile the settled state is compared on (R from 0 to 1)
 RADII = np.linspace(0.0, 1.0, 201)
 
