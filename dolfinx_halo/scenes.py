@@ -13,6 +13,7 @@ from mpi4py import MPI
 from dolfinx_halo import demos
 from .case import Case
 from .io.frames import FrameWriter
+from .io.runfolder import RunFolder, scene_folder
 from .simulation import run
 
 
@@ -68,19 +69,20 @@ def scene_in_words(name, summary, folder) -> str:
 
 
 def run_scene(name, out=None, quick=False, comm=MPI.COMM_WORLD, log=print, params=None, **overrides) -> dict[str, Any]:
-    """Run scene ``name`` into ``out`` (default results/NAME); returns its summary."""
+    """Run scene ``name`` into ``out`` (default: its own folder, results/NAME); returns its summary."""
     module = load(name)
     case: Any  # a Case where the scene has no run() of its own (it has a SCENE)
     case = scene_case(module, quick, params=params, **overrides)
-    out = out or os.path.join("results", name)
+    out = out or scene_folder(name)
     if hasattr(module, "run"):
         extra = {"quick": quick} if "quick" in inspect.signature(module.run).parameters else {}
         return module.run(case, out, comm=comm, log=log, **extra)
+    folder = RunFolder(out, comm)
     geometry = case.geometry_object()
     observers = []
     if geometry.draws_frames:
         observers.append(FrameWriter(out, title=f"{name}: A"))
-    result = run(case, out, comm=comm, log=log, observers=observers)
+    result = run(case, folder, comm=comm, log=log, observers=observers)
     summary: Any = result.summary
     if comm.rank == 0 and geometry.draws_profile:
         from .io.plotting import plot_radial_profile
@@ -89,6 +91,6 @@ def run_scene(name, out=None, quick=False, comm=MPI.COMM_WORLD, log=print, param
         p = case.params
         title = (f"{name}: {case.geometry}, alpha={p.alpha:g}, Gamma={p.Gamma:g}, V0={p.V0:g}, "
                  f"M={p.M:g}, B={p.B:g}, nu={p.nu:g}; T={summary['t_end']:.3g}")
-        plot_radial_profile(profile, os.path.join(out, "profile.png"), title)
+        plot_radial_profile(profile, folder.join("profile.png"), title)
     comm.barrier()
     return summary

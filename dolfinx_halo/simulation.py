@@ -7,9 +7,7 @@ and checkpoints into a folder; and resuming such a run from its checkpoint.
     result.status, result.summary["peak_A"], result.profile["r"], result.profile["A"]
 """
 
-import json
 import os
-import shutil
 import time
 from dataclasses import replace
 
@@ -21,18 +19,16 @@ from .driver.probe import diagnosis_in_words
 from .driver.refinement import PTC_MAX_CELLS, policy, refine, wants_refinement
 from .driver.result import NO_ANSWER, Result
 from .driver.start import check_start, march_diagnosis, start_in_words
-from .io.checkpoint import CheckpointWriter, checkpoint_identity, identity, latest_checkpoint, read_checkpoint
-from .io.files import write_csv, write_json
+from .io.checkpoint import checkpoint_identity, identity, read_checkpoint
 from .io.progress import Progress
 from .io.progress import verbosity as progress_verbosity
-from .io.runfolder import FolderError
-from .io.series import FieldSeries, OutputSchedule, series_segment
+from .io.runfolder import FolderError, RunFolder
 from .report import failure_line, profile_columns, summarize
 
 
 def run(case, out=None, comm=MPI.COMM_WORLD, observers=(), log=print, initial_state=None, model=None, mesh=None,
         starts=None, finer=None) -> Result:
-    """Run ``case``; with ``out``, write its files there. Returns the Result
+    """Run ``case``; with ``out`` (a path or a RunFolder), write its files there. Returns the Result
     with ``summary`` (summary.json's dict), ``profile`` (the profile columns,
     rank 0), ``model`` (holding the final state) and ``case`` (the case as
     run: refinement may have changed its cells). ``initial_state(model)``
@@ -49,8 +45,7 @@ def run(case, out=None, comm=MPI.COMM_WORLD, observers=(), log=print, initial_st
     ``Result.found_first``: the search found its state on ``model`` itself
     (before refinement: a sweep continues from it)."""
     wall0 = time.perf_counter()
-    if out is not None and comm.rank == 0:
-        os.makedirs(out, exist_ok=True)
+    folder = RunFolder.of(out, comm)
     given = model is not None
     if not given:
         model = case.model(comm, mesh=mesh)
@@ -60,25 +55,25 @@ def run(case, out=None, comm=MPI.COMM_WORLD, observers=(), log=print, initial_st
         if mine != asked:
             raise ValueError(f"the given model {mine} is not this case's discretisation {asked}")
         model.update_parameters(case.params)
-    _write_case(out, case, comm)  # validated, and the model built
+    folder.write_case(case.to_dict())  # validated, and the model built
     if initial_state is not None:
         initial_state(model)
         model.solve_velocity()
     start = "current" if initial_state is not None or given else "uniform"
-    result = _advance(case, out, model, 0.0, 0, False, observers, start, starts=starts)
+    result = _advance(case, folder, model, 0.0, 0, False, observers, start, starts=starts)
     found_first = result.found
     asked = case.cells
-    case, result = _refined(case, out, model, result, observers, log, finer)
+    case, result = _refined(case, folder, model, result, observers, log, finer)
     if case.diagnose and result.status in NO_ANSWER:
-        result = _diagnosed(case, out, result, observers, log, asked)
+        result = _diagnosed(case, folder, result, observers, log, asked)
     _from_start(case, result)
     result.summary["cells_asked"] = asked
     result.found_first = found_first or (result.found and result.model is model)
-    _finish(out, result, comm, log, wall0)
+    _finish(folder, result, log, wall0)
     return result
 
 
-def _refined(case, out, model, result, observers, log, finer=None):
+def _refined(case, folder, model, result, observers, log, finer=None):
     """(case, result) after the refinement policy: the same when it does not refine,
     else the finer mesh's (its cells in the case, its files written)."""
     if not (policy(case.refine, model.geometry, case.steady) == "auto" and wants_refinement(result)):
@@ -88,16 +83,15 @@ def _refined(case, out, model, result, observers, log, finer=None):
     if fine is not model:  # the run's files and facts from the finer state (already solved)
         log(f"refine: {model.cells} -> {fine.cells} cells ({', '.join(levels[0]['failed_checks'])} failed)")
         case = replace(case, cells=fine.cells)
-        if out is not None and model.comm.rank == 0:  # the coarse run's checkpoints are not this case's
-            shutil.rmtree(os.path.join(out, "checkpoints"), ignore_errors=True)
-        result = _advance(case, out, fine, 0.0, 0, False, observers, "solved")
-        _write_case(out, case, model.comm)  # resume goes on from it
+        folder.drop_checkpoints()  # the coarse run's are not this case's
+        result = _advance(case, folder, fine, 0.0, 0, False, observers, "solved")
+        folder.write_case(case.to_dict())  # resume goes on from it
     result.message = result.summary["message"] = refined.message
     result.summary["refinements"] = levels
     return case, result
 
 
-def _diagnosed(case, out, result, observers, log, asked):
+def _diagnosed(case, folder, result, observers, log, asked):
     """A run without an answer, probed (dolfinx_halo.driver.probe): a steady search
     whose probe settles goes on from the state it reached (the answer, when Newton
     certifies it); otherwise the result carries the diagnosis (summary.json's
@@ -109,8 +103,8 @@ def _diagnosed(case, out, result, observers, log, asked):
         result.diagnosis = result.summary["diagnosis"] = found
         return result
     if what == "settled":  # Newton from the march's settled profile certified a state on the run's mesh
-        again = _advance(case, out, model, 0.0, 0, False, observers, "solved")
-        case, again = _refined(case, out, model, again, observers, log)
+        again = _advance(case, folder, model, 0.0, 0, False, observers, "solved")
+        case, again = _refined(case, folder, model, again, observers, log)
         settled = found["kind"] == "settles"
         got = f"settles by T = {found['t_settled']:.3g}" if settled else f"is at T = {found['ladder'][0]['t_end']:.3g}"
         again.message = again.summary["message"] = (
@@ -135,11 +129,10 @@ def _diagnosed(case, out, result, observers, log, asked):
         if solved is not None:
             if solved is not model:  # the answer is on the probe's uniform mesh
                 case = replace(case, cells=solved.cells, mesh=solved.geometry.mesh_kind)
-                if out is not None and model.comm.rank == 0:
-                    shutil.rmtree(os.path.join(out, "checkpoints"), ignore_errors=True)
-                _write_case(out, case, model.comm)
-            again = _advance(case, out, solved, 0.0, 0, False, observers, "solved")
-            case, again = _refined(case, out, solved, again, observers, log)  # a state the cells do not resolve
+                folder.drop_checkpoints()
+                folder.write_case(case.to_dict())
+            again = _advance(case, folder, solved, 0.0, 0, False, observers, "solved")
+            case, again = _refined(case, folder, solved, again, observers, log)  # a state the cells do not resolve
             same = again.status in NO_ANSWER and again.failed_checks and again.failed_checks == result.failed_checks
             tail = (f"Newton from it ends the same (failed checks: {', '.join(again.failed_checks)})" if same
                     else f"Newton from it: {again.message}")
@@ -188,17 +181,14 @@ def resume(out, comm=MPI.COMM_WORLD, T=None, observers=(), log=print) -> Result:
     checkpoint belongs to another case, ``T`` is not beyond the checkpoint, or
     the run is finished."""
     wall0 = time.perf_counter()
-    case = read_case(os.path.join(out, "case.json"))
-    finished = _finished(out, comm)
+    folder = RunFolder(out, comm)
+    case = read_case(folder.join("case.json"))
+    finished = folder.finished()
     try:
         case = case if T is None else replace(case, T=T, steady=False)  # validated
     except ValueError as err:
         raise FolderError(f"{out}/case.json: {err}") from None
-    warnings: list[str] = []
-    path = latest_checkpoint(os.path.join(out, "checkpoints"), warnings.append) if comm.rank == 0 else None
-    path = comm.bcast(path, root=0)
-    for line in warnings:
-        log(f"resume: {line}")
+    path = folder.latest_checkpoint(log)
     if path is None:
         raise FolderError(f"{out} has no readable checkpoint in {out}/checkpoints: nothing to resume from")
     model = case.model(comm)
@@ -219,42 +209,23 @@ def resume(out, comm=MPI.COMM_WORLD, T=None, observers=(), log=print) -> Result:
     # uninterrupted run's at a checkpoint written at the end, by the lag of the coupling)
     log(f"resuming {out} from {os.path.basename(path)}: T = {t0:g}, step {step0}"
         + (f", dT = {dt:.4g}" if dt > 0 else ""))
-    _write_case(out, case, comm)
-    result = _advance(case, out, model, t0, step0, True, observers, "current", dt if dt > 0 else None)
+    folder.write_case(case.to_dict())
+    result = _advance(case, folder, model, t0, step0, True, observers, "current", dt if dt > 0 else None)
     _from_start(case, result)
-    _finish(out, result, comm, log, wall0)
+    _finish(folder, result, log, wall0)
     return result
 
 
-def _finished(out, comm):
-    """(status, t_end) of a run in ``out`` that finished (summary.json says
-    completed or steady), else None."""
-    facts = None
-    if comm.rank == 0:
-        try:
-            with open(os.path.join(out, "summary.json")) as f:
-                s = json.load(f)
-            if s.get("status") in ("completed", "steady"):
-                facts = (s["status"], float(s.get("t_end") or 0.0))
-        except (OSError, ValueError, KeyError):
-            facts = None
-    return comm.bcast(facts, root=0)
-
-
-def _advance(case, out, model, t0, step0, append, observers, start, dt=None, starts=None):
-    """Run the case's strategy on ``model`` with the run's observers (field
-    series, checkpoints, progress: only with ``out``); the Result with its
-    summary and profile."""
+def _advance(case, folder, model, t0, step0, append, observers, start, dt=None, starts=None):
+    """Run the case's strategy on ``model`` with the run's observers (the folder's field
+    series and checkpoints, progress); the Result with its summary and profile."""
     strategy = case.strategy_for(model, start, dt, starts)
-    files = []
-    if out is not None:
-        # a steady search writes only its answer unless frames of the search are asked for (a
-        # resumed one writes it anew); a time-accurate run 20 frames over T by default
-        answer_only = case.steady and (not strategy.time_series or case.output_interval is None)
-        interval = None if answer_only else (case.output_interval or case.T / 20)
-        files = [FieldSeries(model, series_segment(out, model.comm, first=answer_only or not append),
-                             OutputSchedule(interval, t0), t0, initial=not answer_only),
-                 CheckpointWriter(os.path.join(out, "checkpoints"), case.checkpoint_interval, t0)]
+    # a steady search writes only its answer unless frames of the search are asked for (a
+    # resumed one writes it anew); a time-accurate run 20 frames over T by default
+    answer_only = case.steady and (not strategy.time_series or case.output_interval is None)
+    interval = None if answer_only else (case.output_interval or case.T / 20)
+    files = folder.writers(model, interval, t0, first=answer_only or not append, initial=not answer_only,
+                           checkpoint_interval=case.checkpoint_interval)
     said = [Progress(model.comm, strategy.name, case.T)] if progress_verbosity() > 0 else []
     result = strategy.run(model, [*files, *observers, *said], t0, step0)
     result.profile = profile_columns(model)
@@ -268,17 +239,10 @@ def _advance(case, out, model, t0, step0, append, observers, start, dt=None, sta
     return result
 
 
-def _write_case(out, case, comm):
-    if out is not None:
-        write_json(os.path.join(out, "case.json"), case.to_dict(), comm)
-
-
-def _finish(out, result, comm, log, wall0):
+def _finish(folder, result, log, wall0):
     """summary.json and profile.csv of a finished run, and a line when it is not an answer."""
     result.summary["wall_s"] = time.perf_counter() - wall0
-    if out is not None:
-        write_csv(os.path.join(out, "profile.csv"), result.profile, comm)
-        write_json(os.path.join(out, "summary.json"), result.summary, comm)
+    folder.finish(result.profile, result.summary)
     line = failure_line(result)
-    if line and comm.rank == 0:
+    if line and folder.comm.rank == 0:
         log(line)

@@ -168,6 +168,16 @@ def test_a_case_becomes_a_model_in_one_place():
     assert not where, "\n".join(where)
 
 
+def test_a_run_writes_its_folder_through_one_object():
+    """simulation.py and scenes.py hand one RunFolder down (io/runfolder.py): no path joined
+    into the run's folder, no `out is not None`, no case.json or summary.json written there."""
+    pattern = re.compile(r"os\.path\.join\(\s*out\b|\bout is (not )?None|write_json\(|write_csv\(|shutil\.rmtree")
+    where = [f"{path}:{k}: {line.strip()}" for name, path in modules().items()
+             if name in ("dolfinx_halo.simulation", "dolfinx_halo.scenes")
+             for k, line in enumerate(open(path), 1) if pattern.search(line)]
+    assert not where, "\n".join(where)
+
+
 def test_every_public_function_says_what_it_returns():
     """A public function or method (no leading underscore) carries a return annotation (mypy over
     the package then checks its body: tests/test_types.py)."""

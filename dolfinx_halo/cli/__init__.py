@@ -25,7 +25,7 @@ from mpi4py import MPI
 from ..compat import quiet_jit_logging
 from ..io import progress, signals
 from ..io.files import disk_full, unwritten_file
-from ..io.runfolder import FolderError, claim, release
+from ..io.runfolder import FolderError, claim, release, scene_folder
 from ..solvers import SolverError, apply_petsc_args
 from .options import UsageError
 from .parser import build_parser, command_of
@@ -75,7 +75,7 @@ def _claim_folder(command, args, comm, log):
     overwrite = args.overwrite
     if command.folder == "scene":
         overwrite = overwrite or args.out is None  # a scene's default folder is its own
-        args.out = args.out or os.path.join("results", args.command)
+        args.out = args.out or scene_folder(args.command)
     claim(args.out, comm, overwrite=overwrite, log=log)
     return args.out
 

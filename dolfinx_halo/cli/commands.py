@@ -11,6 +11,7 @@ from .. import scenes
 from ..geometry import GEOMETRIES, RADIAL
 from ..io import progress
 from ..io.files import json_line
+from ..io.runfolder import scene_folder
 from ..report import run_in_words
 from ..driver.result import NO_ANSWER
 from ..simulation import resume, run
@@ -150,7 +151,7 @@ def _list(args, _, comm, log):
 
 def _scene_arguments(name):
     def arguments(p) -> None:
-        add_output_folder(p, default=f"results/{name}")
+        add_output_folder(p, default=scene_folder(name))
         p.add_argument("--quick", action="store_true", help="coarse and fast")
         p.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
                        help="a model parameter of the scene (alpha, Gamma, V0, M, B, nu, eta, eta_prime, e_b, "
