@@ -6,6 +6,7 @@ Every function here is collective: call it on all ranks.
 from typing import Any, Callable
 
 import numpy as np
+from dolfinx import fem
 from dolfinx import geometry as dgeometry
 from mpi4py import MPI
 
@@ -256,3 +257,12 @@ def smoothed_maximum(r, m, window) -> tuple[float, float]:
 __all__ = ["gather_dofs", "gather_triangles", "gathered_p1", "radial_profile", "global_extremum", "evaluate",
            "transfer_p1", "triangle_interpolator", "PointEvaluator", "local_maximum", "sphere_directions", "shell_means",
            "smoothed_maximum"]
+
+
+def relative_l2_error(model, exact_A) -> float:
+    """|A - exact| / |exact| in the volume-weighted L2 norm (``exact_A`` a UFL expression)."""
+    ops = model.ops
+    num = fem.assemble_scalar(fem.form((model.A - exact_A) ** 2 * ops.J * ops.dx))
+    den = fem.assemble_scalar(fem.form(exact_A ** 2 * ops.J * ops.dx))
+    num, den = (model.comm.allreduce(v, op=MPI.SUM) for v in (num, den))
+    return float(np.sqrt(num / den))

@@ -3,7 +3,7 @@ continuation) and stability (SLEPc eigenvalues). Each has its own options
 prefix and asserts convergence at every solve."""
 
 from .linear import (DIRECT, ELLIPTIC, SMALL_SYSTEM, TRANSPORT, LinearSolver, SolverError, apply_petsc_args,
-                     direct, set_default_options)
+                     direct, options_given, set_default_options)
 
 __all__ = ["DIRECT", "ELLIPTIC", "SMALL_SYSTEM", "TRANSPORT", "LinearSolver", "SolverError", "apply_petsc_args",
-           "direct", "set_default_options"]
+           "direct", "options_given", "set_default_options"]

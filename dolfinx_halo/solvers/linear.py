@@ -8,7 +8,8 @@ Any PETSc option given on the command line under a prefix overrides the
 defaults set here.
 """
 
-from typing import Any
+from contextlib import contextmanager
+from typing import Any, Iterator
 
 import dolfinx.fem.petsc as fem_petsc
 from dolfinx import fem
@@ -76,6 +77,20 @@ def apply_petsc_args(args) -> None:
             i += 1
         opts[key.lstrip("-")] = "" if value is None else value
         i += 1
+
+
+@contextmanager
+def options_given(options: dict[str, Any]) -> Iterator[None]:
+    """PETSc options (full keys, prefix included) as if given on the command line, for the
+    solves inside the block only (the bench: one direct solver package against another)."""
+    opts = PETSc.Options()
+    for key, value in options.items():
+        opts[key] = value
+    try:
+        yield
+    finally:
+        for key in options:
+            opts.delValue(key)
 
 
 def _is_number(s):

@@ -5,15 +5,15 @@ import time
 from typing import Any
 
 import numpy as np
-from dolfinx import fem
 from mpi4py import MPI
 
 from ... import exact
 from ...case import Case
-from ...evaluation import radial_profile
+from ...evaluation import radial_profile, relative_l2_error
 from ...geometry import RADIAL, get_geometry
 from ...parameters import Parameters
 from ...simulation import run
+from ...solvers import options_given
 
 #: the closed-form case: a smooth A = c + (1 - c) R^(Gamma/V0 - d) with B > 0
 PARAMS = Parameters(alpha=0.0, M=0.0, Gamma=1.5, V0=0.2, B=0.5)
@@ -45,15 +45,6 @@ def _quiet(*args, **kwargs):
     pass
 
 
-def relative_l2_error(model, exact_A) -> float:
-    """|A - exact| / |exact| in the volume-weighted L2 norm."""
-    ops = model.ops
-    num = fem.assemble_scalar(fem.form((model.A - exact_A) ** 2 * ops.J * ops.dx))
-    den = fem.assemble_scalar(fem.form(exact_A ** 2 * ops.J * ops.dx))
-    num, den = (model.comm.allreduce(v, op=MPI.SUM) for v in (num, den))
-    return float(np.sqrt(num / den))
-
-
 def measure(geometry, method, cells, tol=1e-10, comm=MPI.COMM_SELF) -> dict[str, Any]:
     """One row: the closed-form case solved by ``method`` on ``cells`` cells
     (a pseudo-time search to mean rates ``tol``)."""
@@ -74,20 +65,13 @@ def radial_state(geometry, params, cells, degree, factorisation=None,
                  comm=MPI.COMM_SELF) -> tuple[dict[str, Any], np.ndarray, np.ndarray]:
     """(row facts, sorted dof coordinates, A there) of a Newton steady state;
     ``factorisation`` overrides the direct solver package of every solve."""
-    from petsc4py import PETSc
-
-    keys = [f"{prefix}pc_factor_mat_solver_type" for prefix in ("halo_snes_", "halo_V_")]
-    if factorisation:
-        for key in keys:
-            PETSc.Options()[key] = factorisation
-    try:
+    given = {f"{prefix}pc_factor_mat_solver_type": factorisation for prefix in ("halo_snes_", "halo_V_")} \
+        if factorisation else {}
+    with options_given(given):  # as a user gives them after '--'
         start = time.perf_counter()
         result = run(_case(geometry, params, cells, degree, "newton"), comm=comm, log=_quiet)
         wall = time.perf_counter() - start
-        model: Any = result.model
-    finally:
-        for key in keys:
-            PETSc.Options().delValue(key)
+    model: Any = result.model
     profile: Any  # (never None on one process)
     profile = radial_profile({"A": model.A})  # sorted by R (one process)
     facts = {"cells": cells, "wall_s": wall, "solve_s": result.wall_s, "status": result.status,
