@@ -83,9 +83,9 @@ def test_a_failing_centre_run_is_reported_by_the_command_with_exit_status_3(monk
     def centre(case, out, comm, log):
         raise SolverError("Newton diverged on level 12")
 
-    monkeypatch.setattr(merge, "small_state", lambda *a, **k: None)
-    monkeypatch.setattr(merge, "_relax", relax)
-    monkeypatch.setattr(merge, "_centre", centre)
+    monkeypatch.setattr(merge.scene, "small_state", lambda *a, **k: None)
+    monkeypatch.setattr(merge.scene, "relax_run", relax)
+    monkeypatch.setattr(merge.scene, "centre_family", centre)
     monkeypatch.setattr(signals, "install", lambda: None)  # pytest keeps its own SIGINT
     out = os.path.join(tmp_out, "merge")
     assert main(["demo_merge", "--quick", "--out", out]) == 3
