@@ -178,6 +178,16 @@ def test_a_run_writes_its_folder_through_one_object():
     assert not where, "\n".join(where)
 
 
+def test_a_package_init_is_its_face_not_its_work():
+    """An __init__.py names what its package offers (imports, constants, a docstring): no
+    function or class in it over 12 lines (the work sits in a module named for it)."""
+    where = [f"{path}:{node.lineno}: {node.name} ({node.end_lineno - node.lineno + 1} lines)"
+             for name, path in modules().items() if path.endswith("__init__.py")
+             for node in ast.parse(open(path).read()).body
+             if isinstance(node, (ast.FunctionDef, ast.ClassDef)) and node.end_lineno - node.lineno + 1 > 12]
+    assert not where, "\n".join(where)
+
+
 def test_every_public_function_says_what_it_returns():
     """A public function or method (no leading underscore) carries a return annotation (mypy over
     the package then checks its body: tests/test_types.py)."""

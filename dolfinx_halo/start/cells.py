@@ -14,6 +14,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from . import laws
+
 #: a cell whose A passes INVERT carries (mass, 1 / A, e / A); one below 1 / INVERT goes back
 INVERT = 2.0
 
@@ -48,15 +50,8 @@ class Cells:
 
     def fields(self, e_b: float = 1.0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(volume, A, e) of every cell (the boundary cell's from its contents; A = 1, e = e_b
-        while it is empty)."""
-        inv = self.inverted
-        A = np.where(inv, 1.0 / np.where(inv, self.a, 1.0), self.a)
-        e = np.where(inv, self.b * A, self.b)
-        vol = np.where(inv, self.x * np.where(inv, self.a, 0.0), self.x)
-        vb, mb, nb = self.x[-1], self.a[-1], self.b[-1]
-        vol[-1] = vb
-        A[-1], e[-1] = (mb / vb, nb / vb) if vb > 1e-300 else (1.0, e_b)
-        return vol, A, e
+        while it is empty): :func:`.laws.fields`."""
+        return laws.fields(np.concatenate([self.x, self.a, self.b]), self.inverted, float(e_b))
 
     @property
     def A(self) -> np.ndarray:

@@ -11,11 +11,13 @@ packed by :func:`packed`. With D = k (C - S) and C = (sum S vol - d V0 / k) / su
               db = u R(e) + b (Gamma - B a)
     boundary: dx = d V0 + D vol,      da = d V0 + B vol - Gamma mass,    db = d V0 e_b + R(e) vol
 
-(u S = alpha A^nu (u - b) + M stays finite as u -> 0 up to A ~ 1e100). Arithmetic follows numpy's rules
-(a trial stage out of range gives inf or nan, which the error control rejects).
+(u S = alpha A^nu (u - b) + M, taken as u times S, stays finite as u -> 0 up to A ~ 1e100).
+Arithmetic follows numpy's rules (a trial stage out of range gives inf or nan, which the
+error control rejects).
 """
 
 import numpy as np
+
 from .integrator import DP_A, DP_E, ROS_D, ROS_E32, jit, norm, structured_apply, structured_solver
 
 #: where each parameter sits in P
@@ -28,7 +30,6 @@ def packed(params, d: int, V0: float) -> np.ndarray:
     return np.array([params.alpha, params.nu, params.M, params.B, params.Gamma,
                      1.0 / (2.0 * params.eta + params.eta_prime), float(d), float(V0), params.e_b,
                      1.0 if params.relaxation == "quadratic" else 0.0])
-
 
 
 @jit

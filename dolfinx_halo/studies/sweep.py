@@ -26,7 +26,7 @@ from ..driver.probe import diagnosis_in_words
 from ..driver.result import stability_facts
 from ..io import progress
 from ..io.files import as_float
-from ..parameters import Parameters, distance
+from ..parameters import Parameters
 from ..schedule import map_jobs
 from .solved import Solved
 from ..simulation import run
@@ -189,11 +189,13 @@ def _second_pass(case, points, results, found, comm, mine):
     if not missing or not found:
         return
     again = replace(case, diagnose=False)  # probed in the first pass
+    every = Solved()  # every path's solved states, in the order found (nearest: ties to the first)
+    for j in reversed(list(found)):
+        every.add(points[j], found[j])
 
     def redo(i) -> PointResult | None:
         model, finer = _models(mine, case, points[i])
-        near = sorted(found, key=lambda j: distance(points[j], points[i]))[:MORE_NEIGHBOURS + 1]
-        r = solve_point(again, model, points[i], starts=[(points[j], found[j]) for j in near], finer=finer)
+        r = solve_point(again, model, points[i], starts=every.nearest(points[i], MORE_NEIGHBOURS + 1), finer=finer)
         if r.steady or (r.found and not results[i].diagnosis):  # a probe's diagnosis outranks an unresolved state
             r.how = f"second pass: {r.how}"
             return r
