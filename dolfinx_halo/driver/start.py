@@ -18,8 +18,7 @@ and the reason.
 
 import numpy as np
 
-from ..start.events import FOCUS_A
-from ..start.outcome import R_CORE
+from ..start.events import FOCUS_A, R_CORE  # (the march itself, compiled, is imported where it runs)
 
 
 #: the settled profile agrees with the steady answer's within this fraction of max A

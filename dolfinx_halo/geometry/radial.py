@@ -30,7 +30,6 @@ from ..exact import density_alpha0
 from dolfinx_halo.forms import SPHERE_AREA
 from dolfinx_halo.forms import Radial as RadialOperators
 from ..io.files import read_csv
-from ..start.outcome import what_the_start_does
 from .base import Geometry
 from .radial_fields import set_fields
 from .radial_nodes import focused_nodes, graded_nodes
@@ -165,6 +164,8 @@ class Radial(Geometry):
     probe_steps = 2000
 
     def start_fate(self, params, **options) -> dict[str, Any]:
+        from ..start.outcome import what_the_start_does  # (numba and LLVM: ~100 MB, loaded where a march runs)
+
         return what_the_start_does(params, self.dim, radius=self.size, **options)
 
     def probe_mesh(self, params) -> "Radial":

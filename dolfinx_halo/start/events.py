@@ -4,6 +4,9 @@ t, max A, R of the max, settling rate)."""
 
 import numpy as np
 
+#: a march settles outside R_CORE (droplet radii): the centre of a singular state concentrates for
+#: ever, and no value there is one the model has (a steady answer is compared outside it too)
+R_CORE = 0.02
 #: a collapse's growth: t_growth is when max A first reaches GROWTH times its start (1)
 GROWTH = 100.0
 #: focusing: max A above FOCUS_A, growing at a rate constant within FOCUS_TOL (relative: the cells'

@@ -15,13 +15,10 @@ import numpy as np
 from .cells import Cells
 from ..exact import focusing_rate
 from .characteristics import Characteristics
-from .events import FOCUS_A, GROWTH, blow_up_facts, crossing_time, focusing_of, oscillation_of
+from .events import FOCUS_A, GROWTH, R_CORE, blow_up_facts, crossing_time, focusing_of, oscillation_of
 
 #: settled: A and e at a fixed age since entry change by less than SETTLE of their largest value per unit time
 SETTLE = 1e-6
-#: ... outside R_CORE (droplet radii): the centre of a singular state concentrates for ever, and no
-#: value there is one the model has (a steady answer is compared outside it too)
-R_CORE = 0.02
 #: the ladder: cells n, 2n, 4n at the tight tolerance, and the finest cells at RTOL_LOOSE
 CELLS, RTOL, RTOL_LOOSE = 100, 1e-9, 1e-7
 #: a march given a target stops once it has come nearer to it at this many samples in a row
