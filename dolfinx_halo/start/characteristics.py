@@ -94,15 +94,17 @@ class Characteristics:
             return laws.dp54(y, dt, self.rtol, s.inverted, self.P)
         return laws.rosenbrock23(y, dt, self.rtol, s.inverted, self.P, *J)
 
-    def stiff(self, s: Cells, dt: float) -> bool:
-        """Whether an explicit step of ``dt`` (at most a birth period) is beyond its stability:
-        the cells' fastest own rate (the largest modulus of their Jacobian blocks' eigenvalues)
-        times it above STIFF (dense elastic material relaxes at ~ alpha e A^nu)."""
-        blocks = self.jacobian(s, np.concatenate([s.x, s.a, s.b]))[0]
-        if not np.all(np.isfinite(blocks)):
-            return True
-        fastest = float(np.max(np.abs(np.linalg.eigvals(blocks))))
-        return fastest * min(dt, self.period) > STIFF
+    def stiff(self, s: Cells, dt: float) -> tuple[bool, tuple | None]:
+        """(whether an explicit step of ``dt`` (at most a birth period) is beyond its stability,
+        the Jacobian at the state for the stiff step, else None): the cells' fastest own rate
+        (the largest modulus of their Jacobian blocks' eigenvalues) times it above STIFF (dense
+        elastic material relaxes at ~ alpha e A^nu)."""
+        J = self.jacobian(s, np.concatenate([s.x, s.a, s.b]))
+        if not np.all(np.isfinite(J[0])):
+            return True, J
+        fastest = float(np.max(np.abs(np.linalg.eigvals(J[0]))))
+        stiff = fastest * min(dt, self.period) > STIFF
+        return stiff, J if stiff else None
 
     def advance(self, s: Cells, T: float, observe=None, dt0: float = 1e-4, max_steps: int = 5_000_000) -> tuple:
         """March ``s`` to T (in place). Steps land on the birth times k * period;
@@ -112,7 +114,7 @@ class Characteristics:
         stepped beyond WORK_CELLS a step on average)."""
         dt, period = dt0, self.period
         k = int(np.floor(s.t / period + 1e-9)) + 1
-        stiff, J = self.stiff(s, dt), None
+        stiff, J = self.stiff(s, dt)
         work = 0  # cells stepped (with the rejected steps'): a march that packs cells ends at its budget
         for _ in range(max_steps):
             if s.t >= T * (1 - 1e-14):
@@ -154,7 +156,7 @@ class Characteristics:
                     return reason, None
             self._reshape(s)
             if born:
-                stiff = self.stiff(s, dt)
+                stiff, J = self.stiff(s, dt)  # (its Jacobian serves the next stiff step)
         return "max_steps", None
 
     @staticmethod
