@@ -105,6 +105,12 @@ class _Synthetic(Solver):
                 "class": "shell", "peak_A": 1.0, "peak_r": 0.5, "kappa": 1.0, "growth": rate,
                 "growth_coarse": rate, "oscillatory": True, "cells": 0}
 
+    def seed(self, states=()):
+        self.seeds = list(states)  # a formula has no states to start from
+
+    def state_columns(self):
+        return {}
+
 
 @pytest.mark.one_process(reason="a formula for a solver")
 def test_a_growth_rate_zero_is_traced_and_confirmed_as_a_stability_boundary():
@@ -162,3 +168,25 @@ def test_the_coarse_map_is_the_same_on_one_rank_as_on_all():
         assert (f is None) == (g is None), key
         if f is not None:
             assert f["class"] == g["class"] and np.isclose(f["peak_A"], g["peak_A"], rtol=1e-6), key
+
+
+@pytest.mark.one_process(reason="one rank's Solver on MPI.COMM_SELF")
+def test_a_job_starts_from_its_seed_not_from_what_its_rank_solved_before():
+    """Under mpirun the scheduler deals jobs as the ranks finish: a job's answer must not depend
+    on the states its rank found in earlier jobs (a far start once made a point on 400 cells
+    not located, CI stop 45). Seeded alike, a used Solver and a fresh one answer alike."""
+    base = Parameters(alpha=0.1, M=0.0, B=0.0, nu=1.0)
+    geometry = get_geometry("sphere").meshed("graded")
+    first = Solver(geometry, 40, base)
+    x0, x1, far = np.log([2.0, 0.7]), np.log([2.1, 0.72]), np.log([0.3, 0.1])
+    assert first.facts(x0) is not None
+    seed = (x0, first.state_columns())
+    used, fresh = Solver(geometry, 40, base), Solver(geometry, 40, base)
+    assert used.facts(far) is not None and used.facts(x1 + 0.05) is not None
+    used.seed([seed])
+    fresh.seed([seed])
+    assert len(used.found[0]) == len(fresh.found[0]) == 1
+    a, b = used.facts(x1), fresh.facts(x1)
+    assert a is not None and b is not None
+    for key in ("centre", "edge", "peak_A", "kappa"):
+        assert np.isclose(a[key], b[key], rtol=1e-10, atol=1e-12), (key, a[key], b[key])

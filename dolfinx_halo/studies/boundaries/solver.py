@@ -1,5 +1,7 @@
 """The boundaries' steady states: one radial geometry on one rank's Models (N and 2N cells), each
-solve continued from the nearest state found so far, and its facts at (ln Gamma, ln V0)."""
+solve continued from the nearest state found so far in the same job (a job starts from its own seed,
+never from what its rank solved before: the answers do not depend on how jobs are dealt), and its
+facts at (ln Gamma, ln V0)."""
 
 import math
 from dataclasses import replace
@@ -10,6 +12,7 @@ from mpi4py import MPI
 from ...centre import centre_report, resolved_peak
 from ...case import Case
 from ...driver.result import stability_facts
+from ...evaluation import radial_profile
 from ...io import progress
 from ...io.files import as_float
 from ...model import Model
@@ -30,6 +33,21 @@ class Solver:
         self.models = [Model(geometry, base, n, comm=MPI.COMM_SELF) for n in (cells, 2 * cells)]
         self.found = [Solved(), Solved()]  # per Model
         self.solves = 0
+
+    def seed(self, states=()) -> None:
+        """Forget the states found so far; ``states`` [(x, radial columns)] (:meth:`state_columns`
+        of any Solver of this geometry), moved to both Models, are the job's first starts."""
+        self.found = [Solved(), Solved()]
+        for x, columns in states:
+            for model, found in zip(self.models, self.found):
+                self.geometry.set_profile(model, columns)
+                found.add(self.params(x), model.snapshot())
+
+    def state_columns(self) -> dict[str, Any]:
+        """The finer Model's state (after a :meth:`facts` that found one) as radial columns: a seed."""
+        columns = radial_profile(self.models[1].state())  # the Models are this rank's own (its root)
+        assert columns is not None
+        return columns
 
     def params(self, x) -> Parameters:
         return replace(self.base, Gamma=float(math.exp(x[0])), V0=float(math.exp(x[1])))

@@ -52,6 +52,8 @@ def run_boundaries(geometry, cells, base, out, box=BOX, n=GRID, finer=None, comm
                "solves": solves, "ranks": comm.size, "convergence": None}
     if finer:
         summary["convergence"] = convergence(geometry, finer, base, rows, comm)
+    for row in every:
+        del row["seed"]  # the states served their jobs
     summary["wall_s"] = time.perf_counter() - wall0
     if comm.rank == 0:
         os.makedirs(out, exist_ok=True)
@@ -86,13 +88,14 @@ def _survey(grid):
 
 def convergence(geometry, cells, base, rows, comm) -> dict[str, Any]:
     """How far the boundary points move on ``cells`` cells: each point located again
-    along its curve's normal (secant from the point; each point a job of the scheduler);
+    along its curve's normal (secant from the point, from its own state; each point a job of the scheduler);
     the shift in ln Gamma, ln V0 (a relative distance), also each row's 'shift'."""
     solver = Solver(geometry, cells, base)
 
     def shift(row) -> float:
         x = np.log([row["Gamma"], row["V0"]])
         normal = np.array([row["normal_Gamma"], row["normal_V0"]])
+        solver.seed([row["seed"]])
         g = solver.g(row["test"])
         s, _ = secant_root(lambda s: g(x + s * normal), 0.0, 1e-4)
         return float("nan") if s is None else abs(s)
