@@ -7,6 +7,7 @@ from typing import Any
 
 import numpy as np
 
+from .driver.policy import policy_for
 from .driver.refinement import REFINE_POLICIES
 from .driver.strategies import STEADY_SOLVERS, STRATEGIES, Continuation, Options, Strategy
 from .geometry import Geometry, get_geometry
@@ -67,7 +68,7 @@ class Case:
     def geometry_object(self) -> Geometry:
         g = get_geometry(self.geometry)
         g = g if self.extent is None else g.with_extent(self.extent)
-        g = g.meshed(self.mesh or g.default_mesh(STRATEGIES[self.strategy].resolves_centre))
+        g = g.meshed(self.mesh or policy_for(g).default_mesh(g, STRATEGIES[self.strategy].resolves_centre))
         return g.resolving_layer(self.params)
 
     def model(self, comm, mesh=None, params: Parameters | None = None) -> "Model":
@@ -86,7 +87,7 @@ class Case:
         """The name of this case's strategy (dolfinx_halo.driver.strategies)."""
         if not self.steady:
             return "bdf2" if self.rtol is not None else "transient"
-        return self.solver or get_geometry(self.geometry).steady_solver
+        return self.solver or policy_for(get_geometry(self.geometry)).steady_solver
 
     def options(self) -> Options:
         """The strategies' Options of this case (the one object they read)."""

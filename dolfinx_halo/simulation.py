@@ -16,6 +16,7 @@ from mpi4py import MPI
 from .case import read_case
 from .driver.probe import diagnose, rescue
 from .driver.probe import diagnosis_in_words
+from .driver.policy import policy_for
 from .driver.refinement import PTC_MAX_CELLS, policy, refine, wants_refinement
 from .driver.result import NO_ANSWER, Result
 from .driver.start import check_start, march_diagnosis, start_in_words
@@ -115,7 +116,7 @@ def _diagnosed(case, folder, result, observers, log, asked):
             again.summary["found_by_march"], again.start_fate = True, found if settled else None
             return again
         result = again
-    if model.geometry.probe_cells(asked) is None:
+    if policy_for(model.geometry).probe_cells(model.geometry, asked) is None:
         result.diagnosis = result.summary["diagnosis"] = {
             "kind": "not_probed", "reason": f"no probe on the {model.geometry.name}'s 3D mesh (its time loop "
                                             f"costs minutes): run the radial reduction for why"}

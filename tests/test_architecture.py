@@ -124,20 +124,42 @@ def test_no_source_file_is_over_300_lines():
     assert not long, long
 
 
+#: the one module outside the geometry package that asks what kind of geometry a run has: it keys the
+#: driver's choices (how to solve, probe, refine) on the geometry's answers, once
+POLICY = "dolfinx_halo.driver.policy"
+
+
 def test_only_the_geometry_package_asks_what_kind_of_geometry_a_run_has():
     """No branch on `radial`, a shape string or the mesh's dimension standing for one, and no list of
-    the radial geometries' names (geometry.RADIAL is the list)."""
+    the radial geometries' names (geometry.RADIAL is the list), but in the driver's policy."""
     pattern = re.compile(r"\b(if|elif|while|and|or|not)\b[^#\n]*(\.radial\b|\[.radial.\]|shape ==|"
                          r"topology\.dim [!=]= [123]\b|\.shape != )|\bif [^#\n]*radial\b|"
                          r"[\"']strip[\"'],\s*[\"']cylinder[\"'],\s*[\"']sphere[\"']")  # (a list of the radial names)
     where = []
     for name, path in modules().items():
-        if name.startswith("dolfinx_halo.geometry"):
+        if name.startswith("dolfinx_halo.geometry") or name == POLICY:
             continue
         for k, line in enumerate(open(path), 1):
             if pattern.search(line):
                 where.append(f"{path}:{k}: {line.strip()}")
     assert not where, "\n".join(where)
+
+
+def test_a_geometry_holds_its_domain_not_the_drivers_choices():
+    """How a run is solved, probed and refined on a geometry is the driver's policy
+    (driver/policy.py), not a member of any geometry (issue 40, item 2)."""
+    import inspect
+
+    from dolfinx_halo.driver.policy import Policy, RadialPolicy, policy_for
+    from dolfinx_halo.geometry import GEOMETRIES
+
+    choices = {name for cls in (Policy, RadialPolicy) for name, _ in inspect.getmembers(cls)
+               if not name.startswith("_")}
+    assert {"steady_solver", "probe_cells", "finer_cells", "newton_globalisation"} <= choices
+    for geometry in GEOMETRIES.values():
+        held = choices & set(dir(geometry))
+        assert not held, (geometry.name, held)
+        assert isinstance(policy_for(geometry), RadialPolicy) == geometry.radial
 
 
 def test_only_the_scheduler_deals_work_to_ranks():

@@ -2,7 +2,7 @@
 
 The probe follows the model's own dynamics: adaptive BDF2 from the uniform
 state (A = 1, e = 1) on the geometry's uniform mesh at the probe's cells
-(Geometry.probe_cells), to PROBE_TIME / min(1, Gamma) or Geometry.probe_steps steps,
+(Policy.probe_cells), to PROBE_TIME / min(1, Gamma) or Policy.probe_steps steps,
 recording after each step the largest A, where it is, the smallest A and the
 mean rates |dA/dT|, |de/dT|. Its history is classified (:func:`classify`):
 
@@ -31,6 +31,7 @@ import numpy as np
 
 from ..evaluation import global_extremum
 from .checks import TIME_ERROR
+from .policy import policy_for
 from .result import Result, stability_facts
 from .start import collapse_in_words
 from .trackers import Tracker
@@ -81,14 +82,14 @@ class History(Tracker):
 
 
 def run_probe(geometry, params, cells, comm, T=None, steps=None, rtol=PROBE_RTOL) -> tuple[Any, np.ndarray, Result]:
-    """The probe on ``geometry``'s probe mesh (Geometry.probe_mesh) at ``cells``: (its
+    """The probe on ``geometry``'s probe mesh (Policy.probe_mesh) at ``cells``: (its
     Model, its history array, the BDF2 Result)."""
     from ..model import Model  # the driver builds Models only here and in refinement
     from .strategies.bdf2 import BDF2
 
-    model = Model(geometry.probe_mesh(params), params, cells, comm=comm)
+    model = Model(policy_for(geometry).probe_mesh(geometry, params), params, cells, comm=comm)
     model.set_initial_state()
-    history = History(steps or geometry.probe_steps)
+    history = History(steps or policy_for(geometry).probe_steps)
     T = T if T is not None else PROBE_TIME / min(1.0, params.Gamma)
     result = BDF2(T=T, rtol=rtol, guard=False).run(model, [history], check=False)
     return model, history.array(), result
@@ -169,7 +170,7 @@ def diagnose(geometry, params, cells, comm, T=None, transient=False) -> dict[str
     ``T`` (its adaptive probe completing to T, or settling before it, means its
     step was too large)."""
     wall0 = time.perf_counter()
-    n = geometry.probe_cells(cells)
+    n = policy_for(geometry).probe_cells(geometry, cells)
     model, h, result = run_probe(geometry, params, n, comm, T=T)
     tighter = _time_error_only(result) if transient else None
     if tighter is not None:  # the transient to T, with the error bound met

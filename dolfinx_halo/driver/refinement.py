@@ -2,7 +2,7 @@
 
 * :func:`refine`: when a steady state fails only checks that more cells would
   fix (positivity, a balance, the boundary layer, grid oscillation), it is
-  solved again on the geometry's next finer mesh (Geometry.finer_cells: twice
+  solved again on the geometry's next finer mesh (Policy.finer_cells: twice
   the cells, up to a cap), starting from the coarse state moved across
   (Geometry.transfer), until the checks pass or the cap.
 * :func:`graded`: local refinement chosen by an indicator, level by level: the
@@ -12,7 +12,7 @@
   mesh grades toward the zero (h ~ r) one level deeper each time.
 
 The policy ('auto' or 'off') is the case's, else the geometry's default
-(Geometry.default_refinement: 'auto' for steady radial runs, where a doubling
+(Policy.default_refinement: 'auto' for steady radial runs, where a doubling
 costs milliseconds; 'off' on meshes and for time-accurate runs, whose time
 step more cells would change).
 """
@@ -24,6 +24,7 @@ from mpi4py import MPI
 
 from ..compat import cell_dofs, refine_cells
 from ..model import Model
+from .policy import policy_for
 from .result import Result
 from .strategies import Newton
 
@@ -34,7 +35,7 @@ REFINE_POLICIES = ("auto", "off")
 
 def policy(refine, geometry, steady) -> str:
     """The refinement policy in force: ``refine`` if given, else the geometry's default."""
-    return refine if refine is not None else geometry.default_refinement(steady)
+    return refine if refine is not None else policy_for(geometry).default_refinement(steady)
 
 
 def wants_refinement(result) -> bool:
@@ -61,7 +62,7 @@ def refine(model, result, tol=1e-10, stability=False, finer=None,
     finer = {} if finer is None else finer
     solved, levels = model, []
     while wants_refinement(result):
-        cells = model.geometry.finer_cells(solved.cells, model.cells)
+        cells = policy_for(model.geometry).finer_cells(solved.cells, model.cells)
         if cells is None:
             result.add_message(f"refinement stopped at the cap ({solved.cells} cells)")
             break

@@ -19,6 +19,7 @@ and the reason.
 import numpy as np
 
 from ..start.events import FOCUS_A, R_CORE  # (the march itself, compiled, is imported where it runs)
+from .policy import policy_for
 
 
 #: the settled profile agrees with the steady answer's within this fraction of max A
@@ -36,7 +37,7 @@ def check_start(geometry, params, profile, centre, comm, fate=None) -> dict:
         radius = geometry.radius()
         target = _target(profile, centre, radius)
         if fate is None:
-            fate = geometry.start_fate(params, target=target)
+            fate = policy_for(geometry).start_fate(geometry, params, target=target)
         elif fate["kind"] == "settles":
             fate = {**fate, "target_distance": _distance(fate, target)}
         out = {"reached_from_start": None, "reason": f"the start is marched in radial symmetry only (the "
@@ -58,7 +59,7 @@ def fate_of_start(geometry, params, comm, T=None, collapse_only=False) -> dict |
     fate = None
     if comm.rank == 0:
         options = {"max_steps": DIAGNOSIS_STEPS, "collapse_only": True} if collapse_only else {}
-        fate = geometry.start_fate(params, T_max=T, **options)
+        fate = policy_for(geometry).start_fate(geometry, params, T_max=T, **options)
     return comm.bcast(fate, root=0)
 
 

@@ -15,9 +15,6 @@ from ..evaluation import transfer_p1
 from dolfinx_halo.forms import Cartesian
 from .output import Output
 
-#: a mesh geometry (2D/3D) is refined at most this many doublings beyond the cells asked for
-MAX_MESH_DOUBLINGS = 1
-
 
 class Geometry(Output):
     """A droplet shape on a 2D or 3D mesh (the base behaviour); the radial
@@ -39,16 +36,6 @@ class Geometry(Output):
     banded = False
     #: the name of the coordinate a ParaView index adds as a field (radial: 'R'), or None
     coordinate_field: str | None = None
-    #: the default way to a steady state, and how Newton gets near one from the uniform state
-    #: (dolfinx_halo.driver.strategies.newton): on meshes a factorisation of the coupled
-    #: Jacobian costs ~20 time steps (unit square, 82k unknowns: 1.7 s against 70 ms), so the
-    #: time loop first, then pseudo-transient continuation
-    steady_solver = "newton"
-    newton_globalisation: tuple[str, ...] = ("coarse", "pseudo-time", "ptc")
-    #: Courant number of pseudo-time steps (16 did not settle on the square)
-    pseudo_time_cfl = 4.0
-    #: a time-accurate run is judged by the same run at 2 dT (costs half the run again: not on meshes)
-    reruns_for_time_accuracy = False
     #: demo_merge in this droplet, where it is a round one: the exact reduction the merge is computed
     #: on, its family's coarsest cells (and with --quick), rtol and, where its own, the time bar's rtol
     #: factor (None: the square's scene; what was measured: studies/merge/droplets.py)
@@ -119,11 +106,6 @@ class Geometry(Output):
         layer of ``params``, where it has such a mesh (the radial graded one)."""
         return self
 
-    def default_mesh(self, resolves_centre) -> str:
-        """The kind of mesh a run takes when the case does not say (``resolves_centre``:
-        its strategy takes a mesh graded toward the centre)."""
-        return "uniform"
-
     #: the inner end of a mesh that leaves out the centre (None: it reaches it)
     inner_end = None
 
@@ -131,31 +113,6 @@ class Geometry(Output):
         """The radius of the centre core checks leave out: ``core_cells`` cells (a singular
         centre over- and undershoots over a fixed number of cells of a uniform mesh)."""
         return core_cells / cells
-
-    def growth_rates_on(self) -> "Geometry":
-        """The geometry whose mesh the growth rates of a steady state are computed on."""
-        return self
-
-    #: the most steps a probe takes (a 2D BDF2 step costs ~0.1 s: 862 steps on the square's 16 and
-    #: 32 cells took 82 s, and no probe there settled or collapsed in 1283)
-    probe_steps = 300
-
-    def start_fate(self, params, **options) -> dict[str, Any] | None:
-        """What the uniform start does, marched along its characteristics
-        (dolfinx_halo.start.outcome.what_the_start_does, with its ``options``), where the
-        geometry has that reduction (radial ones); else None."""
-        return None
-
-    def probe_mesh(self, params) -> "Geometry":
-        """The geometry on the mesh a probe's time loop runs on (dolfinx_halo.driver.probe)."""
-        return self.meshed("uniform")
-
-    def probe_cells(self, cells) -> int | None:
-        """The cells of the uniform mesh a run without an answer is probed on
-        (dolfinx_halo.driver.probe): the run's own (then twice that to confirm; a 2D time
-        loop of thousands of steps on twice a square's cells took minutes). None on a 3D
-        mesh: not probed (demo_ball --quick: 6 s to its answer, the probe over 10 minutes)."""
-        return int(cells) if self.mesh_dim < 3 else None
 
     def h_boundary(self, cells) -> float:
         """Cell size at the assembling boundary (the meshes are uniform)."""
@@ -219,20 +176,10 @@ class Geometry(Output):
         raise NotImplementedError
 
     # -- resolution -----------------------------------------------------------------
-    def default_refinement(self, steady) -> str:
-        """'auto' or 'off' (dolfinx_halo.driver.refinement) when a run does not say:
-        off on meshes (a doubling is 4x the unknowns in 2D, 8x in 3D)."""
-        return "off"
-
     def family_mesh(self, comm, cells, doublings) -> Any:
         """The mesh of a family of resolutions (cells * 2^doublings) whose error falls
         smoothly, for an extrapolation: create_mesh's (structured meshes nest)."""
         return self.create_mesh(comm, cells * 2 ** doublings)
-
-    def finer_cells(self, cells, asked) -> int | None:
-        """The next resolution when a state fails a resolution check: twice
-        ``cells``, or None past the cap (``asked`` the cells asked for)."""
-        return 2 * cells if 2 * cells <= asked * 2 ** MAX_MESH_DOUBLINGS else None
 
     def transfer(self, source, target) -> bool:
         """Start the Model ``target`` (another mesh of this geometry) from the

@@ -113,13 +113,6 @@ class Ball(Geometry):
     def core_radius(self, cells, core_cells) -> float:
         return self.size * core_cells / cells
 
-    @property
-    def steady_solver(self) -> str:  # type: ignore[override]
-        """Pseudo-time on a 3D mesh: one LU factorisation of the coupled Jacobian (vector
-        P2 x P1 x P1) took 1.7 s for 8k unknowns (ball, h = 1/4), against 0.08 s
-        for 21k on the 2D square; the time loop factorises its velocity matrix once."""
-        return "pseudo-time" if self.mesh_dim == 3 else "newton"
-
     def create_mesh(self, comm, cells) -> Any:
         """The graded gmsh mesh of ``cells``; the shipped one where there is one (shipped.py:
         both Debian releases then compute on one mesh)."""

@@ -34,8 +34,6 @@ from .base import Geometry
 from .radial_fields import set_fields
 from .radial_nodes import focused_nodes, graded_nodes
 
-#: the finest radial mesh refinement goes to
-MAX_RADIAL_CELLS = 6400
 #: the graded mesh: its inner end, and the ratio of successive cells (the error of the power law
 #: is about 0.07 p (p - 1) (q - 1)^2: below 1e-3 for every p > -3 at q = 1.03)
 R_MIN, GRADING = 1e-4, 1.03
@@ -52,8 +50,6 @@ MESHES = ("uniform", "graded", "focused")
 
 #: the largest mesh whose nodes the memory check makes (beyond, its cells are scaled)
 ESTIMATE_CELLS = 100_000
-#: the fewest cells a radial probe takes
-PROBE_CELLS = 160
 
 
 class Radial(Geometry):
@@ -62,8 +58,6 @@ class Radial(Geometry):
     radial = True
     banded = True
     coordinate_field = "R"
-    pseudo_time_cfl = 16.0
-    reruns_for_time_accuracy = True
 
     def __init__(self, name, dim, description, mesh_kind="uniform", r_min=R_MIN, layer=None, radius=1.0):
         if mesh_kind not in MESHES:
@@ -110,9 +104,6 @@ class Radial(Geometry):
             return 1.0 / cells
         return min(1.0, self.layer / self.size / EDGE_RESOLUTION) / cells
 
-    def default_mesh(self, resolves_centre) -> str:
-        return "graded" if resolves_centre else "uniform"
-
     @property
     def inner_end(self) -> float | None:  # type: ignore[override]
         """r_min (times the radius) of a graded mesh (None: the uniform mesh reaches the centre)."""
@@ -146,39 +137,6 @@ class Radial(Geometry):
             return self.size * core_cells / cells
         nodes = self.nodes(cells)
         return float(np.interp(core_cells, np.arange(len(nodes)), nodes))
-
-    @property
-    def newton_globalisation(self) -> tuple[str, ...]:  # type: ignore[override]
-        """Uniform: PTC from the uniform state first (a factorisation costs little). Graded:
-        the uniform mesh's state at an eighth of the cells moved across and Newton from it
-        ('via-uniform': a regular centre), else the inner end moved in a decade at a time
-        ('deepen': PTC on [1e-2, 1], then Newton on each deeper mesh from the coarser state's
-        power laws), then PTC on the mesh itself."""
-        return ("via-uniform", "deepen", "ptc") if self.mesh_kind == "graded" else ("ptc", "pseudo-time")
-
-    def growth_rates_on(self) -> "Radial":
-        """Growth rates of a graded state are computed on the uniform mesh (deep graded
-        meshes gave spurious positive rates: transport into a singular stagnation point)."""
-        return self.meshed("uniform")
-
-    probe_steps = 2000
-
-    def start_fate(self, params, **options) -> dict[str, Any]:
-        from ..start.outcome import what_the_start_does  # (numba and LLVM: ~100 MB, loaded where a march runs)
-
-        return what_the_start_does(params, self.dim, radius=self.size, **options)
-
-    def probe_mesh(self, params) -> "Radial":
-        """The focused mesh (graded toward the centre, and toward R = 1 for the layer of
-        ``params``): a collapse into the centre is resolved until its core is a few cells
-        of FOCUS_CELL_AT_40 wide."""
-        return self.meshed("focused").resolving_layer(params)
-
-    def probe_cells(self, cells) -> int:
-        """Four times the run's cells, at least PROBE_CELLS: a transient piling A into the
-        centre needs them (alpha 1, Gamma 0.3, V0 2.2, sphere: on 40 and 80 cells the
-        time loop develops a spurious spike at the centre; on 160 it settles)."""
-        return max(4 * int(cells), PROBE_CELLS)
 
     def distance_expression(self, ops) -> Any:
         return ops.r
@@ -253,13 +211,6 @@ class Radial(Geometry):
             return 0.0
         volume = SPHERE_AREA[self.dim] * self.size ** self.dim / self.dim
         return -fields["V"][0] * u[0] * SPHERE_AREA[self.dim] * r0 ** (self.dim - 1) / volume
-
-    def default_refinement(self, steady) -> str:
-        """Steady radial states refine by default: a doubling costs milliseconds."""
-        return "auto" if steady else "off"
-
-    def finer_cells(self, cells, asked) -> int | None:
-        return 2 * cells if 2 * cells <= MAX_RADIAL_CELLS else None
 
     def transfer(self, source, target) -> bool:
         """Linear interpolation in R of the source's state (collective)."""

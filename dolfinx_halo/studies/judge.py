@@ -15,6 +15,7 @@ from mpi4py import MPI
 
 from ..case import Case
 from ..driver.checks import BALANCE, POSITIVITY, POSITIVITY_CORE_CELLS
+from ..driver.policy import policy_for
 from ..geometry import get_geometry
 from ..simulation import run
 
@@ -65,7 +66,7 @@ def judge_folder(folder, rerun=True) -> tuple[str, str]:
         de = abs(mean_relax + influx_e - out_e) / max(influx_e, abs(mean_relax))
         if de > tol:
             return "bad", f"balance of e: mean k(e)(1 - e) = {mean_relax:.4g} against {-influx_e:.4g}"
-    elif rerun and geometry.reruns_for_time_accuracy:
+    elif rerun and policy_for(geometry).reruns_for_time_accuracy:
         return _time_accuracy(folder, s)
     return "ok", ""
 

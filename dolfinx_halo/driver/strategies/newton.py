@@ -6,7 +6,7 @@ at the same parameters (SteadySystem.reference_norm): a fixed scale per case.
 
 Globalisation. From the current state (a converged neighbour, a checkpoint)
 plain Newton with a backtracking line search is tried first; if it fails, or
-from the uniform state, the geometry's globalisation methods in turn:
+from the uniform state, the globalisation methods of the driver's policy (driver/policy.py) in turn:
 'ptc' (pseudo-transient continuation from the uniform state, then Newton from
 its best iterate), 'pseudo-time' (the certified time loop from the uniform
 state to rates WARM_TOL when it comes first, as on meshes; to 1e-6 as the last
@@ -31,6 +31,7 @@ from ...centre import centre_report
 from ...model.timestep import step_size
 from ...solvers import SolverError
 from ...solvers.stability import growth_rates, stability_report
+from ..policy import policy_for
 from ..result import Result, RunState, notify
 from . import sequencing
 from .base import Strategy
@@ -100,7 +101,7 @@ class Newton(Strategy):
         how: Any  # the attempts (a list of phrases), then joined into the message
         converged: bool | np.bool_  # as NewtonSolver.solve and the globalisation methods return it
         converged, norm, how = False, np.inf, []
-        methods = self.globalisation or model.geometry.newton_globalisation
+        methods = self.globalisation or policy_for(model.geometry).newton_globalisation(model.geometry)
         try:
             if self.initial == "current":
                 system.load()
@@ -210,7 +211,7 @@ class Newton(Strategy):
         ``tol`` (or the step budget), then Newton from where they end; the
         observers hear the time steps, not their start or end (this run has its own)."""
         model.set_initial_state()
-        cfl = self.cfl or model.geometry.pseudo_time_cfl
+        cfl = self.cfl or policy_for(model.geometry).pseudo_time_cfl
         search = PseudoTime(dt=step_size(model, cfl), tol=tol, max_steps=self.pseudo_time_steps, retries=1)
         pt = search.solve(model, [_StepsOnly(o) for o in observers])
         result.t_end = pt.t_end
@@ -239,9 +240,9 @@ class _StepsOnly:
 def linear_stability(model, nev=12) -> dict[str, Any]:
     """Growth rates of small perturbations of the model's steady state (the
     'stability' entry of summary.json; see dolfinx_halo.solvers.stability), on
-    the mesh the geometry says (Geometry.growth_rates_on: a graded radial state
+    the mesh the driver's policy says (Policy.growth_rates_on: a graded radial state
     moved to the uniform mesh and solved there again)."""
-    on = model.geometry.growth_rates_on()
+    on = policy_for(model.geometry).growth_rates_on(model.geometry)
     if on != model.geometry:
         moved = model.companion(on)
         model.geometry.transfer(model, moved)

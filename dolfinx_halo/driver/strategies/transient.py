@@ -19,6 +19,7 @@ from ...evaluation import global_extremum
 from ...model.timestep import step_size
 from ...solvers import SolverError
 from ..checks import TIME_ERROR, Check
+from ..policy import policy_for
 from ..result import Result, RunState, notify
 from ..trackers import MIN_STEPS, StepGuard, stop_here
 from .base import Strategy
@@ -47,7 +48,7 @@ class Transient(Strategy):
         return cls(dt=dt or options.dt or step_size(model, options.cfl or CFL), T=options.T)
 
     def solve(self, model, observers=(), t0=0.0, step0=0) -> Result:
-        start_state = model.snapshot() if self.time_accuracy and model.geometry.reruns_for_time_accuracy else None
+        start_state = model.snapshot() if self.time_accuracy and policy_for(model.geometry).reruns_for_time_accuracy else None
         result = self._march(model, observers, t0, step0)
         if (start_state is not None and result.status == "completed" and not result.checks
                 and np.isclose(result.t_end, self.T)):

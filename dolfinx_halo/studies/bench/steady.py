@@ -9,6 +9,7 @@ from mpi4py import MPI
 
 from ... import exact
 from ...case import Case
+from ...driver.policy import policy_for
 from ...evaluation import radial_profile, relative_l2_error
 from ...geometry import RADIAL, get_geometry
 from ...parameters import Parameters
@@ -51,7 +52,7 @@ def measure(geometry, method, cells, tol=1e-10, comm=MPI.COMM_SELF) -> dict[str,
     label, solver, degree = method
     start = time.perf_counter()
     result = run(_case(geometry, PARAMS, cells, degree, solver, tol=tol, T_max=300.0,
-                       cfl=get_geometry(geometry).pseudo_time_cfl), comm=comm, log=_quiet)
+                       cfl=policy_for(get_geometry(geometry)).pseudo_time_cfl), comm=comm, log=_quiet)
     wall = time.perf_counter() - start
     model: Any = result.model
     r = model.geometry.distance_expression(model.ops)
