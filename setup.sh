@@ -15,6 +15,8 @@ PACKAGES=(python3-dolfinx python3-petsc4py python3-mpi4py python3-ufl python3-ba
           python3-setuptools python3-pip python3-gmsh python3-scipy
           # the march along the characteristics (dolfinx_halo/start) compiled: 3-4x faster
           python3-numba
+          # microscope images for fit --image (TIFF z-stacks, ImageJ/OME pixel sizes; PNG by Pillow)
+          python3-tifffile python3-pil
           # optimised BLAS/LAPACK for numpy and PETSc (Debian's default is the reference
           # one): the dense eigenvalues of demo_phase 2-5x faster; serial, so MPI ranks
           # do not oversubscribe the cores with BLAS threads

@@ -126,21 +126,30 @@ def stress(points=500, seed=0, quick=False, box="cli", out=None, comm=MPI.COMM_W
         return run_stress(folder, points, seed, quick, comm=comm, log=log, box=box)
 
 
-def fit(profiles, geometry="sphere", names=("Gamma", "V0", "alpha"), fixed=None, start=None, radii=None,
-        cells=None, starts=None, bootstrap=0, out=None, comm=MPI.COMM_WORLD, log=None) -> "FitResult":
+def fit(profiles=(), geometry="sphere", names=("Gamma", "V0", "alpha"), fixed=None, start=None, radii=None,
+        cells=None, starts=None, bootstrap=0, out=None, comm=MPI.COMM_WORLD, log=None, images=(),
+        background=None) -> "FitResult":
     """The parameters ``names`` fitted to ``profiles`` (CSV paths, read with
-    ``radii`` in micrometres if given, or Profiles) over the steady states of a
+    ``radii`` in micrometres if given, or Profiles) or to ``images`` (image paths, their
+    profiles made with the ``background`` if given, else measured, and ``radii`` overriding
+    their pixel sizes; or ImageProfiles) over the steady states of a
     radial ``geometry`` (dolfinx_halo.studies.fit), the other parameters
     ``fixed`` ({name: value}, else the model's defaults), the search centred on
     ``start`` ({name: value}); with ``bootstrap`` that many parametric refits.
     Returns the FitResult (estimates, standard_errors, intervals, words, ...);
     with ``out``, also fit.json (its dict: ``result.summary``), fit.png, fitted.csv,
-    case.json there."""
+    case.json there, and for images the profiles they gave (profile.csv)."""
     from .parameters import Parameters
     from .studies import fit as fitting
     from .studies.fit import report
 
-    radii = list(radii) if radii is not None else [None] * len(profiles)
+    if images and profiles:
+        raise ValueError("give profiles or images, not both")
+    made = [i for i in images if isinstance(i, fitting.ImageProfile)]
+    if len(made) != len(images):
+        made = fitting.profile_images(images, radii, background)
+    profiles = [i.profile for i in made] or profiles
+    radii = list(radii) if radii is not None and not made else [None] * len(profiles)
     data = [p if isinstance(p, fitting.Profile) else fitting.read_profile(p, r) for p, r in zip(profiles, radii)]
     options = {k: v for k, v in (("cells", cells), ("starts", starts)) if v is not None}
     base = replace(Parameters(), **(fixed or {}), **(start or {}))
@@ -148,7 +157,7 @@ def fit(profiles, geometry="sphere", names=("Gamma", "V0", "alpha"), fixed=None,
     if bootstrap:
         result.bootstrap = fitting.bootstrap(result, bootstrap, comm=comm)
     if out is not None:
-        result.summary = report.write(result, out, comm, result.bootstrap)
+        result.summary = report.write(result, out, comm, result.bootstrap, images=made)
     return result
 
 

@@ -2,7 +2,7 @@
 (dolfinx_halo.studies.fit), every bad input refused in one line (exit 2)."""
 
 from dataclasses import replace
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 from ..geometry import RADIAL
 from ..io import progress
@@ -11,17 +11,23 @@ from ..parameters import Parameters
 from .arguments import parameter_settings
 from .options import UsageError, add_output_folder, non_negative_int, positive_int
 
-if TYPE_CHECKING:
-    from ..studies.fit import Profile
-
 
 def arguments(p) -> None:
-    p.add_argument("--profile", action="append", required=True, metavar="FILE",
-                   help="a CSV profile with columns r,intensity[,weight] (r in droplet radii, or in micrometres "
-                        "with --radius); repeat for several droplets")
+    data = p.add_mutually_exclusive_group(required=True)
+    data.add_argument("--profile", action="append", metavar="FILE",
+                      help="a CSV profile with columns r,intensity[,weight] (r in droplet radii, or in micrometres "
+                           "with --radius); repeat for several droplets")
+    data.add_argument("--image", action="append", metavar="FILE",
+                      help="a microscope image of a droplet (.tif, .tiff: also a z-stack, its equator taken, and "
+                           "ImageJ or OME pixel sizes; .png): the droplet found, its azimuthal average the profile "
+                           "(written to DIR/profile.csv); repeat for several droplets")
+    p.add_argument("--background", type=float, default=None, metavar="VALUE",
+                   help="with --image: the background intensity to subtract (default: the median beyond "
+                        "1.15 droplet radii)")
     p.add_argument("--radius", action="append", type=float, default=None, metavar="UM",
-                   help="the droplet radius in micrometres, once per --profile in the same order (r is then in "
-                        "micrometres, and the droplets share v0 / lambda: V0 scales as 1 / radius)")
+                   help="the droplet radius in micrometres, once per --profile or --image in the same order (r is "
+                        "then in micrometres, and the droplets share v0 / lambda: V0 scales as 1 / radius; an "
+                        "image's own pixel size gives it otherwise)")
     p.add_argument("--geometry", choices=RADIAL, default="sphere",
                    help="the radial reduction (default sphere)")
     p.add_argument("--fit", default="Gamma,V0,alpha", metavar="NAMES",
@@ -47,14 +53,21 @@ def _pairs(text, option):
         raise UsageError(str(err).replace("--set", option)) from None
 
 
-def prepare(args, comm) -> tuple[list["Profile"], list[str], dict[str, Any]]:
-    """(profiles, names, {name: value} of --fix and --start) of the command line, each checked."""
-    from ..studies.fit import check_request, read_profile
+def prepare(args, comm) -> tuple[list[Any], list[str], dict[str, Any]]:
+    """(profiles or ImageProfiles, names, {name: value} of --fix and --start) of the command line, each checked."""
+    from ..studies.fit import check_request, profile_images, read_profile
 
     radii = args.radius or []
-    if radii and len(radii) != len(args.profile):
-        raise UsageError(f"give one --radius per --profile ({len(args.profile)} profiles, {len(radii)} radii)")
-    profiles = [read_profile(path, radii[k] if radii else None) for k, path in enumerate(args.profile)]
+    images: list[Any]  # the ImageProfiles, or the Profiles read
+    if args.background is not None and not args.image:
+        raise UsageError("--background is for --image")
+    if args.image:
+        images = profile_images(args.image, radii or None, args.background)  # (ValueError: one line)
+        profiles = [i.profile for i in images]
+    else:
+        if radii and len(radii) != len(args.profile):
+            raise UsageError(f"give one --radius per --profile ({len(args.profile)} profiles, {len(radii)} radii)")
+        profiles = images = [read_profile(path, radii[k] if radii else None) for k, path in enumerate(args.profile)]
     names = [n.strip() for n in args.fit.split(",") if n.strip()]
     fixed, start = _pairs(args.fix, "--fix"), _pairs(args.start, "--start")
     both = sorted(set(fixed) & set(names))
@@ -64,21 +77,24 @@ def prepare(args, comm) -> tuple[list["Profile"], list[str], dict[str, Any]]:
     if stray:
         raise UsageError(f"--start gives {', '.join(stray)}, which is not fitted (--fit {args.fit})")
     check_request(profiles, names, replace(Parameters(), **fixed, **start))  # validated: ValueError is one line
-    return profiles, names, {**fixed, **start}
+    return images, names, {**fixed, **start}
 
 
 def call(args, prepared, comm, log) -> int:
     from .. import api
 
-    profiles, names, values = prepared  # --fix and --start both set the Parameters the fit starts from
-    result = api.fit(profiles, args.geometry, names, fixed=values, cells=args.cells, starts=args.starts,
-                     bootstrap=args.bootstrap, out=args.out, comm=comm)
-    data: Any  # fit.json's dict (written: --out is required)
-    data, boot = result.summary, result.bootstrap
-    log(json_line({"estimates": data["estimates"], "standard_errors": data["standard_errors"],
-                   "verdicts": data["verdicts"], "residual_norm": data["residual_norm"], "wall_s": data["wall_s"]}))
+    data, names, values = prepared  # --fix and --start both set the Parameters the fit starts from
+    given = {"images": data} if args.image else {"profiles": data}
+    result = api.fit(geometry=args.geometry, names=names, fixed=values, cells=args.cells, starts=args.starts,
+                     bootstrap=args.bootstrap, out=args.out, comm=comm, **given)
+    summary: Any  # fit.json's dict (written: --out is required)
+    summary, boot = result.summary, result.bootstrap
+    log(json_line({"estimates": summary["estimates"], "standard_errors": summary["standard_errors"],
+                   "verdicts": summary["verdicts"], "residual_norm": summary["residual_norm"],
+                   "wall_s": summary["wall_s"]}))
     if progress.verbosity() > 0:
-        log(result.words + f" Files in {args.out}: fit.json, fit.png, fitted.csv, case.json.")
+        made = ", profile.csv (the images' profiles)" if args.image else ""
+        log(result.words + f" Files in {args.out}: fit.json, fit.png, fitted.csv, case.json{made}.")
         if boot:
             ratios = {n: r for n, r in boot["ratio"].items() if r is not None}
             off = [n for n, r in ratios.items() if not 0.7 <= r <= 1.3]

@@ -5,6 +5,9 @@ uncertainties and a verdict on what the data determine.
     result = fit([read_profile("droplet.csv")], "sphere", ["Gamma", "V0", "alpha"])
     result.estimates, result.standard_errors, result.words
 
+A profile can also be made from a microscope image (:mod:`.image`: the droplet found, the
+azimuthal average, the background subtracted): ``profile_images(["droplet.tif"])``.
+
 The least-squares problem (:mod:`.problem`: steady states by Newton, exact
 sensitivities), its search from several starts (:mod:`.search`), the
 Gauss-Newton statistics and verdicts (:mod:`.statistics`), an optional
@@ -13,7 +16,8 @@ parametric bootstrap of the standard errors (:func:`bootstrap`) and the files
 (radial problems are small); rank 0 writes.
 """
 
+from .image import ImageProfile, image_profile, profile_images, read_image  # noqa: F401
 from .study import CELLS, FITTABLE, FitResult, Profile, bootstrap, check_request, droplets, fit, read_profile, synthetic_profile, write_profile  # noqa: F401
 
-__all__ = ["FITTABLE", "FitResult", "Profile", "bootstrap", "droplets", "fit", "read_profile", "synthetic_profile",
-           "write_profile"]
+__all__ = ["FITTABLE", "FitResult", "ImageProfile", "Profile", "bootstrap", "droplets", "fit", "image_profile",
+           "profile_images", "read_image", "read_profile", "synthetic_profile", "write_profile"]

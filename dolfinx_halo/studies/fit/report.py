@@ -61,12 +61,17 @@ def _values(problem, theta):
     return values
 
 
-def write(result, out, comm, bootstrap=None) -> dict[str, Any]:
-    """Write fit.json, fitted.csv, fit.png and case.json into ``out``; returns fit.json's dict."""
+def write(result, out, comm, bootstrap=None, images=()) -> dict[str, Any]:
+    """Write fit.json, fitted.csv, fit.png and case.json into ``out`` (and, for ``images``,
+    ImageProfiles, the profiles they gave: profile.csv, or profile_K.csv each); returns fit.json's dict."""
     data = summary(result, bootstrap)
     problem = result.problem
     if comm.rank == 0:
         os.makedirs(out, exist_ok=True)
+    if images:
+        data["images"] = [{**made.facts(), "profile": name} for made, name in zip(images, profile_names(len(images)))]
+        for made, name in zip(images, profile_names(len(images))):
+            write_csv(os.path.join(out, name), made.columns, comm)
     write_json(os.path.join(out, "fit.json"), data, comm)
     states = problem.state(result.theta)
     columns: dict[str, list] = {"droplet": [], "R": [], "intensity": [], "weight": [], "model": [], "residual": []}
@@ -81,20 +86,37 @@ def write(result, out, comm, bootstrap=None) -> dict[str, Any]:
     case = replace(problem.case, params=result.params[0], stability=True, refine=None, diagnose=True)
     write_json(os.path.join(out, "case.json"), case.to_dict(), comm)
     if comm.rank == 0:
-        plot(result, os.path.join(out, "fit.png"))
+        plot(result, os.path.join(out, "fit.png"), images)
     comm.barrier()
     return data
 
 
-def plot(result, path) -> None:
-    """The data and the fitted profiles (top), the residuals (bottom)."""
+def profile_names(n) -> list[str]:
+    """The files an image fit writes its profiles to: profile.csv, or profile_K.csv for several."""
+    return ["profile.csv"] if n == 1 else [f"profile_{k}.csv" for k in range(n)]
+
+
+def plot(result, path, images=()) -> None:
+    """The data and the fitted profiles (top; an image's rings with their standard error
+    bars), the residuals (bottom); for images, each image with its circle on the left."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     problem = result.problem
-    fig, (top, bottom) = plt.subplots(2, 1, figsize=(6.4, 6.0), sharex=True, height_ratios=(3, 1.3))
+    if images:
+        fig = plt.figure(figsize=(6.4 + 3.2 * len(images), 6.0))
+        grid = fig.add_gridspec(2, len(images) + 2, height_ratios=(3, 1.3))
+        for k, made in enumerate(images):
+            _image_panel(fig.add_subplot(grid[:, k]), made, f"C{k}")
+        top = fig.add_subplot(grid[0, len(images):])
+        bottom = fig.add_subplot(grid[1, len(images):], sharex=top)
+    else:
+        fig, (top, bottom) = plt.subplots(2, 1, figsize=(6.4, 6.0), sharex=True, height_ratios=(3, 1.3))
+    for k, made in enumerate(images):
+        top.errorbar(made.profile.R, made.profile.intensity, yerr=made.columns["se"], fmt="none",
+                     ecolor=f"C{k}", alpha=0.5, lw=0.8)
     for k, (p, model, s) in enumerate(zip(problem.profiles, problem.models, result.scales)):
         colour = f"C{k}"
         x = model.Q.tabulate_dof_coordinates()[:, 0]
@@ -113,3 +135,18 @@ def plot(result, path) -> None:
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
+
+
+def _image_panel(ax, made, colour) -> None:
+    """The image (its slice) with the fitted circle and the edge of the rings used."""
+    d = made.droplet
+    pixels = made.image.pixels if d.slice is None else made.image.pixels[d.slice]
+    ax.imshow(pixels, cmap="gray", origin="upper")
+    t = np.linspace(0.0, 2 * np.pi, 361)
+    ax.plot(d.x + d.radius_px * np.cos(t), d.y + d.radius_px * np.sin(t), "-", color=colour, lw=1.0)
+    inner = d.radius_px * float(made.profile.R.max())
+    ax.plot(d.x + inner * np.cos(t), d.y + inner * np.sin(t), ":", color=colour, lw=0.8)
+    ax.plot([d.x], [d.y], "+", color=colour)
+    ax.set_title(f"{made.image.name}" + (f", slice {d.slice}" if d.slice is not None else ""), fontsize=8)
+    ax.set_xticks([])
+    ax.set_yticks([])

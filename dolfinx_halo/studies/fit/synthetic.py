@@ -45,3 +45,33 @@ def droplets(params, radii_um, reference_um=None, **options) -> list[Profile]:
     seed = options.pop("seed", 0)
     return [synthetic_profile(replace(params, V0=V0_at_radius(params.V0, r, reference_um)), radius_um=r, seed=seed + k,
                               name=f"droplet_{r:g}um", **options) for k, r in enumerate(radii_um)]
+
+
+def synthetic_image(density, shape=(256, 256), centre=(121.3, 134.7), radius_px=90.0, psf_px=1.5,
+                    background=100.0, scale=1000.0, noise="poisson", level=0.03, seed=0, supersample=4,
+                    z=0.0) -> np.ndarray:
+    """A confocal section of a droplet: ``density`` (a function of R in droplet radii) on the plane
+    at height ``z`` (droplet radii) from the equator, on pixels of ``shape`` (rows, columns),
+    centre (x, y) in pixels, each pixel the mean of ``supersample``^2 points, blurred by a Gaussian
+    point spread of ``psf_px``, times ``scale`` on ``background``; noise 'poisson' (photon counts),
+    'proportional' (``level`` times the signal), 'additive' (``level`` times scale) or None."""
+    from scipy import ndimage
+
+    n = supersample
+    offsets = (np.arange(n) + 0.5) / n - 0.5
+    yy, xx = np.indices(shape, dtype=float)
+    signal = np.zeros(shape)
+    for dy in offsets:
+        for dx in offsets:
+            rho2 = ((xx + dx - centre[0]) ** 2 + (yy + dy - centre[1]) ** 2) / radius_px ** 2 + z ** 2
+            inside = rho2 <= 1.0
+            signal[inside] += density(np.sqrt(rho2[inside]))
+    signal = ndimage.gaussian_filter(signal / n ** 2, psf_px) * scale + background
+    rng = np.random.default_rng(seed)
+    if noise == "poisson":
+        return rng.poisson(signal).astype(float)
+    if noise == "proportional":
+        return signal * (1.0 + level * rng.standard_normal(shape))
+    if noise == "additive":
+        return signal + level * scale * rng.standard_normal(shape)
+    return signal
