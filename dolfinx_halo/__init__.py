@@ -36,7 +36,7 @@ from .parameters import Parameters  # noqa: E402
 from .simulation import resume, run  # noqa: E402
 
 #: the functions of dolfinx_halo.api, imported when first used (the studies load more than a run needs)
-STUDIES = ("open_run", "sweep", "phase", "boundaries", "merge", "stress", "bench", "fit")
+STUDIES = ("open_run", "sweep", "phase", "boundaries", "merge", "stress", "bench", "fit", "fit_coverage")
 
 __all__ = ["GEOMETRIES", "Case", "Parameters", "Result", "__version__", "resume", "run", *STUDIES]
 

@@ -128,17 +128,18 @@ def stress(points=500, seed=0, quick=False, box="cli", out=None, comm=MPI.COMM_W
 
 def fit(profiles=(), geometry="sphere", names=("Gamma", "V0", "alpha"), fixed=None, start=None, radii=None,
         cells=None, starts=None, bootstrap=0, out=None, comm=MPI.COMM_WORLD, log=None, images=(),
-        background=None) -> "FitResult":
+        background=None, noise="additive") -> "FitResult":
     """The parameters ``names`` fitted to ``profiles`` (CSV paths, read with
     ``radii`` in micrometres if given, or Profiles) or to ``images`` (image paths, their
     profiles made with the ``background`` if given, else measured, and ``radii`` overriding
     their pixel sizes; or ImageProfiles) over the steady states of a
     radial ``geometry`` (dolfinx_halo.studies.fit), the other parameters
     ``fixed`` ({name: value}, else the model's defaults), the search centred on
-    ``start`` ({name: value}); with ``bootstrap`` that many parametric refits.
-    Returns the FitResult (estimates, standard_errors, intervals, words, ...);
-    with ``out``, also fit.json (its dict: ``result.summary``), fit.png, fitted.csv,
-    case.json there, and for images the profiles they gave (profile.csv)."""
+    ``start`` ({name: value}); ``noise`` the noise model ('additive', 'proportional',
+    'poisson': the weights from the model's means, iteratively); with ``bootstrap`` that many
+    parametric refits. Returns the FitResult (estimates, standard_errors, intervals,
+    intervals_95, words, ...); with ``out``, also fit.json (its dict: ``result.summary``),
+    fit.png, fitted.csv, case.json there, and for images the profiles they gave (profile.csv)."""
     from .parameters import Parameters
     from .studies import fit as fitting
     from .studies.fit import report
@@ -153,12 +154,22 @@ def fit(profiles=(), geometry="sphere", names=("Gamma", "V0", "alpha"), fixed=No
     data = [p if isinstance(p, fitting.Profile) else fitting.read_profile(p, r) for p, r in zip(profiles, radii)]
     options = {k: v for k, v in (("cells", cells), ("starts", starts)) if v is not None}
     base = replace(Parameters(), **(fixed or {}), **(start or {}))
-    result = fitting.fit(data, geometry, list(names), base, log=log, comm=comm, **options)
+    result = fitting.fit(data, geometry, list(names), base, log=log, comm=comm, noise=noise, **options)
     if bootstrap:
         result.bootstrap = fitting.bootstrap(result, bootstrap, comm=comm)
     if out is not None:
         result.summary = report.write(result, out, comm, result.bootstrap, images=made)
     return result
+
+
+def fit_coverage(truth, replicates=100, noise="poisson", names=("Gamma", "V0", "alpha"), seed=0,
+                 comm=MPI.COMM_WORLD) -> dict[str, Any]:
+    """How often the fit's 95 % intervals cover ``truth`` (Parameters) over ``replicates``
+    synthetic confocal images with ``noise`` (dolfinx_halo.studies.fit.coverage); the replicates
+    dealt to the ranks. Returns {'covered' {name: fraction}, 'fitted', 'failed', 'rows', ...}."""
+    from .studies.fit.coverage import coverage
+
+    return coverage(truth, replicates, noise, names=names, seed=seed, comm=comm)
 
 
 def bench(quick=False, out=None, comm=MPI.COMM_WORLD, log=print) -> dict[str, Any]:

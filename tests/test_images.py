@@ -32,13 +32,14 @@ def _png(path, pixels):
 
 def test_the_droplet_is_found_and_its_profile_is_the_density():
     """Noise-free, blurred by a Gaussian of 1.5 px: centre (121.3, 134.7) and radius 90 px found
-    within 0.02 and 0.1 px (measured 0.002 and 0.066: the radius from the blurred edge's half-way
-    point); away from the centre's cusp (which the point spread blurs) the rings match the density
-    within 0.002 of its range (measured 0.0015, at R = 0.106)."""
+    within 0.02 and 0.1 px (measured 0.002 and 0.010: the radius from a blurred ramp fitted at the
+    edge); away from the centre's cusp (which the point spread blurs) the rings match the density
+    within 0.002 of its range (measured 0.0016, at R = 0.949)."""
     pixels = synthetic_image(density, noise=None)
     profile, drop, columns = image_profile(Image(pixels=pixels, pixel_um=0.2, maximum=None, name="s.tif"))
     assert abs(drop.x - 121.3) < 0.02 and abs(drop.y - 134.7) < 0.02 and abs(drop.radius_px - 90.0) < 0.1, drop
-    assert abs(drop.background - 100.0) < 1e-9 and 1.8 < drop.edge_width_px < 2.2  # Gaussian 1.5 px: 2.02
+    # the Gaussian of 1.5 px and the pixel's width: s = (1.5^2 + 1/12)^(1/2), width 1.349 s = 2.06
+    assert abs(drop.background - 100.0) < 1e-9 and 1.95 < drop.edge_width_px < 2.15
     assert np.isclose(profile.radius_um, 0.2 * drop.radius_px) and 0.94 < profile.R.max() < 0.96
     away = profile.R > 0.1
     error = columns["intensity"] / 1000.0 - density(profile.R)
@@ -48,7 +49,7 @@ def test_the_droplet_is_found_and_its_profile_is_the_density():
 @pytest.mark.parametrize("noise", ["poisson", "proportional", "additive"])
 def test_a_noisy_image_gives_the_density_within_its_standard_errors(noise):
     """The rings' standard errors (from the pixels' scatter) describe their error beyond R = 0.1:
-    rms z 1.01, 1.10, 1.06 measured; the centre found within 0.05 px (measured 0.008); the weights
+    rms z 0.91, 1.04, 1.01 measured; the centre found within 0.05 px (measured 0.008); the weights
     are the rings' pixel counts, not the scatter."""
     pixels = synthetic_image(density, noise=noise, seed=1)
     profile, drop, columns = image_profile(Image(pixels=pixels, pixel_um=None, maximum=None, name="s.png"))
@@ -119,8 +120,8 @@ def test_fit_image_writes_the_profile_that_fit_profile_fits_alike(tmp_path):
     """`fit --image` on a PNG (no pixel size: r in droplet radii) of the steady density of alpha
     0.15, Gamma 3.1, V0 0.8 (400 cells; 3 % additive noise, seed 3) writes profile.csv and the
     image's record in fit.json; `fit --profile` on that file gives the same estimates to the last
-    digit. The truth within 3 standard errors (measured 1.3, 1.3, 0.2; one seed: coverage is
-    the statistics' own study)."""
+    digit. The truth within 3 standard errors (measured 0.12, 0.08, 0.05 with the blur fitted;
+    one seed: coverage is the statistics' own study)."""
     from dolfinx_halo import Case, Parameters, run
     from dolfinx_halo.io import progress
 
@@ -141,6 +142,7 @@ def test_fit_image_writes_the_profile_that_fit_profile_fits_alike(tmp_path):
     again = read_profile(tmp_path / "a" / "profile.csv")
     (made,) = profile_images([path])
     assert np.array_equal(again.R, made.profile.R) and np.array_equal(again.intensity, made.profile.intensity)
+    assert again.offset == made.profile.offset == made.droplet.background and again.blur == made.profile.blur > 0
     assert run_main("fit", "--profile", str(tmp_path / "a" / "profile.csv"), *args, "--out", str(tmp_path / "b"))[0] == 0
     second = json.loads((tmp_path / "b" / "fit.json").read_text())
     assert first["estimates"] == second["estimates"]
@@ -148,3 +150,25 @@ def test_fit_image_writes_the_profile_that_fit_profile_fits_alike(tmp_path):
         off = abs(first["estimates"][name] - getattr(truth, name)) / first["standard_errors"][name]
         assert off < 3.0, (name, first["estimates"], first["standard_errors"])
     assert (tmp_path / "a" / "fit.png").stat().st_size > 10_000
+
+
+@pytest.mark.slow
+def test_the_optics_blur_is_fitted_not_mistaken_for_the_density():
+    """A noise-free section of the steady density of alpha 0.15, Gamma 3.1, V0 0.8 blurred by a
+    Gaussian of 1.5 px (90 px radius): the blur measured from the edge and applied to the model
+    gives Gamma, V0, alpha within 0.2 % (measured -0.06 %, -0.06 %, +0.03 %); the model unblurred,
+    Gamma came out 2.8 % low (3.013)."""
+    from dataclasses import replace
+
+    from dolfinx_halo import Parameters
+    from dolfinx_halo.studies.fit import fit
+    from dolfinx_halo.studies.fit.coverage import steady_density
+
+    truth = Parameters(alpha=0.15, Gamma=3.1, V0=0.8, M=0.0, B=0.0)
+    pixels = synthetic_image(steady_density(truth), noise=None, scale=1000.0, background=50.0)
+    profile, drop, _ = image_profile(Image(pixels=pixels, pixel_um=None, maximum=None, name="blurred.png"))
+    assert abs(profile.blur * drop.radius_px - 1.528) < 0.01  # (1.5^2 + 1/12)^(1/2): the pixel's width too
+    start = replace(truth, Gamma=2.5, V0=1.0, alpha=0.1)
+    result = fit([profile], "sphere", ["Gamma", "V0", "alpha"], start, cells=100, starts=1, profile_intervals=False)
+    for name, value in result.estimates.items():
+        assert abs(value / getattr(truth, name) - 1) < 0.002, (name, value)

@@ -8,6 +8,7 @@ from ..geometry import RADIAL
 from ..io import progress
 from ..io.files import json_line
 from ..parameters import Parameters
+from ..studies.fit.noise import NOISE_MODELS
 from .arguments import parameter_settings
 from .options import UsageError, add_output_folder, non_negative_int, positive_int
 
@@ -28,6 +29,10 @@ def arguments(p) -> None:
                    help="the droplet radius in micrometres, once per --profile or --image in the same order (r is "
                         "then in micrometres, and the droplets share v0 / lambda: V0 scales as 1 / radius; an "
                         "image's own pixel size gives it otherwise)")
+    p.add_argument("--noise", choices=NOISE_MODELS, default="additive",
+                   help="the noise model: additive (one size everywhere), proportional (a fixed relative error) "
+                        "or poisson (photon counts, with the background's); the weights come from the model's "
+                        "means, refitted until they settle (default additive)")
     p.add_argument("--geometry", choices=RADIAL, default="sphere",
                    help="the radial reduction (default sphere)")
     p.add_argument("--fit", default="Gamma,V0,alpha", metavar="NAMES",
@@ -86,7 +91,7 @@ def call(args, prepared, comm, log) -> int:
     data, names, values = prepared  # --fix and --start both set the Parameters the fit starts from
     given = {"images": data} if args.image else {"profiles": data}
     result = api.fit(geometry=args.geometry, names=names, fixed=values, cells=args.cells, starts=args.starts,
-                     bootstrap=args.bootstrap, out=args.out, comm=comm, **given)
+                     bootstrap=args.bootstrap, out=args.out, comm=comm, noise=args.noise, **given)
     summary: Any  # fit.json's dict (written: --out is required)
     summary, boot = result.summary, result.bootstrap
     log(json_line({"estimates": summary["estimates"], "standard_errors": summary["standard_errors"],

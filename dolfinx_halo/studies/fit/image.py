@@ -3,9 +3,10 @@
 The droplet: the image smoothed (a Gaussian of SMOOTH_PX), thresholded between background
 and inside (Otsu's threshold), the largest connected region with its holes filled (a halo's
 dim core is inside it), its centre from a least-squares circle (Kasa's algebraic fit)
-through the region's edge pixels, and its radius where the azimuthal
-average of the raw image crosses half-way from the background to the inside's edge value (the
-edge of a blurred step). A z-stack: the slice whose region is largest (the equator).
+through the region's edge pixels, and its radius and the optics' blur from the azimuthal
+average of the raw image near the edge: first where it crosses half-way from the background to
+the inside's value, then by least squares of a linear ramp inside, nothing outside, blurred by a
+Gaussian (the edge of a blurred droplet whose density still changes toward its edge). A z-stack: the slice whose region is largest (the equator).
 
 The profile: the pixels inside the circle averaged over rings of one pixel's width (R the mean
 r / radius of the ring's pixels), minus the background (the median of the pixels beyond
@@ -13,7 +14,10 @@ BACKGROUND_GAP radii, or given); per ring the standard error of the mean from th
 scatter (column 'se') and the weight its pixel count (under additive pixel noise the variance
 of a ring's mean is sigma^2 / n: the weight comes from the counts, never from the noisy
 scatter). Rings within EDGE_WIDTHS edge widths of the edge (the optics' blur, measured as the
-25-75 % distance of the edge) are left out: there the image is the blur, not the density."""
+25-75 % distance of the edge) are left out: there the image is the blur of the edge. The
+profile carries the blur (the edge width over 1.349, the 25-75 % width of a Gaussian-blurred
+step, in droplet radii) and the background: the fit blurs the model alike (:mod:`.sampling`)
+and Poisson noise counts the background's photons."""
 
 import os
 from dataclasses import dataclass
@@ -22,6 +26,7 @@ import numpy as np
 
 from .imagefile import Image, read_image
 from .profiles import Profile
+from .sampling import STEP_WIDTH
 
 #: the smoothing (pixels) before the threshold; the fewest pixels a droplet covers
 SMOOTH_PX, MIN_PIXELS = 2.0, 80
@@ -33,6 +38,8 @@ EDGE_WIDTHS = 2.0
 SATURATED = 0.005
 #: the fewest pixels in a ring
 RING_PIXELS = 3
+#: the edge is refined within this many standard deviations of the point spread (a blurred ramp)
+EDGE_WINDOW = 5.0
 
 
 @dataclass(frozen=True)
@@ -163,7 +170,32 @@ def _edge(pixels, x, y, r0, background) -> tuple[float, float]:
             return float(r[-1])
         a, b = mean[j], mean[j + 1]
         return float(r[j] + (r[j + 1] - r[j]) * (a - level * top) / (a - b)) if a != b else float(r[j])
-    return crossing(0.5), max(crossing(0.25) - crossing(0.75), 0.0)
+    radius, width = crossing(0.5), max(crossing(0.25) - crossing(0.75), 0.05)
+    return _blurred_ramp(r, mean, radius, width / STEP_WIDTH, top)
+
+
+def _blurred_ramp(r, mean, radius, sigma, top) -> tuple[float, float]:
+    """(radius, width) of the edge refined by least squares: within EDGE_WINDOW standard deviations
+    (and 3 pixels at least) of the edge, the rings' means against a linear ramp a + b (r - R)
+    inside, 0 outside, blurred by a Gaussian of s: (a + b x) Phi(-x / s) - b s phi(x / s), x = r - R
+    (the droplet's curvature left out: s / R ~ 0.02). A density that falls or rises toward the edge
+    moves the half-way point off the edge; the ramp does not. The width is 1.349 s."""
+    from scipy.optimize import least_squares
+    from scipy.stats import norm
+
+    window = max(EDGE_WINDOW * sigma, 3.0)
+    use = np.abs(r - radius) < window
+    rr, mm = r[use], mean[use]
+
+    def residual(p) -> np.ndarray:
+        R, s, a, b = p
+        x = rr - R
+        return (a + b * x) * norm.cdf(-x / s) - b * s * norm.pdf(x / s) - mm
+    found = least_squares(residual, [radius, sigma, top, 0.0], x_scale=[sigma, sigma, abs(top) or 1.0, 0.1],
+                          bounds=([radius - window, 0.05, -np.inf, -np.inf], [radius + window, window, np.inf, np.inf]))
+    if not found.success:
+        return radius, sigma * STEP_WIDTH
+    return float(found.x[0]), float(found.x[1]) * STEP_WIDTH
 
 
 def image_profile(image, background=None, radius_um=None) -> tuple[Profile, Droplet, dict[str, np.ndarray]]:
@@ -188,10 +220,12 @@ def image_profile(image, background=None, radius_um=None) -> tuple[Profile, Drop
     if radius_um is None and image.pixel_um is not None:
         radius_um = drop.radius_px * image.pixel_um
     profile = Profile(R=np.minimum(R[ok], 1.0), intensity=mean, weight=n[ok].astype(float), radius_um=radius_um,
-                      name=os.path.splitext(image.name)[0])
+                      name=os.path.splitext(image.name)[0], offset=drop.background,
+                      blur=drop.edge_width_px / STEP_WIDTH / drop.radius_px)
     r = profile.R * radius_um if radius_um else profile.R
     columns = {"r": r, "intensity": mean, "weight": profile.weight, "se": np.sqrt(var / n[ok]),
-               "pixels": n[ok].astype(float)}
+               "pixels": n[ok].astype(float), "offset": np.full(len(mean), drop.background),
+               "blur": np.full(len(mean), profile.blur)}
     return profile, drop, columns
 
 

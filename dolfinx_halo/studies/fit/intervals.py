@@ -10,7 +10,8 @@ parameters and the scales refitted) costs at most
 
     cost_min + DELTA_CHI2 s^2 / 2,     s^2 = |r|^2 / (n - m),
 
-DELTA_CHI2 = 1: one standard error where the cost is quadratic. Each end is
+DELTA_CHI2 = 1: one standard error where the cost is quadratic (the verdicts' intervals);
+CHI2_95 = 3.84 (the 0.95 quantile of chi^2 with one degree of freedom): the 95 % interval. Each end is
 walked to from the minimum in steps that double (each a local search from the
 last), bracketed, and placed by interpolating sqrt(cost - cost_min), linear in
 theta_j where the cost is quadratic. An end that reaches the search's bound
@@ -27,16 +28,18 @@ import numpy as np
 from . import search
 
 DELTA_CHI2 = 1.0
+CHI2_95 = 3.841458820694124
 MAX_STEPS = 14
 #: an end further than this from the estimate (ln units: a factor e^3 = 20) is not walked to: open
 OPEN_BEYOND = 3.0
 
 
-def profile_interval(problem, theta, j, cost_min, s2, first_step) -> tuple[float | None, float | None, int]:
+def profile_interval(problem, theta, j, cost_min, s2, first_step,
+                     delta=DELTA_CHI2) -> tuple[float | None, float | None, int]:
     """(low, high) of ln p_j, None for an end that is open (see the module docstring),
     and the local searches it took."""
     lo, hi = problem.bounds()
-    target = cost_min + 0.5 * DELTA_CHI2 * s2
+    target = cost_min + 0.5 * delta * s2
     ends, searches = [], 0
     for direction in (-1.0, 1.0):
         t_prev, c_prev, start = theta[j], cost_min, np.array(theta, float)
@@ -62,12 +65,13 @@ def profile_interval(problem, theta, j, cost_min, s2, first_step) -> tuple[float
     return ends[0], ends[1], searches
 
 
-def intervals(problem, theta, cost_min, s2, relative_se) -> dict[str, dict[str, Any]]:
-    """{name: {'low', 'high' (values, None: open), 'searches'}} of every fitted parameter."""
+def intervals(problem, theta, cost_min, s2, relative_se, delta=DELTA_CHI2) -> dict[str, dict[str, Any]]:
+    """{name: {'low', 'high' (values, None: open), 'searches'}} of every fitted parameter (at
+    cost_min + delta s^2 / 2)."""
     out = {}
     for j, name in enumerate(problem.names):
         step = float(np.clip(relative_se[name], 0.02, 1.0)) if np.isfinite(relative_se[name]) else 0.5
-        low, high, n = profile_interval(problem, theta, j, cost_min, s2, step)
+        low, high, n = profile_interval(problem, theta, j, cost_min, s2, step * math.sqrt(delta), delta)
         out[name] = {"low": None if low is None else math.exp(low), "high": None if high is None else math.exp(high),
                      "searches": n}
     return out

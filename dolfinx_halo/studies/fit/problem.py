@@ -30,6 +30,7 @@ from ...model import Model
 from ...model.sensitivity import sensitivities
 from ...parameters import Parameters
 from ..solved import Solved
+from .sampling import blur_matrix, interpolation_matrix  # noqa: F401  (interpolation_matrix: the package's)
 from ...simulation import run
 from ...solvers import SolverError
 from ...units import V0_at_radius
@@ -58,7 +59,7 @@ class Problem:
             raise ValueError(f"a fit needs a radial geometry ({', '.join(RADIAL)}) and P1, not {geometry}")
         self.found = [Solved(KEPT) for _ in self.profiles]
         nodes = self.models[0].Q.tabulate_dof_coordinates()[:, 0]
-        self.P = [interpolation_matrix(nodes, p.R) for p in self.profiles]
+        self.P = [blur_matrix(nodes, p.R, p.blur) for p in self.profiles]  # (the interpolant where blur = 0)
         self.sqrt_w = [np.sqrt(p.weight) for p in self.profiles]
         self.solves = 0
         self._cache = {}
@@ -110,6 +111,11 @@ class Problem:
         # V0 is the first droplet's: droplet k's V0 is ratio_k V0, the same relative change
         return A, {n: self.P[k] @ dA[n]["A"] for n in self.names}, result.summary
 
+    def reweight(self, weights) -> None:
+        """The droplets' points weighted anew (a noise model's weights at the current estimate)."""
+        self.profiles = [replace(p, weight=np.asarray(w, float)) for p, w in zip(self.profiles, weights)]
+        self.sqrt_w = [np.sqrt(p.weight) for p in self.profiles]
+
     def residuals(self, theta) -> np.ndarray:
         s = self.scales(theta)
         return np.concatenate([w * (p.intensity - s[k] * A) for k, (p, w, (A, _, _))
@@ -137,20 +143,6 @@ class Problem:
             s = np.sum(p.weight * p.intensity * A) / max(np.sum(p.weight * A * A), 1e-300)
             theta[len(self.names) + k] = math.log(max(s, 1e-300))
         return theta
-
-
-def interpolation_matrix(nodes, points) -> np.ndarray:
-    """The (len(points), len(nodes)) matrix of the P1 interpolant at ``points`` of the
-    values at ``nodes`` (1D, in any order); points beyond the nodes take the nearest end."""
-    order = np.argsort(nodes)
-    x = nodes[order]
-    P = np.zeros((len(points), len(nodes)))
-    j = np.clip(np.searchsorted(x, points) - 1, 0, len(x) - 2)
-    t = np.clip((points - x[j]) / (x[j + 1] - x[j]), 0.0, 1.0)
-    rows = np.arange(len(points))
-    P[rows, order[j]] = 1.0 - t
-    P[rows, order[j + 1]] += t
-    return P
 
 
 def _words(p):

@@ -3,8 +3,11 @@ an unknown scale, at radii r of one droplet.
 
 A profile file is CSV with a header naming the columns ``r`` and
 ``intensity`` (and, optionally, ``weight``, the relative weight of each
-point, 1 / variance up to a common factor). r is in droplet radii (R in
-[0, 1]), or in micrometres when the droplet's radius is given.
+point, 1 / variance up to a common factor, and ``offset``, the background
+subtracted from the intensity, one value in every row: Poisson noise counts
+its photons, and ``blur``, the optics' point spread in droplet radii, one value:
+the model is blurred alike before it is compared). r is in droplet radii (R in [0, 1]), or in micrometres when the
+droplet's radius is given.
 """
 
 import csv
@@ -21,13 +24,17 @@ EDGE = 1e-9
 @dataclass(frozen=True)
 class Profile:
     """One droplet's data: R (droplet radii), intensity, weight, its radius in
-    micrometres (None: not given) and a name (its file)."""
+    micrometres (None: not given), a name (its file), the background subtracted
+    from the intensity (``offset``) and the optics' blur (``blur``: the point spread's
+    standard deviation in droplet radii; 0: none, the data are the density's own values)."""
 
     R: np.ndarray
     intensity: np.ndarray
     weight: np.ndarray
     radius_um: float | None = None
     name: str = "profile"
+    offset: float = 0.0
+    blur: float = 0.0
 
     def __post_init__(self):
         check(self)
@@ -75,7 +82,7 @@ def read_profile(path, radius_um=None) -> Profile:
             raise ValueError(f"{name}: no '{column}' column (the header is {','.join(header)}; "
                              "expected r,intensity[,weight])")
     columns = {}
-    for column in ("r", "intensity", "weight"):
+    for column in ("r", "intensity", "weight", "offset", "blur"):
         if column in header:
             k = header.index(column)
             try:
@@ -85,8 +92,14 @@ def read_profile(path, radius_um=None) -> Profile:
                 raise ValueError(f"{name}: row {bad + 2} has no number in column '{column}'") from None
     r = columns["r"]
     R = r / radius_um if radius_um else r
+    one = {}
+    for column in ("offset", "blur"):  # one value a profile, in every row
+        values = columns.get(column, np.zeros(1))
+        if len(values) and np.ptp(values) > 0:
+            raise ValueError(f"{name}: the column '{column}' must hold one value in every row")
+        one[column] = float(values[0]) if len(values) else 0.0
     return Profile(R=R, intensity=columns["intensity"], weight=columns.get("weight", np.ones_like(r)),
-                   radius_um=radius_um, name=name)
+                   radius_um=radius_um, name=name, **one)
 
 
 def _is_number(row, k):

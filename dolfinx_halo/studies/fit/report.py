@@ -38,6 +38,9 @@ def summary(result, bootstrap=None) -> dict[str, Any]:
            "relative_standard_errors": {n: rse[n] for n in names},
            "verdicts": {n: verdict(result.spreads[n]) for n in names},
            "profile_intervals": result.intervals, "spreads": result.spreads,
+           "noise": result.noise, "reweightings": result.reweightings,
+           "interval_95": None if result.intervals_95 is None else
+           {n: [v["low"], v["high"]] for n, v in result.intervals_95.items()},
            "words": result.words, "labels": stats["labels"], "covariance": stats["covariance"],
            "correlation": stats["correlation"], "singular_values": stats["singular_values"],
            "combinations": stats["combinations"], "sigma": stats["sigma"], "dof": stats["dof"],

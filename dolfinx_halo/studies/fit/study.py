@@ -15,7 +15,8 @@ from ...solvers import SolverError
 from . import search
 from .problem import FITTABLE, Problem
 from .profiles import Profile, read_profile, write_profile
-from .intervals import interval_width, intervals
+from .intervals import CHI2_95, interval_width, intervals
+from .noise import ITERATIONS, NOISE_MODELS, TOL, model_weights
 from .statistics import gauss_newton, in_words
 from .synthetic import droplets, synthetic_profile
 
@@ -32,9 +33,9 @@ class FitResult:
     standard_errors {name: value}, scales (one per droplet), params (the
     Parameters of each droplet), stats (statistics.gauss_newton), words (the
     verdict), runs (every local search), grid (the coarse grid's costs),
-    intervals {name: {'low', 'high'}} (profile likelihood, None: open),
-    spreads {name: the ln-spread its verdict comes from}, bootstrap (if one was
-    made), problem (for refits)."""
+    intervals {name: {'low', 'high'}} (profile likelihood, None: open; intervals_95
+    the same at 95 %), spreads {name: the ln-spread its verdict comes from}, bootstrap
+    (if one was made), problem (for refits), the noise model and its reweightings."""
 
     estimates: dict
     standard_errors: dict
@@ -51,6 +52,9 @@ class FitResult:
     spreads: dict | None = None
     bootstrap: dict | None = None
     summary: dict | None = None  # fit.json's dict, once written (report.write)
+    intervals_95: dict | None = None
+    noise: str = "additive"
+    reweightings: int = 0
 
 
 def check_request(profiles, names, base=None) -> None:
@@ -82,7 +86,8 @@ def check_request(profiles, names, base=None) -> None:
 
 
 def fit(profiles, geometry="sphere", names=("Gamma", "V0", "alpha"), base=None, cells=CELLS, starts=search.STARTS,
-        factors=search.GRID_FACTORS, profile_intervals=True, log=None, comm=MPI.COMM_SELF) -> FitResult:
+        factors=search.GRID_FACTORS, profile_intervals=True, log=None, comm=MPI.COMM_SELF,
+        noise="additive") -> FitResult:
     """Least squares of ``profiles`` over the parameters ``names`` of the steady
     states of ``geometry`` (the others and the initial values from ``base``,
     Parameters; default the model's defaults); returns a :class:`FitResult`,
@@ -90,7 +95,8 @@ def fit(profiles, geometry="sphere", names=("Gamma", "V0", "alpha"), base=None, 
     (:mod:`.intervals`; with ``profile_intervals=False`` from the standard
     errors alone). The local searches from the starts are the scheduler's jobs over ``comm``
     (default COMM_SELF: this process alone; every rank of ``comm`` holds the problem and gets
-    the whole result). SolverError if no start
+    the whole result). ``noise``: the noise model (:mod:`.noise`; other than 'additive' the
+    fit is reweighted from the model's means). SolverError if no start
     leads to a steady state."""
     wall0 = time.perf_counter()
     names = list(names)
@@ -99,10 +105,33 @@ def fit(profiles, geometry="sphere", names=("Gamma", "V0", "alpha"), base=None, 
     problem = Problem(profiles, geometry, names, base, cells)
     theta0 = np.array([math.log(getattr(base, n)) for n in names] + [0.0] * len(profiles))
     best, runs, grid = search.search(problem, theta0, starts, factors, comm)
-    result = _result(problem, best["theta"], runs, grid, wall0, profile_intervals)
+    theta, reweightings = _reweighted(problem, best["theta"], noise)
+    result = _result(problem, theta, runs, grid, wall0, profile_intervals)
+    result.noise, result.reweightings = noise, reweightings
     if log:
         log(result.words)
     return result
+
+
+def _reweighted(problem, theta, noise) -> tuple[np.ndarray, int]:
+    """(theta, refits): the fit reweighted by the noise model at its own estimate until theta
+    moves by less than TOL (:mod:`.noise`); the data's weights are the base (1, or pixel counts)."""
+    if noise not in NOISE_MODELS:
+        raise ValueError(f"the noise model is one of {', '.join(NOISE_MODELS)}, not {noise!r}")
+    if noise == "additive":
+        return theta, 0
+    base = [p.weight for p in problem.profiles]
+    for k in range(1, ITERATIONS + 1):
+        s = problem.scales(theta)
+        problem.reweight([model_weights(noise, w, s[j] * A, p.offset)
+                          for j, (w, p, (A, _, _)) in enumerate(zip(base, problem.profiles, problem.state(theta)))])
+        found = search.local(problem, theta)
+        if not found["success"]:
+            raise SolverError(f"the fit reweighted for {noise} noise found no minimum: {found['message']}")
+        moved, theta = float(np.max(np.abs(found["theta"] - theta))), found["theta"]
+        if moved < TOL:
+            return theta, k
+    return theta, ITERATIONS
 
 
 def _result(problem, theta, runs, grid, wall0, profile_intervals=True):
@@ -113,15 +142,17 @@ def _result(problem, theta, runs, grid, wall0, profile_intervals=True):
     rse = stats["relative_standard_errors"]
     se = {n: rse[n] * estimates[n] for n in problem.names}
     found, widths = None, {n: rse[n] for n in problem.names}
+    wide = None
     if profile_intervals and stats["dof"] > 0:
         found = intervals(problem, theta, 0.5 * float(r @ r), stats["sigma"] ** 2, rse)
+        wide = intervals(problem, theta, 0.5 * float(r @ r), stats["sigma"] ** 2, rse, delta=CHI2_95)
         widths = {n: max(rse[n], interval_width(estimates[n], found[n])) for n in problem.names}
         problem.state(theta)  # the models back at the estimate
     return FitResult(estimates=estimates, standard_errors=se, scales=problem.scales(theta).tolist(),
                      params=[problem.params(theta, k) for k in range(len(problem.profiles))], stats=stats,
                      words=in_words(estimates, stats, problem.names, found, widths), runs=runs, grid=grid,
                      problem=problem, theta=np.array(theta), wall_s=time.perf_counter() - wall0,
-                     intervals=found, spreads=widths)
+                     intervals=found, spreads=widths, intervals_95=wide)
 
 
 def bootstrap(result, refits=100, seed=1, comm=MPI.COMM_SELF) -> dict[str, Any]:

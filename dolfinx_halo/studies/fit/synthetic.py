@@ -17,24 +17,36 @@ from .problem import interpolation_matrix
 from .profiles import Profile
 
 
-def synthetic_profile(params, geometry="sphere", points=60, noise=0.03, scale=1.0, seed=0, cells=800,
-                      radius_um=None, name="synthetic") -> Profile:
-    """A Profile of ``points`` radii evenly spaced on [0, 1] (r in micrometres if
-    ``radius_um``), intensity = scale A + noise scale max(A) N(0, 1) (noise of the
-    same size at every point, seeded), weights 1; A the steady state of
-    ``params`` on ``cells`` cells (V0 is the droplet's own)."""
+def steady_model(params, geometry="sphere", cells=800) -> Any:
+    """The Model (this process's) holding the steady state of ``params`` on ``cells`` cells."""
     case = Case(geometry=geometry, cells=cells, steady=True, params=params, stability=False, diagnose=False,
                 from_start=False)
     with progress.silenced():
         result = run(case, comm=MPI.COMM_SELF, log=lambda *a, **k: None)
     if not result.steady:
-        raise SolverError(f"no steady state for the synthetic profile: {result.status}")
-    model: Any = result.model
+        raise SolverError(f"no steady state for the synthetic data: {result.status}")
+    return result.model
+
+
+def synthetic_profile(params, geometry="sphere", points=60, noise=0.03, scale=1.0, seed=0, cells=800,
+                      radius_um=None, name="synthetic", model="additive", offset=0.0) -> Profile:
+    """A Profile of ``points`` radii evenly spaced on [0, 1] (r in micrometres if
+    ``radius_um``), weights 1, A the steady state of ``params`` on ``cells`` cells (V0 is
+    the droplet's own), seeded noise of the ``model``: 'additive', intensity = scale A +
+    noise scale max(A) N(0, 1) (of one size everywhere); 'proportional', scale A (1 + noise
+    N(0, 1)); 'poisson', counts of mean scale A + ``offset`` less the offset (the profile's)."""
+    solved = steady_model(params, geometry, cells)
     R = np.linspace(0.0, 1.0, points)
-    A = interpolation_matrix(model.Q.tabulate_dof_coordinates()[:, 0], R) @ model.A.x.array
+    A = interpolation_matrix(solved.Q.tabulate_dof_coordinates()[:, 0], R) @ solved.A.x.array
     rng = np.random.default_rng(seed)
-    intensity = scale * A + noise * scale * np.max(A) * rng.standard_normal(points)
-    return Profile(R=R, intensity=intensity, weight=np.ones(points), radius_um=radius_um, name=name)
+    if model == "poisson":
+        intensity = rng.poisson(scale * A + offset).astype(float) - offset
+    elif model == "proportional":
+        intensity = scale * A * (1.0 + noise * rng.standard_normal(points))
+    else:
+        intensity = scale * A + noise * scale * np.max(A) * rng.standard_normal(points)
+    return Profile(R=R, intensity=intensity, weight=np.ones(points), radius_um=radius_um, name=name,
+                   offset=offset if model == "poisson" else 0.0)
 
 
 def droplets(params, radii_um, reference_um=None, **options) -> list[Profile]:

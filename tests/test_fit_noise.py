@@ -1,0 +1,88 @@
+"""The fit's noise models (issue 41, item 2): additive, proportional and Poisson noise, the
+weights from the model's means (iteratively reweighted), never from the noisy data; fit.json's
+`noise` and `interval_95` (the 95 % profile-likelihood interval)."""
+
+import json
+
+import numpy as np
+import pytest
+
+from dolfinx_halo import Parameters
+from dolfinx_halo import fit as api_fit
+from dolfinx_halo.studies.fit import fit, synthetic_profile
+from dolfinx_halo.studies.fit.noise import FLOOR, model_weights, variance
+
+pytestmark = pytest.mark.one_process(reason="every rank fits alone")
+
+TRUTH = Parameters(alpha=0.15, Gamma=3.1, V0=0.8, M=0.0, B=0.0)
+
+
+def test_the_variance_functions_and_their_floor():
+    mu = np.array([0.0, 1.0, 10.0])
+    assert np.array_equal(variance("additive", mu), np.ones(3))
+    assert np.allclose(variance("proportional", mu), [FLOOR * 100.0, 1.0, 100.0])
+    assert np.allclose(variance("poisson", mu, offset=5.0), [5.0, 6.0, 15.0])
+    w = model_weights("proportional", np.array([1.0, 1.0, 0.0]), mu)
+    assert w[2] == 0.0 and np.isclose(w[:2].mean(), 1.0) and np.isclose(w[0] / w[1], 1.0 / FLOOR / 100.0)
+    with pytest.raises(ValueError, match="noise model is one of"):
+        variance("gaussian", mu)
+
+
+def test_a_proportional_fit_weighs_by_the_models_means_not_the_data():
+    """3 % proportional noise (seed 1): reweighted 3 times until theta moves by < 1e-6; the final
+    weights are the model's at the estimate (within 1e-6: the last move; measured 6e-9); the
+    truth within 3 standard errors (measured 0.67, 0.68, 0.37)."""
+    data = synthetic_profile(TRUTH, points=60, noise=0.03, scale=250.0, seed=1, cells=400, model="proportional")
+    result = fit([data], "sphere", ["Gamma", "V0", "alpha"], cells=100, starts=1, noise="proportional")
+    assert result.noise == "proportional" and 1 <= result.reweightings <= 8
+    problem = result.problem
+    (A, _, _), = problem.state(result.theta)
+    expected = model_weights("proportional", np.ones(60), result.scales[0] * A)
+    assert np.allclose(problem.profiles[0].weight, expected, rtol=1e-6, atol=0.0)
+    for name, value in result.estimates.items():
+        assert abs(value - getattr(TRUTH, name)) < 3 * result.standard_errors[name], (name, value)
+
+
+def test_fit_json_says_its_noise_model_and_95_percent_intervals(tmp_path):
+    """Poisson counts on a background of 20 (seed 0): fit.json's `noise` and `interval_95`, each
+    interval around its estimate and wider than the one-standard-error profile interval."""
+    data = synthetic_profile(TRUTH, points=60, scale=300.0, seed=0, cells=400, model="poisson", offset=20.0)
+    assert data.offset == 20.0
+    result = api_fit([data], "sphere", ["Gamma", "V0", "alpha"], cells=100, starts=1, noise="poisson",
+                     out=str(tmp_path / "f"))
+    summary = json.loads((tmp_path / "f" / "fit.json").read_text())
+    assert summary["noise"] == "poisson" and summary["reweightings"] == result.reweightings >= 1
+    for name, (low, high) in summary["interval_95"].items():
+        one = summary["profile_intervals"][name]
+        assert low < one["low"] < summary["estimates"][name] < one["high"] < high, (name, low, one, high)
+
+
+def test_the_blur_matrix_is_the_2d_gaussian_blur_of_the_interpolant():
+    """Inside the droplet, far from its edge, the blur of r^2 is r^2 + 2 s^2 (the Laplacian of r^2
+    in the plane is 4); of 1, 1; at the edge a step's blur is half its height."""
+    from dolfinx_halo.studies.fit.sampling import blur_matrix
+
+    nodes = np.linspace(0.0, 1.0, 2001)
+    s = 0.02
+    M = blur_matrix(nodes, np.array([0.0, 0.3, 0.6, 1.0]), s)
+    assert np.allclose(M @ nodes ** 2, [2 * s ** 2, 0.09 + 2 * s ** 2, 0.36 + 2 * s ** 2, M[3] @ nodes ** 2],
+                       rtol=0, atol=2e-6)
+    ones = M @ np.ones_like(nodes)
+    assert np.allclose(ones[:3], 1.0, atol=3e-5) and abs(ones[3] - 0.5) < 0.01  # (1.3e-5 at r = 0: the rule's)
+    assert np.array_equal(blur_matrix(nodes, np.array([0.25]), 0.0) @ nodes, [0.25])
+
+
+@pytest.mark.slow
+def test_the_coverage_study_counts_what_its_replicates_say():
+    """Six synthetic images (item 3's study; the 100-replicate numbers are docs/validation.md's):
+    every replicate fitted, each fraction the mean of the replicates' own verdicts, each interval
+    around its estimate."""
+    from dolfinx_halo.studies.fit.coverage import coverage
+
+    found = coverage(TRUTH, replicates=6, noise="poisson", seed=7)
+    assert found["fitted"] == 6 and found["failed"] == 0 and len(found["rows"]) == 6
+    for name, fraction in found["covered"].items():
+        assert fraction == np.mean([row["covers"][name] for row in found["rows"]])
+        for row in found["rows"]:
+            low, high = row["interval_95"][name]
+            assert low < row["estimates"][name] < high
