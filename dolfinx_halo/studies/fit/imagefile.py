@@ -53,16 +53,17 @@ def _read_tiff(path) -> tuple[np.ndarray, float | None]:
     with tifffile.TiffFile(path) as tif:
         pixels = tif.series[0].asarray()
         pixel_um = None
+        tags = getattr(tif.pages[0], "tags", {})  # (a TiffFrame has none)
         ome = tif.ome_metadata
         if ome:
             size = re.search(r'PhysicalSizeX="([^"]+)"', ome)
             unit = re.search(r'PhysicalSizeXUnit="([^"]+)"', ome)
             scale = {"µm": 1.0, "um": 1.0, "nm": 1e-3, "mm": 1e3}.get(unit.group(1) if unit else "µm")
             pixel_um = float(size.group(1)) * scale if size and scale else None
-        elif tif.is_imagej or "XResolution" in tif.pages[0].tags:
+        elif tif.is_imagej or "XResolution" in tags:
             named = str((tif.imagej_metadata or {}).get("unit", "")).replace("\\u00B5", "µ")
             scale = {"micron": 1.0, "um": 1.0, "µm": 1.0, "nm": 1e-3, "mm": 1e3}.get(named)
-            tag = tif.pages[0].tags.get("XResolution")
+            tag = tags.get("XResolution")
             if tag is not None and scale is not None:
                 num, den = tag.value
                 pixel_um = scale * den / num if num else None
