@@ -84,7 +84,7 @@ def test_tiff_pixel_sizes_and_the_equator_of_a_stack(tmp_path):
     tifffile.imwrite(tmp_path / "stack.tif", stack.astype(np.uint16), imagej=True,
                      resolution=(1 / 0.2, 1 / 0.2), metadata={"unit": "um", "axes": "ZYX"})
     (made,) = profile_images([tmp_path / "stack.tif"])
-    assert made.droplet.slice == 10 and "slice 10 of 21" in made.droplet.words
+    assert made.droplet.slice == 10 and "slice 10 of 21" in made.droplet.words and made.droplet.height < 0.005
     assert abs(made.droplet.radius_px - 90.0) < 0.1 and np.isclose(made.profile.radius_um, 0.2 * made.droplet.radius_px)
 
 
@@ -168,6 +168,31 @@ def test_the_optics_blur_is_fitted_not_mistaken_for_the_density():
     pixels = synthetic_image(steady_density(truth), noise=None, scale=1000.0, background=50.0)
     profile, drop, _ = image_profile(Image(pixels=pixels, pixel_um=None, maximum=None, name="blurred.png"))
     assert abs(profile.blur * drop.radius_px - 1.528) < 0.01  # (1.5^2 + 1/12)^(1/2): the pixel's width too
+    start = replace(truth, Gamma=2.5, V0=1.0, alpha=0.1)
+    result = fit([profile], "sphere", ["Gamma", "V0", "alpha"], start, cells=100, starts=1, profile_intervals=False)
+    for name, value in result.estimates.items():
+        assert abs(value / getattr(truth, name) - 1) < 0.002, (name, value)
+
+
+@pytest.mark.slow
+def test_a_stack_whose_sections_miss_the_equator_is_fitted_on_its_own_section():
+    """20 noise-free slices from z = -0.95 to 0.95 radii: the largest sections are 0.05 radii off
+    the equator. The sections' radii place the chosen one at 0.0500 (within 0.003) and the fit
+    takes the model on that section: Gamma, V0, alpha within 0.2 % (measured -0.05 %, -0.05 %,
+    +0.03 %; taken as the equator, a Poisson stack so gave Gamma 2.669 for 3.1)."""
+    from dataclasses import replace
+
+    from dolfinx_halo import Parameters
+    from dolfinx_halo.studies.fit import fit
+    from dolfinx_halo.studies.fit.coverage import steady_density
+
+    truth = Parameters(alpha=0.15, Gamma=3.1, V0=0.8, M=0.0, B=0.0)
+    steady = steady_density(truth)
+    stack = np.array([synthetic_image(steady, noise=None, z=z, scale=1000.0, background=50.0)
+                      for z in np.linspace(-0.95, 0.95, 20)])
+    profile, drop, _ = image_profile(Image(pixels=stack, pixel_um=None, maximum=None, name="stack.tif"))
+    assert drop.slice in (9, 10) and abs(drop.height - 0.05) < 0.003 and profile.height == drop.height
+    assert abs(drop.radius_px / np.sqrt(1 - drop.height ** 2) - 90.0) < 0.1  # the droplet's radius, not the section's
     start = replace(truth, Gamma=2.5, V0=1.0, alpha=0.1)
     result = fit([profile], "sphere", ["Gamma", "V0", "alpha"], start, cells=100, starts=1, profile_intervals=False)
     for name, value in result.estimates.items():

@@ -6,7 +6,9 @@ dim core is inside it), its centre from a least-squares circle (Kasa's algebraic
 through the region's edge pixels, and its radius and the optics' blur from the azimuthal
 average of the raw image near the edge: first where it crosses half-way from the background to
 the inside's value, then by least squares of a linear ramp inside, nothing outside, blurred by a
-Gaussian (the edge of a blurred droplet whose density still changes toward its edge). A z-stack: the slice whose region is largest (the equator).
+Gaussian (the edge of a blurred droplet whose density still changes toward its edge). A z-stack:
+the slice whose region is largest, its height from the droplet's centre placed by the sections'
+radii (the model is then taken on that section, not on the equator).
 
 The profile: the pixels inside the circle averaged over rings of one pixel's width (R the mean
 r / radius of the ring's pixels), minus the background (the median of the pixels beyond
@@ -40,13 +42,16 @@ SATURATED = 0.005
 RING_PIXELS = 3
 #: the edge is refined within this many standard deviations of the point spread (a blurred ramp)
 EDGE_WINDOW = 5.0
+#: a stack's sections that place its equator: those of at least this fraction of the largest's area
+SECTIONS = 0.5
 
 
 @dataclass(frozen=True)
 class Droplet:
     """Where the droplet is (pixels: x the column, y the row), its radius in pixels, the
-    background subtracted, the edge's width (pixels), the slice of a stack, and how each was
-    chosen (words)."""
+    background subtracted, the edge's width (pixels), the slice of a stack and its height from the
+    droplet's centre (droplet radii; 0 for one image), and how each was chosen (words). The radius
+    is the section's: the droplet's is radius_px / sqrt(1 - height^2)."""
 
     x: float
     y: float
@@ -54,6 +59,7 @@ class Droplet:
     background: float
     edge_width_px: float
     slice: int | None
+    height: float
     words: str
 
 
@@ -98,8 +104,11 @@ def _circle(mask) -> tuple[float, float, float]:
     return float(cx), float(cy), float(np.sqrt(F + cx ** 2 + cy ** 2))
 
 
-def equator(stack, name) -> tuple[int, str]:
-    """(k, words): the slice of a z-stack whose droplet region is largest."""
+def equator(stack, name) -> tuple[int, float, str]:
+    """(k, height, words): the slice of a z-stack whose droplet region is largest, and its height
+    from the droplet's centre in droplet radii, from the sections' radii r_k (their regions'
+    areas): r_k^2 = R^2 - (k - k0)^2 dz^2 fitted over the slices whose section is at least
+    SECTIONS of the largest (0, and said, with fewer than three)."""
     areas = []
     for k, plane in enumerate(stack):
         try:
@@ -109,7 +118,18 @@ def equator(stack, name) -> tuple[int, str]:
     k = int(np.argmax(areas))
     if areas[k] == 0.0:
         raise ValueError(f"{name}: no droplet in any of its {len(stack)} slices")
-    return k, f"slice {k} of {len(stack)} (the largest droplet section, {areas[k]:.0f} pixels: the equator)"
+    a = np.array(areas)
+    used = np.flatnonzero(a >= SECTIONS * a[k])
+    words = f"slice {k} of {len(stack)} (the largest droplet section, {areas[k]:.0f} pixels)"
+    if len(used) < 3:
+        return k, 0.0, words + ": taken as the equator (fewer than 3 sections to place it)"
+    c2, c1, c0 = np.polyfit(used, a[used] / np.pi, 2)
+    if c2 >= 0:
+        return k, 0.0, words + ": taken as the equator (the sections' radii do not curve)"
+    k0, R2 = -c1 / (2 * c2), c0 - c1 ** 2 / (4 * c2)
+    height = float(min(abs(k - k0) * np.sqrt(-c2) / np.sqrt(R2), 0.5))
+    return k, height, words + (f": {height:.3f} droplet radii from the centre (the sections' radii place it "
+                               f"at slice {k0:.2f}, {np.sqrt(-c2):.2f} px a slice)")
 
 
 def _ring_means(pixels, x, y, step):
@@ -127,7 +147,8 @@ def find_droplet(image, background=None) -> Droplet:
     """The droplet of ``image`` (its equatorial slice for a stack); ValueError (one line)
     for an image with no droplet, a droplet cut by the image's edge, or a saturated one."""
     name = image.name
-    k, words = (None, "the image") if image.pixels.ndim == 2 else equator(image.pixels, name)
+    k, height, words = (None, 0.0, "the image (taken as the equatorial section)") if image.pixels.ndim == 2 \
+        else equator(image.pixels, name)
     pixels = image.pixels if k is None else image.pixels[k]
     mask = _region(pixels, name)
     x, y, r0 = _circle(mask)
@@ -150,7 +171,7 @@ def find_droplet(image, background=None) -> Droplet:
         background = float(np.median(pixels[outside]))
     radius, width = _edge(pixels, x, y, r0, background)
     return Droplet(x=x, y=y, radius_px=radius, background=float(background), edge_width_px=width, slice=k,
-                   words=f"{words}: centre ({x:.2f}, {y:.2f}) px, radius {radius:.2f} px, edge width "
+                   height=height, words=f"{words}: centre ({x:.2f}, {y:.2f}) px, radius {radius:.2f} px, edge width "
                          f"{width:.2f} px, background {background:.4g}")
 
 
@@ -205,6 +226,7 @@ def image_profile(image, background=None, radius_um=None) -> tuple[Profile, Drop
     drop = find_droplet(image, background)
     pixels = image.pixels if drop.slice is None else image.pixels[drop.slice]
     yy, xx = np.indices(pixels.shape)
+    inplane = np.sqrt(1.0 - drop.height ** 2)  # the section's radius in droplet radii
     rho = (np.hypot(xx - drop.x, yy - drop.y) / drop.radius_px).ravel()
     inner = 1.0 - EDGE_WIDTHS * drop.edge_width_px / drop.radius_px
     rings = max(int(round(drop.radius_px)), 4)
@@ -217,15 +239,16 @@ def image_profile(image, background=None, radius_um=None) -> tuple[Profile, Drop
     ok = n >= RING_PIXELS
     mean = s1[ok] / n[ok]
     var = np.maximum(s2[ok] / n[ok] - mean ** 2, 0.0) * n[ok] / np.maximum(n[ok] - 1, 1)
+    whole = drop.radius_px / inplane  # the droplet's radius (pixels)
     if radius_um is None and image.pixel_um is not None:
-        radius_um = drop.radius_px * image.pixel_um
-    profile = Profile(R=np.minimum(R[ok], 1.0), intensity=mean, weight=n[ok].astype(float), radius_um=radius_um,
-                      name=os.path.splitext(image.name)[0], offset=drop.background,
-                      blur=drop.edge_width_px / STEP_WIDTH / drop.radius_px)
+        radius_um = whole * image.pixel_um
+    profile = Profile(R=np.minimum(R[ok], 1.0) * inplane, intensity=mean, weight=n[ok].astype(float),
+                      radius_um=radius_um, name=os.path.splitext(image.name)[0], offset=drop.background,
+                      blur=drop.edge_width_px / STEP_WIDTH / whole, height=drop.height)
     r = profile.R * radius_um if radius_um else profile.R
     columns = {"r": r, "intensity": mean, "weight": profile.weight, "se": np.sqrt(var / n[ok]),
                "pixels": n[ok].astype(float), "offset": np.full(len(mean), drop.background),
-               "blur": np.full(len(mean), profile.blur)}
+               "blur": np.full(len(mean), profile.blur), "height": np.full(len(mean), profile.height)}
     return profile, drop, columns
 
 
@@ -243,6 +266,7 @@ class ImageProfile:
         d = self.droplet
         return {"name": self.image.name, "centre_px": [d.x, d.y], "radius_px": d.radius_px,
                 "radius_um": self.profile.radius_um, "pixel_um": self.image.pixel_um, "slice": d.slice,
+                "height": d.height,
                 "background": d.background, "edge_width_px": d.edge_width_px, "rings": len(self.profile.R),
                 "inner_R_max": float(self.profile.R.max()), "words": d.words}
 

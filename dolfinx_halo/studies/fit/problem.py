@@ -59,7 +59,7 @@ class Problem:
             raise ValueError(f"a fit needs a radial geometry ({', '.join(RADIAL)}) and P1, not {geometry}")
         self.found = [Solved(KEPT) for _ in self.profiles]
         nodes = self.models[0].Q.tabulate_dof_coordinates()[:, 0]
-        self.P = [blur_matrix(nodes, p.R, p.blur) for p in self.profiles]  # (the interpolant where blur = 0)
+        self.P = [blur_matrix(nodes, p.R, p.blur, p.height) for p in self.profiles]  # (blur 0: the interpolant)
         self.sqrt_w = [np.sqrt(p.weight) for p in self.profiles]
         self.solves = 0
         self._cache = {}

@@ -6,7 +6,8 @@ A profile file is CSV with a header naming the columns ``r`` and
 point, 1 / variance up to a common factor, and ``offset``, the background
 subtracted from the intensity, one value in every row: Poisson noise counts
 its photons, and ``blur``, the optics' point spread in droplet radii, one value:
-the model is blurred alike before it is compared). r is in droplet radii (R in [0, 1]), or in micrometres when the
+the model is blurred alike before it is compared, and ``height``, the section's
+height from the droplet's centre in droplet radii, one value). r is in droplet radii (R in [0, 1]), or in micrometres when the
 droplet's radius is given.
 """
 
@@ -26,7 +27,9 @@ class Profile:
     """One droplet's data: R (droplet radii), intensity, weight, its radius in
     micrometres (None: not given), a name (its file), the background subtracted
     from the intensity (``offset``) and the optics' blur (``blur``: the point spread's
-    standard deviation in droplet radii; 0: none, the data are the density's own values)."""
+    standard deviation in droplet radii; 0: none, the data are the density's own values) and the
+    height of the image's section from the droplet's centre (``height``, droplet radii: R is then
+    the distance in the section's plane, and the model is taken at sqrt(R^2 + height^2))."""
 
     R: np.ndarray
     intensity: np.ndarray
@@ -35,6 +38,7 @@ class Profile:
     name: str = "profile"
     offset: float = 0.0
     blur: float = 0.0
+    height: float = 0.0
 
     def __post_init__(self):
         check(self)
@@ -82,7 +86,7 @@ def read_profile(path, radius_um=None) -> Profile:
             raise ValueError(f"{name}: no '{column}' column (the header is {','.join(header)}; "
                              "expected r,intensity[,weight])")
     columns = {}
-    for column in ("r", "intensity", "weight", "offset", "blur"):
+    for column in ("r", "intensity", "weight", "offset", "blur", "height"):
         if column in header:
             k = header.index(column)
             try:
@@ -93,7 +97,7 @@ def read_profile(path, radius_um=None) -> Profile:
     r = columns["r"]
     R = r / radius_um if radius_um else r
     one = {}
-    for column in ("offset", "blur"):  # one value a profile, in every row
+    for column in ("offset", "blur", "height"):  # one value a profile, in every row
         values = columns.get(column, np.zeros(1))
         if len(values) and np.ptp(values) > 0:
             raise ValueError(f"{name}: the column '{column}' must hold one value in every row")

@@ -19,17 +19,21 @@ QUADRATURE = 4001
 STEP_WIDTH = 1.3489795003921634
 
 
-def blur_matrix(nodes, points, sigma) -> np.ndarray:
+def blur_matrix(nodes, points, sigma, height=0.0) -> np.ndarray:
     """(len(points), len(nodes)): the blurred P1 interpolant at ``points`` (droplet radii) of the
-    values at ``nodes``; ``sigma`` 0 is the interpolant itself."""
+    values at ``nodes``; ``sigma`` 0 is the interpolant itself. On a section at ``height`` from
+    the centre the points and the quadrature are in its plane (out to sqrt(1 - height^2)) and the
+    density is taken at sqrt(r^2 + height^2)."""
+    def radial(r) -> np.ndarray:
+        return np.sqrt(np.asarray(r, float) ** 2 + height ** 2)
     if sigma <= 0:
-        return interpolation_matrix(nodes, points)
-    rq = np.linspace(0.0, 1.0, QUADRATURE)
+        return interpolation_matrix(nodes, radial(points))
+    rq = np.linspace(0.0, np.sqrt(1.0 - height ** 2), QUADRATURE)
     w = np.full(QUADRATURE, rq[1] - rq[0])
     w[[0, -1]] *= 0.5
     r = np.asarray(points, float)[:, None]
     kernel = (rq / sigma ** 2) * np.exp(-(r - rq) ** 2 / (2 * sigma ** 2)) * i0e(r * rq / sigma ** 2)
-    return (kernel * w) @ interpolation_matrix(nodes, rq)
+    return (kernel * w) @ interpolation_matrix(nodes, radial(rq))
 
 
 def interpolation_matrix(nodes, points) -> np.ndarray:
