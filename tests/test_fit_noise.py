@@ -26,6 +26,11 @@ def test_the_variance_functions_and_their_floor():
     assert w[2] == 0.0 and np.isclose(w[:2].mean(), 1.0) and np.isclose(w[0] / w[1], 1.0 / FLOOR / 100.0)
     with pytest.raises(ValueError, match="noise model is one of"):
         variance("gaussian", mu)
+    from dolfinx_halo.studies.fit import Profile
+
+    flat = Profile(R=np.linspace(0, 1, 10), intensity=np.ones(10), weight=np.ones(10))
+    with pytest.raises(ValueError, match="noise model is one of"):  # refused before any steady solve
+        fit([flat], "sphere", ["Gamma"], noise="gaussian")
 
 
 def test_a_proportional_fit_weighs_by_the_models_means_not_the_data():

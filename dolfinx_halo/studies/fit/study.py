@@ -102,6 +102,8 @@ def fit(profiles, geometry="sphere", names=("Gamma", "V0", "alpha"), base=None, 
     names = list(names)
     base = base or Parameters()
     check_request(profiles, names, base)
+    if noise not in NOISE_MODELS:
+        raise ValueError(f"the noise model is one of {', '.join(NOISE_MODELS)}, not {noise!r}")
     problem = Problem(profiles, geometry, names, base, cells)
     theta0 = np.array([math.log(getattr(base, n)) for n in names] + [0.0] * len(profiles))
     best, runs, grid = search.search(problem, theta0, starts, factors, comm)
@@ -115,9 +117,8 @@ def fit(profiles, geometry="sphere", names=("Gamma", "V0", "alpha"), base=None, 
 
 def _reweighted(problem, theta, noise) -> tuple[np.ndarray, int]:
     """(theta, refits): the fit reweighted by the noise model at its own estimate until theta
-    moves by less than TOL (:mod:`.noise`); the data's weights are the base (1, or pixel counts)."""
-    if noise not in NOISE_MODELS:
-        raise ValueError(f"the noise model is one of {', '.join(NOISE_MODELS)}, not {noise!r}")
+    moves by less than TOL (:mod:`.noise`; SolverError if it does not within ITERATIONS refits);
+    the data's weights are the base (1, or pixel counts)."""
     if noise == "additive":
         return theta, 0
     base = [p.weight for p in problem.profiles]
@@ -131,7 +132,8 @@ def _reweighted(problem, theta, noise) -> tuple[np.ndarray, int]:
         moved, theta = float(np.max(np.abs(found["theta"] - theta))), found["theta"]
         if moved < TOL:
             return theta, k
-    return theta, ITERATIONS
+    raise SolverError(f"the fit reweighted for {noise} noise did not settle in {ITERATIONS} refits "
+                      f"(its last move {moved:.2g} in ln units)")
 
 
 def _result(problem, theta, runs, grid, wall0, profile_intervals=True):
