@@ -91,3 +91,53 @@ def test_the_coverage_study_counts_what_its_replicates_say():
         for row in found["rows"]:
             low, high = row["interval_95"][name]
             assert low < row["estimates"][name] < high
+
+
+def test_the_velocitys_jacobian_is_the_difference_of_its_residuals():
+    """The velocity rows of the exact Jacobian (the sensitivities' V, interpolated at the data)
+    against central differences of the residuals (to 1e-5 of their size; the solves' tolerance)."""
+    from dolfinx_halo.studies.fit.problem import Problem
+    from dolfinx_halo.studies.fit.synthetic import synthetic_velocity
+
+    data = synthetic_profile(TRUTH, points=30, noise=0.0, scale=1.0, cells=200)
+    velocity = synthetic_velocity(TRUTH, points=20, noise=0.0, cells=200)
+    names = ["Gamma", "V0", "alpha"]
+    problem = Problem([data], "sphere", names, TRUTH, 100, velocities=[velocity])
+    theta = np.array([np.log(getattr(TRUTH, n)) for n in names] + [0.0])
+    J = problem.jacobian(theta)[30:]
+    assert J.shape == (20, 4) and np.all(J[:, 3] == 0.0)  # V carries no scale
+    assert np.max(abs(problem.residuals(theta)[30:])) < 2e-3 * TRUTH.V0  # 100 cells against 200
+    for j in range(3):
+        h = np.zeros(4)
+        h[j] = 1e-5
+        difference = (problem.residuals(theta + h)[30:] - problem.residuals(theta - h)[30:]) / 2e-5
+        assert np.max(abs(difference - J[:, j])) <= 1e-5 * np.max(abs(J[:, j])), names[j]
+
+
+def test_a_velocity_profile_tells_gamma_from_v0(tmp_path):
+    """One density profile at 3 % noise of its maximum determines Gamma and V0 to 15-25 % only
+    (seed 0: 14.7 %, 14.2 %); with a velocity profile (30 points, noise 3 % of V0) fitted jointly,
+    to 1.1 % and 1.2 % (issue 41's target: 5 %), the truth within 3 of them (measured z 0.07,
+    1.01). Through the command line: `--velocity FILE`, fit.json's `velocity`."""
+    from dolfinx_halo.studies.fit import write_profile
+    from dolfinx_halo.studies.fit.synthetic import synthetic_velocity
+
+    from conftest import run_main
+
+    data = synthetic_profile(TRUTH, points=60, noise=0.03, scale=250.0, seed=0, cells=400)
+    velocity = synthetic_velocity(TRUTH, points=30, noise=0.03, seed=100, cells=400)
+    alone = fit([data], "sphere", ["Gamma", "V0", "alpha"], cells=100, starts=1, profile_intervals=False)
+    both = fit([data], "sphere", ["Gamma", "V0", "alpha"], cells=100, starts=1, profile_intervals=False,
+               velocities=[velocity])
+    for name in ("Gamma", "V0"):
+        assert alone.standard_errors[name] / alone.estimates[name] > 0.1
+        assert both.standard_errors[name] / both.estimates[name] < 0.05
+        assert abs(both.estimates[name] - getattr(TRUTH, name)) < 3 * both.standard_errors[name], name
+    write_profile(tmp_path / "d.csv", data)
+    (tmp_path / "v.csv").write_text("r,v\n" + "".join(f"{r!r},{v!r}\n" for r, v in zip(velocity.R, velocity.intensity)))
+    status, _, err = run_main("fit", "--profile", str(tmp_path / "d.csv"), "--velocity", str(tmp_path / "v.csv"),
+                              "--cells", "100", "--starts", "1", "-q", "--out", str(tmp_path / "f"))
+    assert status == 0, err
+    summary = json.loads((tmp_path / "f" / "fit.json").read_text())
+    (record,) = summary["velocity"]
+    assert record["points"] == 30 and abs(record["V_at_outermost"] + summary["estimates"]["V0"]) < 1e-6

@@ -22,6 +22,10 @@ def arguments(p) -> None:
                       help="a microscope image of a droplet (.tif, .tiff: also a z-stack, its equator taken, and "
                            "ImageJ or OME pixel sizes; .png): the droplet found, its azimuthal average the profile "
                            "(written to DIR/profile.csv); repeat for several droplets")
+    p.add_argument("--velocity", default=None, metavar="FILE",
+                   help="a measured velocity profile of the first droplet (PIV, a kymograph): CSV with columns "
+                        "r,v[,weight], r as its density's, v the radial velocity in the model's units "
+                        "(v / (lambda r0), negative inward), fitted jointly: it tells Gamma from V0")
     p.add_argument("--background", type=float, default=None, metavar="VALUE",
                    help="with --image: the background intensity to subtract (default: the median beyond "
                         "1.15 droplet radii)")
@@ -82,6 +86,10 @@ def prepare(args, comm) -> tuple[list[Any], list[str], dict[str, Any]]:
     if stray:
         raise UsageError(f"--start gives {', '.join(stray)}, which is not fitted (--fit {args.fit})")
     check_request(profiles, names, replace(Parameters(), **fixed, **start))  # validated: ValueError is one line
+    if args.velocity is not None:
+        from ..studies.fit import read_velocity
+
+        read_velocity(args.velocity, profiles[0].radius_um)  # (ValueError: one line, before any work)
     return images, names, {**fixed, **start}
 
 
@@ -91,7 +99,8 @@ def call(args, prepared, comm, log) -> int:
     data, names, values = prepared  # --fix and --start both set the Parameters the fit starts from
     given = {"images": data} if args.image else {"profiles": data}
     result = api.fit(geometry=args.geometry, names=names, fixed=values, cells=args.cells, starts=args.starts,
-                     bootstrap=args.bootstrap, out=args.out, comm=comm, noise=args.noise, **given)
+                     bootstrap=args.bootstrap, out=args.out, comm=comm, noise=args.noise, velocity=args.velocity,
+                     **given)
     summary: Any  # fit.json's dict (written: --out is required)
     summary, boot = result.summary, result.bootstrap
     log(json_line({"estimates": summary["estimates"], "standard_errors": summary["standard_errors"],

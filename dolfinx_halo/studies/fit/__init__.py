@@ -17,7 +17,8 @@ parametric bootstrap of the standard errors (:func:`bootstrap`) and the files
 """
 
 from .image import ImageProfile, image_profile, profile_images, read_image  # noqa: F401
+from .profiles import read_velocity  # noqa: F401
 from .study import CELLS, FITTABLE, FitResult, Profile, bootstrap, check_request, droplets, fit, read_profile, synthetic_profile, write_profile  # noqa: F401
 
 __all__ = ["FITTABLE", "FitResult", "ImageProfile", "Profile", "bootstrap", "droplets", "fit", "image_profile",
-           "profile_images", "read_image", "read_profile", "synthetic_profile", "write_profile"]
+           "profile_images", "read_image", "read_profile", "read_velocity", "synthetic_profile", "write_profile"]

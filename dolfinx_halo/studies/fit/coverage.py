@@ -40,9 +40,9 @@ def coverage(truth, replicates=100, noise="poisson", level=0.03, names=("Gamma",
              cells=100, comm=MPI.COMM_WORLD) -> dict[str, Any]:
     """Fit ``replicates`` synthetic images of ``truth`` (see the module docstring; replicate k
     seeded (seed, k): its centre and its noise) with ``noise`` their noise model, the other
-    parameters at the truth's (the fitted ones start from the model's defaults); returns {'covered' {name: fraction of the fitted replicates whose
-    95 % interval holds the truth}, 'fitted', 'failed', 'rows' (each replicate's estimates,
-    intervals, z-scores), 'wall_s'}."""
+    parameters at the truth's (the fitted ones start from the model's defaults); returns
+    {'covered' {name: fraction of the fitted replicates whose 95 % interval holds the truth},
+    'fitted', 'failed', 'rows' (each replicate's estimates, intervals, z-scores), 'wall_s'}."""
     wall0 = time.perf_counter()
     density = steady_density(truth)
     fixed = replace(truth, **{n: getattr(Parameters(), n) for n in names})  # the fitted ones start at the defaults

@@ -47,8 +47,10 @@ class Problem:
     ``geometry`` (a radial one) on ``cells`` cells, varying the parameters
     ``names`` of ``base`` (Parameters)."""
 
-    def __init__(self, profiles, geometry, names, base, cells=200, comm=MPI.COMM_SELF):
+    def __init__(self, profiles, geometry, names, base, cells=200, comm=MPI.COMM_SELF, velocities=None):
         self.profiles, self.names, self.base, self.cells = list(profiles), list(names), base, int(cells)
+        #: per droplet, a measured velocity profile (Profile: R, intensity = v in the model's units) or None
+        self.velocities = list(velocities) if velocities else [None] * len(self.profiles)
         self.case = Case(geometry=geometry, cells=self.cells, steady=True, params=base, stability=False,
                          refine="off", diagnose=False, from_start=False)
         g = self.case.geometry_object()
@@ -61,8 +63,11 @@ class Problem:
         nodes = self.models[0].Q.tabulate_dof_coordinates()[:, 0]
         self.P = [blur_matrix(nodes, p.R, p.blur, p.height) for p in self.profiles]  # (blur 0: the interpolant)
         self.sqrt_w = [np.sqrt(p.weight) for p in self.profiles]
+        v_nodes = self.models[0].V.function_space.tabulate_dof_coordinates()[:, 0]
+        self.Pv = [None if v is None else interpolation_matrix(v_nodes, v.R) for v in self.velocities]
         self.solves = 0
         self._cache = {}
+        self._flow: dict[int, tuple[np.ndarray, dict[str, np.ndarray]]] = {}  # droplet -> (V, dV/dp) at the data
 
     # -- parameters -------------------------------------------------------------
     @property
@@ -108,6 +113,8 @@ class Problem:
         self.found[k].add(p, model.snapshot())
         A = self.P[k] @ model.A.x.array
         dA = sensitivities(model, self.names)
+        if self.Pv[k] is not None:
+            self._flow[k] = (self.Pv[k] @ model.V.x.array, {n: self.Pv[k] @ dA[n]["V"] for n in self.names})
         # V0 is the first droplet's: droplet k's V0 is ratio_k V0, the same relative change
         return A, {n: self.P[k] @ dA[n]["A"] for n in self.names}, result.summary
 
@@ -116,10 +123,23 @@ class Problem:
         self.profiles = [replace(p, weight=np.asarray(w, float)) for p, w in zip(self.profiles, weights)]
         self.sqrt_w = [np.sqrt(p.weight) for p in self.profiles]
 
+    def reweight_velocities(self, factor) -> None:
+        """Each velocity profile's weights times ``factor`` (the density's noise variance over the
+        velocity's, both from their residuals: one sigma^2 then describes both)."""
+        self.velocities = [None if v is None else replace(v, weight=v.weight * factor) for v in self.velocities]
+
+    def flow(self, theta) -> list[tuple[np.ndarray, dict[str, np.ndarray]] | None]:
+        """[(V at the velocity data's radii, {name: dV/dname there}) or None, per droplet] at theta."""
+        self.state(theta)
+        return [self._flow.get(k) if v is not None else None for k, v in enumerate(self.velocities)]
+
     def residuals(self, theta) -> np.ndarray:
         s = self.scales(theta)
-        return np.concatenate([w * (p.intensity - s[k] * A) for k, (p, w, (A, _, _))
-                               in enumerate(zip(self.profiles, self.sqrt_w, self.state(theta)))])
+        density = [w * (p.intensity - s[k] * A) for k, (p, w, (A, _, _))
+                   in enumerate(zip(self.profiles, self.sqrt_w, self.state(theta)))]
+        flow = [np.sqrt(v.weight) * (v.intensity - f[0]) for v, f in zip(self.velocities, self.flow(theta))
+                if v is not None and f is not None]
+        return np.concatenate(density + flow)
 
     def jacobian(self, theta) -> np.ndarray:
         """d residuals / d theta (n x size): theta are logarithms, so the columns are
@@ -132,6 +152,14 @@ class Problem:
             for j, name in enumerate(self.names):
                 block[:, j] = -w * s[k] * getattr(p, name) * dA[name]
             block[:, n_names + k] = -w * s[k] * A
+            blocks.append(block)
+        for k, (v, f) in enumerate(zip(self.velocities, self.flow(theta))):
+            if v is None or f is None:
+                continue
+            block = np.zeros((len(v.R), self.size))  # V carries no scale: the data are in the model's units
+            p = self.params(theta, k)
+            for j, name in enumerate(self.names):
+                block[:, j] = -np.sqrt(v.weight) * getattr(p, name) * f[1][name]
             blocks.append(block)
         return np.vstack(blocks)
 

@@ -1,14 +1,13 @@
-"""Measured radial profiles: an intensity I proportional to the density A, with
-an unknown scale, at radii r of one droplet.
+"""Measured radial profiles: an intensity I proportional to the density A, with an unknown scale,
+at radii r of one droplet.
 
-A profile file is CSV with a header naming the columns ``r`` and
-``intensity`` (and, optionally, ``weight``, the relative weight of each
-point, 1 / variance up to a common factor, and ``offset``, the background
-subtracted from the intensity, one value in every row: Poisson noise counts
-its photons, and ``blur``, the optics' point spread in droplet radii, one value:
-the model is blurred alike before it is compared, and ``height``, the section's
-height from the droplet's centre in droplet radii, one value). r is in droplet radii (R in [0, 1]), or in micrometres when the
-droplet's radius is given.
+A profile file is CSV with a header naming the columns ``r`` and ``intensity`` (and, optionally,
+``weight``, the relative weight of each point, 1 / variance up to a common factor, and
+``offset``, the background subtracted from the intensity, one value in every row: Poisson noise
+counts its photons, and ``blur``, the optics' point spread in droplet radii, one value: the
+model is blurred alike before it is compared, and ``height``, the section's height from the
+droplet's centre in droplet radii, one value). r is in droplet radii (R in [0, 1]), or in
+micrometres when the droplet's radius is given.
 """
 
 import csv
@@ -67,11 +66,18 @@ def _first_bad(values):
     return int(np.flatnonzero(~np.isfinite(values))[0])
 
 
-def read_profile(path, radius_um=None) -> Profile:
+def read_velocity(path, radius_um=None) -> Profile:
+    """A measured velocity profile (PIV, a kymograph): the CSV file ``path`` with columns r and v
+    (and optionally weight), v the radial velocity in the model's units (V = v / (lambda r0),
+    negative inward: V = -V0 at the edge), held as a Profile whose intensity is v."""
+    return read_profile(path, radius_um, value="v")
+
+
+def read_profile(path, radius_um=None, value="intensity") -> Profile:
     """The Profile in the CSV file ``path`` (see the module docstring); r in
-    micrometres when ``radius_um`` is given. ValueError (one line) for a file
-    that is missing, has no r or intensity column, or holds a value that is not
-    a number."""
+    micrometres when ``radius_um`` is given; ``value`` the column read as the
+    intensity. ValueError (one line) for a file that is missing, has no r or
+    value column, or holds a value that is not a number."""
     name = os.path.basename(str(path))
     try:
         with open(path, newline="") as f:
@@ -81,12 +87,12 @@ def read_profile(path, radius_um=None) -> Profile:
     if not rows:
         raise ValueError(f"{name}: empty (a header 'r,intensity[,weight]' and rows of numbers expected)")
     header = [h.strip() for h in rows[0]]
-    for column in ("r", "intensity"):
+    for column in ("r", value):
         if column not in header:
             raise ValueError(f"{name}: no '{column}' column (the header is {','.join(header)}; "
-                             "expected r,intensity[,weight])")
+                             f"expected r,{value}[,weight])")
     columns = {}
-    for column in ("r", "intensity", "weight", "offset", "blur", "height"):
+    for column in ("r", value, "weight", "offset", "blur", "height"):
         if column in header:
             k = header.index(column)
             try:
@@ -102,7 +108,7 @@ def read_profile(path, radius_um=None) -> Profile:
         if len(values) and np.ptp(values) > 0:
             raise ValueError(f"{name}: the column '{column}' must hold one value in every row")
         one[column] = float(values[0]) if len(values) else 0.0
-    return Profile(R=R, intensity=columns["intensity"], weight=columns.get("weight", np.ones_like(r)),
+    return Profile(R=R, intensity=columns[value], weight=columns.get("weight", np.ones_like(r)),
                    radius_um=radius_um, name=name, **one)
 
 

@@ -53,6 +53,10 @@ def summary(result, bootstrap=None) -> dict[str, Any]:
     if radius is not None and "V0" in names:  # V0 = v0 / (lambda r0): the droplets share v0 / lambda
         out["v0_over_lambda_um"] = result.estimates["V0"] * radius
         out["v0_over_lambda_um_standard_error"] = result.standard_errors["V0"] * radius
+    flows = problem.flow(result.theta)
+    out["velocity"] = [{"droplet": k, "points": len(v.R), "V_at_outermost": float(f[0][np.argmax(v.R)]),
+                        "residual_rms": float(np.sqrt(np.mean((v.intensity - f[0]) ** 2)))}
+                       for k, (v, f) in enumerate(zip(problem.velocities, flows)) if v is not None and f is not None]
     if bootstrap is not None:
         out["bootstrap"] = bootstrap
     return out

@@ -17,6 +17,9 @@ from .problem import FITTABLE, Problem
 from .profiles import Profile, read_profile, write_profile
 from .intervals import CHI2_95, interval_width, intervals
 from .noise import ITERATIONS, NOISE_MODELS, TOL, model_weights
+
+#: the velocity's relative weight is settled when its factor moves by less than this (ln units)
+TOL_FACTOR = 1e-3
 from .statistics import gauss_newton, in_words
 from .synthetic import droplets, synthetic_profile
 
@@ -87,7 +90,7 @@ def check_request(profiles, names, base=None) -> None:
 
 def fit(profiles, geometry="sphere", names=("Gamma", "V0", "alpha"), base=None, cells=CELLS, starts=search.STARTS,
         factors=search.GRID_FACTORS, profile_intervals=True, log=None, comm=MPI.COMM_SELF,
-        noise="additive") -> FitResult:
+        noise="additive", velocities=None) -> FitResult:
     """Least squares of ``profiles`` over the parameters ``names`` of the steady
     states of ``geometry`` (the others and the initial values from ``base``,
     Parameters; default the model's defaults); returns a :class:`FitResult`,
@@ -96,7 +99,9 @@ def fit(profiles, geometry="sphere", names=("Gamma", "V0", "alpha"), base=None, 
     errors alone). The local searches from the starts are the scheduler's jobs over ``comm``
     (default COMM_SELF: this process alone; every rank of ``comm`` holds the problem and gets
     the whole result). ``noise``: the noise model (:mod:`.noise`; other than 'additive' the
-    fit is reweighted from the model's means). SolverError if no start
+    fit is reweighted from the model's means). ``velocities``: per droplet a measured velocity
+    profile (:func:`.profiles.read_velocity`) or None, fitted jointly, its weight relative to the
+    density's settled from the two residuals' variances. SolverError if no start
     leads to a steady state."""
     wall0 = time.perf_counter()
     names = list(names)
@@ -104,7 +109,7 @@ def fit(profiles, geometry="sphere", names=("Gamma", "V0", "alpha"), base=None, 
     check_request(profiles, names, base)
     if noise not in NOISE_MODELS:
         raise ValueError(f"the noise model is one of {', '.join(NOISE_MODELS)}, not {noise!r}")
-    problem = Problem(profiles, geometry, names, base, cells)
+    problem = Problem(profiles, geometry, names, base, cells, velocities=velocities)
     theta0 = np.array([math.log(getattr(base, n)) for n in names] + [0.0] * len(profiles))
     best, runs, grid = search.search(problem, theta0, starts, factors, comm)
     theta, reweightings = _reweighted(problem, best["theta"], noise)
@@ -119,21 +124,34 @@ def _reweighted(problem, theta, noise) -> tuple[np.ndarray, int]:
     """(theta, refits): the fit reweighted by the noise model at its own estimate until theta
     moves by less than TOL (:mod:`.noise`; SolverError if it does not within ITERATIONS refits);
     the data's weights are the base (1, or pixel counts)."""
-    if noise == "additive":
+    flows = any(v is not None for v in problem.velocities)
+    if noise == "additive" and not flows:
         return theta, 0
     base = [p.weight for p in problem.profiles]
     for k in range(1, ITERATIONS + 1):
         s = problem.scales(theta)
-        problem.reweight([model_weights(noise, w, s[j] * A, p.offset)
-                          for j, (w, p, (A, _, _)) in enumerate(zip(base, problem.profiles, problem.state(theta)))])
+        if noise != "additive":
+            problem.reweight([model_weights(noise, w, s[j] * A, p.offset) for j, (w, p, (A, _, _))
+                              in enumerate(zip(base, problem.profiles, problem.state(theta)))])
+        factor = _velocity_factor(problem, theta) if flows else 1.0
+        problem.reweight_velocities(factor)
         found = search.local(problem, theta)
         if not found["success"]:
             raise SolverError(f"the fit reweighted for {noise} noise found no minimum: {found['message']}")
         moved, theta = float(np.max(np.abs(found["theta"] - theta))), found["theta"]
-        if moved < TOL:
+        if moved < TOL and abs(math.log(factor)) < TOL_FACTOR:
             return theta, k
     raise SolverError(f"the fit reweighted for {noise} noise did not settle in {ITERATIONS} refits "
                       f"(its last move {moved:.2g} in ln units)")
+
+
+def _velocity_factor(problem, theta) -> float:
+    """The density residuals' mean square over the velocity residuals' (both weighted as they
+    stand): the factor on the velocity weights that makes one sigma^2 describe both."""
+    r = problem.residuals(theta)
+    n_density = sum(len(p.R) for p in problem.profiles)
+    density, flow = r[:n_density], r[n_density:]
+    return float(np.mean(density ** 2) / max(float(np.mean(flow ** 2)), 1e-300))
 
 
 def _result(problem, theta, runs, grid, wall0, profile_intervals=True):

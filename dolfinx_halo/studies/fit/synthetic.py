@@ -87,3 +87,15 @@ def synthetic_image(density, shape=(256, 256), centre=(121.3, 134.7), radius_px=
     if noise == "additive":
         return signal + level * scale * rng.standard_normal(shape)
     return signal
+
+
+def synthetic_velocity(params, geometry="sphere", points=30, noise=0.03, seed=0, cells=800) -> Profile:
+    """A velocity profile (the Profile's intensity is V, in the model's units) of ``points`` radii
+    on (0, 1], the steady V of ``params`` plus noise V0 ``noise`` N(0, 1) (seeded)."""
+    solved = steady_model(params, geometry, cells)
+    R = np.linspace(1.0 / points, 1.0, points)
+    nodes = solved.V.function_space.tabulate_dof_coordinates()[:, 0]
+    V = interpolation_matrix(nodes, R) @ solved.V.x.array
+    rng = np.random.default_rng(seed)
+    return Profile(R=R, intensity=V + noise * params.V0 * rng.standard_normal(points), weight=np.ones(points),
+                   name="velocity")
