@@ -134,7 +134,7 @@ def test_a_velocity_profile_tells_gamma_from_v0(tmp_path):
         assert both.standard_errors[name] / both.estimates[name] < 0.05
         assert abs(both.estimates[name] - getattr(TRUTH, name)) < 3 * both.standard_errors[name], name
     write_profile(tmp_path / "d.csv", data)
-    (tmp_path / "v.csv").write_text("r,v\n" + "".join(f"{r!r},{v!r}\n" for r, v in zip(velocity.R, velocity.intensity)))
+    (tmp_path / "v.csv").write_text("r,v\n" + "".join(f"{r:.17g},{v:.17g}\n" for r, v in zip(velocity.R, velocity.intensity)))
     status, _, err = run_main("fit", "--profile", str(tmp_path / "d.csv"), "--velocity", str(tmp_path / "v.csv"),
                               "--cells", "100", "--starts", "1", "-q", "--out", str(tmp_path / "f"))
     assert status == 0, err
