@@ -141,3 +141,15 @@ def test_a_velocity_profile_tells_gamma_from_v0(tmp_path):
     summary = json.loads((tmp_path / "f" / "fit.json").read_text())
     (record,) = summary["velocity"]
     assert record["points"] == 30 and abs(record["V_at_outermost"] + summary["estimates"]["V0"]) < 1e-6
+
+
+def test_a_velocity_file_without_its_column_is_one_line_and_exit_2(tmp_path):
+    from conftest import run_main
+
+    (tmp_path / "p.csv").write_text("r,intensity\n" + "".join(f"{0.1 * k},{1 + k}\n" for k in range(10)))
+    (tmp_path / "v.csv").write_text("r,velocity\n0.5,-0.3\n1.0,-0.8\n")
+    status, _, err = run_main("fit", "--profile", str(tmp_path / "p.csv"), "--velocity", str(tmp_path / "v.csv"),
+                              "--out", str(tmp_path / "f"))
+    lines = err.strip().splitlines()
+    assert status == 2 and len(lines) == 1 and "no 'v' column" in lines[0], err
+    assert not (tmp_path / "f").exists()
