@@ -93,7 +93,9 @@ def test_sweep_split_across_ranks_equals_serial():
 @pytest.mark.compares_ranks
 def test_a_fit_and_its_bootstrap_are_the_same_on_every_rank_as_alone():
     """The fit's local searches and the bootstrap's refits are the scheduler's jobs (each rank holds
-    the problem): the estimates and the spread on all ranks are the ones one process finds."""
+    the problem, each job starts from its seeds): the estimates and the spread on all ranks are the
+    ones one process finds (measured: the estimates to the last bit, the spread to 1e-12; 6e-10 and
+    1.3e-9 when each job went on from what its rank had solved before)."""
     from dolfinx_halo.studies.fit import bootstrap, fit, synthetic_profile
 
     truth = Parameters(alpha=0.1, Gamma=2.5, V0=1.0)
@@ -101,8 +103,8 @@ def test_a_fit_and_its_bootstrap_are_the_same_on_every_rank_as_alone():
     results = [fit([data], "sphere", ["Gamma", "V0"], base=truth, cells=60, starts=2, profile_intervals=False,
                    comm=comm) for comm in (MPI.COMM_WORLD, MPI.COMM_SELF)]
     for name in ("Gamma", "V0"):
-        assert np.isclose(results[0].estimates[name], results[1].estimates[name], rtol=1e-6), name
+        assert np.isclose(results[0].estimates[name], results[1].estimates[name], rtol=1e-12, atol=0), name
     spreads = [bootstrap(r, refits=4, seed=3, comm=comm) for r, comm in zip(results, (MPI.COMM_WORLD, MPI.COMM_SELF))]
-    assert spreads[0]["refits"] == spreads[1]["refits"] >= 3
+    assert spreads[0]["refits"] == spreads[1]["refits"] == 4
     for name in ("Gamma", "V0"):
-        assert np.isclose(spreads[0]["relative_std"][name], spreads[1]["relative_std"][name], rtol=1e-4), name
+        assert np.isclose(spreads[0]["relative_std"][name], spreads[1]["relative_std"][name], rtol=1e-9, atol=0), name

@@ -118,6 +118,18 @@ class Problem:
         # V0 is the first droplet's: droplet k's V0 is ratio_k V0, the same relative change
         return A, {n: self.P[k] @ dA[n]["A"] for n in self.names}, result.summary
 
+    def found_states(self) -> list[list]:
+        """The states found so far, per droplet: a job's seeds (:meth:`restore_found`)."""
+        return [list(f.states) for f in self.found]
+
+    def restore_found(self, states) -> None:
+        """Forget what was found since ``states`` (:meth:`found_states`), and the cached state: a
+        job of the scheduler starts from its seeds, never from what its rank solved in earlier
+        jobs (the answers then do not depend on how the jobs are dealt)."""
+        for found, kept in zip(self.found, states):
+            found.states = list(kept)
+        self._cache = {}
+
     def reweight(self, weights) -> None:
         """The droplets' points weighted anew (a noise model's weights at the current estimate)."""
         self.profiles = [replace(p, weight=np.asarray(w, float)) for p, w in zip(self.profiles, weights)]

@@ -111,8 +111,10 @@ def search(problem, theta0, starts=STARTS, factors=GRID_FACTORS,
     """(best local search, [every local search with its start], grid) from the grid's starts,
     each local search a job of the scheduler over ``comm`` (every rank holds the problem)."""
     points, grid = grid_starts(problem, theta0, starts, factors)
+    seeds = problem.found_states()  # the grid's states, alike on every rank
 
     def from_start(theta) -> dict[str, Any]:
+        problem.restore_found(seeds)
         return {**local(problem, theta), "start": theta}
     runs = map_jobs(from_start, points, comm)
     good = [r for r in runs if r["cost"] is not None]

@@ -188,10 +188,13 @@ def bootstrap(result, refits=100, seed=1, comm=MPI.COMM_SELF) -> dict[str, Any]:
     problem is left with its data."""
     problem = result.problem
     data = problem.profiles
+    problem.restore_found([[] for _ in data])  # the estimate's state solved afresh: every refit's one seed
     fitted = [s * A for s, (A, _, _) in zip(result.scales, problem.state(result.theta))]
     sigma = result.stats["sigma"]
+    seeds = problem.found_states()
 
     def refit(k) -> np.ndarray | None:
+        problem.restore_found(seeds)
         rng = np.random.default_rng([seed, k])
         problem.profiles = [replace(p, intensity=f + sigma / np.sqrt(np.maximum(p.weight, 1e-300))
                                     * rng.standard_normal(len(f)) * (p.weight > 0))
