@@ -141,6 +141,7 @@ def test_a_velocity_profile_tells_gamma_from_v0(tmp_path):
     summary = json.loads((tmp_path / "f" / "fit.json").read_text())
     (record,) = summary["velocity"]
     assert record["points"] == 30 and abs(record["V_at_outermost"] + summary["estimates"]["V0"]) < 1e-6
+    assert (tmp_path / "f" / "velocity.png").stat().st_size > 10_000
 
 
 def test_a_velocity_file_without_its_column_is_one_line_and_exit_2(tmp_path):

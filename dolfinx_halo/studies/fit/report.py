@@ -1,7 +1,8 @@
 """The files of a fit: fit.json (estimates, errors, covariance, verdicts, the
 starts), fitted.csv (data, model and residual at every point), fit.png (the
-data and the fitted profiles, the residuals below) and case.json (the first
-droplet's fitted case, re-runnable with ``solve --config``)."""
+data and the fitted profiles, the residuals below), velocity.png (with a
+velocity profile) and case.json (the first droplet's fitted case, re-runnable
+with ``solve --config``)."""
 
 import math
 import os
@@ -94,6 +95,8 @@ def write(result, out, comm, bootstrap=None, images=()) -> dict[str, Any]:
     write_json(os.path.join(out, "case.json"), case.to_dict(), comm)
     if comm.rank == 0:
         plot(result, os.path.join(out, "fit.png"), images)
+        if data["velocity"]:
+            plot_velocity(result, os.path.join(out, "velocity.png"))
     comm.barrier()
     return data
 
@@ -157,3 +160,28 @@ def _image_panel(ax, made, colour) -> None:
     ax.set_title(f"{made.image.name}" + (f", slice {d.slice}" if d.slice is not None else ""), fontsize=8)
     ax.set_xticks([])
     ax.set_yticks([])
+
+
+def plot_velocity(result, path) -> None:
+    """The measured velocity profiles and the fitted steady V."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    problem = result.problem
+    fig, ax = plt.subplots(figsize=(6.4, 3.6))
+    for k, (v, model) in enumerate(zip(problem.velocities, problem.models)):
+        if v is None:
+            continue
+        x = model.V.function_space.tabulate_dof_coordinates()[:, 0]
+        order = np.argsort(x)
+        ax.plot(v.R, v.intensity, "o", ms=3, color=f"C{k}", label=f"{v.name} (measured)")
+        ax.plot(x[order], model.V.x.array[order], "-", color=f"C{k}", lw=1.2, label="fitted steady V")
+    ax.axhline(0.0, color="0.5", lw=0.8)
+    ax.set_xlabel("R (droplet radii)")
+    ax.set_ylabel("V (the model's units)")
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
