@@ -148,12 +148,13 @@ def fit(profiles=(), geometry="sphere", names=("Gamma", "V0", "alpha"), fixed=No
 
     if images and profiles:
         raise ValueError("give profiles or images, not both")
-    made = [i for i in images if isinstance(i, fitting.ImageProfile)]
-    if len(made) != len(images):
-        made = fitting.profile_images(images, radii, background)
-    profiles = [i.profile for i in made] or profiles
-    radii = list(radii) if radii is not None and not made else [None] * len(profiles)
-    data = [p if isinstance(p, fitting.Profile) else fitting.read_profile(p, r) for p, r in zip(profiles, radii)]
+    if images:  # paths made into ImageProfiles (their radii from ``radii`` or their pixel sizes)
+        made = list(images) if all(isinstance(i, fitting.ImageProfile) for i in images) else \
+            fitting.profile_images(images, radii, background)
+        data = [i.profile for i in made]
+    else:
+        made, radii = [], list(radii) if radii is not None else [None] * len(profiles)
+        data = [p if isinstance(p, fitting.Profile) else fitting.read_profile(p, r) for p, r in zip(profiles, radii)]
     options = {k: v for k, v in (("cells", cells), ("starts", starts)) if v is not None}
     base = replace(Parameters(), **(fixed or {}), **(start or {}))
     if velocity is not None and not isinstance(velocity, fitting.Profile):

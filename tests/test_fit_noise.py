@@ -81,13 +81,15 @@ def test_the_blur_matrix_is_the_2d_gaussian_blur_of_the_interpolant():
 def test_the_coverage_study_counts_what_its_replicates_say():
     """Six synthetic images (item 3's study; the 100-replicate numbers are docs/validation.md's):
     every replicate fitted, each fraction the mean of the replicates' own verdicts, each interval
-    around its estimate."""
+    around its estimate; no z-score beyond 3 and coverage at least 4 of 6 (seed 7: 6, 6, 5 of 6,
+    the largest |z| 2.07; with the model unblurred, 1 of 4 replicates covered Gamma, z ~ -3)."""
     from dolfinx_halo.studies.fit.coverage import coverage
 
     found = coverage(TRUTH, replicates=6, noise="poisson", seed=7)
     assert found["fitted"] == 6 and found["failed"] == 0 and len(found["rows"]) == 6
     for name, fraction in found["covered"].items():
-        assert fraction == np.mean([row["covers"][name] for row in found["rows"]])
+        assert fraction == np.mean([row["covers"][name] for row in found["rows"]]) >= 4 / 6, (name, fraction)
+        assert max(abs(row["z"][name]) for row in found["rows"]) < 3.0, name
         for row in found["rows"]:
             low, high = row["interval_95"][name]
             assert low < row["estimates"][name] < high

@@ -19,9 +19,10 @@ def arguments(p) -> None:
                       help="a CSV profile with columns r,intensity[,weight] (r in droplet radii, or in micrometres "
                            "with --radius); repeat for several droplets")
     data.add_argument("--image", action="append", metavar="FILE",
-                      help="a microscope image of a droplet (.tif, .tiff: also a z-stack, its equator taken, and "
-                           "ImageJ or OME pixel sizes; .png): the droplet found, its azimuthal average the profile "
-                           "(written to DIR/profile.csv); repeat for several droplets")
+                      help="a microscope image of a droplet (.tif, .tiff: also a z-stack, its largest section "
+                           "taken at the height its sections' radii place it, and ImageJ or OME pixel sizes; .png): "
+                           "the droplet found, its azimuthal average the profile (written to DIR/profile.csv); "
+                           "repeat for several droplets")
     p.add_argument("--velocity", default=None, metavar="FILE",
                    help="a measured velocity profile of the first droplet (PIV, a kymograph): CSV with columns "
                         "r,v[,weight], r as its density's, v the radial velocity in the model's units "

@@ -52,13 +52,6 @@ class RunFolder:
         """``out`` as a RunFolder (a path is made one)."""
         return out if isinstance(out, RunFolder) else cls(out, comm)
 
-    @property
-    def writes(self) -> bool:
-        return self.path is not None
-
-    def __str__(self) -> str:
-        return str(self.path)
-
     def join(self, *names: str) -> str:
         assert self.path is not None, "a run without a folder has no files"
         return os.path.join(self.path, *names)

@@ -1,7 +1,7 @@
-"""The march's two steps, compiled (numba): Dormand-Prince 5(4) with its embedded error
-estimate, and Shampine and Reichelt's Rosenbrock triple for stiff cells (its linear
-solves use the cells' structure: 3 x 3 blocks coupled through C, a rank-one term). The
-right-hand side f(y, inv, P) is a compiled function (:mod:`.laws`)."""
+"""What the march's two steps are built from, compiled (numba): the Dormand-Prince 5(4) table,
+the error norm, the step controllers, and the structured solve of the Rosenbrock triple's
+linear systems (3 x 3 blocks coupled through C, a rank-one term). The steps themselves
+(``dp54``, ``rosenbrock23``) are written on the cell laws in :mod:`.laws`."""
 
 import numpy as np
 from numba import njit

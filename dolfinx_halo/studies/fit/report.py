@@ -77,8 +77,9 @@ def write(result, out, comm, bootstrap=None, images=()) -> dict[str, Any]:
     if comm.rank == 0:
         os.makedirs(out, exist_ok=True)
     if images:
-        data["images"] = [{**made.facts(), "profile": name} for made, name in zip(images, profile_names(len(images)))]
-        for made, name in zip(images, profile_names(len(images))):
+        names = profile_names(len(images))
+        data["images"] = [{**made.facts(), "profile": name} for made, name in zip(images, names)]
+        for made, name in zip(images, names):
             write_csv(os.path.join(out, name), made.columns, comm)
     write_json(os.path.join(out, "fit.json"), data, comm)
     states = problem.state(result.theta)
