@@ -90,6 +90,7 @@ def test_tiff_pixel_sizes_and_the_equator_of_a_stack(tmp_path):
 
 @pytest.mark.parametrize("case, words", [
     ("uniform", "no droplet"),
+    ("not_a_tiff", "not a TIFF this reads"),
     ("cut", "cut by the image's edge"),
     ("saturated", "saturated"),
     ("two_without_sizes", "give --radius for each image"),
@@ -99,6 +100,9 @@ def test_a_bad_image_is_one_line_and_exit_2(tmp_path, case, words):
     good = _png(tmp_path / "good.png", synthetic_image(density, seed=5))
     if case == "uniform":
         args = ["--image", _png(tmp_path / "flat.png", np.full((128, 128), 300.0))]
+    elif case == "not_a_tiff":
+        (tmp_path / "junk.tif").write_bytes(b"x")
+        args = ["--image", tmp_path / "junk.tif"]
     elif case == "cut":
         args = ["--image", _png(tmp_path / "cut.png", synthetic_image(density, centre=(40.0, 128.0), seed=5))]
     elif case == "saturated":

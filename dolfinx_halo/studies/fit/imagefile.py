@@ -50,7 +50,11 @@ def read_image(path) -> Image:
 def _read_tiff(path) -> tuple[np.ndarray, float | None]:
     import tifffile
 
-    with tifffile.TiffFile(path) as tif:
+    try:
+        opened = tifffile.TiffFile(path)
+    except tifffile.TiffFileError as err:
+        raise ValueError(f"{os.path.basename(str(path))}: not a TIFF this reads ({err})") from None
+    with opened as tif:
         pixels = tif.series[0].asarray()
         pixel_um = None
         tags = getattr(tif.pages[0], "tags", {})  # (a TiffFrame has none)
