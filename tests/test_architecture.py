@@ -162,6 +162,21 @@ def test_a_geometry_holds_its_domain_not_the_drivers_choices():
         assert isinstance(policy_for(geometry), RadialPolicy) == geometry.radial
 
 
+def test_the_geometry_base_holds_the_domain_and_each_concern_has_its_module():
+    """base.py's Geometry holds the domain (under ~20 members, issue 40 item 2); meshing, the forms'
+    spaces, the boundary data, sampling and demo_merge's questions are a module each, and no member
+    is written in two of them."""
+    from dolfinx_halo.geometry.base import Geometry
+
+    own = [k for k in vars(Geometry) if not k.startswith("__")]
+    assert len(own) <= 20, own
+    parts = Geometry.__mro__[1:-1]
+    assert {c.__module__ for c in parts} == {f"dolfinx_halo.geometry.{m}" for m in
+                                              ("meshes", "discretisation", "boundary", "output", "merging")}
+    written = [k for c in (Geometry, *parts) for k in vars(c) if not k.startswith("__")]
+    assert len(written) == len(set(written)), sorted(k for k in set(written) if written.count(k) > 1)
+
+
 def test_only_the_scheduler_deals_work_to_ranks():
     """Independent jobs reach the ranks through dolfinx_halo/schedule.py only: no `[rank::size]`
     slice, no `range(comm.rank, ...)`, no communicator split elsewhere."""

@@ -4,7 +4,7 @@ back (the independent judge), what leaves through the boundary. The base
 behaviour of a 2D/3D mesh; the radial reductions and round droplets override it."""
 
 import os
-from typing import Any
+from typing import Any, Callable
 
 import numpy as np
 
@@ -22,6 +22,9 @@ class Output:
 
     #: whether scenes draw profile.png (A, e, V against R)
     draws_profile = False
+
+    #: the name of the coordinate a ParaView index adds as a field (radial: 'R'), or None
+    coordinate_field: str | None = None
 
     def unfold(self, coords) -> list[np.ndarray]:
         """Copies of the (n, 3, 2) triangle coordinates of a picture that tile the
@@ -67,3 +70,8 @@ class Output:
         """The flux of u out of the domain per volume, from what a run wrote: none (the
         whole boundary assembles, and mirror lines carry no flow)."""
         return 0.0
+
+    def field_reader(self, data, name) -> Callable[[np.ndarray], np.ndarray]:
+        """points (n, 3) -> the field ``name`` of a checkpoint of this geometry (the
+        io.checkpoint.read_fields ``data``)."""
+        raise NotImplementedError
