@@ -128,7 +128,7 @@ def stress(points=500, seed=0, quick=False, box="cli", out=None, comm=MPI.COMM_W
 
 def fit(profiles=(), geometry="sphere", names=("Gamma", "V0", "alpha"), fixed=None, start=None, radii=None,
         cells=None, starts=None, bootstrap=0, out=None, comm=MPI.COMM_WORLD, log=None, images=(),
-        background=None, noise="additive", velocity=None) -> "FitResult":
+        background=None, noise="additive", velocity=None, frap=None, frap_region=(0.0, 0.3)) -> "FitResult":
     """The parameters ``names`` fitted to ``profiles`` (CSV paths, read with
     ``radii`` in micrometres if given, or Profiles) or to ``images`` (image paths, their
     profiles made with the ``background`` if given, else measured, and ``radii`` overriding
@@ -138,7 +138,9 @@ def fit(profiles=(), geometry="sphere", names=("Gamma", "V0", "alpha"), fixed=No
     ``start`` ({name: value}); ``noise`` the noise model ('additive', 'proportional',
     'poisson': the weights from the model's means, iteratively); ``velocity`` a measured velocity
     profile of the first droplet (a CSV path with r, v[, weight], r as its density's, v in the
-    model's units, or a Profile), fitted jointly; with ``bootstrap`` that many
+    model's units, or a Profile), fitted jointly; ``frap`` a FRAP recovery of the first droplet
+    (a CSV path with t, F[, weight] of the bleached ``frap_region`` (R1, R2), or a Recovery),
+    fitted jointly; with ``bootstrap`` that many
     parametric refits. Returns the FitResult (estimates, standard_errors, intervals,
     intervals_95, words, ...); with ``out``, also fit.json (its dict: ``result.summary``),
     fit.png, fitted.csv, case.json there, and for images the profiles they gave (profile.csv)."""
@@ -160,8 +162,11 @@ def fit(profiles=(), geometry="sphere", names=("Gamma", "V0", "alpha"), fixed=No
     if velocity is not None and not isinstance(velocity, fitting.Profile):
         velocity = fitting.read_velocity(velocity, data[0].radius_um)
     flows = [velocity] + [None] * (len(data) - 1) if velocity is not None else None
+    if frap is not None and not isinstance(frap, fitting.Recovery):
+        frap = fitting.read_recovery(frap, frap_region)
+    recoveries = [frap] + [None] * (len(data) - 1) if frap is not None else None
     result = fitting.fit(data, geometry, list(names), base, log=log, comm=comm, noise=noise, velocities=flows,
-                         **options)
+                         recoveries=recoveries, **options)
     if bootstrap:
         result.bootstrap = fitting.bootstrap(result, bootstrap, comm=comm)
     if out is not None:

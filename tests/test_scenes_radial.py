@@ -17,9 +17,14 @@ CHECKS = {
     and v["cytochalasin"]["moves_inward_first"] and v["cytochalasin"]["factor_at_edge"] == 0.3,
     "demo_scaling": lambda v: all(v[f"nu{nu:.3g}"]["location"] == "shell" for nu in (0, 1, 1.4, 2.2, 2.5))
     and v["strip"]["location"] == "edge" and v["strip_V0_3"]["location"] == "shell",
+    # the spot recovers as 1 - exp(-Gamma T) (measured 1e-16 off), the halo's shell faster (0.158 against 0.277),
+    # its half time moved by 3.8e-6 from 100 to 200 cells
+    "demo_frap": lambda v: v["regions"]["spot"]["off_turnover_only"] < 1e-12
+    and abs(v["regions"]["spot"]["half_time"] - v["turnover_half_time"]) < 1e-10
+    and 0.15 < v["regions"]["shell"]["half_time"] < 0.17 and v["regions"]["shell"]["half_time_error"] < 4e-5,
 }
 FIGURES = {"demo_profile": "profile.png", "demo_bulk": "bulk.png", "demo_drugs": "drugs.png",
-           "demo_scaling": "scaling.png"}
+           "demo_scaling": "scaling.png", "demo_frap": "frap.png"}
 
 
 #: under mpirun every scene runs its family alike (dolfinx_halo.studies.family): demo_bulk's run tells it

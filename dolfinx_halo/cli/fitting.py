@@ -27,6 +27,13 @@ def arguments(p) -> None:
                    help="a measured velocity profile of the first droplet (PIV, a kymograph): CSV with columns "
                         "r,v[,weight], r as its density's, v the radial velocity in the model's units "
                         "(v / (lambda r0), negative inward), fitted jointly: it tells Gamma from V0")
+    p.add_argument("--frap", default=None, metavar="FILE",
+                   help="a FRAP recovery of the first droplet: CSV with columns t,F[,weight], t since the bleach "
+                        "in the model's unit 1 / lambda, F the bleached region's fluorescence normalised to 0 just "
+                        "after the bleach and 1 before it; fitted jointly: it measures the turnover Gamma")
+    p.add_argument("--frap-region", default="0,0.3", metavar="R1,R2",
+                   help="with --frap: the bleached shell R1 < R < R2 in droplet radii (R1 = 0: a central spot; "
+                        "default 0,0.3)")
     p.add_argument("--background", type=float, default=None, metavar="VALUE",
                    help="with --image: the background intensity to subtract (default: the median beyond "
                         "1.15 droplet radii)")
@@ -91,7 +98,20 @@ def prepare(args, comm) -> tuple[list[Any], list[str], dict[str, Any]]:
         from ..studies.fit import read_velocity
 
         read_velocity(args.velocity, profiles[0].radius_um)  # (ValueError: one line, before any work)
+    if args.frap is not None:
+        from ..studies.fit import read_recovery
+
+        read_recovery(args.frap, frap_region(args.frap_region))  # (ValueError: one line, before any work)
     return images, names, {**fixed, **start}
+
+
+def frap_region(text) -> tuple[float, float]:
+    """(R1, R2) of --frap-region (UsageError, one line, for anything but two numbers)."""
+    try:
+        R1, R2 = (float(t) for t in text.split(","))
+    except ValueError:
+        raise UsageError(f"--frap-region takes two radii R1,R2 (droplet radii), not {text!r}") from None
+    return R1, R2
 
 
 def call(args, prepared, comm, log) -> int:
@@ -101,7 +121,7 @@ def call(args, prepared, comm, log) -> int:
     given = {"images": data} if args.image else {"profiles": data}
     result = api.fit(geometry=args.geometry, names=names, fixed=values, cells=args.cells, starts=args.starts,
                      bootstrap=args.bootstrap, out=args.out, comm=comm, noise=args.noise, velocity=args.velocity,
-                     **given)
+                     frap=args.frap, frap_region=frap_region(args.frap_region), **given)
     summary: Any  # fit.json's dict (written: --out is required)
     summary, boot = result.summary, result.bootstrap
     log(json_line({"estimates": summary["estimates"], "standard_errors": summary["standard_errors"],
@@ -109,6 +129,7 @@ def call(args, prepared, comm, log) -> int:
                    "wall_s": summary["wall_s"]}))
     if progress.verbosity() > 0:
         made = ", profile.csv (the images' profiles)" if args.image else ""
+        made += (", velocity.png" if args.velocity else "") + (", recovery.png" if args.frap else "")
         log(result.words + f" Files in {args.out}: fit.json, fit.png, fitted.csv, case.json{made}.")
         if boot:
             ratios = {n: r for n, r in boot["ratio"].items() if r is not None}

@@ -30,6 +30,7 @@ from ...model import Model
 from ...model.sensitivity import sensitivities
 from ...parameters import Parameters
 from ..solved import Solved
+from .recovery import model_recovery
 from .sampling import blur_matrix, interpolation_matrix  # noqa: F401  (interpolation_matrix: the package's)
 from ...simulation import run
 from ...solvers import SolverError
@@ -47,10 +48,13 @@ class Problem:
     ``geometry`` (a radial one) on ``cells`` cells, varying the parameters
     ``names`` of ``base`` (Parameters)."""
 
-    def __init__(self, profiles, geometry, names, base, cells=200, comm=MPI.COMM_SELF, velocities=None):
+    def __init__(self, profiles, geometry, names, base, cells=200, comm=MPI.COMM_SELF, velocities=None,
+                 recoveries=None):
         self.profiles, self.names, self.base, self.cells = list(profiles), list(names), base, int(cells)
         #: per droplet, a measured velocity profile (Profile: R, intensity = v in the model's units) or None
         self.velocities = list(velocities) if velocities else [None] * len(self.profiles)
+        #: per droplet, a measured FRAP recovery (.recovery.Recovery) or None
+        self.recoveries = list(recoveries) if recoveries else [None] * len(self.profiles)
         self.case = Case(geometry=geometry, cells=self.cells, steady=True, params=base, stability=False,
                          refine="off", diagnose=False, from_start=False)
         g = self.case.geometry_object()
@@ -68,6 +72,7 @@ class Problem:
         self.solves = 0
         self._cache = {}
         self._flow: dict[int, tuple[np.ndarray, dict[str, np.ndarray]]] = {}  # droplet -> (V, dV/dp) at the data
+        self._recovered: dict[int, tuple[np.ndarray, dict[str, np.ndarray]]] = {}  # droplet -> (F, dF/dp)
 
     # -- parameters -------------------------------------------------------------
     @property
@@ -115,6 +120,8 @@ class Problem:
         dA = sensitivities(model, self.names)
         if self.Pv[k] is not None:
             self._flow[k] = (self.Pv[k] @ model.V.x.array, {n: self.Pv[k] @ dA[n]["V"] for n in self.names})
+        if self.recoveries[k] is not None:
+            self._recovered[k] = model_recovery(model, dA, self.names, p, model.geometry.dim, self.recoveries[k])
         # V0 is the first droplet's: droplet k's V0 is ratio_k V0, the same relative change
         return A, {n: self.P[k] @ dA[n]["A"] for n in self.names}, result.summary
 
@@ -145,13 +152,30 @@ class Problem:
         self.state(theta)
         return [self._flow.get(k) if v is not None else None for k, v in enumerate(self.velocities)]
 
-    def residuals(self, theta) -> np.ndarray:
+    def recovered(self, theta) -> list[tuple[np.ndarray, dict[str, np.ndarray]] | None]:
+        """[(F at the recovery data's times, {name: dF/dname}) or None, per droplet] at theta."""
+        self.state(theta)
+        return [self._recovered.get(k) if c is not None else None for k, c in enumerate(self.recoveries)]
+
+    def reweight_recoveries(self, factor) -> None:
+        """Each recovery's weights times ``factor`` (as :meth:`reweight_velocities`)."""
+        self.recoveries = [None if c is None else replace(c, weight=c.weight * factor) for c in self.recoveries]
+
+    def parts(self, theta) -> dict[str, np.ndarray]:
+        """The residuals by kind of data: 'density', 'velocity', 'recovery' (in that order in
+        :meth:`residuals`)."""
         s = self.scales(theta)
         density = [w * (p.intensity - s[k] * A) for k, (p, w, (A, _, _))
                    in enumerate(zip(self.profiles, self.sqrt_w, self.state(theta)))]
         flow = [np.sqrt(v.weight) * (v.intensity - f[0]) for v, f in zip(self.velocities, self.flow(theta))
                 if v is not None and f is not None]
-        return np.concatenate(density + flow)
+        frap = [np.sqrt(c.weight) * (c.F - f[0]) for c, f in zip(self.recoveries, self.recovered(theta))
+                if c is not None and f is not None]
+        return {kind: np.concatenate(blocks) if blocks else np.zeros(0)
+                for kind, blocks in (("density", density), ("velocity", flow), ("recovery", frap))}
+
+    def residuals(self, theta) -> np.ndarray:
+        return np.concatenate(list(self.parts(theta).values()))
 
     def jacobian(self, theta) -> np.ndarray:
         """d residuals / d theta (n x size): theta are logarithms, so the columns are
@@ -172,6 +196,14 @@ class Problem:
             p = self.params(theta, k)
             for j, name in enumerate(self.names):
                 block[:, j] = -np.sqrt(v.weight) * getattr(p, name) * f[1][name]
+            blocks.append(block)
+        for k, (c, f) in enumerate(zip(self.recoveries, self.recovered(theta))):
+            if c is None or f is None:
+                continue
+            block = np.zeros((len(c.t), self.size))  # F is normalised: no scale
+            p = self.params(theta, k)
+            for j, name in enumerate(self.names):
+                block[:, j] = -np.sqrt(c.weight) * getattr(p, name) * f[1][name]
             blocks.append(block)
         return np.vstack(blocks)
 

@@ -69,8 +69,26 @@ def _first_bad(values):
 def read_velocity(path, radius_um=None) -> Profile:
     """A measured velocity profile (PIV, a kymograph): the CSV file ``path`` with columns r and v
     (and optionally weight), v the radial velocity in the model's units (V = v / (lambda r0),
-    negative inward: V = -V0 at the edge), held as a Profile whose intensity is v."""
-    return read_profile(path, radius_um, value="v")
+    negative inward: V = -V0 at the edge), held as a Profile whose intensity is v. ValueError
+    (one line) for a file whose sign says outward flow at the edge (the boundary assembles and
+    its polymerisation pushes inward: the v nearest the edge must be < 0)."""
+    profile = read_profile(path, radius_um, value="v")
+    edge = int(np.argmax(profile.R))
+    if profile.intensity[edge] >= 0:
+        raise ValueError(f"{profile.name}: v = {profile.intensity[edge]:g} at the outermost r says outward flow at the "
+                         "edge; the model's is inward (negative v: -V0 at the edge; flip the sign convention)")
+    return profile
+
+
+def csv_rows(path, what) -> tuple[str, list[list[str]]]:
+    """(the file's name, its rows but comments and blank lines) of the CSV file ``path``;
+    ValueError (one line: cannot read the ``what``) where it cannot be read."""
+    try:
+        with open(path, newline="") as f:
+            return os.path.basename(str(path)), [row for row in csv.reader(f)
+                                                 if row and not row[0].lstrip().startswith("#")]
+    except OSError as err:
+        raise ValueError(f"cannot read the {what} {path}: {err.strerror}") from None
 
 
 def read_profile(path, radius_um=None, value="intensity") -> Profile:
@@ -78,12 +96,7 @@ def read_profile(path, radius_um=None, value="intensity") -> Profile:
     micrometres when ``radius_um`` is given; ``value`` the column read as the
     intensity. ValueError (one line) for a file that is missing, has no r or
     value column, or holds a value that is not a number."""
-    name = os.path.basename(str(path))
-    try:
-        with open(path, newline="") as f:
-            rows = [row for row in csv.reader(f) if row and not row[0].lstrip().startswith("#")]
-    except OSError as err:
-        raise ValueError(f"cannot read the profile {path}: {err.strerror}") from None
+    name, rows = csv_rows(path, "profile")
     if not rows:
         raise ValueError(f"{name}: empty (a header 'r,intensity[,weight]' and rows of numbers expected)")
     header = [h.strip() for h in rows[0]]

@@ -1,8 +1,8 @@
 """The files of a fit: fit.json (estimates, errors, covariance, verdicts, the
 starts), fitted.csv (data, model and residual at every point), fit.png (the
 data and the fitted profiles, the residuals below), velocity.png (with a
-velocity profile) and case.json (the first droplet's fitted case, re-runnable
-with ``solve --config``)."""
+velocity profile), recovery.png (with a FRAP recovery) and case.json (the first
+droplet's fitted case, re-runnable with ``solve --config``)."""
 
 import math
 import os
@@ -58,6 +58,10 @@ def summary(result, bootstrap=None) -> dict[str, Any]:
     out["velocity"] = [{"droplet": k, "points": len(v.R), "V_at_outermost": float(f[0][np.argmax(v.R)]),
                         "residual_rms": float(np.sqrt(np.mean((v.intensity - f[0]) ** 2)))}
                        for k, (v, f) in enumerate(zip(problem.velocities, flows)) if v is not None and f is not None]
+    out["recovery"] = [{"droplet": k, "points": len(c.t), "region": list(c.region),
+                        "residual_rms": float(np.sqrt(np.mean((c.F - f[0]) ** 2)))}
+                       for k, (c, f) in enumerate(zip(problem.recoveries, problem.recovered(result.theta)))
+                       if c is not None and f is not None]
     if bootstrap is not None:
         out["bootstrap"] = bootstrap
     return out
@@ -98,6 +102,8 @@ def write(result, out, comm, bootstrap=None, images=()) -> dict[str, Any]:
         plot(result, os.path.join(out, "fit.png"), images)
         if data["velocity"]:
             plot_velocity(result, os.path.join(out, "velocity.png"))
+        if data["recovery"]:
+            plot_recovery(result, os.path.join(out, "recovery.png"))
     comm.barrier()
     return data
 
@@ -180,8 +186,32 @@ def plot_velocity(result, path) -> None:
         ax.plot(v.R, v.intensity, "o", ms=3, color=f"C{k}", label=f"{v.name} (measured)")
         ax.plot(x[order], model.V.x.array[order], "-", color=f"C{k}", lw=1.2, label="fitted steady V")
     ax.axhline(0.0, color="0.5", lw=0.8)
-    ax.set_xlabel("R (droplet radii)")
-    ax.set_ylabel("V (the model's units)")
+    _finish(fig, ax, "R (droplet radii)", "V (the model's units)", path)
+
+
+def plot_recovery(result, path) -> None:
+    """The measured FRAP recovery and the fitted state's."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    problem = result.problem
+    fig, ax = plt.subplots(figsize=(6.4, 3.6))
+    for k, (c, f) in enumerate(zip(problem.recoveries, problem.recovered(result.theta))):
+        if c is None or f is None:
+            continue
+        ax.plot(c.t, c.F, "o", ms=3, color=f"C{k}", label=f"{c.name} (measured)")
+        ax.plot(c.t, f[0], "-", color=f"C{k}", lw=1.2,
+                label=f"fitted: {c.region[0]:g} < R < {c.region[1]:g} bleached")
+    _finish(fig, ax, "T since the bleach (1 / lambda)", "recovery F", path)
+
+
+def _finish(fig, ax, xlabel, ylabel, path) -> None:
+    import matplotlib.pyplot as plt
+
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(ylabel)
     ax.legend(fontsize=8)
     fig.tight_layout()
     fig.savefig(path, dpi=110)

@@ -90,7 +90,7 @@ def check_request(profiles, names, base=None) -> None:
 
 def fit(profiles, geometry="sphere", names=("Gamma", "V0", "alpha"), base=None, cells=CELLS, starts=search.STARTS,
         factors=search.GRID_FACTORS, profile_intervals=True, log=None, comm=MPI.COMM_SELF,
-        noise="additive", velocities=None) -> FitResult:
+        noise="additive", velocities=None, recoveries=None) -> FitResult:
     """Least squares of ``profiles`` over the parameters ``names`` of the steady
     states of ``geometry`` (the others and the initial values from ``base``,
     Parameters; default the model's defaults); returns a :class:`FitResult`,
@@ -101,15 +101,16 @@ def fit(profiles, geometry="sphere", names=("Gamma", "V0", "alpha"), base=None, 
     the whole result). ``noise``: the noise model (:mod:`.noise`; other than 'additive' the
     fit is reweighted from the model's means). ``velocities``: per droplet a measured velocity
     profile (:func:`.profiles.read_velocity`) or None, fitted jointly, its weight relative to the
-    density's settled from the two residuals' variances. SolverError if no start
-    leads to a steady state."""
+    density's settled from the two residuals' variances; ``recoveries`` alike, per droplet a FRAP
+    recovery (:func:`.recovery.read_recovery`) or None. SolverError if no start leads to a
+    steady state."""
     wall0 = time.perf_counter()
     names = list(names)
     base = base or Parameters()
     check_request(profiles, names, base)
     if noise not in NOISE_MODELS:
         raise ValueError(f"the noise model is one of {', '.join(NOISE_MODELS)}, not {noise!r}")
-    problem = Problem(profiles, geometry, names, base, cells, velocities=velocities)
+    problem = Problem(profiles, geometry, names, base, cells, velocities=velocities, recoveries=recoveries)
     theta0 = np.array([math.log(getattr(base, n)) for n in names] + [0.0] * len(profiles))
     best, runs, grid = search.search(problem, theta0, starts, factors, comm)
     theta, reweightings = _reweighted(problem, best["theta"], noise)
@@ -124,7 +125,7 @@ def _reweighted(problem, theta, noise) -> tuple[np.ndarray, int]:
     """(theta, refits): the fit reweighted by the noise model at its own estimate until theta
     moves by less than TOL (:mod:`.noise`; SolverError if it does not within ITERATIONS refits);
     the data's weights are the base (1, or pixel counts)."""
-    flows = any(v is not None for v in problem.velocities)
+    flows = any(v is not None for v in problem.velocities) or any(c is not None for c in problem.recoveries)
     if noise == "additive" and not flows:
         return theta, 0
     base = [p.weight for p in problem.profiles]
@@ -133,8 +134,10 @@ def _reweighted(problem, theta, noise) -> tuple[np.ndarray, int]:
         if noise != "additive":
             problem.reweight([model_weights(noise, w, s[j] * A, p.offset) for j, (w, p, (A, _, _))
                               in enumerate(zip(base, problem.profiles, problem.state(theta)))])
-        factor = _velocity_factor(problem, theta) if flows else 1.0
-        problem.reweight_velocities(factor)
+        factors = _factors(problem, theta)
+        problem.reweight_velocities(factors.get("velocity", 1.0))
+        problem.reweight_recoveries(factors.get("recovery", 1.0))
+        factor = max(factors.values(), key=lambda f: abs(math.log(f)), default=1.0)
         found = search.local(problem, theta)
         if not found["success"]:
             raise SolverError(f"the fit reweighted for {noise} noise found no minimum: {found['message']}")
@@ -145,13 +148,13 @@ def _reweighted(problem, theta, noise) -> tuple[np.ndarray, int]:
                       f"(its last move {moved:.2g} in ln units)")
 
 
-def _velocity_factor(problem, theta) -> float:
-    """The density residuals' mean square over the velocity residuals' (both weighted as they
-    stand): the factor on the velocity weights that makes one sigma^2 describe both."""
-    r = problem.residuals(theta)
-    n_density = sum(len(p.R) for p in problem.profiles)
-    density, flow = r[:n_density], r[n_density:]
-    return float(np.mean(density ** 2) / max(float(np.mean(flow ** 2)), 1e-300))
+def _factors(problem, theta) -> dict[str, float]:
+    """{kind: the density residuals' mean square over that kind's} for the velocity and recovery
+    data present (each weighted as it stands): the factor on its weights that makes one sigma^2
+    describe all."""
+    parts = problem.parts(theta)
+    density = float(np.mean(parts.pop("density") ** 2))
+    return {kind: density / max(float(np.mean(r ** 2)), 1e-300) for kind, r in parts.items() if len(r)}
 
 
 def _result(problem, theta, runs, grid, wall0, profile_intervals=True):

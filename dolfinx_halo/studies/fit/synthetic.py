@@ -1,6 +1,6 @@
 """Synthetic profiles: the steady density of known parameters, scaled and with
-noise, sampled like a measured profile (the fit's own checks, on a mesh other
-than the fit's)."""
+noise, sampled like a measured profile, and a velocity profile and a FRAP recovery
+alike (the fit's own checks, on a mesh other than the fit's)."""
 
 from dataclasses import replace
 from typing import Any
@@ -15,6 +15,8 @@ from ...solvers import SolverError
 from ...units import V0_at_radius
 from .problem import interpolation_matrix
 from .profiles import Profile
+from .recovery import Recovery
+from .. import frap
 
 
 def steady_model(params, geometry="sphere", cells=800) -> Any:
@@ -99,3 +101,16 @@ def synthetic_velocity(params, geometry="sphere", points=30, noise=0.03, seed=0,
     rng = np.random.default_rng(seed)
     return Profile(R=R, intensity=V + noise * params.V0 * rng.standard_normal(points), weight=np.ones(points),
                    name="velocity")
+
+
+def synthetic_recovery(params, region, geometry: str = "sphere", points: int = 40, noise: float = 0.02,
+                       seed: int = 0, cells: int = 800, t_max: float | None = None) -> Recovery:
+    """A recovery curve of ``region`` at ``points`` times on (0, t_max] (default 3 / Gamma) from
+    the steady state on ``cells`` cells, plus seeded Gaussian noise of sd ``noise`` (absolute: F
+    runs from 0 to 1)."""
+    m = steady_model(params, geometry, cells)
+    t = np.linspace(0.0, t_max or 3.0 / params.Gamma, points + 1)[1:]
+    R, R_V = m.Q.tabulate_dof_coordinates()[:, 0], m.V.function_space.tabulate_dof_coordinates()[:, 0]
+    F = frap.recovery(R, m.A.x.array, R_V, m.V.x.array, m.geometry.dim, params.Gamma, region, t)
+    F = F + np.random.default_rng(seed).normal(0.0, noise, len(t))
+    return Recovery(t, F, np.ones(len(t)), (float(region[0]), float(region[1])), "synthetic recovery")
