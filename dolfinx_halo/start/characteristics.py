@@ -25,7 +25,7 @@ import numpy as np
 
 from .cells import Cells
 from . import laws
-from .integrator import next_step, next_step_order2, retry_step
+from .integrator import next_step, next_step_order2, rate_bounds, retry_step
 
 #: a cell whose 1 / A falls below U_STOP and would reach 0 within BLOW_UP_WITHIN at its rate
 #: blows up (exponential growth has u / |du/dt| fixed, a finite-time blow-up has it go to 0)
@@ -98,12 +98,19 @@ class Characteristics:
         """(whether an explicit step of ``dt`` (at most a birth period) is beyond its stability,
         the Jacobian at the state for the stiff step, else None): the cells' fastest own rate
         (the largest modulus of their Jacobian blocks' eigenvalues) times it above STIFF (dense
-        elastic material relaxes at ~ alpha e A^nu)."""
+        elastic material relaxes at ~ alpha e A^nu). The eigenvalues are computed only for the
+        blocks whose row-sum norm scaled by the cell's own values (||D^-1 J D||_inf, D = |y|: a
+        bound of the spectral radius for any such D) could pass STIFF: the same answer at a
+        fraction of the cost (eigvals of every block at every birth was ~45 % of a march)."""
         J = self.jacobian(s, np.concatenate([s.x, s.a, s.b]))
         if not np.all(np.isfinite(J[0])):
             return True, J
-        fastest = float(np.max(np.abs(np.linalg.eigvals(J[0]))))
-        stiff = fastest * min(dt, self.period) > STIFF
+        h = min(dt, self.period)
+        could = rate_bounds(J[0], s.x, s.a, s.b) * h > STIFF
+        if not could.any():
+            return False, None
+        fastest = float(np.max(np.abs(np.linalg.eigvals(J[0][could]))))
+        stiff = fastest * h > STIFF
         return stiff, J if stiff else None
 
     def advance(self, s: Cells, T: float, observe=None, dt0: float = 1e-4, max_steps: int = 5_000_000) -> tuple:

@@ -85,3 +85,24 @@ def structured_solve(blocks, F, c, gamma, r) -> np.ndarray:
     Sherman-Morrison."""
     inverse, v, denominator = structured_solver(blocks, F, c, gamma)
     return structured_apply(inverse, v, denominator, c, gamma, r)
+
+
+@jit
+def rate_bounds(blocks, x, a, b) -> np.ndarray:
+    """Per cell a bound of its block's spectral radius: the smaller of ||J||_inf and
+    ||D^-1 J D||_inf, D = diag(|x|, |a|, |b|) (any diagonal D gives one); inf where not finite."""
+    n = blocks.shape[0]
+    out = np.empty(n)
+    for i in range(n):
+        y = (abs(x[i]) + 1e-300, abs(a[i]) + 1e-300, abs(b[i]) + 1e-300)
+        plain, scaled = 0.0, 0.0
+        for r in range(3):
+            row, row_scaled = 0.0, 0.0
+            for c in range(3):
+                v = abs(blocks[i, r, c])
+                row += v
+                row_scaled += v * y[c] / y[r]
+            plain, scaled = max(plain, row), max(scaled, row_scaled)
+        bound = min(plain, scaled)
+        out[i] = bound if np.isfinite(bound) else np.inf
+    return out
