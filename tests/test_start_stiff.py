@@ -7,7 +7,7 @@ import pytest
 from dolfinx_halo.exact import focusing_rate
 from dolfinx_halo.parameters import Parameters
 from dolfinx_halo.start import laws
-from dolfinx_halo.start.characteristics import Characteristics
+from dolfinx_halo.start.characteristics import STIFF, Characteristics
 from dolfinx_halo.start.integrator import structured_solve
 from dolfinx_halo.start.outcome import what_the_start_does
 
@@ -26,6 +26,27 @@ def test_structured_solve_is_the_dense_solve():
     r = rng.normal(size=3 * n)
     z = structured_solve(blocks, F, c, 0.1, r)
     assert np.allclose(z, np.linalg.solve(np.eye(3 * n) - 0.1 * J, r), rtol=1e-10, atol=1e-12)
+
+
+@formulas
+def test_the_stiffness_bound_holds_and_decides_as_the_eigenvalues_do():
+    """rate_bounds is at least each block's spectral radius (random blocks of widely different
+    scales, the march's case), and the march's stiff() gives the decision of all the blocks'
+    eigenvalues at every step size tried."""
+    from dolfinx_halo.start.integrator import rate_bounds
+
+    rng = np.random.default_rng(7)
+    n = 400
+    y = 10.0 ** rng.uniform(-8, 2, size=(n, 3))
+    blocks = rng.normal(size=(n, 3, 3)) * y[:, :, None] / y[:, None, :] * 10.0 ** rng.uniform(-2, 4, size=(n, 1, 1))
+    rho = np.max(np.abs(np.linalg.eigvals(blocks)), axis=1)
+    assert np.all(rate_bounds(blocks, y[:, 0], y[:, 1], y[:, 2]) >= rho * (1 - 1e-12))
+    march, s = _march_state(Parameters(alpha=1.0, Gamma=0.5, V0=2.0, M=5.0, nu=2.2, e_b=20.0))
+    J = march.jacobian(s, np.concatenate([s.x, s.a, s.b]))
+    fastest = float(np.max(np.abs(np.linalg.eigvals(J[0]))))
+    for dt in fastest ** -1 * np.array([0.5, 2.0, 2.9, 3.1, 10.0]):
+        stiff, given = march.stiff(s, float(dt))
+        assert stiff == (fastest * min(dt, march.period) > STIFF) and (given is not None) == stiff, dt
 
 
 def _march_state(params, d=3, steps=20):
