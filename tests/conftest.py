@@ -33,9 +33,11 @@ def child_env(**extra):
 PARALLEL = MPI.COMM_WORLD.size > 1
 
 
-#: the files whose tests take longest, run first (over xdist workers a file stays on one: started
-#: last, test_stress's 6 minutes were the suite's tail)
-LONGEST_FIRST = ("test_stress.py", "test_scenes_radial.py", "test_reproduction.py", "test_scenes_meshes.py")
+#: the files whose tests take longest, run first, longest first (over xdist workers a file stays on
+#: one: started last, test_stress's 6 minutes were the suite's tail). Measured 2026-12-24 (--durations,
+#: 2 workers): stress 242 s, crash 166, scenes_meshes 162, boundaries 115, scenes_radial 83, reproduction 79
+LONGEST_FIRST = ("test_stress.py", "test_crash.py", "test_scenes_meshes.py", "test_boundaries.py",
+                 "test_scenes_radial.py", "test_reproduction.py")
 
 
 def pytest_collection_modifyitems(config, items):
