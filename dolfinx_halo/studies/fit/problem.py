@@ -13,7 +13,9 @@ V0_k = V0 r_ref / r0_k (V0 = v0 / (lambda r0); dolfinx_halo.units), V0 being
 the first droplet's. The Jacobian is exact up to the solves' tolerance:
 dA/dp = -(J^-1 dF/dp)_A, one solve with the Newton Jacobian per parameter
 (dolfinx_halo.model.sensitivity). A is P1: its value at R is the linear
-interpolant of the nodes.
+interpolant of the nodes. A measured velocity profile adds sqrt(u_i) (v_i - V(R_i)),
+a FRAP recovery sqrt(u_i) (F_i - F(T_i)) (:mod:`.recovery`), each with no scale, their
+Jacobians from the same sensitivities (docs/numerics.md).
 """
 
 import math
