@@ -156,3 +156,28 @@ def test_a_velocity_file_without_its_column_is_one_line_and_exit_2(tmp_path):
     lines = err.strip().splitlines()
     assert status == 2 and len(lines) == 1 and "no 'v' column" in lines[0], err
     assert not (tmp_path / "f").exists()
+
+
+def test_the_fits_band_carries_the_covariance_to_the_profile():
+    """fit.png's band (report.model_band): the fitted s A at the data, and 1.96 sqrt(g C g^T) with
+    g the derivatives of s A; checked against g from central differences of the states (h = 1e-4
+    in ln: measured 3.8e-7 relative); narrower than the noise (60 points at 3 % of the maximum:
+    measured at most 0.024 of max A, 0.42 of the noise's 1.96 sd)."""
+    from dolfinx_halo.studies.fit.report import model_band
+
+    data = synthetic_profile(TRUTH, points=60, noise=0.03, seed=0, cells=400)
+    result = fit([data], "sphere", ["Gamma", "V0", "alpha"], Parameters(M=0.0, B=0.0), profile_intervals=False)
+    (mean, half), = model_band(result)
+    problem, theta = result.problem, np.array(result.theta, float)
+    s = problem.scales(theta)[0]
+    assert np.allclose(mean, s * problem.state(theta)[0][0], rtol=1e-12)
+    g = []
+    for j in range(len(theta)):
+        e = np.zeros(len(theta))
+        e[j] = 1e-4
+        plus, minus = (problem.scales(theta + d)[0] * problem.state(theta + d)[0][0] for d in (e, -e))
+        g.append((plus - minus) / 2e-4)
+    g = np.array(g).T
+    direct = 1.96 * np.sqrt(np.einsum("ij,jk,ik->i", g, np.asarray(result.stats["covariance"]), g))
+    assert np.allclose(half, direct, rtol=1e-4)
+    assert 0 < half.max() < 0.6 * 1.96 * 0.03 * mean.max()

@@ -114,8 +114,9 @@ def profile_names(n) -> list[str]:
 
 
 def plot(result, path, images=()) -> None:
-    """The data and the fitted profiles (top; an image's rings with their standard error
-    bars), the residuals (bottom); for images, each image with its circle on the left."""
+    """The data and the fitted profiles with the fit's 95 % band (top; an image's rings with
+    their standard error bars), the residuals (bottom); for images, each image with its circle
+    on the left."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -134,6 +135,7 @@ def plot(result, path, images=()) -> None:
     for k, made in enumerate(images):
         top.errorbar(made.profile.R, made.profile.intensity, yerr=made.columns["se"], fmt="none",
                      ecolor=f"C{k}", alpha=0.5, lw=0.8)
+    band = model_band(result)
     for k, (p, model, s) in enumerate(zip(problem.profiles, problem.models, result.scales)):
         colour = f"C{k}"
         x = model.Q.tabulate_dof_coordinates()[:, 0]
@@ -141,6 +143,10 @@ def plot(result, path, images=()) -> None:
         label = p.name + (f" ({p.radius_um:g} um)" if p.radius_um else "")
         top.plot(p.R, p.intensity, "o", ms=3, color=colour, label=label)
         top.plot(x[order], s * model.A.x.array[order], "-", color=colour, lw=1.2)
+        at = np.argsort(p.R)
+        mean, half = band[k]
+        top.fill_between(p.R[at], (mean - half)[at], (mean + half)[at], color=colour, alpha=0.25, lw=0,
+                         label="the fit's 95 % band" if k == 0 else None)
         A = problem.state(result.theta)[k][0]
         bottom.plot(p.R, p.intensity - s * A, "o", ms=3, color=colour)
     bottom.axhline(0.0, color="0.5", lw=0.8)
@@ -152,6 +158,24 @@ def plot(result, path, images=()) -> None:
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
+
+
+def model_band(result) -> list[tuple[np.ndarray, np.ndarray]]:
+    """Per droplet (s A at its data's radii, the half-width of its 95 % band): the parameters'
+    and scales' covariance C carried to s A by its derivatives g (from the Jacobian's density
+    rows, -J_i / sqrt(w_i)): 1.96 sqrt(g C g^T); nan where a point has no weight."""
+    problem = result.problem
+    J, C = problem.jacobian(result.theta), np.asarray(result.stats["covariance"], float)
+    out, row = [], 0
+    for p, (A, _, _), s in zip(problem.profiles, problem.state(result.theta), result.scales):
+        rows = J[row:row + len(p.R)]
+        row += len(p.R)
+        w = np.sqrt(p.weight)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            g = -rows / w[:, None]
+            half = 1.96 * np.sqrt(np.maximum(np.einsum("ij,jk,ik->i", g, C, g), 0.0))
+        out.append((s * A, np.where(w > 0, half, np.nan)))
+    return out
 
 
 def _image_panel(ax, made, colour) -> None:
