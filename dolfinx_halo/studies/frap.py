@@ -77,18 +77,15 @@ def mass_between(R, A, a, b, d: int) -> np.ndarray:
     x, y = np.asarray(R, float)[order], np.asarray(A, float)[order]
     g, w = np.polynomial.legendre.leggauss(3)
 
+    def piece(lo, hi) -> np.ndarray:  # int over [lo, hi], A linear there
+        mid, half = 0.5 * (lo + hi), 0.5 * (hi - lo)
+        return half * sum(wk * np.interp(mid + gk * half, x, y) * (mid + gk * half) ** (d - 1) for gk, wk in zip(g, w))
+    total = np.concatenate([[0.0], np.cumsum(piece(x[:-1], x[1:]))])
+
     def upto(s) -> np.ndarray:
         s = np.clip(np.atleast_1d(np.asarray(s, float)), x[0], x[-1])
-        lo, hi = x[:-1], x[1:]
-        mid, half = 0.5 * (lo + hi), 0.5 * (hi - lo)
-        cells = np.sum([wk * np.interp(mid + gk * half, x, y) * (mid + gk * half) ** (d - 1) for gk, wk in zip(g, w)],
-                       axis=0) * half
-        total = np.concatenate([[0.0], np.cumsum(cells)])
         j = np.clip(np.searchsorted(x, s) - 1, 0, len(x) - 2)
-        mid_s, half_s = 0.5 * (x[j] + s), 0.5 * (s - x[j])
-        part = np.sum([wk * np.interp(mid_s + gk * half_s, x, y) * (mid_s + gk * half_s) ** (d - 1)
-                       for gk, wk in zip(g, w)], axis=0) * half_s
-        return total[j] + part
+        return total[j] + piece(x[j], s)
     return upto(b) - upto(a)
 
 

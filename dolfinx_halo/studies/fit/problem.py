@@ -66,11 +66,12 @@ class Problem:
         if geometry not in RADIAL or self.models[0].degree != 1:  # (RADIAL: the geometry package's list)
             raise ValueError(f"a fit needs a radial geometry ({', '.join(RADIAL)}) and P1, not {geometry}")
         self.found = [Solved(KEPT) for _ in self.profiles]
-        nodes = self.models[0].Q.tabulate_dof_coordinates()[:, 0]
-        self.P = [blur_matrix(nodes, p.R, p.blur, p.height) for p in self.profiles]  # (blur 0: the interpolant)
+        #: the radii of A's and of V's nodes (every droplet's model has the same mesh)
+        self.nodes = self.models[0].Q.tabulate_dof_coordinates()[:, 0]
+        self.v_nodes = self.models[0].V.function_space.tabulate_dof_coordinates()[:, 0]
+        self.P = [blur_matrix(self.nodes, p.R, p.blur, p.height) for p in self.profiles]  # (blur 0: the interpolant)
         self.sqrt_w = [np.sqrt(p.weight) for p in self.profiles]
-        v_nodes = self.models[0].V.function_space.tabulate_dof_coordinates()[:, 0]
-        self.Pv = [None if v is None else interpolation_matrix(v_nodes, v.R) for v in self.velocities]
+        self.Pv = [None if v is None else interpolation_matrix(self.v_nodes, v.R) for v in self.velocities]
         self.solves = 0
         self._cache = {}
         self._flow: dict[int, tuple[np.ndarray, dict[str, np.ndarray]]] = {}  # droplet -> (V, dV/dp) at the data
@@ -123,7 +124,8 @@ class Problem:
         if self.Pv[k] is not None:
             self._flow[k] = (self.Pv[k] @ model.V.x.array, {n: self.Pv[k] @ dA[n]["V"] for n in self.names})
         if self.recoveries[k] is not None:
-            self._recovered[k] = model_recovery(model, dA, self.names, p, model.geometry.dim, self.recoveries[k])
+            self._recovered[k] = model_recovery((self.nodes, model.A.x.array), (self.v_nodes, model.V.x.array), dA,
+                                                self.names, p, model.geometry.dim, self.recoveries[k])
         # V0 is the first droplet's: droplet k's V0 is ratio_k V0, the same relative change
         return A, {n: self.P[k] @ dA[n]["A"] for n in self.names}, result.summary
 
@@ -191,22 +193,16 @@ class Problem:
                 block[:, j] = -w * s[k] * getattr(p, name) * dA[name]
             block[:, n_names + k] = -w * s[k] * A
             blocks.append(block)
-        for k, (v, f) in enumerate(zip(self.velocities, self.flow(theta))):
-            if v is None or f is None:
-                continue
-            block = np.zeros((len(v.R), self.size))  # V carries no scale: the data are in the model's units
-            p = self.params(theta, k)
-            for j, name in enumerate(self.names):
-                block[:, j] = -np.sqrt(v.weight) * getattr(p, name) * f[1][name]
-            blocks.append(block)
-        for k, (c, f) in enumerate(zip(self.recoveries, self.recovered(theta))):
-            if c is None or f is None:
-                continue
-            block = np.zeros((len(c.t), self.size))  # F is normalised: no scale
-            p = self.params(theta, k)
-            for j, name in enumerate(self.names):
-                block[:, j] = -np.sqrt(c.weight) * getattr(p, name) * f[1][name]
-            blocks.append(block)
+        # a velocity (in the model's units) and a recovery (normalised) carry no scale
+        for data, modelled in ((self.velocities, self.flow(theta)), (self.recoveries, self.recovered(theta))):
+            for k, (d, f) in enumerate(zip(data, modelled)):
+                if d is None or f is None:
+                    continue
+                block = np.zeros((len(d.weight), self.size))
+                p = self.params(theta, k)
+                for j, name in enumerate(self.names):
+                    block[:, j] = -np.sqrt(d.weight) * getattr(p, name) * f[1][name]
+                blocks.append(block)
         return np.vstack(blocks)
 
     def best_scales(self, theta) -> np.ndarray:

@@ -61,12 +61,12 @@ def read_recovery(path, region) -> Recovery:
     return Recovery(columns["t"], columns["F"], w, (float(region[0]), float(region[1])), name)
 
 
-def model_recovery(model, dA, names, params, d: int, data: Recovery) -> tuple[np.ndarray, dict[str, np.ndarray]]:
-    """(F at the data's times, {name: dF/dname}) of ``model``'s steady state (dA: its
-    sensitivities, :func:`dolfinx_halo.model.sensitivity.sensitivities`)."""
-    R = model.Q.tabulate_dof_coordinates()[:, 0]
-    R_V = model.V.function_space.tabulate_dof_coordinates()[:, 0]
-    A, V = model.A.x.array.copy(), model.V.x.array.copy()
+def model_recovery(density, flow, dA, names, params, d: int,
+                   data: Recovery) -> tuple[np.ndarray, dict[str, np.ndarray]]:
+    """(F at the data's times, {name: dF/dname}) of a steady state, ``density`` (A's node radii, A)
+    and ``flow`` (V's node radii, V), whose sensitivities are ``dA``
+    (:func:`dolfinx_halo.model.sensitivity.sensitivities`)."""
+    (R, A), (R_V, V) = density, flow
     F = frap.recovery(R, A, R_V, V, d, params.Gamma, data.region, data.t)
     dF = {n: frap.recovery_derivative(R, A, dA[n]["A"], R_V, V, dA[n]["V"], d, params.Gamma,
                                       1.0 if n == "Gamma" else 0.0, data.region, data.t) for n in names}

@@ -17,11 +17,12 @@ from .problem import FITTABLE, Problem
 from .profiles import Profile, read_profile, write_profile
 from .intervals import CHI2_95, interval_width, intervals
 from .noise import ITERATIONS, NOISE_MODELS, TOL, model_weights
-
-#: the velocity's relative weight is settled when its factor moves by less than this (ln units)
-TOL_FACTOR = 1e-3
 from .statistics import gauss_newton, in_words
 from .synthetic import droplets, synthetic_profile
+
+#: a velocity's or a recovery's weight relative to the density's is settled when its factor moves by
+#: less than this (ln units)
+TOL_FACTOR = 1e-3
 
 __all__ = ["FITTABLE", "FitResult", "Profile", "bootstrap", "droplets", "fit", "read_profile", "synthetic_profile",
            "write_profile"]
