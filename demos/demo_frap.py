@@ -6,12 +6,14 @@ shell across the halo (0.45 < R < 0.6). The actin is untouched, so the state sta
 steady and the bleached material disassembles at Gamma while it flows inward; the
 recovery F(T) (0 just after the bleach, 1 before it) of each region follows from the
 steady V and A (dolfinx_halo.studies.frap; docs/numerics.md, "FRAP"). The steady
-state is solved on the scene's cells and on twice them: every number comes with its
-change in space; in time no error is made (no time steps: T enters the characteristics of
-the piecewise-linear V in closed form, and the decay exp(-Gamma T) exactly). Writes the two
-runs' folders, frap.csv (T and each region's F on the finer mesh), frap.png and
-verdict.json (half-recovery times with their errors; whether the spot recovers as
-1 - exp(-Gamma T), the turnover alone).
+state is solved (and certified) on the scene's cells, twice and four times them: each half
+time comes with its last change (its error bar), the observed order and the Richardson
+limit; in time no error is made (no time steps: T enters the characteristics of the
+piecewise-linear V in closed form, and the decay exp(-Gamma T) exactly). Writes the three
+runs' folders, frap.csv (T and each region's F on the finest mesh), frap.png and
+verdict.json (the half-recovery times, errors, orders and limits; whether the spot recovers
+as 1 - exp(-Gamma T), the turnover alone; the bleached state's stability and whether the
+uniform start reaches it).
 """
 
 import os
@@ -22,6 +24,7 @@ import numpy as np
 from mpi4py import MPI
 
 from dolfinx_halo.case import Case
+from dolfinx_halo.convergence import richardson
 from dolfinx_halo.io.files import write_csv
 from dolfinx_halo.parameters import Parameters
 from dolfinx_halo.studies.family import Variant, publish_verdict, run_family
@@ -37,7 +40,8 @@ TIMES = np.linspace(0.0, 2.0, 401)
 
 
 def run(case, out, comm=MPI.COMM_WORLD, log=print) -> dict[str, Any]:
-    variants = [Variant(f"steady_{n}", replace(case, cells=n)) for n in (case.cells, 2 * case.cells)]
+    levels = [case.cells * 2 ** k for k in range(3)]
+    variants = [Variant(f"steady_{n}", replace(case, cells=n)) for n in levels]
     rows, profiles = run_family(variants, out, comm, log)
     verdict = None
     if comm.rank == 0:
@@ -45,20 +49,24 @@ def run(case, out, comm=MPI.COMM_WORLD, log=print) -> dict[str, Any]:
         if not all(r["steady"] for r in rows):
             verdict = {"steady": False, "status": [r["status"] for r in rows]}
             return publish_verdict(out, verdict, comm)
-        coarse, fine = (profiles[v.label] for v in variants)
+        states = [profiles[v.label] for v in variants]
+        fine = states[-1]
         columns: dict[str, np.ndarray] = {"T": TIMES, "turnover_only": 1.0 - np.exp(-G * TIMES)}
-        verdict = {"steady": True, "cells": [case.cells, 2 * case.cells], "Gamma": G, "regions": {}}
+        verdict = {"steady": True, "cells": levels, "Gamma": G, "regions": {},
+                   # the bleached state: certified on every level; the finest's stability and start
+                   "stable": rows[-1]["stable"], "reached_from_start": rows[-1]["reached_from_start"]}
         for name, region in REGIONS.items():
-            curve = {k: recovery(p["r"], p["A"], p["r"], p["V"], d, G, region, TIMES) for k, p in
-                     (("coarse", coarse), ("fine", fine))}
-            halves = [half_time(p["r"], p["A"], p["r"], p["V"], d, G, region, TIMES[-1]) for p in (coarse, fine)]
+            curves = [recovery(p["r"], p["A"], p["r"], p["V"], d, G, region, TIMES) for p in states]
+            halves = [half_time(p["r"], p["A"], p["r"], p["V"], d, G, region, TIMES[-1]) for p in states]
+            limit, order = richardson(halves, 2) if None not in halves else (None, None)
             inward = bool(np.all(fine["V"][(fine["r"] > 0) & (fine["r"] <= region[1])] < 0))
-            columns[name] = curve["fine"]
+            columns[name] = curves[-1]
             verdict["regions"][name] = {
-                "R": list(region), "inward_throughout": inward,
-                "half_time": halves[1], "half_time_error": _diff(halves[1], halves[0]),
-                "space_error": float(np.max(np.abs(curve["fine"] - curve["coarse"]))),
-                "off_turnover_only": float(np.max(np.abs(curve["fine"] - columns["turnover_only"])))}
+                "R": list(region), "inward_throughout": inward, "half_times": halves,
+                "half_time": halves[-1], "half_time_error": _diff(halves[-1], halves[-2]),
+                "half_time_limit": limit, "half_time_order": order,
+                "space_error": float(np.max(np.abs(curves[-1] - curves[-2]))),
+                "off_turnover_only": float(np.max(np.abs(curves[-1] - columns["turnover_only"])))}
         verdict["turnover_half_time"] = float(np.log(2.0) / G)
         write_csv(os.path.join(out, "frap.csv"), columns, MPI.COMM_SELF)
         _plot(columns, verdict, os.path.join(out, "frap.png"))
@@ -92,6 +100,11 @@ def summary_in_words(summary) -> str:
     for name, f in summary["regions"].items():
         t = f["half_time"]
         err = f["half_time_error"] or 0.0
-        parts.append(f"{name} half-recovered at T = {t:.4f} +- {err:.1e}" if t is not None else f"{name} not half-recovered")
+        order = f", order {f['half_time_order']:.1f} over the cells" if f.get("half_time_order") else ""
+        parts.append(f"{name} half-recovered at T = {t:.6f} +- {err:.1e}{order}" if t is not None
+                     else f"{name} not half-recovered")
+    start = {True: "the uniform start reaches it", False: "the uniform start does NOT reach it"}.get(
+        summary.get("reached_from_start"), "whether the uniform start reaches it is not known")
+    stable = {True: "linearly stable", False: "UNSTABLE"}.get(summary.get("stable"), "stability not computed")
     return (f"{'; '.join(parts)} (the turnover alone: ln 2 / Gamma = "
-            f"{summary['turnover_half_time']:.4f})")
+            f"{summary['turnover_half_time']:.4f}); the bleached halo: {stable}, {start}")

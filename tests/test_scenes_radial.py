@@ -18,10 +18,14 @@ CHECKS = {
     "demo_scaling": lambda v: all(v[f"nu{nu:.3g}"]["location"] == "shell" for nu in (0, 1, 1.4, 2.2, 2.5))
     and v["strip"]["location"] == "edge" and v["strip_V0_3"]["location"] == "shell",
     # the spot recovers as 1 - exp(-Gamma T) (measured 1e-16 off), the halo's shell faster (0.158 against 0.277),
-    # its half time moved by 3.8e-6 from 100 to 200 cells
+    # its half time moved by 9.9e-7 from 200 to 400 cells at order 1.9, its limit within that bar; the halo
+    # is stable and the uniform start reaches it
     "demo_frap": lambda v: v["regions"]["spot"]["off_turnover_only"] < 1e-12
     and abs(v["regions"]["spot"]["half_time"] - v["turnover_half_time"]) < 1e-10
-    and 0.15 < v["regions"]["shell"]["half_time"] < 0.17 and v["regions"]["shell"]["half_time_error"] < 4e-5,
+    and 0.15 < v["regions"]["shell"]["half_time"] < 0.17 and v["regions"]["shell"]["half_time_error"] < 4e-6
+    and 1.5 < v["regions"]["shell"]["half_time_order"] < 2.5
+    and abs(v["regions"]["shell"]["half_time_limit"] - v["regions"]["shell"]["half_time"])
+    < v["regions"]["shell"]["half_time_error"] and v["stable"] is True and v["reached_from_start"] is True,
 }
 FIGURES = {"demo_profile": "profile.png", "demo_bulk": "bulk.png", "demo_drugs": "drugs.png",
            "demo_scaling": "scaling.png", "demo_frap": "frap.png"}
