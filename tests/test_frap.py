@@ -151,3 +151,23 @@ def test_frap_measures_the_turnover_and_with_the_density_tells_gamma_from_v0(tmp
                          (["--velocity", tmp_path / "v.csv"], "outward flow at the edge")):
         bad = run_cli(*base, *extra, "--out", tmp_path / "bad")
         assert bad.returncode == 2 and words in bad.stderr and len(bad.stderr.strip().splitlines()) == 1, bad.stderr
+
+
+def test_a_bleached_spot_over_a_singular_centre_is_refused():
+    """Where the centre is singular (alpha = 0, d V0 = 3 > Gamma = 1: A ~ r^-2 with a core the
+    graded mesh leaves out) a bleached spot holds the core's mass, which the recovery does not model:
+    the state is refused (SolverError), as a profile point inside the core is."""
+    from dolfinx_halo.solvers import SolverError
+    from dolfinx_halo.studies.fit import Profile
+    from dolfinx_halo.studies.fit.recovery import Recovery
+
+    R = np.linspace(0.2, 1.0, 20)
+    profile = Profile(R=R, intensity=R, weight=np.ones(20))
+    spot = Recovery(np.linspace(0.1, 1.0, 5), np.linspace(0.2, 0.9, 5), np.ones(5), (0.0, 0.3))
+    problem = Problem([profile], "sphere", ["Gamma"], Parameters(alpha=0.0, Gamma=1.0, V0=1.0, M=0, B=0), 200,
+                      recoveries=[spot])
+    with pytest.raises(SolverError, match="bleached region holds its core"):
+        problem.state(np.zeros(2))
+    shell = Problem([profile], "sphere", ["Gamma"], Parameters(alpha=0.0, Gamma=1.0, V0=1.0, M=0, B=0), 200,
+                    recoveries=[Recovery(spot.t, spot.F, spot.weight, (0.4, 0.7))])
+    assert len(shell.state(np.zeros(2))) == 1  # a shell away from the core is modelled

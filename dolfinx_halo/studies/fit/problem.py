@@ -100,7 +100,7 @@ class Problem:
     def state(self, theta) -> list[tuple[np.ndarray, dict[str, np.ndarray], dict[str, Any]]]:
         """[(A at the data's radii, {name: dA/dname there}, summary) per droplet] at
         theta (cached for the last point); SolverError where a steady state or a
-        sensitivity is not found, or a data point lies in a singular centre's core."""
+        sensitivity is not found, or a data point (or a bleached region) lies in a singular centre's core."""
         key = np.asarray(theta, float)[:len(self.names)].tobytes()  # the scales change no state
         if key not in self._cache:
             self._cache = {key: [self._droplet(k, theta) for k in range(len(self.profiles))]}
@@ -118,6 +118,10 @@ class Problem:
         centre = result.summary.get("centre") or {}
         if centre.get("singular") and np.any(self.profiles[k].R < centre["resolved_to"]):
             raise SolverError(f"the centre is singular at {_words(p)}: the data's innermost point has no model value")
+        bleached = self.recoveries[k]
+        if centre.get("singular") and bleached is not None and bleached.region[0] < centre["resolved_to"]:
+            raise SolverError(f"the centre is singular at {_words(p)}: the bleached region holds its core, whose "
+                              "mass the recovery does not model")
         self.found[k].add(p, model.snapshot())
         A = self.P[k] @ model.A.x.array
         dA = sensitivities(model, self.names)
