@@ -64,6 +64,7 @@ def summarize(model, case, result, dt, profile) -> dict[str, Any]:
         "radial": geometry.radial,
         "mesh": geometry.mesh_kind,
         "cells": case.cells,
+        "mesh_levels": model.levels,
         "degree": model.degree,
         "vdegree": model.vdegree,
         "dofs": sum(dofs.values()),
@@ -126,6 +127,17 @@ def failure_line(result) -> str | None:
     return None
 
 
+def centre_power_law(centre, digits=3) -> str:
+    """'A ~ r^p' of a singular centre: the exponent fitted to the profile, else the centre's
+    law's (a 2D mesh samples too few radii to fit one)."""
+    fitted, law = centre.get("A_exponent"), centre.get("A_exponent_predicted")
+    if fitted is not None and np.isfinite(fitted):
+        return f"A ~ r^{fitted:.{digits}g}"
+    if law is not None and np.isfinite(law):
+        return f"A ~ r^{law:.{digits}g} (the centre's law; not fitted)"
+    return "A unbounded (no exponent fitted)"
+
+
 def run_in_words(summary, folder) -> str:
     """The answer of a run (summary.json's dict) in one line."""
     status = summary.get("status")
@@ -134,7 +146,7 @@ def run_in_words(summary, folder) -> str:
     files = f" - {folder}: open paraview.xdmf in ParaView" if folder else ""
     centre = summary.get("centre") or {}
     if centre.get("singular"):  # the largest value the profile resolves, and the power law below it
-        peak = (f"singular at the centre: A ~ r^{centre['A_exponent']:.3g} (resolved to {name} = "
+        peak = (f"singular at the centre: {centre_power_law(centre)} (resolved to {name} = "
                 f"{centre['resolved_to']:.2g}); largest resolved A = {summary.get('peak_A', float('nan')):.4g} at "
                 f"{name} = {summary.get('peak_r', float('nan')):.3g}")
     if status == "steady":

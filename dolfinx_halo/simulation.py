@@ -17,14 +17,14 @@ from .case import read_case
 from .driver.probe import diagnose, rescue
 from .driver.probe import diagnosis_in_words
 from .driver.policy import policy_for
-from .driver.refinement import PTC_MAX_CELLS, policy, refine, wants_refinement
+from .driver.refinement import PTC_MAX_CELLS, mesh_in_words, policy, refine, wants_refinement
 from .driver.result import NO_ANSWER, Result
 from .driver.start import check_start, march_diagnosis, start_in_words
 from .io.checkpoint import checkpoint_identity, identity, read_checkpoint
 from .io.progress import Progress
 from .io.progress import verbosity as progress_verbosity
 from .io.runfolder import FolderError, RunFolder
-from .report import failure_line, profile_columns, summarize
+from .report import centre_power_law, failure_line, profile_columns, summarize
 
 
 def run(case, out=None, comm=MPI.COMM_WORLD, observers=(), log=print, initial_state=None, model=None, mesh=None,
@@ -82,7 +82,7 @@ def _refined(case, folder, model, result, observers, log, finer=None):
     study = {} if finer is None else {"finer": finer, "ptc_max_cells": PTC_MAX_CELLS}
     refined, fine, levels = refine(model, result, tol=case.newton_tol, **study)
     if fine is not model:  # the run's files and facts from the finer state (already solved)
-        log(f"refine: {model.cells} -> {fine.cells} cells ({', '.join(levels[0]['failed_checks'])} failed)")
+        log(f"refine: {mesh_in_words(model)} -> {mesh_in_words(fine)} ({', '.join(levels[0]['failed_checks'])} failed)")
         case = replace(case, cells=fine.cells)
         folder.drop_checkpoints()  # the coarse run's are not this case's
         result = _advance(case, folder, fine, 0.0, 0, False, observers, "solved")
@@ -235,8 +235,8 @@ def _advance(case, folder, model, t0, step0, append, observers, start, dt=None, 
     centre = result.summary["centre"]
     if files and centre["singular"]:  # ParaView shows where the profile is not resolved
         files[0].annotate({
-            "unresolved_core": f"r < {centre['resolved_to']:.3g}: A is singular at the centre, A ~ r^"
-                               f"{centre['A_exponent']:.4g}; no value there is a number of the model"})
+            "unresolved_core": f"r < {centre['resolved_to']:.3g}: A is singular at the centre, "
+                               f"{centre_power_law(centre, 4)}; no value there is a number of the model"})
     return result
 
 

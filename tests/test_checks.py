@@ -3,6 +3,8 @@ checks and their fixes, refinement, the step guard and checked direct solves,
 on the cases that used to be certified while wrong."""
 
 import json
+import os
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -149,3 +151,38 @@ def test_fixed_steps_that_are_not_time_accurate_are_caught(tmp_path):
     proc = run_cli("solve", "--geometry", "sphere", "--cells", "100", "--T", "5", "--out", tmp_path / "halo")
     assert proc.returncode == 0, proc.stderr
     assert summary_of(tmp_path / "halo")["checks"]["time_error"]["value"] < 1e-4  # measured 1.1e-5
+
+
+def test_a_square_is_refined_where_A_varies_until_its_balances_hold(tmp_out):
+    """On a 2D mesh a steady state that fails only resolution checks is refined locally, level by
+    level (driver/refinement.py: the cells where A varies by more than GRADE_THETA of itself),
+    by default: demo_merge's small square (edge 1/2, 16 cells) misses its balances by 2.3 % on its
+    own mesh and holds them after one level (0.47 %). The answer says its mesh (cells asked,
+    mesh_levels) and a resume refuses the geometry's own mesh for it."""
+    from dolfinx_halo import Case, run
+    from dolfinx_halo.driver import refinement
+    from dolfinx_halo.io.runfolder import FolderError
+    from dolfinx_halo.simulation import resume
+    from dolfinx_halo.studies.merge import MERGE_CASE
+
+    quiet = lambda *a, **k: None  # noqa: E731
+    case = Case(geometry="square", extent=(0.5, 0.5), cells=16, steady=True, params=MERGE_CASE.params,
+                stability=False, diagnose=False)
+    unrefined = run(replace(case, refine="off"), comm=MPI.COMM_WORLD, log=quiet)
+    own = unrefined.summary
+    assert own["status"] == "unresolved" and set(own["failed_checks"]) == {"balance_A", "balance_e"}
+    assert own["mesh_levels"] == 0 and own["checks"]["balance_A"]["value"] > 0.02
+    coarse = unrefined.model  # a failed balance also refines every cell on the assembling boundary
+    plain, balance = (refinement._finer(coarse, coarse, {}, failed) for failed in (set(), {"balance_e"}))
+    assert plain.levels == balance.levels == 1 and coarse.h_boundary() == pytest.approx(1 / 16)
+    assert balance.h_boundary() <= 1 / 32 + 1e-12 and balance.h_boundary() <= plain.h_boundary()
+    assert refinement._nodes(coarse.mesh) < refinement._nodes(plain.mesh) <= refinement._nodes(balance.mesh)
+    out = os.path.join(tmp_out, "graded")
+    s = run(case, out, comm=MPI.COMM_WORLD, log=quiet).summary
+    assert s["status"] == "steady" and all(c["ok"] for c in s["checks"].values())
+    assert s["cells"] == 16 and s["mesh_levels"] >= 1 and s["refinements"][0] == {
+        "cells": 16, "levels": 0, "failed_checks": own["failed_checks"]}
+    assert s["checks"]["balance_A"]["value"] < 0.006 and s["dofs"] > own["dofs"]
+    assert f"graded {s['mesh_levels']} level" in s["message"] or "refined from 16 cells:" in s["message"]
+    with pytest.raises(FolderError, match="levels"):
+        resume(out, comm=MPI.COMM_WORLD, T=1.0, log=quiet)

@@ -187,6 +187,18 @@ def grid_extrema(model, pairs, tested, lo, hi) -> int:
     """Number of grid-scale extrema of A over all ranks: dofs that are strict
     extrema of their cell neighbours and differ from the neighbours' mean by
     more than OSCILLATION of the range (lo, hi) of A outside the core."""
+    local = int(np.count_nonzero(_extremal(model, pairs, tested, lo, hi)))
+    return int(model.comm.allreduce(local, op=MPI.SUM))
+
+
+def oscillating(model) -> np.ndarray:
+    """The local dofs of A that the 'oscillation' check counts (a boolean mask)."""
+    pairs, tested, outside = _masks(model)
+    lo, hi = extremes(model, outside)
+    return _extremal(model, pairs, tested, lo, hi)
+
+
+def _extremal(model, pairs, tested, lo, hi) -> np.ndarray:
     i, j = pairs
     a = model.A.x.array
     n = len(a)
@@ -198,12 +210,11 @@ def grid_extrema(model, pairs, tested, lo, hi) -> int:
     np.add.at(nb_cnt, i, 1.0)
     span = hi - lo
     if not span > 0:
-        return 0
+        return np.zeros(n, dtype=bool)
     mean = np.divide(nb_sum, nb_cnt, out=np.copy(a), where=nb_cnt > 0)
     strict = (a > nb_max) | (a < nb_min)
     significant = np.abs(a - mean) > OSCILLATION * span
-    local = int(np.count_nonzero(strict[tested] & significant[tested]))
-    return int(model.comm.allreduce(local, op=MPI.SUM))
+    return strict & significant & tested
 
 
 def _masks(model):

@@ -10,8 +10,13 @@ from typing import Any
 
 from ..geometry import Geometry
 
-#: a mesh geometry (2D/3D) is refined at most this many doublings beyond the cells asked for
-MAX_MESH_DOUBLINGS = 1
+#: a mesh geometry (2D/3D) is refined locally at most this many levels (each ~1.7x the nodes
+#: on the square's dense centre: 3649, 6181, 10753, 18257 from 32 cells)
+MAX_MESH_LEVELS = 4
+#: ... and to at most this many times the nodes of the mesh asked for (the uniform doubling it
+#: replaced was 4x; a level where A varies everywhere, as on a 16-cell square whose every cell
+#: held a steep layer, multiplied the nodes by 4 a level: 1 GB and 20 minutes of PTC at level 4)
+MAX_MESH_GROWTH = 16
 #: the finest radial mesh refinement goes to
 MAX_RADIAL_CELLS = 6400
 #: the fewest cells a radial probe takes
@@ -28,12 +33,18 @@ class Policy:
     square). ``probe_steps``: the most steps a probe takes (a 2D BDF2 step costs ~0.1 s: 862
     steps on the square's 16 and 32 cells took 82 s, and no probe there settled or collapsed in
     1283). ``reruns_for_time_accuracy``: a time-accurate run is judged by the same run at 2 dT
-    (half the run again: not on meshes)."""
+    (half the run again: not on meshes). ``grades``: refinement refines the mesh locally, where
+    A varies, at most ``max_levels`` levels and ``max_growth`` times the nodes asked for
+    (dolfinx_halo.driver.refinement), rather than doubling the cells. ``refines_steady``: steady runs refine by default."""
 
     steady_solver: str = "newton"
     pseudo_time_cfl: float = 4.0
     probe_steps: int = 300
     reruns_for_time_accuracy: bool = False
+    grades: bool = True
+    max_levels: int = MAX_MESH_LEVELS
+    max_growth: float = MAX_MESH_GROWTH
+    refines_steady: bool = True
 
     def newton_globalisation(self, geometry) -> tuple[str, ...]:
         """How Newton gets near a steady state from the uniform state
@@ -46,14 +57,16 @@ class Policy:
         return "uniform"
 
     def default_refinement(self, steady) -> str:
-        """'auto' or 'off' (dolfinx_halo.driver.refinement) when a run does not say: off on
-        meshes (a doubling is 4x the unknowns in 2D, 8x in 3D)."""
-        return "off"
+        """'auto' or 'off' (dolfinx_halo.driver.refinement) when a run does not say: auto for
+        steady runs on 2D meshes (graded: a level is ~1.7x the nodes where a uniform doubling
+        is 4x), off on 3D meshes (a level of tetrahedra costs minutes of Newton) and for
+        time-accurate runs (more cells would change their time step)."""
+        return "auto" if steady and self.refines_steady else "off"
 
     def finer_cells(self, cells, asked) -> int | None:
-        """The next resolution when a state fails a resolution check: twice ``cells``, or None
-        past the cap (``asked`` the cells asked for)."""
-        return 2 * cells if 2 * cells <= asked * 2 ** MAX_MESH_DOUBLINGS else None
+        """The next number of cells when a state fails a resolution check and the policy does
+        not grade: twice ``cells``, or None past the cap (``asked`` the cells asked for)."""
+        return None
 
     def growth_rates_on(self, geometry) -> Geometry:
         """The geometry whose mesh the growth rates of a steady state are computed on."""
@@ -84,6 +97,7 @@ class RadialPolicy(Policy):
     pseudo_time_cfl: float = 16.0
     probe_steps: int = 2000
     reruns_for_time_accuracy: bool = True
+    grades: bool = False
 
     def newton_globalisation(self, geometry) -> tuple[str, ...]:
         """Uniform mesh: PTC from the uniform state first. Graded: the uniform mesh's state at
@@ -126,7 +140,7 @@ class RadialPolicy(Policy):
         return what_the_start_does(params, geometry.dim, radius=geometry.radius(), **options)
 
 
-MESH, MESH_3D, RADIAL = Policy(), Policy(steady_solver="pseudo-time"), RadialPolicy()
+MESH, MESH_3D, RADIAL = Policy(), Policy(steady_solver="pseudo-time", refines_steady=False), RadialPolicy()
 
 
 def policy_for(geometry) -> Policy:

@@ -106,8 +106,9 @@ def write_checkpoint(model, folder, t, step, dt) -> str:
 
 def identity(model) -> dict[str, Any]:
     """What a checkpoint must share with the case that resumes it."""
+    graded = {"levels": model.levels} if model.levels else {}  # a locally refined mesh is no case's own
     return {"geometry": model.geometry.name, "mesh": model.geometry.mesh_kind, "cells": model.cells,
-            "degree": model.degree, "vdegree": model.vdegree, "params": model.params.as_dict()}
+            "degree": model.degree, "vdegree": model.vdegree, "params": model.params.as_dict(), **graded}
 
 
 def latest_checkpoint(folder, warn=None) -> str | None:

@@ -32,10 +32,12 @@ class Model:
     vdegree  Lagrange degree of V (default: Geometry.velocity_degree)
     mesh     a mesh of the geometry to use instead of its own at ``cells`` (a
              locally refined one, dolfinx_halo.driver.refinement)
+    levels   how many times that mesh was refined locally (0: the geometry's own)
     """
 
-    def __init__(self, geometry, params, cells, degree=1, vdegree=None, comm=MPI.COMM_WORLD, mesh=None):
-        self.geometry, self.cells, self.comm = geometry, int(cells), comm
+    def __init__(self, geometry, params, cells, degree=1, vdegree=None, comm=MPI.COMM_WORLD, mesh=None,
+                 levels=0):
+        self.geometry, self.cells, self.comm, self.levels = geometry, int(cells), comm, int(levels)
         self.params = Parameters(**params.as_dict())
         self.degree = int(degree)
         self.vdegree = int(vdegree) if vdegree is not None else geometry.velocity_degree(self.degree)
@@ -188,8 +190,22 @@ class Model:
         return self._h_min
 
     def h_boundary(self) -> float:
-        """Cell size at the assembling boundary."""
-        return self.geometry.h_boundary(self.cells)
+        """Cell size at the assembling boundary: the geometry's at ``cells``; on a locally
+        refined mesh the largest of its boundary cells' shortest edges (on the geometry's own
+        mesh that is 1 / cells too)."""
+        if not self.levels:
+            return self.geometry.h_boundary(self.cells)
+        if not hasattr(self, "_h_boundary"):
+            tdim = self.mesh.topology.dim
+            self.mesh.topology.create_connectivity(tdim - 1, tdim)
+            to_cells = self.mesh.topology.connectivity(tdim - 1, tdim)
+            n = self.mesh.topology.index_map(tdim).size_local
+            cells = np.unique([c for f in self.outer_facets for c in to_cells.links(f) if c < n]).astype(int)
+            x = self.mesh.geometry.x[cell_geometry_dofs(self.mesh)[cells]]
+            edges = np.linalg.norm(x[:, :, None, :] - x[:, None, :, :], axis=-1)
+            shortest = np.min(np.where(edges > 0, edges, np.inf), axis=(1, 2))
+            self._h_boundary = self.comm.allreduce(float(np.max(shortest)) if cells.size else 0.0, op=MPI.MAX)
+        return self._h_boundary
 
     def max_speed(self) -> float:
         v = self.V.x.array.reshape(-1, self.W.dofmap.index_map_bs)

@@ -33,7 +33,8 @@ def small_case(case) -> Case:
     return Case(geometry=layout["geometry"], extent=layout["extent"], params=case.params,
                 cells=case.cells if same_grid else layout["cells"], degree=case.degree if same_grid else 1,
                 vdegree=case.vdegree if same_grid else None, steady=True, solver="newton", stability=False,
-                diagnose=False)  # on the merge mesh's nodes (its own cells), or on its own radial mesh
+                diagnose=False, refine="off" if same_grid else None)  # on the merge mesh's nodes (its own cells:
+    # never refined), or on its own radial mesh
 
 
 def small_state(case, out, comm, log) -> str:
@@ -183,7 +184,8 @@ def merge_run(case, out, comm=MPI.COMM_WORLD, log=print, mesh=None, observers=()
     model: Any  # the run's Model
     model, steady = transient.model, None
     if stop_after is None:
-        steady_case = replace(case, T=None, rtol=None, steady=True, solver="newton", stability=False)
+        # (on the run's own mesh: the relaxation compares A with it node by node)
+        steady_case = replace(case, T=None, rtol=None, steady=True, solver="newton", stability=False, refine="off")
         steady = run(steady_case, os.path.join(out, "steady"), comm=comm, log=log, model=model,
                      observers=steady_observers)
     backed = transient.status == "completed"
