@@ -92,8 +92,9 @@ def add_discretisation_options(p, required=True) -> None:
                         "whose probe settles goes on from there)")
     g.add_argument("--refine", choices=REFINE_POLICIES, default=None,
                    help="auto: when a steady state fails a resolution check (positivity, balances, boundary "
-                        "layer, oscillation), solve again with twice the cells, up to a cap; off: report it "
-                        "'unresolved' (default: auto for steady radial runs, off otherwise)")
+                        "layer, oscillation), solve again on a finer mesh, up to a cap (radial: twice the "
+                        "cells; 2D/3D: the mesh refined where A varies); off: report it 'unresolved' "
+                        "(default: auto for steady radial and 2D runs, off otherwise)")
     g.add_argument("--tol", type=float, default=None,
                    help="pseudo-time: steady when the mean |dA/dT| and |de/dT| are below this (default 1e-6)")
     g.add_argument("--T-max", type=float, default=None, help="give up on a steady state at this time (default 200)")
