@@ -107,16 +107,16 @@ def _finer(model, solved, finer, failed=frozenset()) -> Model | None:
     Policy.max_growth times the run's own nodes is past the cap too."""
     chosen = policy_for(model.geometry)
     if chosen.grades:
+        if solved.levels >= chosen.max_levels:
+            return None
         cells = np.union1d(marked(solved, GRADE_THETA), _cells_of(solved, oscillating(solved)))
         if failed & {"balance_A", "balance_e"}:  # with Dirichlet data the discrete balances are off
-            cells = np.union1d(cells, _boundary_cells(solved))  # by what the boundary cells hold
-        if solved.levels >= chosen.max_levels or solved.comm.allreduce(cells.size, op=MPI.SUM) == 0:
+            cells = np.union1d(cells, solved.boundary_cells())  # by what the boundary cells hold
+        if solved.comm.allreduce(cells.size, op=MPI.SUM) == 0:
             return None
-        mesh = refine_cells(solved.mesh, cells)
-        if _nodes(mesh) > chosen.max_growth * _nodes(model.mesh):  # most cells marked: a doubling or more
-            return None
-        return Model(model.geometry, model.params, model.cells, model.degree, model.vdegree, model.comm,
-                     mesh=mesh, levels=solved.levels + 1)
+        fine = _refined_model(solved, cells)
+        # most cells marked: a doubling or more a level
+        return fine if _nodes(fine.mesh) <= chosen.max_growth * _nodes(model.mesh) else None
     n = chosen.finer_cells(solved.cells, model.cells)
     if n is None:
         return None
@@ -144,14 +144,10 @@ def _cells_of(model, dofs) -> np.ndarray:
     return np.flatnonzero(dofs[cell_dofs(model.Q)[:n]].any(axis=1))
 
 
-def _boundary_cells(model) -> np.ndarray:
-    """The owned cells with a facet on the assembling boundary."""
-    tdim = model.mesh.topology.dim
-    model.mesh.topology.create_connectivity(tdim - 1, tdim)
-    to_cells = model.mesh.topology.connectivity(tdim - 1, tdim)
-    n = model.mesh.topology.index_map(tdim).size_local
-    cells = [c for f in model.outer_facets for c in to_cells.links(f) if c < n]
-    return np.unique(np.asarray(cells, dtype=np.int64))
+def _refined_model(coarse, cells) -> Model:
+    """A Model of ``coarse``'s discretisation on its mesh with ``cells`` (owned) refined."""
+    return Model(coarse.geometry, coarse.params, coarse.cells, coarse.degree, coarse.vdegree, coarse.comm,
+                 mesh=refine_cells(coarse.mesh, cells), levels=coarse.levels + 1)
 
 
 def marked(model, theta) -> np.ndarray:
@@ -177,8 +173,7 @@ def graded(model, levels, theta, solve) -> list[Model]:
         cells = marked(coarse, theta)
         if coarse.comm.allreduce(cells.size, op=MPI.SUM) == 0:
             break
-        fine = Model(coarse.geometry, coarse.params, coarse.cells, coarse.degree, coarse.vdegree, coarse.comm,
-                     mesh=refine_cells(coarse.mesh, cells), levels=coarse.levels + 1)
+        fine = _refined_model(coarse, cells)
         coarse.geometry.transfer(coarse, fine)
         fine.solve_velocity()
         solve(fine)

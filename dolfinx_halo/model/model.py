@@ -196,16 +196,21 @@ class Model:
         if not self.levels:
             return self.geometry.h_boundary(self.cells)
         if not hasattr(self, "_h_boundary"):
-            tdim = self.mesh.topology.dim
-            self.mesh.topology.create_connectivity(tdim - 1, tdim)
-            to_cells = self.mesh.topology.connectivity(tdim - 1, tdim)
-            n = self.mesh.topology.index_map(tdim).size_local
-            cells = np.unique([c for f in self.outer_facets for c in to_cells.links(f) if c < n]).astype(int)
+            cells = self.boundary_cells()
             x = self.mesh.geometry.x[cell_geometry_dofs(self.mesh)[cells]]
             edges = np.linalg.norm(x[:, :, None, :] - x[:, None, :, :], axis=-1)
             shortest = np.min(np.where(edges > 0, edges, np.inf), axis=(1, 2))
             self._h_boundary = self.comm.allreduce(float(np.max(shortest)) if cells.size else 0.0, op=MPI.MAX)
         return self._h_boundary
+
+    def boundary_cells(self) -> np.ndarray:
+        """The owned cells with a facet on the assembling boundary."""
+        tdim = self.mesh.topology.dim
+        self.mesh.topology.create_connectivity(tdim - 1, tdim)
+        to_cells = self.mesh.topology.connectivity(tdim - 1, tdim)
+        n = self.mesh.topology.index_map(tdim).size_local
+        cells = [c for f in self.outer_facets for c in to_cells.links(f) if c < n]
+        return np.unique(np.asarray(cells, dtype=np.int64))
 
     def max_speed(self) -> float:
         v = self.V.x.array.reshape(-1, self.W.dofmap.index_map_bs)
