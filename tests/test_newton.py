@@ -221,3 +221,31 @@ def test_a_square_state_from_the_coarser_meshes_is_the_time_loops():
     for u, v in ((fast.A, slow.A), (fast.e, slow.e)):
         gap = fast.comm.allreduce(np.max(np.abs(u.x.array - v.x.array)), op=MPI.MAX)
         assert gap < 1e-6 * fast.comm.allreduce(np.max(np.abs(v.x.array)), op=MPI.MAX)
+
+
+@pytest.mark.one_process(reason="COMM_SELF models only")
+def test_a_signal_in_the_eigenvalue_solve_stops_the_run(monkeypatch):
+    """Ctrl-C during the linear stability is a stop, not a failed eigenvalue solve: the
+    solve's failures are reported and the state stands, but a signal must end the run (it
+    had been caught as "eigenvalue solve failed: SIGINT" and the run exited 0)."""
+    import signal
+
+    from dolfinx_halo.driver.strategies import newton
+    from dolfinx_halo.io.signals import Stopped
+
+    model = Model(get_geometry("sphere"), Parameters(alpha=0.1, Gamma=2.5), 40, comm=MPI.COMM_SELF)
+    assert run_strategy(model, "newton", stability=False).status == "steady"
+
+    def interrupted(*args, **kwargs):
+        raise Stopped(signal.SIGINT)
+
+    monkeypatch.setattr(newton, "growth_rates", interrupted)
+    with pytest.raises(Stopped):
+        newton.linear_stability(model)
+
+    def failing(*args, **kwargs):
+        raise RuntimeError("SLEPc: no convergence")
+
+    monkeypatch.setattr(newton, "growth_rates", failing)
+    assert newton.linear_stability(model) == {"computed": False,
+                                              "reason": "eigenvalue solve failed: SLEPc: no convergence"}

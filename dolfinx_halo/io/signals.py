@@ -16,9 +16,12 @@ pending = 0
 _armed = False
 
 
-class Stopped(Exception):
+class Stopped(BaseException):
     """The run was stopped by a signal (SIGINT, SIGTERM); ``checkpoint`` is
-    the checkpoint written on the way out, if any."""
+    the checkpoint written on the way out, if any. A BaseException, as
+    KeyboardInterrupt is: a handler of solver failures (``except Exception``)
+    must not take a Ctrl-C for one (the eigenvalue solve's did: the run went on
+    and exited 0 with its stability "failed: SIGINT")."""
 
     def __init__(self, signum, checkpoint=None):
         super().__init__(signal.Signals(signum).name)
